@@ -1,0 +1,301 @@
+//! Emission: tape nodes to flat Rust through `quote!`, `syn` and `prettyplease`.
+
+mod model;
+
+pub use model::{FunctionReport, Generated, function_specs, generate};
+
+use crate::symbolic::{Pool, Poly, Symbol};
+use crate::tape::lower::{Hoisted, Lowerer};
+use crate::tape::{Input, Node, NodeId, OpCount, Tape};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+
+/// An index or dimension as an unsuffixed literal (`3`, not `3usize`).
+pub(crate) fn index(i: usize) -> Literal {
+    Literal::usize_unsuffixed(i)
+}
+use quote::{format_ident, quote};
+use rustc_hash::FxHashMap;
+
+/// The shape of a generated function's result.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Shape {
+    /// `f64`.
+    Scalar,
+    /// `SVector<f64, n>`.
+    Vector(usize),
+    /// `SMatrix<f64, rows, cols>`, outputs given row by row.
+    Matrix(usize, usize),
+    /// A tuple of the shapes, outputs concatenated.
+    Tuple(Vec<Shape>),
+}
+
+impl Shape {
+    /// Number of scalar outputs.
+    pub fn len(&self) -> usize {
+        match self {
+            Shape::Scalar => 1,
+            Shape::Vector(n) => *n,
+            Shape::Matrix(r, c) => r * c,
+            Shape::Tuple(parts) => parts.iter().map(Shape::len).sum(),
+        }
+    }
+
+    /// Whether the shape holds no outputs.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn ty(&self) -> TokenStream {
+        match self {
+            Shape::Scalar => quote!(f64),
+            Shape::Vector(n) => {
+                let n = index(*n);
+                quote!(SVector<f64, #n>)
+            }
+            Shape::Matrix(r, c) => {
+                let (r, c) = (index(*r), index(*c));
+                quote!(SMatrix<f64, #r, #c>)
+            }
+            Shape::Tuple(parts) => {
+                let parts = parts.iter().map(Shape::ty);
+                quote!((#(#parts),*))
+            }
+        }
+    }
+
+    /// The value expression from the output expressions, consuming them in order.
+    fn value(&self, outputs: &mut std::slice::Iter<'_, TokenStream>) -> TokenStream {
+        match self {
+            Shape::Scalar => outputs.next().expect("enough outputs").clone(),
+            Shape::Vector(n) => {
+                let items: Vec<_> = outputs.take(*n).cloned().collect();
+                quote!(SVector::from_data(ArrayStorage([[#(#items),*]])))
+            }
+            Shape::Matrix(r, c) => {
+                let rows: Vec<TokenStream> = outputs.take(r * c).cloned().collect();
+                let columns = (0..*c).map(|j| {
+                    let column = (0..*r).map(|i| &rows[i * c + j]);
+                    quote!([#(#column),*])
+                });
+                quote!(SMatrix::from_data(ArrayStorage([#(#columns),*])))
+            }
+            Shape::Tuple(parts) => {
+                let parts: Vec<_> = parts.iter().map(|p| p.value(outputs)).collect();
+                quote!((#(#parts),*))
+            }
+        }
+    }
+}
+
+/// An argument of a generated function.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Arg {
+    /// `k: &Constants`, the hoisted parameter expressions.
+    Constants,
+    /// `q: &SVector<f64, n>`.
+    Coordinates,
+    /// `dq: &SVector<f64, n>`.
+    Velocities,
+}
+
+/// One function to generate: its name, documentation, arguments and outputs.
+#[derive(Debug, Clone)]
+pub struct FunctionSpec {
+    /// The Rust name.
+    pub name: String,
+    /// Documentation lines (the op count is appended).
+    pub doc: Vec<String>,
+    /// Arguments in order.
+    pub args: Vec<Arg>,
+    /// The result's shape.
+    pub shape: Shape,
+    /// The outputs in shape order.
+    pub outputs: Vec<Poly>,
+}
+
+/// A lowered function: its tape and output nodes.
+pub struct LoweredFunction {
+    spec: FunctionSpec,
+    tape: Tape,
+    outputs: Vec<NodeId>,
+}
+
+impl LoweredFunction {
+    /// Lowers `spec` onto a fresh tape, hoisting parameter-only coefficients into `hoisted`.
+    pub fn new(pool: &mut Pool, spec: FunctionSpec, inputs: &FxHashMap<Symbol, Input>, hoisted: &mut Hoisted) -> Self {
+        let mut tape = Tape::new();
+        let mut lowerer = Lowerer::new(pool, &mut tape, Some(hoisted), inputs);
+        let outputs = spec.outputs.iter().map(|p| lowerer.lower(p)).collect();
+        Self { spec, tape, outputs }
+    }
+
+    /// The function's operation count.
+    pub fn ops(&self) -> OpCount {
+        self.tape.op_count(&self.outputs)
+    }
+
+    /// The function's name.
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    /// Evaluates the lowered tape (used to check lowering against the polynomials).
+    pub fn eval(&self, input: impl Fn(Input) -> f64) -> Vec<f64> {
+        self.tape.eval(&self.outputs, input)
+    }
+
+    /// The function's tokens.
+    pub fn emit(&self, n: usize, parameters: &[String]) -> TokenStream {
+        let n = index(n);
+        let body = Body::emit(&self.tape, &self.outputs, parameters);
+        let name = format_ident!("{}", self.spec.name);
+        let ops = self.ops();
+        let mut doc = self.spec.doc.clone();
+        doc.push(String::new());
+        doc.push(format!("Total ops: {} ({} arithmetic, {} calls).", ops.total(), ops.arithmetic, ops.calls));
+        let doc = doc.iter().map(|line| {
+            let line = format!(" {line}");
+            quote!(#[doc = #line])
+        });
+        let args = self.spec.args.iter().map(|a| match a {
+            Arg::Constants => {
+                let id = if body.uses_constants { quote!(k) } else { quote!(_k) };
+                quote!(#id: &Constants)
+            }
+            Arg::Coordinates => {
+                let id = if body.uses_q { quote!(q) } else { quote!(_q) };
+                quote!(#id: &SVector<f64, #n>)
+            }
+            Arg::Velocities => {
+                let id = if body.uses_dq { quote!(dq) } else { quote!(_dq) };
+                quote!(#id: &SVector<f64, #n>)
+            }
+        });
+        let mut prelude = Vec::new();
+        if body.uses_constants {
+            prelude.push(quote!(let k = &k.0;));
+        }
+        if body.uses_q {
+            prelude.push(quote!(let q = &q.data.0[0];));
+        }
+        if body.uses_dq {
+            prelude.push(quote!(let dq = &dq.data.0[0];));
+        }
+        let ty = self.spec.shape.ty();
+        let value = self.spec.shape.value(&mut body.outputs.iter());
+        let lets = &body.lets;
+        quote! {
+            #(#doc)*
+            pub fn #name(#(#args),*) -> #ty {
+                #(#prelude)*
+                #(#lets)*
+                #value
+            }
+        }
+    }
+}
+
+/// The statements and output expressions of one function body.
+pub(crate) struct Body {
+    pub(crate) lets: Vec<TokenStream>,
+    pub(crate) outputs: Vec<TokenStream>,
+    uses_constants: bool,
+    uses_q: bool,
+    uses_dq: bool,
+    pub(crate) uses_parameters: bool,
+}
+
+impl Body {
+    /// Numbered single-assignment temporaries for every live operation, in tape order.
+    pub(crate) fn emit(tape: &Tape, outputs: &[NodeId], parameters: &[String]) -> Self {
+        let live = tape.reachable(outputs);
+        let mut names: Vec<Option<TokenStream>> = vec![None; tape.nodes().len()];
+        let mut body = Body { lets: Vec::new(), outputs: Vec::new(), uses_constants: false, uses_q: false, uses_dq: false, uses_parameters: false };
+        let mut next = 0usize;
+        for (i, node) in tape.nodes().iter().enumerate() {
+            if !live[i] {
+                continue;
+            }
+            let operand = |id: NodeId| names[id.index()].clone().expect("operands come first");
+            let expr = match *node {
+                Node::Literal(bits) => {
+                    names[i] = Some(literal(f64::from_bits(bits)));
+                    continue;
+                }
+                Node::Input(input) => {
+                    names[i] = Some(match input {
+                        Input::Coordinate(j) => {
+                            let j = index(j);
+                            body.uses_q = true;
+                            quote!(q[#j])
+                        }
+                        Input::Velocity(j) => {
+                            let j = index(j);
+                            body.uses_dq = true;
+                            quote!(dq[#j])
+                        }
+                        Input::Constant(j) => {
+                            let j = index(j);
+                            body.uses_constants = true;
+                            quote!(k[#j])
+                        }
+                        Input::Parameter(j) => {
+                            body.uses_parameters = true;
+                            let field = Ident::new(&parameters[j], Span::call_site());
+                            quote!(p.#field)
+                        }
+                        Input::Extra(j) => {
+                            let j = index(j);
+                            quote!(extra[#j])
+                        }
+                    });
+                    continue;
+                }
+                Node::Add(a, b) => {
+                    let (a, b) = (operand(a), operand(b));
+                    quote!(#a + #b)
+                }
+                Node::Sub(a, b) => {
+                    let (a, b) = (operand(a), operand(b));
+                    quote!(#a - #b)
+                }
+                Node::Mul(a, b) => {
+                    let (a, b) = (operand(a), operand(b));
+                    quote!(#a * #b)
+                }
+                Node::Div(a, b) => {
+                    let (a, b) = (operand(a), operand(b));
+                    quote!(#a / #b)
+                }
+                Node::Neg(a) => {
+                    let a = operand(a);
+                    quote!(-#a)
+                }
+                Node::Sin(a) => {
+                    let a = operand(a);
+                    quote!(#a.sin())
+                }
+                Node::Cos(a) => {
+                    let a = operand(a);
+                    quote!(#a.cos())
+                }
+                Node::Sqrt(a) => {
+                    let a = operand(a);
+                    quote!(#a.sqrt())
+                }
+            };
+            let t = format_ident!("t{}", next);
+            next += 1;
+            body.lets.push(quote!(let #t = #expr;));
+            names[i] = Some(quote!(#t));
+        }
+        body.outputs = outputs.iter().map(|o| names[o.index()].clone().expect("outputs are live")).collect();
+        body
+    }
+}
+
+/// A float literal that round-trips exactly and reads as a float (`0.5`, `2.0`, `-1.5`).
+pub(crate) fn literal(x: f64) -> TokenStream {
+    let magnitude = Literal::f64_unsuffixed(x.abs());
+    if x.is_sign_negative() { quote!(-#magnitude) } else { quote!(#magnitude) }
+}

@@ -1,0 +1,227 @@
+//! The generated module of one robot: parameters, hoisted constants and every function.
+
+use super::{Arg, Body, FunctionSpec, LoweredFunction, Shape, index, literal};
+use crate::mechanics::{Matrix, Mechanics};
+use crate::spec::RobotSpec;
+use crate::symbolic::Poly;
+use crate::tape::lower::{Hoisted, Lowerer};
+use crate::tape::{Input, OpCount, Tape};
+use proc_macro2::{Ident, Span, TokenStream};
+use quote::quote;
+use rustc_hash::FxHashMap;
+
+/// The generated source of one robot and what it costs.
+#[derive(Debug, Clone)]
+pub struct Generated {
+    /// The formatted Rust file, header included.
+    pub source: String,
+    /// Op counts per generated function, in file order.
+    pub functions: Vec<FunctionReport>,
+}
+
+/// One generated function's cost.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FunctionReport {
+    /// The function's name.
+    pub name: String,
+    /// Its operation count.
+    pub ops: OpCount,
+}
+
+fn rows(m: &Matrix) -> Vec<Poly> {
+    m.iter().flatten().cloned().collect()
+}
+
+/// The functions every robot gets, in file order.
+pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
+    use Arg::{Constants as K, Coordinates as Q, Velocities as DQ};
+    let n = mech.dof();
+    let m = mech.actuators();
+    let ne = n + 2;
+    let f = |name: &str, doc: &[&str], args: &[Arg], shape: Shape, outputs: Vec<Poly>| FunctionSpec {
+        name: name.to_owned(),
+        doc: doc.iter().map(|s| (*s).to_owned()).collect(),
+        args: args.to_vec(),
+        shape,
+        outputs,
+    };
+    let mut specs = vec![
+        f("mass_matrix", &["The mass matrix `D(q) = d2K/ddq2` (paper eq. 18)."], &[K, Q], Shape::Matrix(n, n), rows(&mech.mass_matrix)),
+        f("coriolis_matrix", &["The Coriolis matrix `C(q, dq)` from the Christoffel symbols of `D` (paper eq. 19)."], &[K, Q, DQ], Shape::Matrix(n, n), rows(&mech.coriolis_matrix)),
+        f("gravity_vector", &["The gravity vector `G(q) = dV/dq` (paper eq. 20)."], &[K, Q], Shape::Vector(n), mech.gravity_vector.clone()),
+        f("input_matrix", &["The input matrix `B(q)`, one column per actuator (paper eq. 21)."], &[K, Q], Shape::Matrix(n, m), rows(&mech.input_matrix)),
+        f(
+            "dynamics_terms",
+            &["`(D, C dq, G)` together, sharing their common subexpressions: everything the", "swing-phase flow `D ddq = B u - C dq - G` needs."],
+            &[K, Q, DQ],
+            Shape::Tuple(vec![Shape::Matrix(n, n), Shape::Vector(n), Shape::Vector(n)]),
+            rows(&mech.mass_matrix).into_iter().chain(mech.coriolis_times_dq.iter().cloned()).chain(mech.gravity_vector.iter().cloned()).collect(),
+        ),
+        f("kinetic_energy", &["Kinetic energy `K(q, dq)` (paper eq. 16)."], &[K, Q, DQ], Shape::Scalar, vec![mech.kinetic_energy.clone()]),
+        f("potential_energy", &["Potential energy `V(q)` (paper eq. 16)."], &[K, Q], Shape::Scalar, vec![mech.potential_energy.clone()]),
+        f("swing_foot", &["Swing-foot position `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.swing_foot.clone()),
+        f("swing_foot_jacobian", &["`d p_swing / dq`, 2 x n."], &[K, Q], Shape::Matrix(2, n), rows(&mech.swing_foot_jacobian)),
+        f("center_of_mass", &["Centre of mass `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.center_of_mass.clone()),
+        f(
+            "extended_mass_matrix",
+            &["`De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25)."],
+            &[K, Q],
+            Shape::Matrix(ne, ne),
+            rows(&mech.extended_mass_matrix),
+        ),
+        f(
+            "extended_swing_foot_jacobian",
+            &["`E2(q) = d p_swing / d q_e`, 2 x (n + 2) (paper eq. 29)."],
+            &[K, Q],
+            Shape::Matrix(2, ne),
+            rows(&mech.extended_swing_foot_jacobian),
+        ),
+    ];
+    if let Some(hip) = &mech.hip {
+        specs.push(f("hip_position", &["Position `[x, y]` of the point named `[contact] hip`."], &[K, Q], Shape::Vector(2), hip.clone()));
+    }
+    specs
+}
+
+/// Generates the module of `spec`. `source_label` names the model file in the header.
+pub fn generate(spec: &RobotSpec, mech: &mut Mechanics, source_label: &str) -> Generated {
+    let n = mech.dof();
+    let mut inputs = FxHashMap::default();
+    for (i, &s) in mech.symbols.q.iter().enumerate() {
+        inputs.insert(s, Input::Coordinate(i));
+    }
+    for (i, &s) in mech.symbols.dq.iter().enumerate() {
+        inputs.insert(s, Input::Velocity(i));
+    }
+    let mut hoisted = Hoisted::default();
+    let lowered: Vec<LoweredFunction> =
+        function_specs(mech).into_iter().map(|f| LoweredFunction::new(&mut mech.pool, f, &inputs, &mut hoisted)).collect();
+
+    let parameter_names: Vec<String> = spec.parameters.iter().map(|p| p.name.clone()).collect();
+    let (prepare, prepare_ops) = emit_prepare(mech, &hoisted, &parameter_names);
+    let functions: Vec<TokenStream> = lowered.iter().map(|f| f.emit(n, &parameter_names)).collect();
+    let items = emit_items(spec, mech, hoisted.polys().len());
+
+    let file: syn::File = syn::parse2(quote! {
+        use nalgebra::{ArrayStorage, SMatrix, SVector};
+        #items
+        #prepare
+        #(#functions)*
+    })
+    .expect("generated tokens form a Rust file");
+    let header = format!(
+        "// @generated by `cargo xtask gen` from {source_label}.\n// Do not edit by hand: change the model file and regenerate.\n\n"
+    );
+    let source = header + &prettyplease::unparse(&file);
+    let mut reports = vec![FunctionReport { name: "prepare".into(), ops: prepare_ops }];
+    reports.extend(lowered.iter().map(|f| FunctionReport { name: f.name().to_owned(), ops: f.ops() }));
+    Generated { source, functions: reports }
+}
+
+/// `prepare(&Params) -> Constants`: every hoisted parameter-only expression, once.
+fn emit_prepare(mech: &mut Mechanics, hoisted: &Hoisted, parameters: &[String]) -> (TokenStream, OpCount) {
+    let mut inputs = FxHashMap::default();
+    for (i, &s) in mech.symbols.parameters.iter().enumerate() {
+        inputs.insert(s, Input::Parameter(i));
+    }
+    let mut tape = Tape::new();
+    let mut lowerer = Lowerer::new(&mut mech.pool, &mut tape, None, &inputs);
+    let outputs: Vec<_> = hoisted.polys().iter().map(|p| lowerer.lower(p)).collect();
+    let ops = tape.op_count(&outputs);
+    let body = Body::emit(&tape, &outputs, parameters);
+    let lets = &body.lets;
+    let values = &body.outputs;
+    let p = if body.uses_parameters { quote!(p) } else { quote!(_p) };
+    let doc = format!(" Total ops: {} ({} arithmetic, {} calls).", ops.total(), ops.arithmetic, ops.calls);
+    (
+        quote! {
+            /// Computes the parameter-only subexpressions of every function, once per parameter set.
+            ///
+            #[doc = #doc]
+            pub fn prepare(#p: &Params) -> Constants {
+                #(#lets)*
+                Constants([#(#values),*])
+            }
+        },
+        ops,
+    )
+}
+
+/// Dimensions, names, `Params`, `Constants` and the relabeling matrix.
+fn emit_items(spec: &RobotSpec, mech: &Mechanics, constants: usize) -> TokenStream {
+    let n = index(mech.dof());
+    let m = index(mech.actuators());
+    let p = index(spec.parameters.len());
+    let constants = index(constants);
+    let name = &spec.name;
+    let coordinates = &spec.coordinates;
+    let actuators = spec.actuators.iter().map(|a| &a.name);
+    let parameter_names = spec.parameters.iter().map(|p| &p.name);
+    let fields = spec.parameters.iter().map(|p| {
+        let ident = Ident::new(&p.name, Span::call_site());
+        let doc = format!(" `{}` (default {:?}).", p.name, p.default);
+        quote!(#[doc = #doc] pub #ident: f64)
+    });
+    let defaults = spec.parameters.iter().map(|p| {
+        let ident = Ident::new(&p.name, Span::call_site());
+        let value = literal(p.default);
+        quote!(#ident: #value)
+    });
+    let relabel = mech.relabel.iter().map(|row| {
+        let row = row.iter().map(|&x| literal(x));
+        quote!([#(#row),*])
+    });
+    let ne = index(mech.dof() + 2);
+    let parameter_field_names: Vec<Ident> = spec.parameters.iter().map(|p| Ident::new(&p.name, Span::call_site())).collect();
+    let parameter_field_names = &parameter_field_names;
+    quote! {
+        /// The robot's name.
+        pub const NAME: &str = #name;
+        /// Number of generalized coordinates `n`.
+        pub const DOF: usize = #n;
+        /// Number of actuators.
+        pub const ACTUATORS: usize = #m;
+        /// Dimension of the unpinned model, `n + 2`.
+        pub const EXTENDED_DOF: usize = #ne;
+        /// Coordinate names, in the order of `q`.
+        pub const COORDINATE_NAMES: [&str; #n] = [#(#coordinates),*];
+        /// Actuator names, in the order of `u`.
+        pub const ACTUATOR_NAMES: [&str; #m] = [#(#actuators),*];
+        /// Number of physical parameters.
+        pub const PARAMETER_COUNT: usize = #p;
+        /// Parameter names, in the order of the fields of [`Params`].
+        pub const PARAMETER_NAMES: [&str; #p] = [#(#parameter_names),*];
+        /// The relabeling `q+ = R q-` at impact, as rows.
+        pub const RELABEL: [[f64; #n]; #n] = [#(#relabel),*];
+
+        /// Physical parameters in SI units; `Default` holds the model file's values.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Params {
+            #(#fields),*
+        }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Self { #(#defaults),* }
+            }
+        }
+
+        impl Params {
+            /// The parameters in the order of [`PARAMETER_NAMES`].
+            pub fn to_array(&self) -> [f64; #p] {
+                let Self { #(#parameter_field_names),* } = *self;
+                [#(#parameter_field_names),*]
+            }
+
+            /// Parameters from values in the order of [`PARAMETER_NAMES`].
+            pub fn from_array(values: [f64; #p]) -> Self {
+                let [#(#parameter_field_names),*] = values;
+                Self { #(#parameter_field_names),* }
+            }
+        }
+
+        /// Parameter-only subexpressions hoisted out of the state-dependent functions.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Constants(pub [f64; #constants]);
+    }
+}

@@ -1,0 +1,22 @@
+//! `biped-codegen`: from a model file to flat Rust for a planar biped's equations of motion.
+//!
+//! The pipeline is [`spec`] (parse and validate the TOML model) → [`mechanics`] (Lagrange
+//! formalism in the [`symbolic`] engine) → [`tape`] (hoisting, factoring and common
+//! subexpressions) → [`emit`] (Rust through `quote!` and `prettyplease`).
+
+pub mod mechanics;
+pub mod spec;
+pub mod symbolic;
+pub mod emit;
+pub mod tape;
+
+pub use emit::{FunctionReport, Generated};
+pub use spec::{RobotSpec, SpecError};
+
+/// Parses, derives and emits a model file in one call (what `build.rs` scripts use).
+/// `file` names the model in error messages and in the generated header.
+pub fn generate_from_source(text: &str, file: &str) -> Result<Generated, SpecError> {
+    let spec = RobotSpec::parse(text, file)?;
+    let mut mech = mechanics::derive(&spec)?;
+    Ok(emit::generate(&spec, &mut mech, file))
+}

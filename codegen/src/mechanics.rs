@@ -1,0 +1,125 @@
+//! Lagrangian mechanics of a planar tree: kinematics, D, C, G, B and the impact model.
+//!
+//! Everything is derived symbolically in one [`Pool`]; parameters stay symbols.
+
+mod lagrange;
+mod relabel;
+
+use crate::spec::{BinaryOp, Expr, Function, RobotSpec, SpecError};
+use crate::symbolic::{Pool, Poly, Symbol, SymbolKind};
+
+/// A matrix of expressions, as rows.
+pub type Matrix = Vec<Vec<Poly>>;
+
+/// The symbols of one derivation.
+#[derive(Debug, Clone)]
+pub struct Symbols {
+    /// One per model parameter, in file order.
+    pub parameters: Vec<Symbol>,
+    /// Generalized coordinates `q`.
+    pub q: Vec<Symbol>,
+    /// Generalized velocities `dq`.
+    pub dq: Vec<Symbol>,
+}
+
+/// The derived model: every quantity the emitter and the evaluator need.
+#[derive(Debug)]
+pub struct Mechanics {
+    /// The pool all expressions live in.
+    pub pool: Pool,
+    /// Parameter, coordinate and velocity symbols.
+    pub symbols: Symbols,
+    /// Kinetic energy `K(q, dq)`.
+    pub kinetic_energy: Poly,
+    /// Potential energy `V(q)`.
+    pub potential_energy: Poly,
+    /// `D(q) = d2K/ddq2`.
+    pub mass_matrix: Matrix,
+    /// `C(q, dq)` from the Christoffel symbols of `D` (paper eq. 19).
+    pub coriolis_matrix: Matrix,
+    /// `C(q, dq) dq`.
+    pub coriolis_times_dq: Vec<Poly>,
+    /// `G(q) = dV/dq`.
+    pub gravity_vector: Vec<Poly>,
+    /// `B(q)`, one column per actuator (paper eq. 21).
+    pub input_matrix: Matrix,
+    /// Swing-foot position `[x, y]`.
+    pub swing_foot: Vec<Poly>,
+    /// `d p_swing / dq`, 2 x n.
+    pub swing_foot_jacobian: Matrix,
+    /// Position of the point named `[contact] hip` (the stance-leg hip), if any.
+    pub hip: Option<Vec<Poly>>,
+    /// Centre of mass `[x, y]`.
+    pub center_of_mass: Vec<Poly>,
+    /// Total mass.
+    pub total_mass: Poly,
+    /// `De`, the mass matrix of the unpinned model `q_e = [q; p_stance]`, (n+2) x (n+2).
+    pub extended_mass_matrix: Matrix,
+    /// `E2 = d p_swing / d q_e`, 2 x (n+2) (paper eq. 29).
+    pub extended_swing_foot_jacobian: Matrix,
+    /// `R`, the relabeling `q+ = R q` at impact.
+    pub relabel: Vec<Vec<f64>>,
+    /// Phase variable `theta(q)` and outputs `H0 q`, when the model has an `[hzd]` section.
+    pub hzd: Option<(Poly, Vec<Poly>)>,
+}
+
+impl Mechanics {
+    /// Number of generalized coordinates.
+    pub fn dof(&self) -> usize {
+        self.symbols.q.len()
+    }
+
+    /// Number of actuators.
+    pub fn actuators(&self) -> usize {
+        self.input_matrix.first().map_or(0, Vec::len)
+    }
+
+    /// The evaluation input for given parameter values and state.
+    pub fn point(&self, parameters: &[f64], q: &[f64], dq: &[f64]) -> Vec<f64> {
+        let mut values = vec![0.0; self.pool.symbol_count()];
+        let pairs = [(&self.symbols.parameters, parameters), (&self.symbols.q, q), (&self.symbols.dq, dq)];
+        for (symbols, data) in pairs {
+            for (s, v) in symbols.iter().zip(data) {
+                values[s.index()] = *v;
+            }
+        }
+        values
+    }
+}
+
+/// Derives the model of `spec`.
+pub fn derive(spec: &RobotSpec) -> Result<Mechanics, SpecError> {
+    let mut pool = Pool::new();
+    let parameters = spec.parameters.iter().map(|p| pool.symbol(&p.name, SymbolKind::Parameter)).collect();
+    let q = spec.coordinates.iter().map(|c| pool.symbol(c, SymbolKind::Coordinate)).collect();
+    let dq = spec.coordinates.iter().map(|c| pool.symbol(format!("d{c}"), SymbolKind::Velocity)).collect();
+    let symbols = Symbols { parameters, q, dq };
+    lagrange::derive(spec, pool, symbols)
+}
+
+/// Lowers a model-file expression into the pool; `None` on a division by zero.
+pub(crate) fn lower(pool: &mut Pool, symbols: &Symbols, e: &Expr) -> Option<Poly> {
+    Some(match e {
+        Expr::Number(x) => pool.constant(*x),
+        Expr::Parameter(i) => pool.var(symbols.parameters[*i]),
+        Expr::Coordinate(i) => pool.var(symbols.q[*i]),
+        Expr::Neg(a) => lower(pool, symbols, a)?.scale(-1.0),
+        Expr::Binary(op, a, b) => {
+            let (a, b) = (lower(pool, symbols, a)?, lower(pool, symbols, b)?);
+            match op {
+                BinaryOp::Add => a.add(&b),
+                BinaryOp::Sub => a.sub(&b),
+                BinaryOp::Mul => pool.mul(&a, &b),
+                BinaryOp::Div => pool.div(&a, &b)?,
+            }
+        }
+        Expr::Call(f, a) => {
+            let a = lower(pool, symbols, a)?;
+            match f {
+                Function::Sin => pool.sin(&a),
+                Function::Cos => pool.cos(&a),
+                Function::Sqrt => pool.sqrt(&a),
+            }
+        }
+    })
+}

@@ -1,0 +1,163 @@
+//! `biped-model`: the built-in robots, each a model file in `robots/` and the code
+//! `cargo xtask gen` generated from it in `src/<robot>/generated.rs`.
+//!
+//! Each robot module holds its generated functions and a struct that implements
+//! [`biped_runtime::Robot`] by calling them. The [`generated_robot!`] macro writes that
+//! struct for any generated module, built-in or a user's own (see the README).
+
+pub mod compass_gait;
+pub mod rabbit;
+pub mod three_link;
+
+/// A built-in model: its name and the text of its model file.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelFile {
+    /// The robot's name, as in `--model <name>`.
+    pub name: &'static str,
+    /// The model file's path in this repository.
+    pub path: &'static str,
+    /// The model file's text.
+    pub source: &'static str,
+}
+
+/// Every built-in model.
+pub const MODEL_FILES: [ModelFile; 3] = [three_link::MODEL_FILE, compass_gait::MODEL_FILE, rabbit::MODEL_FILE];
+
+/// Defines a robot struct over a generated module and implements [`biped_runtime::Robot`]
+/// for it: `generated_robot!(ThreeLink, generated, "docs");`.
+///
+/// The struct keeps the parameters and the constants that the generated `prepare` hoisted
+/// out of every function, so a call pays only for what depends on the state.
+#[macro_export]
+macro_rules! generated_robot {
+    ($(#[$doc:meta])* $robot:ident, $generated:ident) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct $robot {
+            params: $generated::Params,
+            constants: $generated::Constants,
+        }
+
+        impl $robot {
+            /// The robot with the given parameters.
+            pub fn new(params: $generated::Params) -> Self {
+                Self { params, constants: $generated::prepare(&params) }
+            }
+
+            /// The robot's parameters.
+            pub fn params(&self) -> &$generated::Params {
+                &self.params
+            }
+
+            /// The robot with parameter values given in the order of `PARAMETER_NAMES`.
+            pub fn from_parameter_values(values: [f64; $generated::PARAMETER_COUNT]) -> Self {
+                Self::new($generated::Params::from_array(values))
+            }
+        }
+
+        impl Default for $robot {
+            fn default() -> Self {
+                Self::new($generated::Params::default())
+            }
+        }
+
+        impl $crate::__private::Robot<{ $generated::DOF }, { $generated::ACTUATORS }, { $generated::EXTENDED_DOF }> for $robot {
+            fn name(&self) -> &str {
+                $generated::NAME
+            }
+
+            fn coordinate_names(&self) -> [&'static str; $generated::DOF] {
+                $generated::COORDINATE_NAMES
+            }
+
+            #[inline]
+            fn mass_matrix(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::DOF }> {
+                $generated::mass_matrix(&self.constants, q)
+            }
+
+            #[inline]
+            fn coriolis_matrix(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
+            ) -> $crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::DOF }> {
+                $generated::coriolis_matrix(&self.constants, q, dq)
+            }
+
+            #[inline]
+            fn gravity_vector(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, { $generated::DOF }> {
+                $generated::gravity_vector(&self.constants, q)
+            }
+
+            #[inline]
+            fn input_matrix(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::ACTUATORS }> {
+                $generated::input_matrix(&self.constants, q)
+            }
+
+            #[inline]
+            fn dynamics_terms(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
+            ) -> $crate::__private::DynamicsTerms<{ $generated::DOF }> {
+                let (mass_matrix, coriolis_times_dq, gravity_vector) = $generated::dynamics_terms(&self.constants, q, dq);
+                $crate::__private::DynamicsTerms { mass_matrix, coriolis_times_dq, gravity_vector }
+            }
+
+            #[inline]
+            fn kinetic_energy(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
+            ) -> f64 {
+                $generated::kinetic_energy(&self.constants, q, dq)
+            }
+
+            #[inline]
+            fn potential_energy(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> f64 {
+                $generated::potential_energy(&self.constants, q)
+            }
+
+            #[inline]
+            fn swing_foot(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, 2> {
+                $generated::swing_foot(&self.constants, q)
+            }
+
+            #[inline]
+            fn swing_foot_jacobian(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, 2, { $generated::DOF }> {
+                $generated::swing_foot_jacobian(&self.constants, q)
+            }
+
+            #[inline]
+            fn center_of_mass(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, 2> {
+                $generated::center_of_mass(&self.constants, q)
+            }
+
+            #[inline]
+            fn extended_mass_matrix(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+            ) -> $crate::__private::SMatrix<f64, { $generated::EXTENDED_DOF }, { $generated::EXTENDED_DOF }> {
+                $generated::extended_mass_matrix(&self.constants, q)
+            }
+
+            #[inline]
+            fn extended_swing_foot_jacobian(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+            ) -> $crate::__private::SMatrix<f64, 2, { $generated::EXTENDED_DOF }> {
+                $generated::extended_swing_foot_jacobian(&self.constants, q)
+            }
+
+            fn relabel_matrix(&self) -> $crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::DOF }> {
+                $crate::__private::SMatrix::from_fn(|i, j| $generated::RELABEL[i][j])
+            }
+        }
+    };
+}
+
+#[doc(hidden)]
+pub mod __private {
+    pub use biped_runtime::{DynamicsTerms, Robot};
+    pub use nalgebra::{SMatrix, SVector};
+}

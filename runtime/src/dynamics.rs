@@ -1,0 +1,50 @@
+//! The swing-phase flow `D(q) ddq + C(q, dq) dq + G(q) = B(q) u` (paper eqs. 17, 22-24).
+
+use crate::Robot;
+use nalgebra::{SMatrix, SVector};
+
+/// Why the flow could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DynamicsError {
+    /// The state or input holds a NaN or an infinity.
+    #[error("non-finite state or input: q = {q:?}, dq = {dq:?}")]
+    NonFinite {
+        /// Coordinates.
+        q: Vec<f64>,
+        /// Velocities.
+        dq: Vec<f64>,
+    },
+    /// `D(q)` is not positive definite (a model error, or a configuration far outside its range).
+    #[error("mass matrix is not positive definite at q = {q:?}")]
+    SingularMassMatrix {
+        /// Coordinates.
+        q: Vec<f64>,
+    },
+}
+
+/// `ddq = D^-1 (B u - C dq - G)`, solved by Cholesky factorization of `D`.
+pub fn forward_dynamics<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    q: &SVector<f64, N>,
+    dq: &SVector<f64, N>,
+    u: &SVector<f64, M>,
+) -> Result<SVector<f64, N>, DynamicsError>
+where
+    R: Robot<N, M, NE> + ?Sized,
+{
+    let terms = robot.dynamics_terms(q, dq);
+    let rhs = robot.input_matrix(q) * u - terms.coriolis_times_dq - terms.gravity_vector;
+    solve_spd(&terms.mass_matrix, &rhs).ok_or_else(|| {
+        if q.iter().chain(dq.iter()).chain(u.iter()).all(|x| x.is_finite()) {
+            DynamicsError::SingularMassMatrix { q: q.iter().copied().collect() }
+        } else {
+            DynamicsError::NonFinite { q: q.iter().copied().collect(), dq: dq.iter().copied().collect() }
+        }
+    })
+}
+
+/// Solves `A x = b` for symmetric positive definite `A`; `None` when `A` is not (or holds NaN).
+pub fn solve_spd<const N: usize, const C: usize>(a: &SMatrix<f64, N, N>, b: &SMatrix<f64, N, C>) -> Option<SMatrix<f64, N, C>> {
+    let x = a.cholesky()?.solve(b);
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
