@@ -8,6 +8,9 @@
 pub mod compass_gait;
 pub mod rabbit;
 pub mod three_link;
+mod visit;
+
+pub use visit::{RobotVisitor, VisitError, visit};
 
 /// A built-in model: its name and the text of its model file.
 #[derive(Debug, Clone, Copy)]

@@ -1,0 +1,36 @@
+//! `biped`: the command-line front end of the toolkit, as a library so that tests can
+//! run every command in-process and read what it prints.
+
+mod eval;
+mod model_arg;
+mod numbers;
+
+use clap::{Parser, Subcommand};
+use std::ffi::OsString;
+use std::io::Write;
+
+#[derive(Parser)]
+#[command(name = "biped", version, about = "Model, simulate and control planar walking robots")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate the equations of motion at one state and print D, C, G, B, De, E2, ...
+    Eval(eval::EvalArgs),
+}
+
+/// Runs `biped` with `args` (the first is the program name), printing to `out`.
+///
+/// Argument errors (and `--help`) come back as a [`clap::Error`] inside the error.
+pub fn run<I, T>(args: I, out: &mut dyn Write) -> anyhow::Result<()>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    match Cli::try_parse_from(args)?.command {
+        Command::Eval(args) => eval::run(&args, out),
+    }
+}

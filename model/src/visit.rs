@@ -1,0 +1,44 @@
+//! Calls code that is generic over the robot type with a built-in robot chosen by name.
+
+use crate::{compass_gait, rabbit, three_link};
+use biped_runtime::Robot;
+
+/// Code generic over the robot type; [`visit`] calls it with the robot a name selects.
+pub trait RobotVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Runs with a concrete robot.
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
+}
+
+/// Why [`visit`] could not build a robot.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum VisitError {
+    /// No built-in robot has that name.
+    #[error("no built-in robot is named `{0}`")]
+    UnknownModel(String),
+    /// The parameter list has the wrong length.
+    #[error("robot `{model}` has {expected} parameters, got {got}")]
+    ParameterCount {
+        /// The robot.
+        model: String,
+        /// Its number of parameters.
+        expected: usize,
+        /// The number given.
+        got: usize,
+    },
+}
+
+fn array<const P: usize>(model: &str, values: &[f64]) -> Result<[f64; P], VisitError> {
+    values.try_into().map_err(|_| VisitError::ParameterCount { model: model.to_owned(), expected: P, got: values.len() })
+}
+
+/// Builds the built-in robot `name` with `parameters` (in model-file order) and visits it.
+pub fn visit<V: RobotVisitor>(name: &str, parameters: &[f64], visitor: V) -> Result<V::Output, VisitError> {
+    Ok(match name {
+        three_link::generated::NAME => visitor.visit(&three_link::ThreeLink::from_parameter_values(array(name, parameters)?)),
+        compass_gait::generated::NAME => visitor.visit(&compass_gait::CompassGait::from_parameter_values(array(name, parameters)?)),
+        rabbit::generated::NAME => visitor.visit(&rabbit::Rabbit::from_parameter_values(array(name, parameters)?)),
+        other => return Err(VisitError::UnknownModel(other.to_owned())),
+    })
+}

@@ -1,0 +1,71 @@
+//! Shared helpers of the integration tests and benchmarks: seeded inputs, finite
+//! differences, and access to every built-in robot.
+
+use biped_codegen::mechanics::{self, Mechanics};
+use biped_codegen::RobotSpec;
+use biped_model::{MODEL_FILES, ModelFile, RobotVisitor};
+use nalgebra::{SMatrix, SVector};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+
+/// The workspace root.
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is inside the workspace").to_path_buf()
+}
+
+/// A reproducible generator, seeded from a label so each test has its own stream.
+pub fn seeded(label: &str) -> StdRng {
+    let seed = label.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+    StdRng::seed_from_u64(seed)
+}
+
+/// A random vector with entries uniform in `[-scale, scale]`.
+pub fn random_vector<const N: usize>(rng: &mut StdRng, scale: f64) -> SVector<f64, N> {
+    SVector::from_fn(|_, _| rng.random_range(-scale..=scale))
+}
+
+/// A built-in model with its validated spec and symbolic derivation.
+pub struct Derived {
+    /// The model file.
+    pub file: ModelFile,
+    /// Its validated spec.
+    pub spec: RobotSpec,
+    /// Its symbolic derivation.
+    pub mechanics: Mechanics,
+}
+
+/// Every built-in model, derived symbolically.
+pub fn derived_models() -> Vec<Derived> {
+    MODEL_FILES
+        .iter()
+        .map(|&file| {
+            let spec = RobotSpec::parse(file.source, file.path).expect("built-in model files are valid");
+            let mechanics = mechanics::derive(&spec).expect("built-in models derive");
+            Derived { file, spec, mechanics }
+        })
+        .collect()
+}
+
+/// Runs `visitor` with every built-in robot at its default parameters.
+pub fn for_each_robot<V: RobotVisitor<Output = ()> + Clone>(visitor: V) {
+    for file in MODEL_FILES {
+        let spec = RobotSpec::parse(file.source, file.path).expect("built-in model files are valid");
+        biped_model::visit(file.name, &spec.default_parameters(), visitor.clone()).expect("built-in robot");
+    }
+}
+
+/// Central difference of a matrix-valued function along `direction`.
+pub fn directional_derivative<const N: usize, const R: usize, const C: usize>(
+    f: impl Fn(&SVector<f64, N>) -> SMatrix<f64, R, C>,
+    x: &SVector<f64, N>,
+    direction: &SVector<f64, N>,
+    h: f64,
+) -> SMatrix<f64, R, C> {
+    (f(&(x + direction * h)) - f(&(x - direction * h))) / (2.0 * h)
+}
+
+/// `max |a - b| / (1 + max |b|)`, a relative error that tolerates entries near zero.
+pub fn relative_error<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>) -> f64 {
+    (a - b).abs().max() / (1.0 + b.abs().max())
+}

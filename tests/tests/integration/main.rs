@@ -1,0 +1,6 @@
+//! Integration tests, one module per stage of the pipeline.
+
+mod cli;
+mod generated_code;
+mod mechanics;
+mod model_files;
