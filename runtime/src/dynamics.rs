@@ -1,7 +1,8 @@
 //! The swing-phase flow `D(q) ddq + C(q, dq) dq + G(q) = B(q) u` (paper eqs. 17, 22-24).
 
 use crate::Robot;
-use nalgebra::{SMatrix, SVector};
+use crate::linalg::solve_spd;
+use nalgebra::SVector;
 
 /// Why the flow could not be evaluated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -41,10 +42,4 @@ where
             DynamicsError::NonFinite { q: q.iter().copied().collect(), dq: dq.iter().copied().collect() }
         }
     })
-}
-
-/// Solves `A x = b` for symmetric positive definite `A`; `None` when `A` is not (or holds NaN).
-pub fn solve_spd<const N: usize, const C: usize>(a: &SMatrix<f64, N, N>, b: &SMatrix<f64, N, C>) -> Option<SMatrix<f64, N, C>> {
-    let x = a.cholesky()?.solve(b);
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }

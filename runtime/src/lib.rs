@@ -4,6 +4,7 @@
 //! swing-phase flow. The runtime knows nothing of code generation or of any particular robot.
 
 pub mod dynamics;
+pub mod linalg;
 mod robot;
 
 pub use dynamics::{DynamicsError, forward_dynamics};

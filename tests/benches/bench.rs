@@ -1,1 +1,149 @@
-fn main() {}
+//! The benchmarks, run by `cargo xtask bench [--json] [FILTER]` in release mode.
+//!
+//! Each benchmark is timed in batches of calls sized to take about a millisecond; the median
+//! and minimum per-call times over the batches are reported. Inputs cycle through a ring of
+//! seeded random states so that nothing can be hoisted out of the loop.
+
+use biped_codegen::{RobotSpec, mechanics};
+use biped_model::{MODEL_FILES, RobotVisitor};
+use biped_runtime::{Robot, forward_dynamics};
+use biped_tests::{random_vector, seeded};
+use nalgebra::SVector;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+const RING: usize = 64;
+
+/// One measured benchmark.
+struct Measurement {
+    name: String,
+    median_ns: f64,
+    min_ns: f64,
+    ops: Option<usize>,
+}
+
+struct Runner {
+    filter: Option<String>,
+    json: bool,
+    results: Vec<Measurement>,
+}
+
+impl Runner {
+    /// Times `f(i)` (one call per `i`), unless the filter excludes `name`.
+    fn bench(&mut self, name: &str, ops: Option<usize>, mut f: impl FnMut(usize)) {
+        if self.filter.as_deref().is_some_and(|filter| !name.contains(filter)) {
+            return;
+        }
+        eprint!("{name:<36} ");
+        // Calibrate: grow the batch until it takes at least a millisecond.
+        let mut batch = 1usize;
+        loop {
+            let start = Instant::now();
+            for i in 0..batch {
+                f(i);
+            }
+            if start.elapsed() >= Duration::from_millis(1) || batch >= 1 << 24 {
+                break;
+            }
+            batch *= 2;
+        }
+        let budget = Instant::now();
+        let mut samples = Vec::new();
+        let mut i = 0usize;
+        while samples.len() < 30 || (budget.elapsed() < Duration::from_millis(400) && samples.len() < 1000) {
+            let start = Instant::now();
+            for _ in 0..batch {
+                f(i);
+                i = i.wrapping_add(1);
+            }
+            samples.push(start.elapsed().as_nanos() as f64 / batch as f64);
+        }
+        samples.sort_by(f64::total_cmp);
+        let m = Measurement { name: name.to_owned(), median_ns: samples[samples.len() / 2], min_ns: samples[0], ops };
+        let ops = m.ops.map_or(String::new(), |o| format!("  ({o} ops)"));
+        eprintln!("median {:>12}  min {:>12}{ops}", pretty(m.median_ns), pretty(m.min_ns));
+        self.results.push(m);
+    }
+
+    fn finish(self) {
+        if self.json {
+            let object: serde_json::Map<String, serde_json::Value> = self
+                .results
+                .iter()
+                .map(|m| {
+                    let mut entry = serde_json::json!({ "median_ns": m.median_ns, "min_ns": m.min_ns });
+                    if let Some(ops) = m.ops {
+                        entry["ops"] = ops.into();
+                    }
+                    (m.name.clone(), entry)
+                })
+                .collect();
+            println!("{}", serde_json::Value::Object(object));
+        }
+    }
+}
+
+fn pretty(ns: f64) -> String {
+    if ns < 1e3 {
+        format!("{ns:.1} ns")
+    } else if ns < 1e6 {
+        format!("{:.2} us", ns / 1e3)
+    } else {
+        format!("{:.2} ms", ns / 1e6)
+    }
+}
+
+/// The per-robot numeric benchmarks.
+struct RobotBenches<'a> {
+    runner: &'a mut Runner,
+    ops: &'a dyn Fn(&str) -> Option<usize>,
+}
+
+impl RobotVisitor for RobotBenches<'_> {
+    type Output = ();
+
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
+        let name = robot.name().to_owned();
+        let mut rng = seeded(&format!("bench {name}"));
+        let q: Vec<SVector<f64, N>> = (0..RING).map(|_| random_vector(&mut rng, 1.0)).collect();
+        let dq: Vec<SVector<f64, N>> = (0..RING).map(|_| random_vector(&mut rng, 2.0)).collect();
+        let u: Vec<SVector<f64, M>> = (0..RING).map(|_| random_vector(&mut rng, 20.0)).collect();
+        let ops = self.ops;
+        self.runner.bench(&format!("{name}/mass_matrix"), ops("mass_matrix"), |i| {
+            black_box(robot.mass_matrix(black_box(&q[i % RING])));
+        });
+        self.runner.bench(&format!("{name}/dynamics_terms"), ops("dynamics_terms"), |i| {
+            black_box(robot.dynamics_terms(black_box(&q[i % RING]), black_box(&dq[i % RING])));
+        });
+        self.runner.bench(&format!("{name}/forward_dynamics"), ops("dynamics_terms"), |i| {
+            let k = i % RING;
+            black_box(forward_dynamics(robot, black_box(&q[k]), black_box(&dq[k]), black_box(&u[k])).ok());
+        });
+    }
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
+    let mut runner = Runner { filter: None, json: false, results: Vec::new() };
+    for a in args.by_ref() {
+        if a == "--json" {
+            runner.json = true;
+        } else {
+            runner.filter = Some(a);
+        }
+    }
+    for file in MODEL_FILES {
+        let spec = RobotSpec::parse(file.source, file.path).expect("built-in model");
+        let generated = biped_codegen::generate_from_source(file.source, file.path).expect("generates");
+        let total_ops = generated.functions.iter().filter(|f| f.name != "prepare").map(|f| f.ops.total()).sum();
+        runner.bench(&format!("codegen/{}", file.name), Some(total_ops), |_| {
+            black_box(biped_codegen::generate_from_source(black_box(file.source), file.path).ok());
+        });
+        runner.bench(&format!("derive/{}", file.name), None, |_| {
+            black_box(mechanics::derive(black_box(&spec)).ok());
+        });
+        let ops = |function: &str| generated.functions.iter().find(|f| f.name == function).map(|f| f.ops.total());
+        biped_model::visit(file.name, &spec.default_parameters(), RobotBenches { runner: &mut runner, ops: &ops }).expect("built-in robot");
+    }
+    runner.finish();
+}
