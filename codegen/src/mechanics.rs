@@ -51,8 +51,17 @@ pub struct Mechanics {
     pub hip: Option<Vec<Poly>>,
     /// Centre of mass `[x, y]`.
     pub center_of_mass: Vec<Poly>,
+    /// `d com / dq`, 2 x n.
+    pub center_of_mass_jacobian: Matrix,
+    /// `d/dt (d com / dq) dq`, the part of the centre-of-mass acceleration that `ddq` does not
+    /// give: `a_com = J_com ddq + bias`.
+    pub center_of_mass_bias: Vec<Poly>,
+    /// Angular momentum about the stance foot, `sum m (p x v) + sum I w`.
+    pub angular_momentum: Poly,
     /// Total mass.
     pub total_mass: Poly,
+    /// Magnitude of gravity.
+    pub gravity: Poly,
     /// `De`, the mass matrix of the unpinned model `q_e = [q; p_stance]`, (n+2) x (n+2).
     pub extended_mass_matrix: Matrix,
     /// `E2 = d p_swing / d q_e`, 2 x (n+2) (paper eq. 29).

@@ -137,6 +137,42 @@ macro_rules! generated_robot {
             }
 
             #[inline]
+            fn center_of_mass_jacobian(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, 2, { $generated::DOF }> {
+                $generated::center_of_mass_jacobian(&self.constants, q)
+            }
+
+            #[inline]
+            fn center_of_mass_bias(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
+            ) -> $crate::__private::SVector<f64, 2> {
+                $generated::center_of_mass_bias(&self.constants, q, dq)
+            }
+
+            #[inline]
+            fn angular_momentum(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
+            ) -> f64 {
+                $generated::angular_momentum(&self.constants, q, dq)
+            }
+
+            fn total_mass(&self) -> f64 {
+                $generated::total_mass(&self.constants)
+            }
+
+            fn gravity(&self) -> f64 {
+                $generated::gravity(&self.constants)
+            }
+
+            #[inline]
+            fn hip_position(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, 2> {
+                $generated::hip_position(&self.constants, q)
+            }
+
+            #[inline]
             fn extended_mass_matrix(
                 &self,
                 q: &$crate::__private::SVector<f64, { $generated::DOF }>,

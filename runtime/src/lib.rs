@@ -1,11 +1,20 @@
 //! `biped-runtime`: what a generated planar biped model is used for at run time.
 //!
-//! The [`Robot`] trait is what generated models implement; [`dynamics`] turns it into the
-//! swing-phase flow. The runtime knows nothing of code generation or of any particular robot.
+//! The [`Robot`] trait is what generated models implement. [`dynamics`] turns it into the
+//! swing-phase flow, [`impact`] into the impact map, and [`simulate`] runs the hybrid system
+//! with the integrator of [`ode`] under any [`Controller`]. The runtime knows nothing of code
+//! generation or of any particular robot.
 
+pub mod controller;
 pub mod dynamics;
+pub mod impact;
 pub mod linalg;
+pub mod ode;
 mod robot;
+pub mod simulate;
 
+pub use controller::{ControlError, Controller, ZeroTorque};
 pub use dynamics::{DynamicsError, forward_dynamics};
+pub use impact::{Impact, ImpactError, InvalidImpact, impact_map};
 pub use robot::{DynamicsTerms, Robot};
+pub use simulate::{Fall, Outcome, SimConfig, Simulation, StepRecord, simulate};

@@ -61,6 +61,24 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize> {
     /// Centre of mass relative to the stance foot.
     fn center_of_mass(&self, q: &SVector<f64, N>) -> Vector2<f64>;
 
+    /// `d com / dq`.
+    fn center_of_mass_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N>;
+
+    /// `d/dt (d com / dq) dq`, so that the centre-of-mass acceleration is `J_com ddq + bias`.
+    fn center_of_mass_bias(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Vector2<f64>;
+
+    /// Angular momentum about the stance foot.
+    fn angular_momentum(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> f64;
+
+    /// Total mass.
+    fn total_mass(&self) -> f64;
+
+    /// Magnitude of gravity, acting along `-y`.
+    fn gravity(&self) -> f64;
+
+    /// The hip (the point whose height decides a fall) relative to the stance foot.
+    fn hip_position(&self, q: &SVector<f64, N>) -> Vector2<f64>;
+
     /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]`.
     fn extended_mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, NE, NE>;
 

@@ -62,6 +62,17 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
         f("swing_foot", &["Swing-foot position `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.swing_foot.clone()),
         f("swing_foot_jacobian", &["`d p_swing / dq`, 2 x n."], &[K, Q], Shape::Matrix(2, n), rows(&mech.swing_foot_jacobian)),
         f("center_of_mass", &["Centre of mass `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.center_of_mass.clone()),
+        f("center_of_mass_jacobian", &["`d com / dq`, 2 x n."], &[K, Q], Shape::Matrix(2, n), rows(&mech.center_of_mass_jacobian)),
+        f(
+            "center_of_mass_bias",
+            &["`d/dt (d com / dq) dq`: the centre-of-mass acceleration is `J_com ddq + bias`."],
+            &[K, Q, DQ],
+            Shape::Vector(2),
+            mech.center_of_mass_bias.clone(),
+        ),
+        f("angular_momentum", &["Angular momentum about the stance foot, `sum m (p x v) + sum I w`."], &[K, Q, DQ], Shape::Scalar, vec![mech.angular_momentum.clone()]),
+        f("total_mass", &["Total mass."], &[K], Shape::Scalar, vec![mech.total_mass.clone()]),
+        f("gravity", &["Magnitude of gravity (along `-y`)."], &[K], Shape::Scalar, vec![mech.gravity.clone()]),
         f(
             "extended_mass_matrix",
             &["`De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25)."],
@@ -77,9 +88,11 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
             rows(&mech.extended_swing_foot_jacobian),
         ),
     ];
-    if let Some(hip) = &mech.hip {
-        specs.push(f("hip_position", &["Position `[x, y]` of the point named `[contact] hip`."], &[K, Q], Shape::Vector(2), hip.clone()));
-    }
+    let (hip, doc) = match &mech.hip {
+        Some(hip) => (hip.clone(), "Position `[x, y]` of the point named `[contact] hip` (it decides a fall)."),
+        None => (mech.center_of_mass.clone(), "The model names no `[contact] hip`: the centre of mass stands in for it (it decides a fall)."),
+    };
+    specs.push(f("hip_position", &[doc], &[K, Q], Shape::Vector(2), hip));
     specs
 }
 

@@ -75,6 +75,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     let mut translation: Matrix = vec![vec![Poly::zero(); n]; 2]; // sum m J, for De
     let mut total_mass = Poly::zero();
     let mut moment = [Poly::zero(), Poly::zero()];
+    let mut angular = Vec::new();
     for mp in &masses {
         let jacobian = pool.jacobian(&mp.position, q);
         let spin = pool.jacobian(std::slice::from_ref(&mp.angle), q).remove(0);
@@ -110,8 +111,16 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
             a.add(&b)
         };
         kinetic.push(pool.mul(&mp.mass, &speed_sq).scale(0.5));
+        // L = m (p x v) + I w about the stance foot.
+        let cross = {
+            let a = pool.mul(&mp.position[0], &velocity[1]);
+            let b = pool.mul(&mp.position[1], &velocity[0]);
+            a.sub(&b)
+        };
+        angular.push(pool.mul(&mp.mass, &cross));
         if let Some(i) = &mp.inertia {
             let w = dot(&mut pool, &spin, &dq_polys);
+            angular.push(pool.mul(i, &w));
             let w2 = pool.mul(&w, &w);
             kinetic.push(pool.mul(i, &w2).scale(0.5));
         }
@@ -192,7 +201,17 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         row.push(pool.constant(if a == 1 { 1.0 } else { 0.0 }));
     }
     let inverse_mass = pool.div(&pool.constant(1.0), &total_mass).ok_or_else(|| source.error(&spec.spans.bodies[0], "the robot has no mass"))?;
-    let center_of_mass = moment.iter().map(|m| pool.mul(m, &inverse_mass)).collect();
+    let center_of_mass: Vec<Poly> = moment.iter().map(|m| pool.mul(m, &inverse_mass)).collect();
+    let center_of_mass_jacobian = pool.jacobian(&center_of_mass, q);
+    let center_of_mass_bias = center_of_mass_jacobian
+        .iter()
+        .map(|row| {
+            let velocity = dot(&mut pool, row, &dq_polys);
+            let gradient: Vec<Poly> = q.iter().map(|&s| pool.diff(&velocity, s)).collect();
+            dot(&mut pool, &gradient, &dq_polys)
+        })
+        .collect();
+    let angular_momentum = Poly::sum(&angular);
 
     let hip = spec.hip.map(|p| point(p).to_vec());
     let hzd = match &spec.hzd {
@@ -222,7 +241,11 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         swing_foot_jacobian,
         hip,
         center_of_mass,
+        center_of_mass_jacobian,
+        center_of_mass_bias,
+        angular_momentum,
         total_mass,
+        gravity,
         extended_mass_matrix,
         extended_swing_foot_jacobian,
         relabel: Vec::new(),

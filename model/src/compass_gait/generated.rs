@@ -59,10 +59,10 @@ impl Params {
 }
 /// Parameter-only subexpressions hoisted out of the state-dependent functions.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Constants(pub [f64; 14]);
+pub struct Constants(pub [f64; 16]);
 /// Computes the parameter-only subexpressions of every function, once per parameter set.
 ///
-/// Total ops: 52 (52 arithmetic, 0 calls).
+/// Total ops: 54 (54 arithmetic, 0 calls).
 pub fn prepare(p: &Params) -> Constants {
     let t0 = 2.0 * p.m;
     let t1 = p.mh + t0;
@@ -115,8 +115,27 @@ pub fn prepare(p: &Params) -> Constants {
     let t48 = p.l / t1;
     let t49 = t47 - t48;
     let t50 = p.m * t49;
-    let t51 = p.m * t26;
-    Constants([t10, t14, t19, t21, t25, t28, t34, t40, p.l, t46, t50, t24, t51, t1])
+    let t51 = 2.0 * t49;
+    let t52 = p.m * t51;
+    let t53 = p.m * t26;
+    Constants([
+        t10,
+        t14,
+        t19,
+        t21,
+        t25,
+        t28,
+        t34,
+        t40,
+        p.l,
+        t46,
+        t50,
+        t52,
+        t1,
+        p.g,
+        t24,
+        t53,
+    ])
 }
 /// The mass matrix `D(q) = d2K/ddq2` (paper eq. 18).
 ///
@@ -331,6 +350,113 @@ pub fn center_of_mass(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
     let t16 = t11 + t15;
     SVector::from_data(ArrayStorage([[t10, t16]]))
 }
+/// `d com / dq`, 2 x n.
+///
+/// Total ops: 20 (16 arithmetic, 4 calls).
+pub fn center_of_mass_jacobian(
+    k: &Constants,
+    q: &SVector<f64, 2>,
+) -> SMatrix<f64, 2, 2> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let t0 = q[0].cos();
+    let t1 = k[9] * t0;
+    let t2 = q[0].sin();
+    let t3 = q[1].sin();
+    let t4 = q[1].cos();
+    let t5 = t0 * t4;
+    let t6 = t2 * t3;
+    let t7 = t5 - t6;
+    let t8 = k[10] * t7;
+    let t9 = t1 + t8;
+    let t10 = -t9;
+    let t11 = -t8;
+    let t12 = k[9] * t2;
+    let t13 = t2 * t4;
+    let t14 = t0 * t3;
+    let t15 = t13 + t14;
+    let t16 = k[10] * t15;
+    let t17 = t12 + t16;
+    let t18 = -t17;
+    let t19 = -t16;
+    SMatrix::from_data(ArrayStorage([[t10, t18], [t11, t19]]))
+}
+/// `d/dt (d com / dq) dq`: the centre-of-mass acceleration is `J_com ddq + bias`.
+///
+/// Total ops: 28 (24 arithmetic, 4 calls).
+pub fn center_of_mass_bias(
+    k: &Constants,
+    q: &SVector<f64, 2>,
+    dq: &SVector<f64, 2>,
+) -> SVector<f64, 2> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = k[10] * dq[0];
+    let t1 = k[11] * dq[1];
+    let t2 = t0 + t1;
+    let t3 = dq[0] * t2;
+    let t4 = dq[1] * dq[1];
+    let t5 = k[10] * t4;
+    let t6 = t3 + t5;
+    let t7 = q[0].sin();
+    let t8 = q[0].cos();
+    let t9 = q[1].sin();
+    let t10 = q[1].cos();
+    let t11 = t7 * t10;
+    let t12 = t8 * t9;
+    let t13 = t11 + t12;
+    let t14 = t6 * t13;
+    let t15 = dq[0] * t7;
+    let t16 = dq[0] * t15;
+    let t17 = k[9] * t16;
+    let t18 = t14 + t17;
+    let t19 = t8 * t10;
+    let t20 = t7 * t9;
+    let t21 = t19 - t20;
+    let t22 = t6 * t21;
+    let t23 = dq[0] * t8;
+    let t24 = dq[0] * t23;
+    let t25 = k[9] * t24;
+    let t26 = t22 + t25;
+    let t27 = -t26;
+    SVector::from_data(ArrayStorage([[t18, t27]]))
+}
+/// Angular momentum about the stance foot, `sum m (p x v) + sum I w`.
+///
+/// Total ops: 8 (7 arithmetic, 1 calls).
+pub fn angular_momentum(
+    k: &Constants,
+    q: &SVector<f64, 2>,
+    dq: &SVector<f64, 2>,
+) -> f64 {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = q[1].cos();
+    let t1 = k[1] * t0;
+    let t2 = k[0] - t1;
+    let t3 = t2 * dq[0];
+    let t4 = k[3] * t0;
+    let t5 = k[2] - t4;
+    let t6 = t5 * dq[1];
+    let t7 = t3 + t6;
+    t7
+}
+/// Total mass.
+///
+/// Total ops: 0 (0 arithmetic, 0 calls).
+pub fn total_mass(k: &Constants) -> f64 {
+    let k = &k.0;
+    k[12]
+}
+/// Magnitude of gravity (along `-y`).
+///
+/// Total ops: 0 (0 arithmetic, 0 calls).
+pub fn gravity(k: &Constants) -> f64 {
+    let k = &k.0;
+    k[13]
+}
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
 /// Total ops: 24 (20 arithmetic, 4 calls).
@@ -343,20 +469,20 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 
     let t3 = t0 * k[3];
     let t4 = k[2] - t3;
     let t5 = q[0].cos();
-    let t6 = k[11] * t5;
+    let t6 = k[14] * t5;
     let t7 = q[0].sin();
     let t8 = q[1].sin();
     let t9 = t0 * t5;
     let t10 = t7 * t8;
     let t11 = t9 - t10;
-    let t12 = k[12] * t11;
+    let t12 = k[15] * t11;
     let t13 = t6 + t12;
     let t14 = -t13;
-    let t15 = k[11] * t7;
+    let t15 = k[14] * t7;
     let t16 = t0 * t7;
     let t17 = t5 * t8;
     let t18 = t16 + t17;
-    let t19 = k[12] * t18;
+    let t19 = k[15] * t18;
     let t20 = t15 + t19;
     let t21 = -t20;
     let t22 = -t12;
@@ -365,8 +491,8 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 
         ArrayStorage([
             [t2, t4, t14, t21],
             [t4, k[2], t22, t23],
-            [t14, t22, k[13], 0.0],
-            [t21, t23, 0.0, k[13]],
+            [t14, t22, k[12], 0.0],
+            [t21, t23, 0.0, k[12]],
         ]),
     )
 }
@@ -397,7 +523,7 @@ pub fn extended_swing_foot_jacobian(
     let t15 = k[8] * t12;
     SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15], [1.0, 0.0], [0.0, 1.0]]))
 }
-/// Position `[x, y]` of the point named `[contact] hip`.
+/// Position `[x, y]` of the point named `[contact] hip` (it decides a fall).
 ///
 /// Total ops: 5 (3 arithmetic, 2 calls).
 pub fn hip_position(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {

@@ -151,10 +151,10 @@ impl Params {
 }
 /// Parameter-only subexpressions hoisted out of the state-dependent functions.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Constants(pub [f64; 42]);
+pub struct Constants(pub [f64; 47]);
 /// Computes the parameter-only subexpressions of every function, once per parameter set.
 ///
-/// Total ops: 135 (135 arithmetic, 0 calls).
+/// Total ops: 150 (150 arithmetic, 0 calls).
 pub fn prepare(p: &Params) -> Constants {
     let t0 = p.m_tibia + p.m_femur;
     let t1 = t0 * p.l_tibia;
@@ -291,6 +291,21 @@ pub fn prepare(p: &Params) -> Constants {
     let t132 = t92 / t41;
     let t133 = t33 / t41;
     let t134 = t130 + t133;
+    let t135 = 4.0 * t119;
+    let t136 = 2.0 * p.m_torso;
+    let t137 = t136 / t41;
+    let t138 = t135 + t137;
+    let t139 = p.l_tibia * t138;
+    let t140 = t43 / t41;
+    let t141 = t139 - t140;
+    let t142 = t117 + t121;
+    let t143 = 2.0 * t142;
+    let t144 = t26 / t41;
+    let t145 = t143 + t144;
+    let t146 = p.l_femur * t145;
+    let t147 = t30 / t41;
+    let t148 = t146 - t147;
+    let t149 = 2.0 * t134;
     Constants([
         t23,
         t32,
@@ -328,12 +343,17 @@ pub fn prepare(p: &Params) -> Constants {
         t132,
         t134,
         t124,
+        t141,
+        t148,
+        t140,
+        t149,
+        t41,
+        p.g,
         t83,
         t88,
         t34,
         t2,
         t92,
-        t41,
     ])
 }
 /// The mass matrix `D(q) = d2K/ddq2` (paper eq. 18).
@@ -1333,6 +1353,323 @@ pub fn center_of_mass(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
     let t57 = t52 + t56;
     SVector::from_data(ArrayStorage([[t39, t57]]))
 }
+/// `d com / dq`, 2 x n.
+///
+/// Total ops: 64 (54 arithmetic, 10 calls).
+pub fn center_of_mass_jacobian(
+    k: &Constants,
+    q: &SVector<f64, 5>,
+) -> SMatrix<f64, 2, 5> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let t0 = q[0].sin();
+    let t1 = q[0].cos();
+    let t2 = q[2].sin();
+    let t3 = q[2].cos();
+    let t4 = t0 * t3;
+    let t5 = t1 * t2;
+    let t6 = t4 + t5;
+    let t7 = t1 * t3;
+    let t8 = t0 * t2;
+    let t9 = t7 - t8;
+    let t10 = q[4].sin();
+    let t11 = q[4].cos();
+    let t12 = t9 * t11;
+    let t13 = t6 * t10;
+    let t14 = t12 - t13;
+    let t15 = k[31] * t14;
+    let t16 = t1 * t11;
+    let t17 = t0 * t10;
+    let t18 = t16 - t17;
+    let t19 = k[32] * t18;
+    let t20 = t15 + t19;
+    let t21 = q[1].sin();
+    let t22 = q[1].cos();
+    let t23 = t11 * t22;
+    let t24 = t10 * t21;
+    let t25 = t23 - t24;
+    let t26 = k[34] * t25;
+    let t27 = t11 * t21;
+    let t28 = t10 * t22;
+    let t29 = t27 + t28;
+    let t30 = q[3].sin();
+    let t31 = q[3].cos();
+    let t32 = t25 * t31;
+    let t33 = t29 * t30;
+    let t34 = t32 - t33;
+    let t35 = k[35] * t34;
+    let t36 = t26 + t35;
+    let t37 = -t36;
+    let t38 = -t35;
+    let t39 = t11 * k[33];
+    let t40 = t20 - t39;
+    let t41 = t40 - t26;
+    let t42 = t41 - t35;
+    let t43 = t6 * t11;
+    let t44 = t9 * t10;
+    let t45 = t43 + t44;
+    let t46 = k[31] * t45;
+    let t47 = t0 * t11;
+    let t48 = t1 * t10;
+    let t49 = t47 + t48;
+    let t50 = k[32] * t49;
+    let t51 = t46 + t50;
+    let t52 = k[34] * t29;
+    let t53 = t29 * t31;
+    let t54 = t25 * t30;
+    let t55 = t53 + t54;
+    let t56 = k[35] * t55;
+    let t57 = t52 + t56;
+    let t58 = -t57;
+    let t59 = -t56;
+    let t60 = t10 * k[33];
+    let t61 = t51 - t60;
+    let t62 = t61 - t52;
+    let t63 = t62 - t56;
+    SMatrix::from_data(
+        ArrayStorage([[t20, t51], [t37, t58], [t15, t46], [t38, t59], [t42, t63]]),
+    )
+}
+/// `d/dt (d com / dq) dq`: the centre-of-mass acceleration is `J_com ddq + bias`.
+///
+/// Total ops: 120 (110 arithmetic, 10 calls).
+pub fn center_of_mass_bias(
+    k: &Constants,
+    q: &SVector<f64, 5>,
+    dq: &SVector<f64, 5>,
+) -> SVector<f64, 2> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = q[0].sin();
+    let t1 = q[0].cos();
+    let t2 = q[2].sin();
+    let t3 = q[2].cos();
+    let t4 = t0 * t3;
+    let t5 = t1 * t2;
+    let t6 = t4 + t5;
+    let t7 = t1 * t3;
+    let t8 = t0 * t2;
+    let t9 = t7 - t8;
+    let t10 = q[4].sin();
+    let t11 = q[4].cos();
+    let t12 = t6 * t11;
+    let t13 = t9 * t10;
+    let t14 = t12 + t13;
+    let t15 = k[31] * t14;
+    let t16 = t0 * t11;
+    let t17 = t1 * t10;
+    let t18 = t16 + t17;
+    let t19 = k[32] * t18;
+    let t20 = t15 + t19;
+    let t21 = q[1].sin();
+    let t22 = q[1].cos();
+    let t23 = t11 * t21;
+    let t24 = t10 * t22;
+    let t25 = t23 + t24;
+    let t26 = k[34] * t25;
+    let t27 = t26 - t20;
+    let t28 = t11 * t22;
+    let t29 = t10 * t21;
+    let t30 = t28 - t29;
+    let t31 = q[3].sin();
+    let t32 = q[3].cos();
+    let t33 = t25 * t32;
+    let t34 = t30 * t31;
+    let t35 = t33 + t34;
+    let t36 = k[35] * t35;
+    let t37 = t27 + t36;
+    let t38 = k[33] * t10;
+    let t39 = t37 + t38;
+    let t40 = t39 * dq[4];
+    let t41 = dq[0] + dq[2];
+    let t42 = k[36] * t41;
+    let t43 = t14 * t42;
+    let t44 = dq[1] + dq[3];
+    let t45 = k[38] * t44;
+    let t46 = t35 * t45;
+    let t47 = t18 * dq[0];
+    let t48 = k[37] * t47;
+    let t49 = t25 * dq[1];
+    let t50 = k[39] * t49;
+    let t51 = t50 - t48;
+    let t52 = t46 + t51;
+    let t53 = t52 - t43;
+    let t54 = t40 + t53;
+    let t55 = dq[4] * t54;
+    let t56 = k[31] * dq[0];
+    let t57 = k[36] * dq[2];
+    let t58 = t56 + t57;
+    let t59 = dq[0] * t58;
+    let t60 = dq[2] * dq[2];
+    let t61 = k[31] * t60;
+    let t62 = t59 + t61;
+    let t63 = t14 * t62;
+    let t64 = k[35] * dq[1];
+    let t65 = k[38] * dq[3];
+    let t66 = t64 + t65;
+    let t67 = dq[1] * t66;
+    let t68 = dq[3] * dq[3];
+    let t69 = k[35] * t68;
+    let t70 = t67 + t69;
+    let t71 = t35 * t70;
+    let t72 = dq[0] * t47;
+    let t73 = k[32] * t72;
+    let t74 = dq[1] * t49;
+    let t75 = k[34] * t74;
+    let t76 = t75 - t73;
+    let t77 = t71 + t76;
+    let t78 = t77 - t63;
+    let t79 = t55 + t78;
+    let t80 = t9 * t11;
+    let t81 = t6 * t10;
+    let t82 = t80 - t81;
+    let t83 = k[31] * t82;
+    let t84 = t1 * t11;
+    let t85 = t0 * t10;
+    let t86 = t84 - t85;
+    let t87 = k[32] * t86;
+    let t88 = t83 + t87;
+    let t89 = k[33] * t11;
+    let t90 = t88 - t89;
+    let t91 = k[34] * t30;
+    let t92 = t90 - t91;
+    let t93 = t30 * t32;
+    let t94 = t25 * t31;
+    let t95 = t93 - t94;
+    let t96 = k[35] * t95;
+    let t97 = t92 - t96;
+    let t98 = dq[4] * t97;
+    let t99 = t42 * t82;
+    let t100 = t45 * t95;
+    let t101 = dq[0] * t86;
+    let t102 = k[37] * t101;
+    let t103 = t30 * dq[1];
+    let t104 = k[39] * t103;
+    let t105 = t102 - t104;
+    let t106 = t105 - t100;
+    let t107 = t99 + t106;
+    let t108 = t98 + t107;
+    let t109 = dq[4] * t108;
+    let t110 = t62 * t82;
+    let t111 = t70 * t95;
+    let t112 = dq[0] * t101;
+    let t113 = k[32] * t112;
+    let t114 = dq[1] * t103;
+    let t115 = k[34] * t114;
+    let t116 = t113 - t115;
+    let t117 = t116 - t111;
+    let t118 = t110 + t117;
+    let t119 = t109 + t118;
+    SVector::from_data(ArrayStorage([[t79, t119]]))
+}
+/// Angular momentum about the stance foot, `sum m (p x v) + sum I w`.
+///
+/// Total ops: 80 (72 arithmetic, 8 calls).
+pub fn angular_momentum(
+    k: &Constants,
+    q: &SVector<f64, 5>,
+    dq: &SVector<f64, 5>,
+) -> f64 {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = q[0].sin();
+    let t1 = q[0].cos();
+    let t2 = q[1].sin();
+    let t3 = q[1].cos();
+    let t4 = t0 * t3;
+    let t5 = t1 * t2;
+    let t6 = t4 - t5;
+    let t7 = t1 * t3;
+    let t8 = t0 * t2;
+    let t9 = t7 + t8;
+    let t10 = q[3].sin();
+    let t11 = q[3].cos();
+    let t12 = t9 * t11;
+    let t13 = t6 * t10;
+    let t14 = t12 + t13;
+    let t15 = t11 - t14;
+    let t16 = k[11] * t15;
+    let t17 = q[2].cos();
+    let t18 = k[1] * t17;
+    let t19 = k[13] - t18;
+    let t20 = q[2].sin();
+    let t21 = t1 * t17;
+    let t22 = t0 * t20;
+    let t23 = t21 - t22;
+    let t24 = k[14] * t23;
+    let t25 = t19 - t24;
+    let t26 = k[15] * t1;
+    let t27 = t25 - t26;
+    let t28 = t9 * t17;
+    let t29 = t6 * t20;
+    let t30 = t28 - t29;
+    let t31 = k[16] * t30;
+    let t32 = t27 - t31;
+    let t33 = k[17] * t9;
+    let t34 = t32 - t33;
+    let t35 = t6 * t17;
+    let t36 = t9 * t20;
+    let t37 = t35 + t36;
+    let t38 = t11 * t30;
+    let t39 = t10 * t37;
+    let t40 = t38 + t39;
+    let t41 = k[18] * t40;
+    let t42 = t34 - t41;
+    let t43 = t16 + t42;
+    let t44 = t43 * dq[4];
+    let t45 = k[0] - t18;
+    let t46 = k[8] * t23;
+    let t47 = t45 - t46;
+    let t48 = k[9] * t1;
+    let t49 = t47 - t48;
+    let t50 = k[2] * t30;
+    let t51 = t49 - t50;
+    let t52 = k[3] * t9;
+    let t53 = t51 - t52;
+    let t54 = k[4] * t40;
+    let t55 = t53 - t54;
+    let t56 = k[5] * t14;
+    let t57 = t55 - t56;
+    let t58 = t57 * dq[0];
+    let t59 = t50 + t52;
+    let t60 = k[10] - t59;
+    let t61 = t60 - t54;
+    let t62 = t61 - t56;
+    let t63 = k[11] * t11;
+    let t64 = t62 + t63;
+    let t65 = t64 * dq[1];
+    let t66 = k[7] * t17;
+    let t67 = k[6] - t66;
+    let t68 = t67 - t46;
+    let t69 = t68 - t50;
+    let t70 = t69 - t54;
+    let t71 = t70 * dq[2];
+    let t72 = k[5] * t15;
+    let t73 = k[12] - t54;
+    let t74 = t72 + t73;
+    let t75 = t74 * dq[3];
+    let t76 = t71 + t75;
+    let t77 = t65 + t76;
+    let t78 = t58 + t77;
+    let t79 = t44 + t78;
+    t79
+}
+/// Total mass.
+///
+/// Total ops: 0 (0 arithmetic, 0 calls).
+pub fn total_mass(k: &Constants) -> f64 {
+    let k = &k.0;
+    k[40]
+}
+/// Magnitude of gravity (along `-y`).
+///
+/// Total ops: 0 (0 arithmetic, 0 calls).
+pub fn gravity(k: &Constants) -> f64 {
+    let k = &k.0;
+    k[41]
+}
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
 /// Total ops: 136 (126 arithmetic, 10 calls).
@@ -1398,20 +1735,20 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
     let t56 = t42 * t55;
     let t57 = t53 * t54;
     let t58 = t56 - t57;
-    let t59 = k[36] * t58;
+    let t59 = k[42] * t58;
     let t60 = t4 * t55;
     let t61 = t3 * t54;
     let t62 = t60 - t61;
-    let t63 = k[37] * t62;
+    let t63 = k[43] * t62;
     let t64 = t59 + t63;
     let t65 = t53 * t55;
     let t66 = t42 * t54;
     let t67 = t65 + t66;
-    let t68 = k[36] * t67;
+    let t68 = k[42] * t67;
     let t69 = t3 * t55;
     let t70 = t4 * t54;
     let t71 = t69 + t70;
-    let t72 = k[37] * t71;
+    let t72 = k[43] * t71;
     let t73 = t68 + t72;
     let t74 = t24 * k[11];
     let t75 = k[10] + t74;
@@ -1427,21 +1764,21 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
     let t85 = t6 * t55;
     let t86 = t5 * t54;
     let t87 = t85 - t86;
-    let t88 = k[38] * t87;
+    let t88 = k[44] * t87;
     let t89 = t5 * t55;
     let t90 = t6 * t54;
     let t91 = t89 + t90;
     let t92 = t24 * t87;
     let t93 = t23 * t91;
     let t94 = t92 - t93;
-    let t95 = k[39] * t94;
+    let t95 = k[45] * t94;
     let t96 = t88 + t95;
     let t97 = -t96;
-    let t98 = k[38] * t91;
+    let t98 = k[44] * t91;
     let t99 = t24 * t91;
     let t100 = t23 * t87;
     let t101 = t99 + t100;
-    let t102 = k[39] * t101;
+    let t102 = k[45] * t101;
     let t103 = t98 + t102;
     let t104 = -t103;
     let t105 = -t28;
@@ -1467,11 +1804,11 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
     let t125 = t27 * k[18];
     let t126 = t124 - t125;
     let t127 = t115 + t126;
-    let t128 = t55 * k[40];
+    let t128 = t55 * k[46];
     let t129 = t64 - t128;
     let t130 = t129 - t88;
     let t131 = t130 - t95;
-    let t132 = t54 * k[40];
+    let t132 = t54 * k[46];
     let t133 = t73 - t132;
     let t134 = t133 - t98;
     let t135 = t134 - t102;
@@ -1482,8 +1819,8 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
             [t37, t77, k[6], t105, t108, t59, t68],
             [t39, t79, t105, k[12], t112, t113, t114],
             [t50, t84, t108, t112, t127, t131, t135],
-            [t64, t97, t59, t113, t131, k[41], 0.0],
-            [t73, t104, t68, t114, t135, 0.0, k[41]],
+            [t64, t97, t59, t113, t131, k[40], 0.0],
+            [t73, t104, t68, t114, t135, 0.0, k[40]],
         ]),
     )
 }
@@ -1574,7 +1911,7 @@ pub fn extended_swing_foot_jacobian(
         ]),
     )
 }
-/// Position `[x, y]` of the point named `[contact] hip`.
+/// Position `[x, y]` of the point named `[contact] hip` (it decides a fall).
 ///
 /// Total ops: 31 (25 arithmetic, 6 calls).
 pub fn hip_position(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {

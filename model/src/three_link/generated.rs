@@ -62,10 +62,10 @@ impl Params {
 }
 /// Parameter-only subexpressions hoisted out of the state-dependent functions.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Constants(pub [f64; 21]);
+pub struct Constants(pub [f64; 24]);
 /// Computes the parameter-only subexpressions of every function, once per parameter set.
 ///
-/// Total ops: 43 (43 arithmetic, 0 calls).
+/// Total ops: 46 (46 arithmetic, 0 calls).
 pub fn prepare(p: &Params) -> Constants {
     let t0 = 1.5 * p.m;
     let t1 = t0 + p.mh;
@@ -110,6 +110,9 @@ pub fn prepare(p: &Params) -> Constants {
     let t40 = 0.5 * t17;
     let t41 = t40 / t33;
     let t42 = t20 / t33;
+    let t43 = t17 / t33;
+    let t44 = 2.0 * t20;
+    let t45 = t44 / t33;
     Constants([
         t7,
         t9,
@@ -128,10 +131,13 @@ pub fn prepare(p: &Params) -> Constants {
         t39,
         t41,
         t42,
+        t43,
+        t45,
+        t33,
+        p.g,
         t3,
         t40,
         t20,
-        t33,
     ])
 }
 /// The mass matrix `D(q) = d2K/ddq2` (paper eq. 18).
@@ -417,6 +423,156 @@ pub fn center_of_mass(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
     let t27 = t22 - t26;
     SVector::from_data(ArrayStorage([[t16, t27]]))
 }
+/// `d com / dq`, 2 x n.
+///
+/// Total ops: 28 (22 arithmetic, 6 calls).
+pub fn center_of_mass_jacobian(
+    k: &Constants,
+    q: &SVector<f64, 3>,
+) -> SMatrix<f64, 2, 3> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let t0 = q[0].cos();
+    let t1 = k[14] * t0;
+    let t2 = q[0].sin();
+    let t3 = q[1].sin();
+    let t4 = q[1].cos();
+    let t5 = t0 * t4;
+    let t6 = t2 * t3;
+    let t7 = t5 - t6;
+    let t8 = k[15] * t7;
+    let t9 = t8 - t1;
+    let t10 = q[2].sin();
+    let t11 = q[2].cos();
+    let t12 = t0 * t11;
+    let t13 = t2 * t10;
+    let t14 = t12 - t13;
+    let t15 = k[16] * t14;
+    let t16 = t9 + t15;
+    let t17 = k[14] * t2;
+    let t18 = t2 * t4;
+    let t19 = t0 * t3;
+    let t20 = t18 + t19;
+    let t21 = k[15] * t20;
+    let t22 = t21 - t17;
+    let t23 = t2 * t11;
+    let t24 = t0 * t10;
+    let t25 = t23 + t24;
+    let t26 = k[16] * t25;
+    let t27 = t22 + t26;
+    SMatrix::from_data(ArrayStorage([[t16, t27], [t8, t21], [t15, t26]]))
+}
+/// `d/dt (d com / dq) dq`: the centre-of-mass acceleration is `J_com ddq + bias`.
+///
+/// Total ops: 56 (50 arithmetic, 6 calls).
+pub fn center_of_mass_bias(
+    k: &Constants,
+    q: &SVector<f64, 3>,
+    dq: &SVector<f64, 3>,
+) -> SVector<f64, 2> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = q[0].sin();
+    let t1 = k[14] * t0;
+    let t2 = q[0].cos();
+    let t3 = q[1].sin();
+    let t4 = q[1].cos();
+    let t5 = t0 * t4;
+    let t6 = t2 * t3;
+    let t7 = t5 + t6;
+    let t8 = k[15] * t7;
+    let t9 = t1 - t8;
+    let t10 = q[2].sin();
+    let t11 = q[2].cos();
+    let t12 = t0 * t11;
+    let t13 = t2 * t10;
+    let t14 = t12 + t13;
+    let t15 = k[16] * t14;
+    let t16 = t9 - t15;
+    let t17 = t16 * dq[0];
+    let t18 = t7 * dq[1];
+    let t19 = k[17] * t18;
+    let t20 = t14 * dq[2];
+    let t21 = k[18] * t20;
+    let t22 = t19 + t21;
+    let t23 = t17 - t22;
+    let t24 = dq[0] * t23;
+    let t25 = dq[1] * t18;
+    let t26 = k[15] * t25;
+    let t27 = dq[2] * t20;
+    let t28 = k[16] * t27;
+    let t29 = t26 + t28;
+    let t30 = t24 - t29;
+    let t31 = k[14] * t2;
+    let t32 = t2 * t4;
+    let t33 = t0 * t3;
+    let t34 = t32 - t33;
+    let t35 = k[15] * t34;
+    let t36 = t35 - t31;
+    let t37 = t2 * t11;
+    let t38 = t0 * t10;
+    let t39 = t37 - t38;
+    let t40 = k[16] * t39;
+    let t41 = t36 + t40;
+    let t42 = dq[0] * t41;
+    let t43 = dq[1] * t34;
+    let t44 = k[17] * t43;
+    let t45 = dq[2] * t39;
+    let t46 = k[18] * t45;
+    let t47 = t44 + t46;
+    let t48 = t42 + t47;
+    let t49 = dq[0] * t48;
+    let t50 = dq[1] * t43;
+    let t51 = k[15] * t50;
+    let t52 = dq[2] * t45;
+    let t53 = k[16] * t52;
+    let t54 = t51 + t53;
+    let t55 = t49 + t54;
+    SVector::from_data(ArrayStorage([[t30, t55]]))
+}
+/// Angular momentum about the stance foot, `sum m (p x v) + sum I w`.
+///
+/// Total ops: 15 (13 arithmetic, 2 calls).
+pub fn angular_momentum(
+    k: &Constants,
+    q: &SVector<f64, 3>,
+    dq: &SVector<f64, 3>,
+) -> f64 {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = q[1].cos();
+    let t1 = k[1] * t0;
+    let t2 = k[0] - t1;
+    let t3 = q[2].cos();
+    let t4 = k[2] * t3;
+    let t5 = t2 - t4;
+    let t6 = t5 * dq[0];
+    let t7 = k[4] * t0;
+    let t8 = k[3] - t7;
+    let t9 = t8 * dq[1];
+    let t10 = k[5] * t3;
+    let t11 = k[6] - t10;
+    let t12 = t11 * dq[2];
+    let t13 = t9 + t12;
+    let t14 = t6 + t13;
+    t14
+}
+/// Total mass.
+///
+/// Total ops: 0 (0 arithmetic, 0 calls).
+pub fn total_mass(k: &Constants) -> f64 {
+    let k = &k.0;
+    k[19]
+}
+/// Magnitude of gravity (along `-y`).
+///
+/// Total ops: 0 (0 arithmetic, 0 calls).
+pub fn gravity(k: &Constants) -> f64 {
+    let k = &k.0;
+    k[20]
+}
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
 /// Total ops: 36 (30 arithmetic, 6 calls).
@@ -434,38 +590,38 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 
     let t8 = t3 * k[5];
     let t9 = k[6] - t8;
     let t10 = q[0].cos();
-    let t11 = k[17] * t10;
+    let t11 = k[21] * t10;
     let t12 = q[0].sin();
     let t13 = q[1].sin();
     let t14 = t0 * t10;
     let t15 = t12 * t13;
     let t16 = t14 - t15;
-    let t17 = k[18] * t16;
+    let t17 = k[22] * t16;
     let t18 = t17 - t11;
     let t19 = q[2].sin();
     let t20 = t3 * t10;
     let t21 = t12 * t19;
     let t22 = t20 - t21;
-    let t23 = k[19] * t22;
+    let t23 = k[23] * t22;
     let t24 = t18 + t23;
-    let t25 = k[17] * t12;
+    let t25 = k[21] * t12;
     let t26 = t0 * t12;
     let t27 = t10 * t13;
     let t28 = t26 + t27;
-    let t29 = k[18] * t28;
+    let t29 = k[22] * t28;
     let t30 = t29 - t25;
     let t31 = t3 * t12;
     let t32 = t10 * t19;
     let t33 = t31 + t32;
-    let t34 = k[19] * t33;
+    let t34 = k[23] * t33;
     let t35 = t30 + t34;
     SMatrix::from_data(
         ArrayStorage([
             [t5, t7, t9, t24, t35],
             [t7, k[3], 0.0, t17, t29],
             [t9, 0.0, k[6], t23, t34],
-            [t24, t17, t23, k[20], 0.0],
-            [t35, t29, t34, 0.0, k[20]],
+            [t24, t17, t23, k[19], 0.0],
+            [t35, t29, t34, 0.0, k[19]],
         ]),
     )
 }
@@ -498,7 +654,7 @@ pub fn extended_swing_foot_jacobian(
         ArrayStorage([[t8, t14], [t9, t15], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
     )
 }
-/// Position `[x, y]` of the point named `[contact] hip`.
+/// Position `[x, y]` of the point named `[contact] hip` (it decides a fall).
 ///
 /// Total ops: 5 (3 arithmetic, 2 calls).
 pub fn hip_position(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {

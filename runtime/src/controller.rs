@@ -1,0 +1,43 @@
+//! Feedback laws `u = k(t, q, dq)` for the swing phase.
+
+use nalgebra::SVector;
+
+/// Why a controller could not produce a torque.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// The decoupling matrix `L_g L_f h` is singular or nearly so.
+    #[error("decoupling matrix is near-singular (condition number {condition:e}) at q = {q:?}, dq = {dq:?}")]
+    SingularDecoupling {
+        /// Its condition number.
+        condition: f64,
+        /// Coordinates.
+        q: Vec<f64>,
+        /// Velocities.
+        dq: Vec<f64>,
+    },
+    /// The state or the computed torque is NaN or infinite.
+    #[error("non-finite torque at q = {q:?}")]
+    NonFinite {
+        /// Coordinates.
+        q: Vec<f64>,
+    },
+    /// The dynamics the controller needs could not be evaluated.
+    #[error(transparent)]
+    Dynamics(#[from] crate::DynamicsError),
+}
+
+/// A state feedback for a robot with `N` coordinates and `M` actuators.
+pub trait Controller<const N: usize, const M: usize> {
+    /// The torques at time `t` and state `(q, dq)`.
+    fn torque(&self, t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError>;
+}
+
+/// No torque at all: the passive robot.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ZeroTorque;
+
+impl<const N: usize, const M: usize> Controller<N, M> for ZeroTorque {
+    fn torque(&self, _t: f64, _q: &SVector<f64, N>, _dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError> {
+        Ok(SVector::zeros())
+    }
+}

@@ -1,0 +1,112 @@
+//! The rigid impact map (paper eqs. 25-38): post-impact velocities, the impulse on the swing
+//! foot, the leg swap, and whether the impact is physically possible.
+
+use crate::Robot;
+use crate::linalg::solve_spd;
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
+
+/// What makes an impact physically impossible.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum InvalidImpact {
+    /// The ground would have to pull the foot down.
+    #[error("the vertical impulse {vertical} N s is not positive")]
+    ImpulseNotUpward {
+        /// Vertical component of the impulse.
+        vertical: f64,
+    },
+    /// The impulse needs more friction than the ground offers.
+    #[error("the impulse needs friction ratio {ratio}, more than mu = {mu}")]
+    OutsideFrictionCone {
+        /// `|F_t| / F_n`.
+        ratio: f64,
+        /// The friction coefficient allowed.
+        mu: f64,
+    },
+    /// The old stance foot does not leave the ground after the impact.
+    #[error("the old stance foot does not lift off (vertical velocity {velocity} m/s after impact)")]
+    NoLiftOff {
+        /// Its vertical velocity just after the impact.
+        velocity: f64,
+    },
+}
+
+/// Why the impact map could not be evaluated at all.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ImpactError {
+    /// `De` is not positive definite or the state holds NaN.
+    #[error("the extended mass matrix is not positive definite at q = {q:?}")]
+    SingularExtendedMassMatrix {
+        /// Coordinates.
+        q: Vec<f64>,
+    },
+    /// `E2 De^-1 E2^T` is singular: the swing foot cannot be stopped.
+    #[error("the swing-foot constraint is degenerate at q = {q:?}")]
+    DegenerateConstraint {
+        /// Coordinates.
+        q: Vec<f64>,
+    },
+}
+
+/// The result of one impact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Impact<const N: usize> {
+    /// Coordinates after the leg swap, `R q-`.
+    pub q_plus: SVector<f64, N>,
+    /// Velocities after impact and leg swap.
+    pub dq_plus: SVector<f64, N>,
+    /// Velocities after impact, before the swap, in the unpinned coordinates `[q; p_stance]`.
+    pub dq_extended: SVector<f64, N>,
+    /// Velocity of the old stance foot just after impact.
+    pub old_stance_foot_velocity: Vector2<f64>,
+    /// The impulse `F2` of the ground on the swing foot, `[tangential, normal]` (N s).
+    pub impulse: Vector2<f64>,
+    /// `Ok` when the impact is physically possible with the friction coefficient given.
+    pub validity: Result<(), InvalidImpact>,
+}
+
+/// Applies the impact map at `(q-, dq-)` as if the swing foot were on the ground.
+///
+/// Solves `[[De, -E2^T], [E2, 0]] [dqe+; F2] = [De dqe-; 0]` (eq. 31) by eliminating `dqe+`:
+/// `F2 = -(E2 De^-1 E2^T)^-1 E2 dqe-` and `dqe+ = dqe- + De^-1 E2^T F2`, with `dqe- = [dq-; 0]`
+/// since the stance foot is at rest before impact.
+pub fn impact_map<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    q_minus: &SVector<f64, N>,
+    dq_minus: &SVector<f64, N>,
+    mu: f64,
+) -> Result<Impact<N>, ImpactError>
+where
+    R: Robot<N, M, NE> + ?Sized,
+{
+    let de = robot.extended_mass_matrix(q_minus);
+    let e2 = robot.extended_swing_foot_jacobian(q_minus);
+    let singular = || ImpactError::SingularExtendedMassMatrix { q: q_minus.iter().copied().collect() };
+    let de_inv_e2t: SMatrix<f64, NE, 2> = solve_spd(&de, &e2.transpose()).ok_or_else(singular)?;
+    let schur: Matrix2<f64> = e2 * de_inv_e2t;
+    let dqe_minus = SVector::<f64, NE>::from_fn(|i, _| if i < N { dq_minus[i] } else { 0.0 });
+    let impulse = -schur
+        .try_inverse()
+        .filter(|inv| inv.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| ImpactError::DegenerateConstraint { q: q_minus.iter().copied().collect() })?
+        * (e2 * dqe_minus);
+    let dqe_plus = dqe_minus + de_inv_e2t * impulse;
+    let dq_extended = SVector::<f64, N>::from_fn(|i, _| dqe_plus[i]);
+    let old_stance_foot_velocity = Vector2::new(dqe_plus[N], dqe_plus[N + 1]);
+    let relabel = robot.relabel_matrix();
+    let validity = check(&impulse, &old_stance_foot_velocity, mu);
+    Ok(Impact { q_plus: relabel * q_minus, dq_plus: relabel * dq_extended, dq_extended, old_stance_foot_velocity, impulse, validity })
+}
+
+fn check(impulse: &Vector2<f64>, lift_off: &Vector2<f64>, mu: f64) -> Result<(), InvalidImpact> {
+    if impulse[1].is_nan() || impulse[1] <= 0.0 {
+        return Err(InvalidImpact::ImpulseNotUpward { vertical: impulse[1] });
+    }
+    let ratio = impulse[0].abs() / impulse[1];
+    if ratio > mu {
+        return Err(InvalidImpact::OutsideFrictionCone { ratio, mu });
+    }
+    if lift_off[1].is_nan() || lift_off[1] <= 0.0 {
+        return Err(InvalidImpact::NoLiftOff { velocity: lift_off[1] });
+    }
+    Ok(())
+}

@@ -1,0 +1,60 @@
+//! Configuration of a hybrid simulation.
+
+use crate::ode::IntegratorConfig;
+
+/// Limits, tolerances and checks of one simulation, passed explicitly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimConfig {
+    /// Error control of the swing-phase integrator.
+    pub integrator: IntegratorConfig,
+    /// Time limit (s).
+    pub duration: f64,
+    /// Stop after this many impacts.
+    pub max_steps: usize,
+    /// `false` integrates the pinned swing-phase flow alone: no guard, no falls, no impacts
+    /// (what energy checks need).
+    pub impacts: bool,
+    /// Friction coefficient an impact impulse must respect; 0.7 is rubber on a hard floor.
+    pub friction: f64,
+    /// The robot has fallen when its hip drops below this height (m).
+    pub min_hip_height: f64,
+    /// The stance foot leaves the ground when its normal force drops below this (N).
+    pub min_normal_force: f64,
+    /// The guard re-arms after an impact once the swing foot is this high (m): the state just
+    /// after an impact starts on the guard and must not trigger it again.
+    pub rearm_height: f64,
+    /// Record a sample every this many seconds; `None` records none.
+    pub sample_interval: Option<f64>,
+    /// Never record more samples than this.
+    pub max_samples: usize,
+}
+
+impl SimConfig {
+    /// Walking: impacts on, `rtol = 1e-10`, up to 60 s and 100 steps, no samples.
+    pub fn walking() -> Self {
+        Self {
+            integrator: IntegratorConfig::default(),
+            duration: 60.0,
+            max_steps: 100,
+            impacts: true,
+            friction: 0.7,
+            // Half of a one-metre leg: far below any walking posture.
+            min_hip_height: 0.5,
+            min_normal_force: 0.0,
+            // A tenth of a millimetre: above rounding, below any real foot clearance.
+            rearm_height: 1e-4,
+            sample_interval: None,
+            max_samples: 0,
+        }
+    }
+
+    /// The pinned swing-phase flow alone for `duration` seconds.
+    pub fn flow_only(duration: f64) -> Self {
+        Self { duration, impacts: false, max_steps: usize::MAX, ..Self::walking() }
+    }
+
+    /// This configuration with samples every `interval` seconds, at most `max` of them.
+    pub fn with_samples(self, interval: f64, max: usize) -> Self {
+        Self { sample_interval: Some(interval), max_samples: max, ..self }
+    }
+}
