@@ -1,13 +1,11 @@
 //! `biped eval`: the equations of motion at one state, from generated code or, for a model
 //! file given by path, from its symbolic expressions directly.
 
-use crate::model_arg::{Model, ModelChoice};
+use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list, rows};
 use anyhow::Result;
-use biped_codegen::mechanics::{self, Matrix};
-use biped_codegen::symbolic::{Evaluator, Poly};
 use biped_model::RobotVisitor;
-use biped_runtime::Robot;
+use biped_runtime::{Robot, impact_map};
 use nalgebra::SVector;
 use serde::Serialize;
 use std::io::Write;
@@ -27,9 +25,23 @@ pub(crate) struct EvalArgs {
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     params: Vec<(String, f64)>,
+    /// Friction coefficient for the impact's validity check.
+    #[arg(long, default_value_t = 0.7)]
+    mu: f64,
     /// Print one JSON object with full round-trip precision.
     #[arg(long)]
     json: bool,
+}
+
+/// The impact map applied at the state as if the swing foot were on the ground.
+#[derive(Serialize, Debug, Clone, PartialEq)]
+#[allow(non_snake_case)]
+pub(crate) struct ImpactReport {
+    q_plus: Vec<f64>,
+    dq_plus: Vec<f64>,
+    F2: Vec<f64>,
+    valid: bool,
+    invalid_because: Option<String>,
 }
 
 /// Everything `biped eval` reports; matrices are lists of rows.
@@ -50,6 +62,7 @@ pub(crate) struct EvalReport {
     swing_foot_jacobian: Vec<Vec<f64>>,
     De: Vec<Vec<f64>>,
     E2: Vec<Vec<f64>>,
+    impact: ImpactReport,
 }
 
 pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
@@ -59,10 +72,7 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
     model.check_len("--q", &q)?;
     model.check_len("--dq", &dq)?;
     let parameters = model.parameters(&args.params)?;
-    let report = match &model.choice {
-        ModelChoice::BuiltIn(file) => biped_model::visit(file.name, &parameters, AtState { q: &q, dq: &dq })?,
-        ModelChoice::File => symbolic(&model, &parameters, &q, &dq)?,
-    };
+    let report = model.visit(&parameters, AtState { q: &q, dq: &dq, mu: args.mu })??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
@@ -74,16 +84,18 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
 struct AtState<'a> {
     q: &'a [f64],
     dq: &'a [f64],
+    mu: f64,
 }
 
 impl RobotVisitor for AtState<'_> {
-    type Output = EvalReport;
+    type Output = Result<EvalReport>;
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> EvalReport {
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<EvalReport> {
         let q = SVector::<f64, N>::from_column_slice(self.q);
         let dq = SVector::<f64, N>::from_column_slice(self.dq);
         let terms = robot.dynamics_terms(&q, &dq);
-        EvalReport {
+        let impact = impact_map(robot, &q, &dq, self.mu)?;
+        Ok(EvalReport {
             model: robot.name().to_owned(),
             q: self.q.to_vec(),
             dq: self.dq.to_vec(),
@@ -98,33 +110,15 @@ impl RobotVisitor for AtState<'_> {
             swing_foot_jacobian: rows(&robot.swing_foot_jacobian(&q)),
             De: rows(&robot.extended_mass_matrix(&q)),
             E2: rows(&robot.extended_swing_foot_jacobian(&q)),
-        }
+            impact: ImpactReport {
+                q_plus: impact.q_plus.iter().copied().collect(),
+                dq_plus: impact.dq_plus.iter().copied().collect(),
+                F2: impact.impulse.iter().copied().collect(),
+                valid: impact.validity.is_ok(),
+                invalid_because: impact.validity.err().map(|e| e.to_string()),
+            },
+        })
     }
-}
-
-/// Evaluates the derivation of a model file directly, without generated code.
-fn symbolic(model: &Model, parameters: &[f64], q: &[f64], dq: &[f64]) -> Result<EvalReport> {
-    let mech = mechanics::derive(&model.spec)?;
-    let point = mech.point(parameters, q, dq);
-    let mut at = Evaluator::new(&mech.pool, &point);
-    let mut vector = |v: &[Poly]| v.iter().map(|p| at.eval(p)).collect::<Vec<f64>>();
-    let matrix = |m: &Matrix, vector: &mut dyn FnMut(&[Poly]) -> Vec<f64>| m.iter().map(|r| vector(r)).collect::<Vec<_>>();
-    Ok(EvalReport {
-        model: model.spec.name.clone(),
-        q: q.to_vec(),
-        dq: dq.to_vec(),
-        D: matrix(&mech.mass_matrix, &mut vector),
-        C: matrix(&mech.coriolis_matrix, &mut vector),
-        Cdq: vector(&mech.coriolis_times_dq),
-        G: vector(&mech.gravity_vector),
-        B: matrix(&mech.input_matrix, &mut vector),
-        kinetic_energy: vector(std::slice::from_ref(&mech.kinetic_energy))[0],
-        potential_energy: vector(std::slice::from_ref(&mech.potential_energy))[0],
-        swing_foot: vector(&mech.swing_foot),
-        swing_foot_jacobian: matrix(&mech.swing_foot_jacobian, &mut vector),
-        De: matrix(&mech.extended_mass_matrix, &mut vector),
-        E2: matrix(&mech.extended_swing_foot_jacobian, &mut vector),
-    })
 }
 
 fn print_text(r: &EvalReport, out: &mut dyn Write) -> std::io::Result<()> {
@@ -152,5 +146,12 @@ fn print_text(r: &EvalReport, out: &mut dyn Write) -> std::io::Result<()> {
     vector(out, "swing foot", &r.swing_foot)?;
     matrix(out, "swing foot Jacobian", &r.swing_foot_jacobian)?;
     matrix(out, "De", &r.De)?;
-    matrix(out, "E2", &r.E2)
+    matrix(out, "E2", &r.E2)?;
+    vector(out, "impact: q+", &r.impact.q_plus)?;
+    vector(out, "impact: dq+", &r.impact.dq_plus)?;
+    vector(out, "impact: F2", &r.impact.F2)?;
+    match &r.impact.invalid_because {
+        None => writeln!(out, "impact: physically valid"),
+        Some(why) => writeln!(out, "impact: invalid: {why}"),
+    }
 }

@@ -4,6 +4,8 @@
 mod eval;
 mod model_arg;
 mod numbers;
+mod simulate;
+mod symbolic_robot;
 
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;
@@ -20,6 +22,8 @@ struct Cli {
 enum Command {
     /// Evaluate the equations of motion at one state and print D, C, G, B, De, E2, ...
     Eval(eval::EvalArgs),
+    /// Simulate the hybrid walking system from a state.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
@@ -32,5 +36,6 @@ where
 {
     match Cli::try_parse_from(args)?.command {
         Command::Eval(args) => eval::run(&args, out),
+        Command::Simulate(args) => simulate::run(&args, out),
     }
 }

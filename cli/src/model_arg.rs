@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use biped_codegen::RobotSpec;
-use biped_model::{MODEL_FILES, ModelFile};
+use biped_model::{MODEL_FILES, ModelFile, RobotVisitor};
 use std::path::Path;
 
 /// What `--model` named.
@@ -47,6 +47,18 @@ impl Model {
             values[i] = *value;
         }
         Ok(values)
+    }
+
+    /// Runs `visitor` with this robot: generated code for a built-in one, the symbolic
+    /// expressions for a model file.
+    pub(crate) fn visit<V: RobotVisitor>(&self, parameters: &[f64], visitor: V) -> Result<V::Output> {
+        match &self.choice {
+            ModelChoice::BuiltIn(file) => Ok(biped_model::visit(file.name, parameters, visitor)?),
+            ModelChoice::File => {
+                let mech = biped_codegen::mechanics::derive(&self.spec)?;
+                crate::symbolic_robot::visit(mech, parameters, &self.spec.name, &self.spec.coordinates, visitor)
+            }
+        }
     }
 
     /// Checks that a state vector has one value per coordinate.

@@ -69,8 +69,8 @@ macro_rules! generated_robot {
                 $generated::NAME
             }
 
-            fn coordinate_names(&self) -> [&'static str; $generated::DOF] {
-                $generated::COORDINATE_NAMES
+            fn coordinate_names(&self) -> Vec<&str> {
+                $generated::COORDINATE_NAMES.to_vec()
             }
 
             #[inline]

@@ -259,6 +259,16 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
     }
 }
 
+/// One classical fourth-order Runge-Kutta step of size `h` (fixed-step baseline for
+/// benchmarks and for users who want a fixed grid).
+pub fn rk4_step<S: OdeSystem<R, C>, const R: usize, const C: usize>(system: &mut S, t: f64, x: &SMatrix<f64, R, C>, h: f64) -> Result<SMatrix<f64, R, C>, S::Error> {
+    let k1 = system.derivative(t, x)?;
+    let k2 = system.derivative(t + 0.5 * h, &(x + k1 * (0.5 * h)))?;
+    let k3 = system.derivative(t + 0.5 * h, &(x + k2 * (0.5 * h)))?;
+    let k4 = system.derivative(t + h, &(x + k3 * h))?;
+    Ok(x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0))
+}
+
 /// Finds `t` in `[a, b]` with `f(t) = 0` given `f(a)` and `f(b)` of opposite signs, by the
 /// Illinois variant of regula falsi with bisection safeguards; converges to a bracket of a
 /// few ulps of `t`.
@@ -401,6 +411,20 @@ mod tests {
         };
         assert!((hit - exact).abs() < 1e-12, "impact at {hit}, exact {exact}");
         assert!(ode.dense(hit)[0].abs() < 1e-12, "height at the event {}", ode.dense(hit)[0]);
+    }
+
+    #[test]
+    fn rk4_converges_at_fourth_order() {
+        let error = |h: f64| {
+            let mut x = Vector2::new(1.0, 0.0);
+            let steps = (2.0 / h).round() as usize;
+            for k in 0..steps {
+                x = super::rk4_step(&mut Oscillator, k as f64 * h, &x, h).expect("steps");
+            }
+            (x[0] - 2.0_f64.cos()).abs()
+        };
+        let order = (error(0.1) / error(0.05)).log2();
+        assert!((order - 4.0).abs() < 0.3, "observed order {order}");
     }
 
     #[test]

@@ -23,7 +23,7 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize> {
     fn name(&self) -> &str;
 
     /// Coordinate names, in the order of `q`.
-    fn coordinate_names(&self) -> [&'static str; N];
+    fn coordinate_names(&self) -> Vec<&str>;
 
     /// The mass matrix `D(q)`, symmetric positive definite.
     fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N>;

@@ -83,18 +83,31 @@ pub struct Simulation<const N: usize, const M: usize> {
 }
 
 /// Why the swing-phase flow failed.
-#[derive(Debug, Clone, PartialEq)]
-enum FlowError {
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FlowError {
+    /// The controller failed.
+    #[error(transparent)]
     Control(ControlError),
+    /// The dynamics failed.
+    #[error(transparent)]
     Dynamics(DynamicsError),
 }
 
-struct Flow<'a, R, C> {
+/// The closed-loop swing-phase flow `x' = f(x) + g(x) u(x)` (paper eqs. 22-24) as an ODE on
+/// the state `[q dq]`.
+pub struct SwingPhase<'a, R, C, const N: usize, const M: usize, const NE: usize> {
     robot: &'a R,
     controller: &'a C,
 }
 
-impl<R, C, const N: usize, const M: usize, const NE: usize> OdeSystem<N, 2> for FlowOf<'_, R, C, N, M, NE>
+impl<'a, R, C, const N: usize, const M: usize, const NE: usize> SwingPhase<'a, R, C, N, M, NE> {
+    /// The flow of `robot` under `controller`.
+    pub fn new(robot: &'a R, controller: &'a C) -> Self {
+        Self { robot, controller }
+    }
+}
+
+impl<R, C, const N: usize, const M: usize, const NE: usize> OdeSystem<N, 2> for SwingPhase<'_, R, C, N, M, NE>
 where
     R: Robot<N, M, NE>,
     C: Controller<N, M>,
@@ -103,14 +116,11 @@ where
 
     fn derivative(&mut self, t: f64, x: &State<N>) -> Result<State<N>, FlowError> {
         let (q, dq) = split(x);
-        let u = self.0.controller.torque(t, &q, &dq).map_err(FlowError::Control)?;
-        let ddq = forward_dynamics(self.0.robot, &q, &dq, &u).map_err(FlowError::Dynamics)?;
+        let u = self.controller.torque(t, &q, &dq).map_err(FlowError::Control)?;
+        let ddq = forward_dynamics(self.robot, &q, &dq, &u).map_err(FlowError::Dynamics)?;
         Ok(state(&dq, &ddq))
     }
 }
-
-/// The flow tagged with its dimensions, so that one `impl` covers every robot.
-struct FlowOf<'a, R, C, const N: usize, const M: usize, const NE: usize>(Flow<'a, R, C>);
 
 /// Ground reaction force on the stance foot: `F = M (a_com + g e_y)`.
 pub fn ground_force<R, const N: usize, const M: usize, const NE: usize>(robot: &R, q: &SVector<f64, N>, dq: &SVector<f64, N>, ddq: &SVector<f64, N>) -> Vector2<f64>
@@ -145,11 +155,12 @@ where
 }
 
 struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize> {
-    flow: FlowOf<'a, R, C, N, M, NE>,
+    flow: SwingPhase<'a, R, C, N, M, NE>,
     config: &'a SimConfig,
     samples: Vec<Sample<N, M>>,
     steps: Vec<StepRecord<N>>,
-    next_sample: f64,
+    /// Index of the next grid sample (its time is `index * interval`).
+    next_sample: usize,
 }
 
 impl<'a, R, C, const N: usize, const M: usize, const NE: usize> Simulator<'a, R, C, N, M, NE>
@@ -159,11 +170,11 @@ where
 {
     fn new(robot: &'a R, controller: &'a C, config: &'a SimConfig) -> Self {
         let capacity = if config.sample_interval.is_some() { config.max_samples.min(1 << 20) } else { 0 };
-        Self { flow: FlowOf(Flow { robot, controller }), config, samples: Vec::with_capacity(capacity), steps: Vec::new(), next_sample: 0.0 }
+        Self { flow: SwingPhase::new(robot, controller), config, samples: Vec::with_capacity(capacity), steps: Vec::new(), next_sample: 0 }
     }
 
     fn robot(&self) -> &'a R {
-        self.flow.0.robot
+        self.flow.robot
     }
 
     fn finish(self, outcome: Outcome, t_end: f64, final_state: State<N>, stats: Stats) -> Simulation<N, M> {
@@ -210,7 +221,7 @@ where
             let t1 = ode.t();
             if config.impacts {
                 if let Some(t_hit) = self.crossing(&ode, t0, t1, armed) {
-                    self.sample_up_to(&ode, t_hit, false);
+                    self.sample_up_to(&ode, t_hit, true);
                     let x_minus = ode.dense(t_hit);
                     if let Some(fall) = self.fall(&x_minus) {
                         return self.finish(Outcome::Fell { t: t_hit, reason: fall }, t_hit, x_minus, ode.stats());
@@ -287,34 +298,38 @@ where
         if height < self.config.min_hip_height {
             return Some(Fall::HipTooLow { height });
         }
-        let u = self.flow.0.controller.torque(0.0, &q, &dq).ok()?;
+        let u = self.flow.controller.torque(0.0, &q, &dq).ok()?;
         let ddq = forward_dynamics(self.robot(), &q, &dq, &u).ok()?;
         let force = ground_force(self.robot(), &q, &dq, &ddq)[1];
         (force < self.config.min_normal_force).then_some(Fall::NormalForceLost { force })
     }
 
-    /// Records dense samples with `t <= until` (and one at exactly `until` when `at_boundary`).
+    /// Records the grid samples with `t <= until`, and with `at_boundary` one at exactly
+    /// `until` too (both sides of an impact), unless that one is already there.
     fn sample_up_to(&mut self, ode: &DormandPrince<N, 2>, until: f64, at_boundary: bool) {
         let Some(interval) = self.config.sample_interval else { return };
-        let step = self.steps.len();
-        while self.samples.len() < self.config.max_samples && (self.next_sample <= until || at_boundary) {
-            let t = if self.next_sample <= until { self.next_sample } else { until };
-            let x = if t >= ode.t() { *ode.x() } else { ode.dense(t.max(ode.step_start())) };
-            let (q, dq) = split(&x);
-            let u = self.flow.0.controller.torque(t, &q, &dq).unwrap_or_else(|_| SVector::repeat(f64::NAN));
-            let ground = forward_dynamics(self.robot(), &q, &dq, &u).map(|ddq| ground_force(self.robot(), &q, &dq, &ddq)).unwrap_or_else(|_| Vector2::repeat(f64::NAN));
-            self.samples.push(Sample { t, q, dq, u, ground_force: ground, step });
-            if self.next_sample <= until {
-                self.next_sample += interval;
-            } else {
+        loop {
+            let t = self.next_sample as f64 * interval;
+            if self.samples.len() >= self.config.max_samples || t > until {
                 break;
             }
+            self.push_sample(ode, t);
+            self.next_sample += 1;
+        }
+        let step = self.steps.len();
+        let present = self.samples.last().is_some_and(|s| s.t == until && s.step == step);
+        if at_boundary && !present && self.samples.len() < self.config.max_samples {
+            self.push_sample(ode, until);
         }
     }
-}
 
-impl<R, C, const N: usize, const M: usize, const NE: usize> std::fmt::Debug for FlowOf<'_, R, C, N, M, NE> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("Flow")
+    fn push_sample(&mut self, ode: &DormandPrince<N, 2>, t: f64) {
+        let x = if t >= ode.t() { *ode.x() } else { ode.dense(t.max(ode.step_start())) };
+        let (q, dq) = split(&x);
+        let u = self.flow.controller.torque(t, &q, &dq).unwrap_or_else(|_| SVector::repeat(f64::NAN));
+        let ground = forward_dynamics(self.robot(), &q, &dq, &u)
+            .map(|ddq| ground_force(self.robot(), &q, &dq, &ddq))
+            .unwrap_or_else(|_| Vector2::repeat(f64::NAN));
+        self.samples.push(Sample { t, q, dq, u, ground_force: ground, step: self.steps.len() });
     }
 }

@@ -79,3 +79,72 @@ fn eval_reports_bad_input_as_errors() {
         assert!(error.contains(message), "{args:?}: expected `{message}` in `{error}`");
     }
 }
+
+#[test]
+fn eval_applies_the_impact_map_as_if_the_swing_foot_were_down() {
+    let v = json(&["eval", "--q=-0.35,0.7,3.5", "--dq=-1.2,1.5,0.2", "--json"]);
+    let impact = &v["impact"];
+    for key in ["q_plus", "dq_plus", "F2"] {
+        assert!(impact.get(key).is_some(), "impact lacks {key}");
+    }
+    // q+ = R q- with the errata's R.
+    assert_eq!(numbers(&impact["q_plus"]), vec![-0.35 + 0.7, -0.7, 3.5 - 0.7]);
+    assert_eq!(numbers(&impact["F2"]).len(), 2);
+}
+
+#[test]
+fn simulate_reports_steps_outcome_and_energies() {
+    let v = json(&["simulate", "--model", "compass_gait", "--q=0.3,-0.6", "--dq=-1.5,1", "--passive", "--steps", "2", "--json"]);
+    assert_eq!(v["outcome"]["kind"], "step_limit");
+    let steps = v["steps"].as_array().expect("steps");
+    assert_eq!(steps.len(), 2);
+    for key in ["t_impact", "x_minus", "x_plus", "F2", "step_length"] {
+        assert!(steps[0].get(key).is_some(), "a step lacks {key}");
+    }
+    assert_eq!(numbers(&steps[0]["x_minus"]).len(), 4);
+    let (start, end) = (v["energy_start"].as_f64().expect("f64"), v["energy_end"].as_f64().expect("f64"));
+    assert!(end < start, "impacts dissipate energy: {start} -> {end}");
+}
+
+#[test]
+fn simulate_without_impacts_conserves_energy_and_writes_the_trajectory() {
+    let dir = std::env::temp_dir().join(format!("biped-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let csv = dir.join("trajectory.csv");
+    let csv_arg = csv.to_str().expect("UTF-8");
+    let v = json(&["simulate", "--q", "-0.3,0.6,3.3", "--dq", "1,0.5,-0.2", "--passive", "--no-impacts", "--duration", "1", "--rtol", "1e-12", "--csv", csv_arg, "--json"]);
+    assert_eq!(v["outcome"]["kind"], "time_limit");
+    let (start, end) = (v["energy_start"].as_f64().expect("f64"), v["energy_end"].as_f64().expect("f64"));
+    assert!((end - start).abs() < 1e-9 * start.abs(), "{start} -> {end}");
+    let text = std::fs::read_to_string(&csv).expect("CSV written");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,q1,q2,q3,dq1,dq2,dq3,u1,u2,F_t,F_n,step"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().expect("number")).collect()).collect();
+    assert_eq!(rows.len(), 1001, "one row per millisecond from 0 to 1 s");
+    assert!(rows.iter().all(|r| r.len() == 12));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn simulate_of_a_model_file_by_path_matches_the_built_in_robot() {
+    let path = biped_tests::workspace_root().join("model/robots/compass_gait.toml");
+    let args = |model: &str| {
+        json(&["simulate", "--model", model, "--q=0.3,-0.6", "--dq=-1.5,1", "--passive", "--steps", "1", "--json"])
+    };
+    let (generated, symbolic) = (args("compass_gait"), args(path.to_str().expect("UTF-8")));
+    let (a, b) = (generated["steps"][0]["t_impact"].as_f64().expect("f64"), symbolic["steps"][0]["t_impact"].as_f64().expect("f64"));
+    assert!((a - b).abs() < 1e-9, "impact at {a} (generated) vs {b} (symbolic)");
+}
+
+#[test]
+fn simulate_refuses_bad_arguments() {
+    let cases: [(&[&str], &str); 3] = [
+        (&["simulate", "--q", "0.1,0.2,3"], "--passive"),
+        (&["simulate", "--q", "0.1,0.2,3", "--passive", "--duration", "-1"], "--duration"),
+        (&["simulate", "--q", "0.1,0.2", "--passive"], "--q needs 3 values"),
+    ];
+    for (args, message) in cases {
+        let error = biped(args).expect_err("refused");
+        assert!(error.contains(message), "{args:?}: `{error}`");
+    }
+}

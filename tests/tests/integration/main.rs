@@ -2,5 +2,7 @@
 
 mod cli;
 mod generated_code;
+mod hybrid;
+mod impact;
 mod mechanics;
 mod model_files;

@@ -1,0 +1,197 @@
+//! `biped simulate`: the hybrid system from a state, with per-step records and energies.
+
+use crate::model_arg::Model;
+use crate::numbers::{Numbers, parse_assignment, parse_list};
+use anyhow::{Context, Result, bail};
+use biped_model::RobotVisitor;
+use biped_runtime::simulate::{Simulation, energy, simulate};
+use biped_runtime::{Outcome, Robot, SimConfig, ZeroTorque};
+use nalgebra::SVector;
+use serde::Serialize;
+use serde_json::{Value, json};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Arguments of `biped simulate`.
+#[derive(clap::Args)]
+pub(crate) struct SimulateArgs {
+    /// A built-in robot or a path to a model file.
+    #[arg(long, default_value = "three_link")]
+    model: String,
+    /// Initial coordinates, comma-separated (rad).
+    #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
+    q: Numbers,
+    /// Initial velocities, comma-separated (rad/s); zero when omitted.
+    #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
+    dq: Option<Numbers>,
+    /// Time limit (s).
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+    duration: f64,
+    /// Stop after this many impacts.
+    #[arg(long, default_value_t = 100)]
+    steps: usize,
+    /// No torques: the passive robot.
+    #[arg(long)]
+    passive: bool,
+    /// Integrate the pinned swing-phase flow alone: no guard, no impacts, no fall checks.
+    #[arg(long)]
+    no_impacts: bool,
+    /// Relative (and absolute) tolerance of the integrator.
+    #[arg(long, default_value_t = 1e-10, allow_hyphen_values = true)]
+    rtol: f64,
+    /// Friction coefficient for the impact validity check.
+    #[arg(long, default_value_t = 0.7, allow_hyphen_values = true)]
+    mu: f64,
+    /// Override a parameter, as name=value; may be repeated.
+    #[arg(long = "param", value_parser = parse_assignment)]
+    params: Vec<(String, f64)>,
+    /// Write the dense trajectory (every 1 ms) to this CSV file, with a header row.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
+    if !args.passive {
+        bail!("controlled simulation needs a gait and the HZD controller; pass --passive for the passive robot");
+    }
+    if !(args.duration > 0.0 && args.duration.is_finite()) {
+        bail!("--duration must be a positive number of seconds");
+    }
+    if !(args.rtol > 0.0 && args.rtol < 1.0) {
+        bail!("--rtol must lie in (0, 1)");
+    }
+    if args.mu.is_nan() || args.mu < 0.0 {
+        bail!("--mu must be a non-negative friction coefficient");
+    }
+    let model = Model::resolve(&args.model)?;
+    let q = args.q.0.clone();
+    let dq = args.dq.as_ref().map_or_else(|| vec![0.0; q.len()], |d| d.0.clone());
+    model.check_len("--q", &q)?;
+    model.check_len("--dq", &dq)?;
+    let parameters = model.parameters(&args.params)?;
+    let mut config = if args.no_impacts { SimConfig::flow_only(args.duration) } else { SimConfig { duration: args.duration, max_steps: args.steps, ..SimConfig::walking() } };
+    config.integrator.rtol = args.rtol;
+    config.integrator.atol = args.rtol;
+    config.friction = args.mu;
+    if args.csv.is_some() {
+        let samples = (args.duration / 1e-3).ceil() as usize + 2;
+        config = config.with_samples(1e-3, samples.min(10_000_000));
+    }
+    let report = model.visit(&parameters, Run { q: &q, dq: &dq, config })?;
+    if let Some(path) = &args.csv {
+        std::fs::write(path, &report.csv).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(&report.json)?)?;
+    } else {
+        writeln!(out, "{}", report.text)?;
+    }
+    Ok(())
+}
+
+struct Run<'a> {
+    q: &'a [f64],
+    dq: &'a [f64],
+    config: SimConfig,
+}
+
+struct Report {
+    json: Value,
+    text: String,
+    csv: String,
+}
+
+/// One step in JSON.
+#[derive(Serialize)]
+#[allow(non_snake_case)]
+struct StepJson {
+    t_start: f64,
+    t_impact: f64,
+    x_minus: Vec<f64>,
+    x_plus: Vec<f64>,
+    F2: Vec<f64>,
+    step_length: f64,
+}
+
+fn concat<const N: usize>(a: &SVector<f64, N>, b: &SVector<f64, N>) -> Vec<f64> {
+    a.iter().chain(b.iter()).copied().collect()
+}
+
+pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
+    let t = match outcome {
+        Outcome::StepLimit { .. } => None,
+        Outcome::TimeLimit { t }
+        | Outcome::Fell { t, .. }
+        | Outcome::InvalidImpact { t, .. }
+        | Outcome::ImpactFailed { t, .. }
+        | Outcome::NonFinite { t }
+        | Outcome::ControllerFailed { t, .. }
+        | Outcome::DynamicsFailed { t, .. }
+        | Outcome::IntegratorStalled { t, .. } => Some(*t),
+    };
+    json!({ "kind": outcome.kind(), "t": t, "message": outcome.to_string() })
+}
+
+impl RobotVisitor for Run<'_> {
+    type Output = Report;
+
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Report {
+        let q0 = SVector::<f64, N>::from_column_slice(self.q);
+        let dq0 = SVector::<f64, N>::from_column_slice(self.dq);
+        let sim: Simulation<N, M> = simulate(robot, &ZeroTorque, &q0, &dq0, &self.config);
+        let (q1, dq1) = biped_runtime::simulate::split(&sim.final_state);
+        let (energy_start, energy_end) = (energy(robot, &q0, &dq0), energy(robot, &q1, &dq1));
+        let steps: Vec<StepJson> = sim
+            .steps
+            .iter()
+            .map(|s| StepJson {
+                t_start: s.t_start,
+                t_impact: s.t_impact,
+                x_minus: concat(&s.q_minus, &s.dq_minus),
+                x_plus: concat(&s.q_plus, &s.dq_plus),
+                F2: s.impulse.iter().copied().collect(),
+                step_length: s.step_length,
+            })
+            .collect();
+        let json = json!({
+            "model": robot.name(),
+            "steps": steps,
+            "outcome": outcome_json(&sim.outcome),
+            "energy_start": energy_start,
+            "energy_end": energy_end,
+            "t_end": sim.t_end,
+            "rhs_evaluations": sim.stats.evaluations,
+        });
+        let mut text = format!("{} steps; {}\n", sim.steps.len(), sim.outcome);
+        for (i, s) in sim.steps.iter().enumerate() {
+            text += &format!("step {:>3}: impact at t = {:.6} s, step length {:.4} m, impulse [{:.4}, {:.4}] N s\n", i + 1, s.t_impact, s.step_length, s.impulse[0], s.impulse[1]);
+        }
+        text += &format!("energy {energy_start:.9} J at the start, {energy_end:.9} J at the end ({} right-hand-side evaluations)", sim.stats.evaluations);
+        let names = robot.coordinate_names();
+        let mut csv = String::from("t");
+        for n in &names {
+            csv += &format!(",{n}");
+        }
+        for n in &names {
+            csv += &format!(",d{n}");
+        }
+        for i in 0..M {
+            csv += &format!(",u{}", i + 1);
+        }
+        csv += ",F_t,F_n,step\n";
+        for s in &sim.samples {
+            let row: Vec<String> = std::iter::once(s.t)
+                .chain(s.q.iter().copied())
+                .chain(s.dq.iter().copied())
+                .chain(s.u.iter().copied())
+                .chain(s.ground_force.iter().copied())
+                .map(|v| v.to_string())
+                .collect();
+            csv += &format!("{},{}\n", row.join(","), s.step);
+        }
+        Report { json, text, csv }
+    }
+}

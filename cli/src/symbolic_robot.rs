@@ -1,0 +1,125 @@
+//! A model file evaluated through its symbolic expressions, as a [`Robot`]: what `--model
+//! path.toml` runs on, with no code generated or compiled.
+
+use anyhow::{Result, bail};
+use biped_codegen::mechanics::{Matrix, Mechanics};
+use biped_codegen::symbolic::{Evaluator, Poly};
+use biped_model::RobotVisitor;
+use biped_runtime::Robot;
+use nalgebra::{SMatrix, SVector, Vector2};
+
+/// A derived model with parameter values; every call evaluates the polynomials directly.
+pub(crate) struct SymbolicRobot<const N: usize, const M: usize, const NE: usize> {
+    mech: Mechanics,
+    parameters: Vec<f64>,
+    name: String,
+    coordinates: Vec<String>,
+}
+
+impl<const N: usize, const M: usize, const NE: usize> SymbolicRobot<N, M, NE> {
+    fn at<T>(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, f: impl FnOnce(&mut Evaluator<'_>, &Mechanics) -> T) -> T {
+        let point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
+        let mut ev = Evaluator::new(&self.mech.pool, &point);
+        f(&mut ev, &self.mech)
+    }
+
+    fn matrix<const R: usize, const C: usize>(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, m: impl Fn(&Mechanics) -> &Matrix) -> SMatrix<f64, R, C> {
+        self.at(q, dq, |ev, mech| {
+            let rows = m(mech);
+            SMatrix::from_fn(|i, j| ev.eval(&rows[i][j]))
+        })
+    }
+
+    fn vector<const R: usize>(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, v: impl Fn(&Mechanics) -> &[Poly]) -> SVector<f64, R> {
+        self.at(q, dq, |ev, mech| {
+            let items = v(mech);
+            SVector::from_fn(|i, _| ev.eval(&items[i]))
+        })
+    }
+
+    fn scalar(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, p: impl Fn(&Mechanics) -> &Poly) -> f64 {
+        self.at(q, dq, |ev, mech| ev.eval(p(mech)))
+    }
+}
+
+impl<const N: usize, const M: usize, const NE: usize> Robot<N, M, NE> for SymbolicRobot<N, M, NE> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn coordinate_names(&self) -> Vec<&str> {
+        self.coordinates.iter().map(String::as_str).collect()
+    }
+    fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.matrix(q, &SVector::zeros(), |m| &m.mass_matrix)
+    }
+    fn coriolis_matrix(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.matrix(q, dq, |m| &m.coriolis_matrix)
+    }
+    fn gravity_vector(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
+        self.vector(q, &SVector::zeros(), |m| &m.gravity_vector)
+    }
+    fn input_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, M> {
+        self.matrix(q, &SVector::zeros(), |m| &m.input_matrix)
+    }
+    fn kinetic_energy(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> f64 {
+        self.scalar(q, dq, |m| &m.kinetic_energy)
+    }
+    fn potential_energy(&self, q: &SVector<f64, N>) -> f64 {
+        self.scalar(q, &SVector::zeros(), |m| &m.potential_energy)
+    }
+    fn swing_foot(&self, q: &SVector<f64, N>) -> Vector2<f64> {
+        self.vector(q, &SVector::zeros(), |m| &m.swing_foot)
+    }
+    fn swing_foot_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
+        self.matrix(q, &SVector::zeros(), |m| &m.swing_foot_jacobian)
+    }
+    fn center_of_mass(&self, q: &SVector<f64, N>) -> Vector2<f64> {
+        self.vector(q, &SVector::zeros(), |m| &m.center_of_mass)
+    }
+    fn center_of_mass_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
+        self.matrix(q, &SVector::zeros(), |m| &m.center_of_mass_jacobian)
+    }
+    fn center_of_mass_bias(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Vector2<f64> {
+        self.vector(q, dq, |m| &m.center_of_mass_bias)
+    }
+    fn angular_momentum(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> f64 {
+        self.scalar(q, dq, |m| &m.angular_momentum)
+    }
+    fn total_mass(&self) -> f64 {
+        self.scalar(&SVector::zeros(), &SVector::zeros(), |m| &m.total_mass)
+    }
+    fn gravity(&self) -> f64 {
+        self.scalar(&SVector::zeros(), &SVector::zeros(), |m| &m.gravity)
+    }
+    fn hip_position(&self, q: &SVector<f64, N>) -> Vector2<f64> {
+        self.vector(q, &SVector::zeros(), |m| m.hip.as_deref().unwrap_or(&m.center_of_mass))
+    }
+    fn extended_mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, NE, NE> {
+        self.matrix(q, &SVector::zeros(), |m| &m.extended_mass_matrix)
+    }
+    fn extended_swing_foot_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, NE> {
+        self.matrix(q, &SVector::zeros(), |m| &m.extended_swing_foot_jacobian)
+    }
+    fn relabel_matrix(&self) -> SMatrix<f64, N, N> {
+        SMatrix::from_fn(|i, j| self.mech.relabel[i][j])
+    }
+}
+
+fn build<const N: usize, const M: usize, const NE: usize>(mech: Mechanics, parameters: &[f64], name: &str, coordinates: &[String]) -> SymbolicRobot<N, M, NE> {
+    SymbolicRobot { mech, parameters: parameters.to_vec(), name: name.to_owned(), coordinates: coordinates.to_vec() }
+}
+
+/// Visits the model of `mech` as a [`SymbolicRobot`]. The dimensions must be known at compile
+/// time, so this covers robots of two to seven coordinates with one unactuated degree of
+/// freedom (what HZD walking needs); generate code for other shapes.
+pub(crate) fn visit<V: RobotVisitor>(mech: Mechanics, parameters: &[f64], name: &str, coordinates: &[String], visitor: V) -> Result<V::Output> {
+    macro_rules! shapes {
+        ($(($n:literal, $m:literal, $ne:literal)),*) => {
+            match (mech.dof(), mech.actuators()) {
+                $(($n, $m) => Ok(visitor.visit(&build::<$n, $m, $ne>(mech, parameters, name, coordinates))),)*
+                (n, m) => bail!("model files given by path are evaluated for 2 to 7 coordinates with one fewer actuator; this one has {n} coordinates and {m} actuators: generate its code with `cargo xtask gen --model`"),
+            }
+        };
+    }
+    shapes!((2, 1, 4), (3, 2, 5), (4, 3, 6), (5, 4, 7), (6, 5, 8), (7, 6, 9))
+}
