@@ -6,7 +6,9 @@
 
 use biped_codegen::{RobotSpec, mechanics};
 use biped_model::{MODEL_FILES, RobotVisitor};
-use biped_runtime::{Robot, forward_dynamics};
+use biped_runtime::ode::rk4_step;
+use biped_runtime::simulate::{SwingPhase, state};
+use biped_runtime::{Robot, SimConfig, ZeroTorque, forward_dynamics, impact_map, simulate};
 use biped_tests::{random_vector, seeded};
 use nalgebra::SVector;
 use std::hint::black_box;
@@ -20,6 +22,7 @@ struct Measurement {
     median_ns: f64,
     min_ns: f64,
     ops: Option<usize>,
+    extra: Vec<(&'static str, f64)>,
 }
 
 struct Runner {
@@ -30,7 +33,12 @@ struct Runner {
 
 impl Runner {
     /// Times `f(i)` (one call per `i`), unless the filter excludes `name`.
-    fn bench(&mut self, name: &str, ops: Option<usize>, mut f: impl FnMut(usize)) {
+    fn bench(&mut self, name: &str, ops: Option<usize>, f: impl FnMut(usize)) {
+        self.bench_with(name, ops, Vec::new(), f);
+    }
+
+    /// [`Runner::bench`] with extra figures reported beside the time.
+    fn bench_with(&mut self, name: &str, ops: Option<usize>, extra: Vec<(&'static str, f64)>, mut f: impl FnMut(usize)) {
         if self.filter.as_deref().is_some_and(|filter| !name.contains(filter)) {
             return;
         }
@@ -59,9 +67,10 @@ impl Runner {
             samples.push(start.elapsed().as_nanos() as f64 / batch as f64);
         }
         samples.sort_by(f64::total_cmp);
-        let m = Measurement { name: name.to_owned(), median_ns: samples[samples.len() / 2], min_ns: samples[0], ops };
+        let m = Measurement { name: name.to_owned(), median_ns: samples[samples.len() / 2], min_ns: samples[0], ops, extra };
         let ops = m.ops.map_or(String::new(), |o| format!("  ({o} ops)"));
-        eprintln!("median {:>12}  min {:>12}{ops}", pretty(m.median_ns), pretty(m.min_ns));
+        let extra: String = m.extra.iter().map(|(k, v)| format!("  {k} {v}")).collect();
+        eprintln!("median {:>12}  min {:>12}{ops}{extra}", pretty(m.median_ns), pretty(m.min_ns));
         self.results.push(m);
     }
 
@@ -74,6 +83,9 @@ impl Runner {
                     let mut entry = serde_json::json!({ "median_ns": m.median_ns, "min_ns": m.min_ns });
                     if let Some(ops) = m.ops {
                         entry["ops"] = ops.into();
+                    }
+                    for (key, value) in &m.extra {
+                        entry[*key] = (*value).into();
                     }
                     (m.name.clone(), entry)
                 })
@@ -119,7 +131,36 @@ impl RobotVisitor for RobotBenches<'_> {
             let k = i % RING;
             black_box(forward_dynamics(robot, black_box(&q[k]), black_box(&dq[k]), black_box(&u[k])).ok());
         });
+        self.runner.bench(&format!("{name}/impact_map"), None, |i| {
+            let k = i % RING;
+            black_box(impact_map(robot, black_box(&q[k]), black_box(&dq[k]), 0.7).ok());
+        });
+        let x: Vec<_> = q.iter().zip(&dq).map(|(q, dq)| state(q, dq)).collect();
+        self.runner.bench(&format!("{name}/rk4_step"), None, |i| {
+            let mut flow = SwingPhase::new(robot, &ZeroTorque);
+            black_box(rk4_step(&mut flow, 0.0, black_box(&x[i % RING]), 1e-3).ok());
+        });
     }
+}
+
+/// One passive compass-gait step (swing through, strike ahead) at rtol 1e-10, from states
+/// near one that walks, so each call integrates a slightly different step.
+fn passive_walking_step(runner: &mut Runner) {
+    let robot = biped_model::compass_gait::CompassGait::default();
+    let config = SimConfig { max_steps: 1, ..SimConfig::walking() };
+    let starts: Vec<(SVector<f64, 2>, SVector<f64, 2>)> = (0..RING)
+        .map(|k| {
+            let e = k as f64 / RING as f64 * 0.02;
+            (SVector::<f64, 2>::new(0.3, -0.6), SVector::<f64, 2>::new(-1.5 - e, 1.0))
+        })
+        .collect();
+    let first = simulate(&robot, &ZeroTorque, &starts[0].0, &starts[0].1, &config);
+    assert_eq!(first.steps.len(), 1, "the benchmark step must end in an impact: {}", first.outcome);
+    let evaluations = first.stats.evaluations as f64;
+    runner.bench_with("compass_gait/walking_step", None, vec![("rhs_evaluations", evaluations)], |i| {
+        let (q, dq) = &starts[i % RING];
+        black_box(simulate(&robot, &ZeroTorque, black_box(q), black_box(dq), &config).steps.len());
+    });
 }
 
 fn main() {
@@ -145,5 +186,6 @@ fn main() {
         let ops = |function: &str| generated.functions.iter().find(|f| f.name == function).map(|f| f.ops.total());
         biped_model::visit(file.name, &spec.default_parameters(), RobotBenches { runner: &mut runner, ops: &ops }).expect("built-in robot");
     }
+    passive_walking_step(&mut runner);
     runner.finish();
 }
