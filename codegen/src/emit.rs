@@ -96,6 +96,8 @@ pub enum Arg {
     Coordinates,
     /// `dq: &SVector<f64, n>`.
     Velocities,
+    /// `bezier: &SVector<f64, len>`: the virtual constraints' `b'`, `b''` and `1 / span`.
+    Bezier(usize),
 }
 
 /// One function to generate: its name, documentation, arguments and outputs.
@@ -170,6 +172,11 @@ impl LoweredFunction {
                 let id = if body.uses_dq { quote!(dq) } else { quote!(_dq) };
                 quote!(#id: &SVector<f64, #n>)
             }
+            Arg::Bezier(len) => {
+                let id = if body.uses_extra { quote!(bezier) } else { quote!(_bezier) };
+                let len = index(*len);
+                quote!(#id: &SVector<f64, #len>)
+            }
         });
         let mut prelude = Vec::new();
         if body.uses_constants {
@@ -180,6 +187,9 @@ impl LoweredFunction {
         }
         if body.uses_dq {
             prelude.push(quote!(let dq = &dq.data.0[0];));
+        }
+        if body.uses_extra {
+            prelude.push(quote!(let extra = &bezier.data.0[0];));
         }
         let ty = self.spec.shape.ty();
         let value = self.spec.shape.value(&mut body.outputs.iter());
@@ -202,6 +212,7 @@ pub(crate) struct Body {
     uses_constants: bool,
     uses_q: bool,
     uses_dq: bool,
+    uses_extra: bool,
     pub(crate) uses_parameters: bool,
 }
 
@@ -210,7 +221,7 @@ impl Body {
     pub(crate) fn emit(tape: &Tape, outputs: &[NodeId], parameters: &[String]) -> Self {
         let live = tape.reachable(outputs);
         let mut names: Vec<Option<TokenStream>> = vec![None; tape.nodes().len()];
-        let mut body = Body { lets: Vec::new(), outputs: Vec::new(), uses_constants: false, uses_q: false, uses_dq: false, uses_parameters: false };
+        let mut body = Body { lets: Vec::new(), outputs: Vec::new(), uses_constants: false, uses_q: false, uses_dq: false, uses_extra: false, uses_parameters: false };
         let mut next = 0usize;
         for (i, node) in tape.nodes().iter().enumerate() {
             if !live[i] {
@@ -246,6 +257,7 @@ impl Body {
                         }
                         Input::Extra(j) => {
                             let j = index(j);
+                            body.uses_extra = true;
                             quote!(extra[#j])
                         }
                     });

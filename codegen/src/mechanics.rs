@@ -2,6 +2,7 @@
 //!
 //! Everything is derived symbolically in one [`Pool`]; parameters stay symbols.
 
+pub mod hzd;
 mod lagrange;
 mod relabel;
 
@@ -68,8 +69,8 @@ pub struct Mechanics {
     pub extended_swing_foot_jacobian: Matrix,
     /// `R`, the relabeling `q+ = R q` at impact.
     pub relabel: Vec<Vec<f64>>,
-    /// Phase variable `theta(q)` and outputs `H0 q`, when the model has an `[hzd]` section.
-    pub hzd: Option<(Poly, Vec<Poly>)>,
+    /// Phase variable, outputs and their Lie-derivative pieces, when the model has `[hzd]`.
+    pub hzd: Option<hzd::HzdMechanics>,
 }
 
 impl Mechanics {

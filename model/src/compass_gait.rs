@@ -20,5 +20,6 @@ pub const MODEL_FILE: crate::ModelFile = crate::ModelFile {
 crate::generated_robot!(
     /// The compass gait: two straight legs and a hip mass, with one hip motor.
     CompassGait,
-    generated
+    generated,
+    hzd
 );

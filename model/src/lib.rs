@@ -33,6 +33,51 @@ pub const MODEL_FILES: [ModelFile; 3] = [three_link::MODEL_FILE, compass_gait::M
 /// out of every function, so a call pays only for what depends on the state.
 #[macro_export]
 macro_rules! generated_robot {
+    ($(#[$doc:meta])* $robot:ident, $generated:ident, hzd) => {
+        $crate::generated_robot!($(#[$doc])* $robot, $generated);
+
+        impl $crate::__private::VirtualConstraints<{ $generated::DOF }, { $generated::ACTUATORS }, { $generated::EXTENDED_DOF }> for $robot {
+            fn output_matrix(&self) -> $crate::__private::SMatrix<f64, { $generated::ACTUATORS }, { $generated::DOF }> {
+                $crate::__private::SMatrix::from_fn(|i, j| $generated::OUTPUT_MATRIX[i][j])
+            }
+
+            fn output_offset(&self) -> $crate::__private::SVector<f64, { $generated::ACTUATORS }> {
+                $crate::__private::SVector::from_fn(|i, _| $generated::OUTPUT_OFFSET[i])
+            }
+
+            fn phase_row(&self) -> $crate::__private::SMatrix<f64, 1, { $generated::DOF }> {
+                $crate::__private::SMatrix::from_fn(|_, j| $generated::PHASE_ROW[j])
+            }
+
+            fn phase_offset(&self) -> f64 {
+                $generated::PHASE_OFFSET
+            }
+
+            #[inline]
+            fn output_jacobian(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                db: &$crate::__private::SVector<f64, { $generated::ACTUATORS }>,
+                inv_span: f64,
+            ) -> $crate::__private::SMatrix<f64, { $generated::ACTUATORS }, { $generated::DOF }> {
+                let bezier = $crate::bezier_inputs!($generated, db, &$crate::__private::SVector::<f64, { $generated::ACTUATORS }>::zeros(), inv_span);
+                $generated::output_jacobian(&self.constants, q, &bezier)
+            }
+
+            #[inline]
+            fn output_velocity_term(
+                &self,
+                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
+                db: &$crate::__private::SVector<f64, { $generated::ACTUATORS }>,
+                ddb: &$crate::__private::SVector<f64, { $generated::ACTUATORS }>,
+                inv_span: f64,
+            ) -> $crate::__private::SVector<f64, { $generated::ACTUATORS }> {
+                let bezier = $crate::bezier_inputs!($generated, db, ddb, inv_span);
+                $generated::output_velocity_term(&self.constants, q, dq, &bezier)
+            }
+        }
+    };
     ($(#[$doc:meta])* $robot:ident, $generated:ident) => {
         $(#[$doc])*
         #[derive(Debug, Clone, PartialEq)]
@@ -195,8 +240,25 @@ macro_rules! generated_robot {
     };
 }
 
+/// Packs `b'`, `b''` and `1 / span` into the generated functions' `bezier` argument.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! bezier_inputs {
+    ($generated:ident, $db:expr, $ddb:expr, $inv_span:expr) => {{
+        let (db, ddb) = ($db, $ddb);
+        let mut bezier = $crate::__private::SVector::<f64, { 2 * $generated::ACTUATORS + 1 }>::zeros();
+        for i in 0..$generated::ACTUATORS {
+            bezier[i] = db[i];
+            bezier[$generated::ACTUATORS + i] = ddb[i];
+        }
+        bezier[2 * $generated::ACTUATORS] = $inv_span;
+        bezier
+    }};
+}
+
 #[doc(hidden)]
 pub mod __private {
+    pub use biped_runtime::hzd::VirtualConstraints;
     pub use biped_runtime::{DynamicsTerms, Robot};
     pub use nalgebra::{SMatrix, SVector};
 }

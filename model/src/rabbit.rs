@@ -20,5 +20,6 @@ pub const MODEL_FILE: crate::ModelFile = crate::ModelFile {
 crate::generated_robot!(
     /// RABBIT, the five-link biped with knees: torso, femurs, tibias and point feet, with motors at hips and knees.
     Rabbit,
-    generated
+    generated,
+    hzd
 );

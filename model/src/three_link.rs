@@ -20,5 +20,6 @@ pub const MODEL_FILE: crate::ModelFile = crate::ModelFile {
 crate::generated_robot!(
     /// The paper's planar three-link biped: two straight legs with point feet, a hip mass and a torso, with two hip motors.
     ThreeLink,
-    generated
+    generated,
+    hzd
 );

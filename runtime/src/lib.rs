@@ -7,6 +7,7 @@
 
 pub mod controller;
 pub mod dynamics;
+pub mod hzd;
 pub mod impact;
 pub mod linalg;
 pub mod ode;

@@ -6,56 +6,77 @@
 
 use nalgebra::SMatrix;
 
-/// Solves `A X = B` for symmetric positive definite `A` by `LDL^T` factorization.
-///
-/// Returns `None` when a pivot is not positive (so `A` is not positive definite, or holds a
-/// NaN), relative to the size of `A`'s diagonal.
+/// An `LDL^T` factorization (no square roots) of a symmetric positive definite matrix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ldlt<const N: usize> {
+    l: [[f64; N]; N],
+    d_inv: [f64; N],
+}
+
+impl<const N: usize> Ldlt<N> {
+    /// Factors `a`; `None` when a pivot is not positive (so `a` is not positive definite, or
+    /// holds a NaN), relative to the size of `a`'s diagonal.
+    #[inline]
+    pub fn new(a: &SMatrix<f64, N, N>) -> Option<Self> {
+        let mut l = [[0.0_f64; N]; N];
+        let mut d = [0.0_f64; N];
+        let mut d_inv = [0.0_f64; N];
+        let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].abs()).fold(0.0, f64::max);
+        for j in 0..N {
+            let mut dj = a[(j, j)];
+            for k in 0..j {
+                dj -= l[j][k] * l[j][k] * d[k];
+            }
+            if dj.is_nan() || dj <= tiny {
+                return None;
+            }
+            d[j] = dj;
+            d_inv[j] = 1.0 / dj;
+            for i in j + 1..N {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k] * d[k];
+                }
+                l[i][j] = s * d_inv[j];
+            }
+        }
+        Some(Self { l, d_inv })
+    }
+
+    /// `A^-1 b`, column by column.
+    #[inline]
+    pub fn solve<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
+        let l = &self.l;
+        let mut x = *b;
+        for c in 0..C {
+            // L y = b, then D z = y, then L^T x = z.
+            for i in 0..N {
+                let mut s = x[(i, c)];
+                for k in 0..i {
+                    s -= l[i][k] * x[(k, c)];
+                }
+                x[(i, c)] = s;
+            }
+            for i in 0..N {
+                x[(i, c)] *= self.d_inv[i];
+            }
+            for i in (0..N).rev() {
+                let mut s = x[(i, c)];
+                for k in i + 1..N {
+                    s -= l[k][i] * x[(k, c)];
+                }
+                x[(i, c)] = s;
+            }
+        }
+        x
+    }
+}
+
+/// Solves `A X = B` for symmetric positive definite `A`; `None` when `A` is not, or when the
+/// solution is not finite.
 #[inline]
 pub fn solve_spd<const N: usize, const C: usize>(a: &SMatrix<f64, N, N>, b: &SMatrix<f64, N, C>) -> Option<SMatrix<f64, N, C>> {
-    let mut l = [[0.0_f64; N]; N];
-    let mut d = [0.0_f64; N];
-    let mut d_inv = [0.0_f64; N];
-    let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].abs()).fold(0.0, f64::max);
-    for j in 0..N {
-        let mut dj = a[(j, j)];
-        for k in 0..j {
-            dj -= l[j][k] * l[j][k] * d[k];
-        }
-        // `!(dj > tiny)` also refuses NaN.
-        if dj.is_nan() || dj <= tiny {
-            return None;
-        }
-        d[j] = dj;
-        d_inv[j] = 1.0 / dj;
-        for i in j + 1..N {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k] * d[k];
-            }
-            l[i][j] = s * d_inv[j];
-        }
-    }
-    let mut x = *b;
-    for c in 0..C {
-        // L y = b, then D z = y, then L^T x = z.
-        for i in 0..N {
-            let mut s = x[(i, c)];
-            for k in 0..i {
-                s -= l[i][k] * x[(k, c)];
-            }
-            x[(i, c)] = s;
-        }
-        for i in 0..N {
-            x[(i, c)] *= d_inv[i];
-        }
-        for i in (0..N).rev() {
-            let mut s = x[(i, c)];
-            for k in i + 1..N {
-                s -= l[k][i] * x[(k, c)];
-            }
-            x[(i, c)] = s;
-        }
-    }
+    let x = Ldlt::new(a)?.solve(b);
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 

@@ -69,3 +69,18 @@ pub fn directional_derivative<const N: usize, const R: usize, const C: usize>(
 pub fn relative_error<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>) -> f64 {
     (a - b).abs().max() / (1.0 + b.abs().max())
 }
+
+/// A walking gait of the three-link robot built from the paper's initial guess (section
+/// VIII.B.4, coefficients 2-4 of each output): `theta- = q1- = -0.3925` so that the swing
+/// foot is on the ground at `q2- = 0.785` (errata 7), and the torso row leaned 0.5 rad
+/// forward, without which the zero dynamics have no periodic orbit. Coefficients 0 and 1
+/// follow from impact invariance.
+pub fn walking_gait() -> biped_runtime::hzd::Gait<2> {
+    use nalgebra::Vector2;
+    let draft = biped_runtime::hzd::Gait {
+        alpha: vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 2.64), Vector2::new(0.70, 2.90), Vector2::new(0.785, 2.99)],
+        theta_plus: 0.0,
+        theta_minus: -0.785 / 2.0,
+    };
+    biped_runtime::hzd::impact_invariant_gait(&biped_model::three_link::ThreeLink::default(), &draft).expect("the gait completes")
+}

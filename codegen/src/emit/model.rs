@@ -34,7 +34,7 @@ fn rows(m: &Matrix) -> Vec<Poly> {
 
 /// The functions every robot gets, in file order.
 pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
-    use Arg::{Constants as K, Coordinates as Q, Velocities as DQ};
+    use Arg::{Bezier, Constants as K, Coordinates as Q, Velocities as DQ};
     let n = mech.dof();
     let m = mech.actuators();
     let ne = n + 2;
@@ -93,6 +93,24 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
         None => (mech.center_of_mass.clone(), "The model names no `[contact] hip`: the centre of mass stands in for it (it decides a fall)."),
     };
     specs.push(f("hip_position", &[doc], &[K, Q], Shape::Vector(2), hip));
+    if let Some(h) = &mech.hzd {
+        let p = h.output_matrix.len();
+        let bezier = Bezier(2 * p + 1);
+        specs.push(f(
+            "output_jacobian",
+            &["`dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then", "`b''(s)`, then `1 / (theta- - theta+)`."],
+            &[K, Q, bezier],
+            Shape::Matrix(p, n),
+            rows(&h.output_jacobian),
+        ));
+        specs.push(f(
+            "output_velocity_term",
+            &["`d/dq (dh/dq dq) dq`, so that `L_f^2 h = dh/dq D^-1 (-C dq - G) + this`; `bezier` as for", "[`output_jacobian`]."],
+            &[K, Q, DQ, bezier],
+            Shape::Vector(p),
+            h.output_velocity_term.clone(),
+        ));
+    }
     specs
 }
 
@@ -105,6 +123,11 @@ pub fn generate(spec: &RobotSpec, mech: &mut Mechanics, source_label: &str) -> G
     }
     for (i, &s) in mech.symbols.dq.iter().enumerate() {
         inputs.insert(s, Input::Velocity(i));
+    }
+    if let Some(h) = &mech.hzd {
+        for (i, &s) in h.inputs.iter().enumerate() {
+            inputs.insert(s, Input::Extra(i));
+        }
     }
     let mut hoisted = Hoisted::default();
     let lowered: Vec<LoweredFunction> =
@@ -185,6 +208,26 @@ fn emit_items(spec: &RobotSpec, mech: &Mechanics, constants: usize) -> TokenStre
         quote!([#(#row),*])
     });
     let ne = index(mech.dof() + 2);
+    let hzd = mech.hzd.as_ref().map(|h| {
+        let rows = h.output_matrix.iter().map(|row| {
+            let row = row.iter().map(|&x| literal(x));
+            quote!([#(#row),*])
+        });
+        let offsets = h.output_offset.iter().map(|&x| literal(x));
+        let phase = h.phase_row.iter().map(|&x| literal(x));
+        let phase_offset = literal(h.phase_offset);
+        let p = index(h.output_matrix.len());
+        quote! {
+            /// `H0` of the outputs `y = H0 q + y0` in `[hzd]`, as rows.
+            pub const OUTPUT_MATRIX: [[f64; #n]; #p] = [#(#rows),*];
+            /// `y0`, the outputs' offsets.
+            pub const OUTPUT_OFFSET: [f64; #p] = [#(#offsets),*];
+            /// `c` of the phase `theta = c q + theta0` in `[hzd]`.
+            pub const PHASE_ROW: [f64; #n] = [#(#phase),*];
+            /// `theta0`, the phase's offset.
+            pub const PHASE_OFFSET: f64 = #phase_offset;
+        }
+    });
     let parameter_field_names: Vec<Ident> = spec.parameters.iter().map(|p| Ident::new(&p.name, Span::call_site())).collect();
     let parameter_field_names = &parameter_field_names;
     quote! {
@@ -206,6 +249,7 @@ fn emit_items(spec: &RobotSpec, mech: &Mechanics, constants: usize) -> TokenStre
         pub const PARAMETER_NAMES: [&str; #p] = [#(#parameter_names),*];
         /// The relabeling `q+ = R q-` at impact, as rows.
         pub const RELABEL: [[f64; #n]; #n] = [#(#relabel),*];
+        #hzd
 
         /// Physical parameters in SI units; `Default` holds the model file's values.
         #[derive(Debug, Clone, Copy, PartialEq)]

@@ -223,7 +223,8 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
             for (o, span) in h.outputs.iter().zip(&output_spans) {
                 outputs.push(lower_at(&mut pool, o, span)?);
             }
-            Some((phase, outputs))
+            let actuators = spec.actuators.len();
+            Some(super::hzd::derive(spec, &mut pool, &symbols, &phase, &outputs, actuators)?)
         }
     };
 

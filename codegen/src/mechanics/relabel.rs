@@ -51,7 +51,7 @@ pub(super) fn relabel_matrix(spec: &RobotSpec, mech: &mut Mechanics, angles: &[P
 }
 
 /// Coefficients of `q` when `p` is linear in the coordinates plus a coordinate-free part.
-fn linear_coefficients(pool: &Pool, p: &Poly, q: &[crate::symbolic::Symbol]) -> Option<Vec<f64>> {
+pub(super) fn linear_coefficients(pool: &Pool, p: &Poly, q: &[crate::symbolic::Symbol]) -> Option<Vec<f64>> {
     let mut out = vec![0.0; q.len()];
     for t in p.terms() {
         if !pool.mono_dependence(t.mono).has(SymbolKind::Coordinate) {

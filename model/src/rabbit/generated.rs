@@ -45,6 +45,19 @@ pub const RELABEL: [[f64; 5]; 5] = [
     [0.0, 0.0, 1.0, 0.0, 0.0],
     [0.0, 0.0, 0.0, 0.0, 1.0],
 ];
+/// `H0` of the outputs `y = H0 q + y0` in `[hzd]`, as rows.
+pub const OUTPUT_MATRIX: [[f64; 5]; 4] = [
+    [1.0, 0.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0, 0.0],
+];
+/// `y0`, the outputs' offsets.
+pub const OUTPUT_OFFSET: [f64; 4] = [-0.0, -0.0, -0.0, -0.0];
+/// `c` of the phase `theta = c q + theta0` in `[hzd]`.
+pub const PHASE_ROW: [f64; 5] = [-1.0, 0.0, -0.5, 0.0, -1.0];
+/// `theta0`, the phase's offset.
+pub const PHASE_OFFSET: f64 = 3.141592653589793;
 /// Physical parameters in SI units; `Default` holds the model file's values.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
@@ -1949,4 +1962,74 @@ pub fn hip_position(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
     let t29 = t24 + t28;
     let t30 = -t29;
     SVector::from_data(ArrayStorage([[t20, t30]]))
+}
+/// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
+/// `b''(s)`, then `1 / (theta- - theta+)`.
+///
+/// Total ops: 10 (10 arithmetic, 0 calls).
+pub fn output_jacobian(
+    _k: &Constants,
+    _q: &SVector<f64, 5>,
+    bezier: &SVector<f64, 9>,
+) -> SMatrix<f64, 4, 5> {
+    let extra = &bezier.data.0[0];
+    let t0 = extra[8] * extra[0];
+    let t1 = 1.0 + t0;
+    let t2 = t0 * 0.5;
+    let t3 = extra[8] * extra[1];
+    let t4 = 0.5 * t3;
+    let t5 = extra[8] * extra[2];
+    let t6 = 0.5 * t5;
+    let t7 = 1.0 + t6;
+    let t8 = extra[8] * extra[3];
+    let t9 = 0.5 * t8;
+    SMatrix::from_data(
+        ArrayStorage([
+            [t1, t3, t5, t8],
+            [0.0, 1.0, 0.0, 0.0],
+            [t2, t4, t7, t9],
+            [0.0, 0.0, 0.0, 1.0],
+            [t0, t3, t5, t8],
+        ]),
+    )
+}
+/// `d/dq (dh/dq dq) dq`, so that `L_f^2 h = dh/dq D^-1 (-C dq - G) + this`; `bezier` as for
+/// [`output_jacobian`].
+///
+/// Total ops: 26 (26 arithmetic, 0 calls).
+pub fn output_velocity_term(
+    _k: &Constants,
+    _q: &SVector<f64, 5>,
+    dq: &SVector<f64, 5>,
+    bezier: &SVector<f64, 9>,
+) -> SVector<f64, 4> {
+    let dq = &dq.data.0[0];
+    let extra = &bezier.data.0[0];
+    let t0 = dq[0] + dq[2];
+    let t1 = 2.0 * dq[4];
+    let t2 = t0 + t1;
+    let t3 = dq[0] * t2;
+    let t4 = 0.25 * dq[2];
+    let t5 = dq[4] + t4;
+    let t6 = dq[2] * t5;
+    let t7 = dq[4] * dq[4];
+    let t8 = t6 + t7;
+    let t9 = t3 + t8;
+    let t10 = t9 * extra[4];
+    let t11 = t10 * extra[8];
+    let t12 = extra[8] * t11;
+    let t13 = -t12;
+    let t14 = t9 * extra[5];
+    let t15 = extra[8] * t14;
+    let t16 = extra[8] * t15;
+    let t17 = -t16;
+    let t18 = t9 * extra[6];
+    let t19 = extra[8] * t18;
+    let t20 = extra[8] * t19;
+    let t21 = -t20;
+    let t22 = t9 * extra[7];
+    let t23 = extra[8] * t22;
+    let t24 = extra[8] * t23;
+    let t25 = -t24;
+    SVector::from_data(ArrayStorage([[t13, t17, t21, t25]]))
 }

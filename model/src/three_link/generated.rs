@@ -20,6 +20,14 @@ pub const PARAMETER_COUNT: usize = 6;
 pub const PARAMETER_NAMES: [&str; 6] = ["m", "mh", "mt", "r", "l", "g"];
 /// The relabeling `q+ = R q-` at impact, as rows.
 pub const RELABEL: [[f64; 3]; 3] = [[1.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 1.0]];
+/// `H0` of the outputs `y = H0 q + y0` in `[hzd]`, as rows.
+pub const OUTPUT_MATRIX: [[f64; 3]; 2] = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+/// `y0`, the outputs' offsets.
+pub const OUTPUT_OFFSET: [f64; 2] = [-0.0, -0.0];
+/// `c` of the phase `theta = c q + theta0` in `[hzd]`.
+pub const PHASE_ROW: [f64; 3] = [1.0, 0.0, 0.0];
+/// `theta0`, the phase's offset.
+pub const PHASE_OFFSET: f64 = -0.0;
 /// Physical parameters in SI units; `Default` holds the model file's values.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
@@ -666,4 +674,41 @@ pub fn hip_position(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
     let t3 = q[0].cos();
     let t4 = k[13] * t3;
     SVector::from_data(ArrayStorage([[t2, t4]]))
+}
+/// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
+/// `b''(s)`, then `1 / (theta- - theta+)`.
+///
+/// Total ops: 4 (4 arithmetic, 0 calls).
+pub fn output_jacobian(
+    _k: &Constants,
+    _q: &SVector<f64, 3>,
+    bezier: &SVector<f64, 5>,
+) -> SMatrix<f64, 2, 3> {
+    let extra = &bezier.data.0[0];
+    let t0 = extra[4] * extra[0];
+    let t1 = -t0;
+    let t2 = extra[4] * extra[1];
+    let t3 = -t2;
+    SMatrix::from_data(ArrayStorage([[t1, t3], [1.0, 0.0], [0.0, 1.0]]))
+}
+/// `d/dq (dh/dq dq) dq`, so that `L_f^2 h = dh/dq D^-1 (-C dq - G) + this`; `bezier` as for
+/// [`output_jacobian`].
+///
+/// Total ops: 7 (7 arithmetic, 0 calls).
+pub fn output_velocity_term(
+    _k: &Constants,
+    _q: &SVector<f64, 3>,
+    dq: &SVector<f64, 3>,
+    bezier: &SVector<f64, 5>,
+) -> SVector<f64, 2> {
+    let dq = &dq.data.0[0];
+    let extra = &bezier.data.0[0];
+    let t0 = dq[0] * dq[0];
+    let t1 = t0 * extra[4];
+    let t2 = extra[4] * t1;
+    let t3 = t2 * extra[2];
+    let t4 = -t3;
+    let t5 = t2 * extra[3];
+    let t6 = -t5;
+    SVector::from_data(ArrayStorage([[t4, t6]]))
 }

@@ -3,6 +3,7 @@
 mod cli;
 mod generated_code;
 mod hybrid;
+mod hzd;
 mod impact;
 mod mechanics;
 mod model_files;

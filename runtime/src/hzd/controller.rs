@@ -1,0 +1,131 @@
+//! The input-output linearizing controller that drives the outputs to zero (paper eqs.
+//! 46-48): `u = u* + v`, `u* = -(L_g L_f h)^-1 L_f^2 h`, `v = -(L_g L_f h)^-1 (KD L_f h + KP h)`.
+
+use super::{Gait, VirtualConstraints};
+use crate::controller::{ControlError, Controller};
+use crate::dynamics::DynamicsError;
+use crate::linalg::Ldlt;
+use nalgebra::{SMatrix, SVector};
+
+/// PD gains of the output dynamics `y'' = -KD y' - KP y`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    /// Proportional gain (1/s^2).
+    pub kp: f64,
+    /// Derivative gain (1/s).
+    pub kd: f64,
+}
+
+impl Gains {
+    /// `KP = 1/eps^2`, `KD = 2/eps`: a critically damped output error with time constant `eps`.
+    pub fn from_epsilon(eps: f64) -> Self {
+        Self { kp: 1.0 / (eps * eps), kd: 2.0 / eps }
+    }
+}
+
+impl Default for Gains {
+    /// `eps = 0.1 s`: outputs settle well within one step of a walking gait.
+    fn default() -> Self {
+        Self::from_epsilon(0.1)
+    }
+}
+
+/// Every intermediate of the control law at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HzdTerms<const N: usize, const M: usize> {
+    /// `s`, the normalized phase.
+    pub s: f64,
+    /// `h(q)`.
+    pub h: SVector<f64, M>,
+    /// `dh/dq`.
+    pub dh_dq: SMatrix<f64, M, N>,
+    /// `L_f h = dh/dq dq`.
+    pub lfh: SVector<f64, M>,
+    /// The decoupling matrix `L_g L_f h = dh/dq D^-1 B`.
+    pub lglfh: SMatrix<f64, M, M>,
+    /// `L_f^2 h`.
+    pub lf2h: SVector<f64, M>,
+    /// `u*`, the torque that keeps the outputs' acceleration zero.
+    pub u_star: SVector<f64, M>,
+    /// `v`, the PD correction.
+    pub v: SVector<f64, M>,
+    /// `u = u* + v`.
+    pub u: SVector<f64, M>,
+    /// 1-norm condition number of the decoupling matrix.
+    pub condition: f64,
+}
+
+/// The HZD controller of one gait.
+#[derive(Debug, Clone)]
+pub struct HzdController<'a, R, const N: usize, const M: usize, const NE: usize> {
+    robot: &'a R,
+    gait: &'a Gait<M>,
+    gains: Gains,
+    max_condition: f64,
+}
+
+impl<'a, R, const N: usize, const M: usize, const NE: usize> HzdController<'a, R, N, M, NE>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    /// The controller of `gait` with `gains`. A decoupling matrix with a condition number
+    /// above `1e10` is refused as singular.
+    pub fn new(robot: &'a R, gait: &'a Gait<M>, gains: Gains) -> Self {
+        Self { robot, gait, gains, max_condition: 1e10 }
+    }
+
+    /// The gait.
+    pub fn gait(&self) -> &Gait<M> {
+        self.gait
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> Gains {
+        self.gains
+    }
+
+    /// Every term of the control law at `(q, dq)`.
+    pub fn terms(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<HzdTerms<N, M>, ControlError> {
+        let robot = self.robot;
+        let gait = self.gait;
+        let s = gait.phase_fraction(robot.phase(q));
+        let b = gait.bezier(s);
+        let inv_span = 1.0 / gait.span();
+        let h = robot.outputs(q) - b.value;
+        let dh_dq = robot.output_jacobian(q, &b.first, inv_span);
+        let velocity_term = robot.output_velocity_term(q, dq, &b.first, &b.second, inv_span);
+        let terms = robot.dynamics_terms(q, dq);
+        let ldlt = Ldlt::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: q.iter().copied().collect() })?;
+        let d_inv_b = ldlt.solve(&robot.input_matrix(q));
+        let d_inv_f = ldlt.solve(&(-terms.coriolis_times_dq - terms.gravity_vector));
+        let lfh = dh_dq * dq;
+        let lglfh = dh_dq * d_inv_b;
+        let lf2h = dh_dq * d_inv_f + velocity_term;
+        let singular = |condition: f64| ControlError::SingularDecoupling { condition, q: q.iter().copied().collect(), dq: dq.iter().copied().collect() };
+        let inverse = lglfh.try_inverse().ok_or_else(|| singular(f64::INFINITY))?;
+        let condition = norm1(&lglfh) * norm1(&inverse);
+        if !condition.is_finite() || condition > self.max_condition {
+            return Err(singular(condition));
+        }
+        let u_star = -(inverse * lf2h);
+        let v = -(inverse * (lfh * self.gains.kd + h * self.gains.kp));
+        let u = u_star + v;
+        if !u.iter().all(|x| x.is_finite()) {
+            return Err(ControlError::NonFinite { q: q.iter().copied().collect() });
+        }
+        Ok(HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, condition })
+    }
+}
+
+fn norm1<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> f64 {
+    (0..C).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max)
+}
+
+impl<R, const N: usize, const M: usize, const NE: usize> Controller<N, M> for HzdController<'_, R, N, M, NE>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    fn torque(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError> {
+        self.terms(q, dq).map(|t| t.u)
+    }
+}

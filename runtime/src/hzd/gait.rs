@@ -1,0 +1,112 @@
+//! A gait: the Bezier coefficients of the virtual constraints and the phase range of a step.
+
+use super::bezier::{BezierValues, evaluate};
+use nalgebra::SVector;
+
+/// A gait of a robot with `M` outputs.
+///
+/// Coefficient layout: `alpha[k]` is the `k`-th Bezier coefficient of every output (a column of
+/// the `M x (degree + 1)` matrix whose rows are outputs), so `alpha[0] = H0 q+ + y0` at the
+/// start of a step and `alpha[degree] = H0 q- + y0` at its end.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gait<const M: usize> {
+    /// Bezier coefficients, one column per coefficient.
+    pub alpha: Vec<SVector<f64, M>>,
+    /// Phase at the start of a step (just after impact).
+    pub theta_plus: f64,
+    /// Phase at the end of a step (just before impact).
+    pub theta_minus: f64,
+}
+
+/// Why a gait is unusable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GaitError {
+    /// Fewer than two coefficients per output.
+    #[error("a gait needs a Bezier polynomial of degree at least 1 (got {coefficients} coefficients)")]
+    DegreeTooLow {
+        /// Coefficients per output.
+        coefficients: usize,
+    },
+    /// `theta+ = theta-`.
+    #[error("theta_plus and theta_minus must differ (both {theta})")]
+    EmptyPhaseRange {
+        /// The common value.
+        theta: f64,
+    },
+    /// A coefficient or phase bound is NaN or infinite.
+    #[error("the gait holds a non-finite number")]
+    NonFinite,
+    /// `[H0; c]` is singular: the outputs and the phase do not determine `q`.
+    #[error("the outputs and the phase do not determine the configuration")]
+    SurfaceUndefined,
+    /// The impact map failed at the end of the step.
+    #[error("the impact map failed at the gait's pre-impact state: {0}")]
+    ImpactMap(String),
+    /// The phase does not advance after the impact.
+    #[error("the phase variable does not advance after the impact")]
+    PhaseStalls,
+    /// The coefficient matrix has the wrong number of rows.
+    #[error("alpha has {rows} rows but the robot has {outputs} outputs")]
+    WrongOutputCount {
+        /// Rows given.
+        rows: usize,
+        /// Outputs of the robot.
+        outputs: usize,
+    },
+}
+
+impl<const M: usize> Gait<M> {
+    /// A gait from rows (one per output, `degree + 1` coefficients each).
+    pub fn from_rows(rows: &[Vec<f64>], theta_plus: f64, theta_minus: f64) -> Result<Self, GaitError> {
+        if rows.len() != M {
+            return Err(GaitError::WrongOutputCount { rows: rows.len(), outputs: M });
+        }
+        let columns = rows.first().map_or(0, Vec::len);
+        if rows.iter().any(|r| r.len() != columns) || columns < 2 {
+            return Err(GaitError::DegreeTooLow { coefficients: rows.iter().map(Vec::len).min().unwrap_or(0) });
+        }
+        let alpha = (0..columns).map(|k| SVector::from_fn(|i, _| rows[i][k])).collect();
+        let gait = Self { alpha, theta_plus, theta_minus };
+        gait.validate()?;
+        Ok(gait)
+    }
+
+    /// Checks degree, phase range and finiteness.
+    pub fn validate(&self) -> Result<(), GaitError> {
+        if self.alpha.len() < 2 {
+            return Err(GaitError::DegreeTooLow { coefficients: self.alpha.len() });
+        }
+        if !(self.theta_plus.is_finite() && self.theta_minus.is_finite()) || self.alpha.iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+            return Err(GaitError::NonFinite);
+        }
+        if self.theta_plus == self.theta_minus {
+            return Err(GaitError::EmptyPhaseRange { theta: self.theta_plus });
+        }
+        Ok(())
+    }
+
+    /// The coefficients as rows, one per output.
+    pub fn rows(&self) -> Vec<Vec<f64>> {
+        (0..M).map(|i| self.alpha.iter().map(|c| c[i]).collect()).collect()
+    }
+
+    /// The Bezier degree.
+    pub fn degree(&self) -> usize {
+        self.alpha.len() - 1
+    }
+
+    /// `theta- - theta+`.
+    pub fn span(&self) -> f64 {
+        self.theta_minus - self.theta_plus
+    }
+
+    /// `s = (theta - theta+) / (theta- - theta+)`, 0 at the start of a step and 1 at its end.
+    pub fn phase_fraction(&self, theta: f64) -> f64 {
+        (theta - self.theta_plus) / self.span()
+    }
+
+    /// `b`, `b'` and `b''` at `s`.
+    pub fn bezier(&self, s: f64) -> BezierValues<M> {
+        evaluate(&self.alpha, s)
+    }
+}

@@ -1,0 +1,167 @@
+//! The full-order Poincare map on the section just before impact: its fixed point by Newton's
+//! method and the eigenvalues of its Jacobian (central differences; faer for the spectrum).
+
+use crate::controller::Controller;
+use crate::impact::impact_map;
+use crate::simulate::{Outcome, SimConfig, simulate};
+use crate::Robot;
+use nalgebra::{DMatrix, DVector, SVector};
+
+/// Settings of the fixed-point search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoincareConfig {
+    /// The simulation of one step (its tolerances set the map's accuracy).
+    pub simulation: SimConfig,
+    /// Central-difference step for the Jacobian, relative to each coordinate's scale.
+    pub difference_step: f64,
+    /// Newton stops when `|P(x) - x|` is below this.
+    pub tolerance: f64,
+    /// At most this many Newton iterations.
+    pub max_iterations: usize,
+}
+
+impl Default for PoincareConfig {
+    /// `rtol = 1e-12`, difference step `1e-5`: the Jacobian to about `1e-8`.
+    fn default() -> Self {
+        let mut simulation = SimConfig { max_steps: 1, duration: 10.0, ..SimConfig::walking() };
+        simulation.integrator.rtol = 1e-12;
+        simulation.integrator.atol = 1e-12;
+        Self { simulation, difference_step: 1e-5, tolerance: 1e-10, max_iterations: 20 }
+    }
+}
+
+/// The fixed point and spectrum of the step map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FullOrderPoincare<const N: usize> {
+    /// Pre-impact configuration of the periodic orbit.
+    pub q_minus: SVector<f64, N>,
+    /// Pre-impact velocity of the periodic orbit.
+    pub dq_minus: SVector<f64, N>,
+    /// `|P(x*) - x*|` at the end.
+    pub residual: f64,
+    /// Newton iterations taken.
+    pub iterations: usize,
+    /// Step period of the orbit (s).
+    pub period: f64,
+    /// Eigenvalues of `dP/dx` at the fixed point as `(re, im)`, largest modulus first.
+    pub eigenvalues: Vec<(f64, f64)>,
+}
+
+impl<const N: usize> FullOrderPoincare<N> {
+    /// The largest eigenvalue modulus: below one means exponentially stable.
+    pub fn spectral_radius(&self) -> f64 {
+        self.eigenvalues.first().map_or(0.0, |&(re, im)| re.hypot(im))
+    }
+}
+
+/// Why the fixed point was not found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PoincareError {
+    /// A step did not end in an impact.
+    #[error("a step of the map did not end in an impact: {0}")]
+    Step(Outcome),
+    /// The impact map failed.
+    #[error("impact map failed: {0}")]
+    Impact(String),
+    /// Newton's method did not converge.
+    #[error("Newton's method stopped at residual {residual:e} after {iterations} iterations")]
+    NotConverged {
+        /// The last residual.
+        residual: f64,
+        /// Iterations taken.
+        iterations: usize,
+    },
+    /// The eigenvalue solver failed.
+    #[error("the eigenvalue problem failed")]
+    Eigenvalues,
+}
+
+/// `P(x-)`: impact, then one closed-loop swing phase to the next impact. Returns the next
+/// pre-impact state as one vector `[q; dq]` and the step's duration.
+pub fn step_map<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    x: &DVector<f64>,
+    config: &SimConfig,
+) -> Result<(DVector<f64>, f64), PoincareError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M>,
+{
+    let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
+    let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
+    let impact = impact_map(robot, &q, &dq, f64::INFINITY).map_err(|e| PoincareError::Impact(e.to_string()))?;
+    let config = SimConfig { max_steps: 1, ..*config };
+    let sim = simulate(robot, controller, &impact.q_plus, &impact.dq_plus, &config);
+    match (sim.steps.first(), &sim.outcome) {
+        (Some(step), Outcome::StepLimit { .. } | Outcome::InvalidImpact { .. }) => {
+            let next = DVector::from_iterator(2 * N, step.q_minus.iter().chain(step.dq_minus.iter()).copied());
+            Ok((next, step.t_impact - step.t_start))
+        }
+        _ => Err(PoincareError::Step(sim.outcome)),
+    }
+}
+
+/// Finds the fixed point of the step map from `(q0, dq0)` and the eigenvalues of its Jacobian.
+pub fn full_order_poincare<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    q0: &SVector<f64, N>,
+    dq0: &SVector<f64, N>,
+    config: &PoincareConfig,
+) -> Result<FullOrderPoincare<N>, PoincareError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M>,
+{
+    let map = |x: &DVector<f64>| step_map(robot, controller, x, &config.simulation);
+    let mut x = DVector::from_iterator(2 * N, q0.iter().chain(dq0.iter()).copied());
+    let mut iterations = 0;
+    let (mut image, mut period) = map(&x)?;
+    let mut residual = (&image - &x).norm();
+    let mut jacobian = jacobian(&map, &x, config.difference_step)?;
+    while residual > config.tolerance {
+        if iterations >= config.max_iterations {
+            return Err(PoincareError::NotConverged { residual, iterations });
+        }
+        let shifted = &jacobian - DMatrix::identity(2 * N, 2 * N);
+        let step = shifted.lu().solve(&(&x - &image)).ok_or(PoincareError::NotConverged { residual, iterations })?;
+        x += step;
+        iterations += 1;
+        (image, period) = map(&x)?;
+        residual = (&image - &x).norm();
+        if residual > config.tolerance {
+            jacobian = self::jacobian(&map, &x, config.difference_step)?;
+        }
+    }
+    if iterations > 0 {
+        jacobian = self::jacobian(&map, &x, config.difference_step)?;
+    }
+    let matrix = faer::Mat::<f64>::from_fn(2 * N, 2 * N, |i, j| jacobian[(i, j)]);
+    let mut eigenvalues: Vec<(f64, f64)> = matrix.eigenvalues().map_err(|_| PoincareError::Eigenvalues)?.iter().map(|z| (z.re, z.im)).collect();
+    eigenvalues.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)));
+    Ok(FullOrderPoincare {
+        q_minus: SVector::from_fn(|i, _| x[i]),
+        dq_minus: SVector::from_fn(|i, _| x[N + i]),
+        residual,
+        iterations,
+        period,
+        eigenvalues,
+    })
+}
+
+/// Central differences of the map, one column per state component.
+fn jacobian(map: &impl Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), PoincareError>, x: &DVector<f64>, step: f64) -> Result<DMatrix<f64>, PoincareError> {
+    let n = x.len();
+    let mut jacobian = DMatrix::zeros(n, n);
+    for j in 0..n {
+        let h = step * (1.0 + x[j].abs());
+        let mut plus = x.clone();
+        plus[j] += h;
+        let mut minus = x.clone();
+        minus[j] -= h;
+        let column = (map(&plus)?.0 - map(&minus)?.0) / (2.0 * h);
+        jacobian.set_column(j, &column);
+    }
+    Ok(jacobian)
+}

@@ -1,0 +1,161 @@
+//! The hybrid zero dynamics of a gait and its restricted Poincare map, in closed form up to
+//! quadrature in the phase (Westervelt et al. 2007, sec. 5.5).
+//!
+//! With `sigma` the momentum of the unactuated coordinate (the angular momentum about the
+//! stance foot), `I(theta) = D_u(q(theta)) q'(theta)` and `zeta = sigma^2 / 2`, the swing phase
+//! obeys `d zeta / d theta = -I(theta) G_u(q(theta))`, so `zeta(theta) = zeta+ - V(theta)`
+//! with `V(theta) = int_{theta+}^{theta} I G_u`. The impact maps `zeta- -> delta^2 zeta-` with
+//! `delta = I(theta+) (c w) / I(theta-)`, `w` the post-impact velocity of `q'(theta-)`.
+
+use super::chebyshev::{cumulative, points};
+use super::surface::Surface;
+use super::{Gains, Gait, HzdController, VirtualConstraints, unactuated_coordinate};
+use crate::controller::ControlError;
+use crate::impact::{ImpactError, impact_map};
+use nalgebra::SVector;
+
+/// The zero dynamics at one phase node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZeroDynamicsNode<const M: usize> {
+    /// Phase.
+    pub theta: f64,
+    /// `zeta = sigma^2 / 2` on the periodic orbit (or from `zeta- = 0` when there is none).
+    pub zeta: f64,
+    /// Phase rate on the orbit (NaN where `zeta <= 0`).
+    pub dtheta: f64,
+    /// Torque `u*` that holds the robot on the surface there (NaN where `zeta <= 0`).
+    pub u: SVector<f64, M>,
+}
+
+/// Everything the zero dynamics say about a gait.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZeroDynamics<const N: usize, const M: usize> {
+    /// `delta_zero^2`, the eigenvalue of the restricted Poincare map.
+    pub delta_zero_sq: f64,
+    /// `zeta*`, the fixed point of `rho(zeta-) = delta^2 zeta- - V(theta-)`.
+    pub zeta_star: f64,
+    /// `V(theta-)`.
+    pub v_zero_minus: f64,
+    /// `max V` over the step.
+    pub v_zero_max: f64,
+    /// A periodic orbit exists: `zeta* > 0` and `delta^2 zeta* > max V`, so `zeta > 0` all along.
+    pub exists: bool,
+    /// It exists and `0 < delta^2 < 1`: exponentially stable.
+    pub stable: bool,
+    /// Index of the unactuated coordinate.
+    pub unactuated: usize,
+    /// Step period (s), when the orbit exists.
+    pub period: Option<f64>,
+    /// Step length (m): the swing foot's `x` at `theta-`.
+    pub step_length: f64,
+    /// Average speed (m/s), when the orbit exists.
+    pub speed: Option<f64>,
+    /// `J = (1 / step length) int ||u||^2 dt` over one step, when the orbit exists.
+    pub cost: Option<f64>,
+    /// Pre-impact configuration `q(theta-)`.
+    pub q_minus: SVector<f64, N>,
+    /// Pre-impact velocity on the orbit (NaN when there is none).
+    pub dq_minus: SVector<f64, N>,
+    /// The phase nodes the quadrature used, from `theta+` to `theta-`.
+    pub nodes: Vec<ZeroDynamicsNode<M>>,
+}
+
+/// Why the zero dynamics could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ZeroDynamicsError {
+    /// HZD needs exactly one unactuated coordinate.
+    #[error("the robot needs exactly one unactuated coordinate (a zero row of B) for HZD")]
+    NotOneUnactuatedCoordinate,
+    /// `[H0; c]` is singular.
+    #[error("the outputs and the phase do not determine the configuration")]
+    SurfaceUndefined,
+    /// The impact map failed at `q(theta-)`.
+    #[error(transparent)]
+    Impact(#[from] ImpactError),
+    /// The controller failed on the surface.
+    #[error(transparent)]
+    Control(#[from] ControlError),
+}
+
+/// Number of Chebyshev intervals of the phase quadrature.
+pub const DEFAULT_NODES: usize = 48;
+
+/// Computes the zero dynamics of `gait` with `intervals` Chebyshev intervals in the phase.
+pub fn analyze_zero_dynamics<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    gait: &Gait<M>,
+    intervals: usize,
+) -> Result<ZeroDynamics<N, M>, ZeroDynamicsError>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    let surface = Surface::new(robot, gait).ok_or(ZeroDynamicsError::SurfaceUndefined)?;
+    let (theta_plus, theta_minus) = (gait.theta_plus, gait.theta_minus);
+    let start = surface.at(theta_plus);
+    let u_index = unactuated_coordinate(robot, &start.q).ok_or(ZeroDynamicsError::NotOneUnactuatedCoordinate)?;
+    let thetas = points(theta_plus, theta_minus, intervals);
+    let surface_points: Vec<_> = thetas.iter().map(|&t| surface.at(t)).collect();
+    // I(theta) and the integrand I G_u.
+    let inertia: Vec<f64> = surface_points.iter().map(|p| (robot.mass_matrix(&p.q) * p.dq_dtheta)[u_index]).collect();
+    let integrand: Vec<f64> = surface_points.iter().zip(&inertia).map(|(p, i)| i * robot.gravity_vector(&p.q)[u_index]).collect();
+    let v_zero = cumulative(&integrand, theta_plus, theta_minus);
+    let v_zero_minus = v_zero[intervals];
+    let v_zero_max = v_zero.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+
+    let end = &surface_points[intervals];
+    let impact = impact_map(robot, &end.q, &end.dq_dtheta, f64::INFINITY)?;
+    let phase_rate = (robot.phase_row() * impact.dq_plus)[0];
+    let delta = inertia[0] * phase_rate / inertia[intervals];
+    let delta_zero_sq = delta * delta;
+    let zeta_star = -v_zero_minus / (1.0 - delta_zero_sq);
+    let exists = zeta_star > 0.0 && delta_zero_sq * zeta_star > v_zero_max;
+    let stable = exists && delta_zero_sq < 1.0;
+
+    // On the orbit zeta(theta) = delta^2 zeta* - V(theta); sigma keeps the sign that moves
+    // theta from theta+ to theta-.
+    let zeta_plus = if exists { delta_zero_sq * zeta_star } else { 0.0 };
+    let direction = (theta_minus - theta_plus).signum();
+    let controller = HzdController::new(robot, gait, Gains::default());
+    let mut nodes = Vec::with_capacity(intervals + 1);
+    let mut time_integrand = Vec::with_capacity(intervals + 1);
+    let mut torque_integrand = Vec::with_capacity(intervals + 1);
+    for ((p, &i), v) in surface_points.iter().zip(&inertia).zip(&v_zero) {
+        let zeta = zeta_plus - v;
+        let (dtheta, u) = if exists && zeta > 0.0 {
+            let dtheta = direction * (2.0 * zeta).sqrt() / i.abs();
+            let terms = controller.terms(&p.q, &(p.dq_dtheta * dtheta))?;
+            (dtheta, terms.u)
+        } else {
+            (f64::NAN, SVector::repeat(f64::NAN))
+        };
+        // dt = d theta / theta', so dt/d theta = 1 / theta' (negative when theta decreases).
+        time_integrand.push(1.0 / dtheta);
+        torque_integrand.push(u.norm_squared() / dtheta);
+        nodes.push(ZeroDynamicsNode { theta: p.theta, zeta, dtheta, u });
+    }
+    let step_length = robot.swing_foot(&end.q)[0];
+    let (period, cost, speed, dq_minus) = if exists {
+        let period = cumulative(&time_integrand, theta_plus, theta_minus)[intervals];
+        let effort = cumulative(&torque_integrand, theta_plus, theta_minus)[intervals];
+        let dtheta_minus = nodes[intervals].dtheta;
+        (Some(period), Some(effort / step_length), Some(step_length / period), end.dq_dtheta * dtheta_minus)
+    } else {
+        (None, None, None, SVector::repeat(f64::NAN))
+    };
+    Ok(ZeroDynamics {
+        delta_zero_sq,
+        zeta_star,
+        v_zero_minus,
+        v_zero_max,
+        exists,
+        stable,
+        unactuated: u_index,
+        period,
+        step_length,
+        speed,
+        cost,
+        q_minus: end.q,
+        dq_minus,
+        nodes,
+    })
+}

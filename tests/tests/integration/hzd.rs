@@ -1,0 +1,156 @@
+//! Virtual constraints, the HZD controller, the zero dynamics and the Poincare maps.
+
+use biped_model::three_link::ThreeLink;
+use biped_runtime::hzd::poincare::{PoincareConfig, full_order_poincare};
+use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, VirtualConstraints, analyze_zero_dynamics, impact_invariant_gait};
+use biped_runtime::{ControlError, Controller, Outcome, Robot, SimConfig, impact_map, simulate};
+use biped_tests::walking_gait;
+use nalgebra::{Vector2, Vector3};
+
+fn tight() -> SimConfig {
+    let mut config = SimConfig { max_steps: 10, ..SimConfig::walking() };
+    config.integrator.rtol = 1e-12;
+    config.integrator.atol = 1e-12;
+    config
+}
+
+#[test]
+fn bezier_columns_zero_and_last_are_the_outputs_at_the_ends_of_the_step() {
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let q_plus = robot.relabel_matrix() * zd.q_minus;
+    assert!((gait.alpha[0] - robot.outputs(&q_plus)).norm() < 1e-14, "alpha[:, 0] = H0 q+");
+    assert!((gait.alpha[gait.degree()] - robot.outputs(&zd.q_minus)).norm() < 1e-14, "alpha[:, M] = H0 q-");
+    assert!((robot.phase(&zd.q_minus) - gait.theta_minus).abs() < 1e-15);
+    assert!((robot.phase(&q_plus) - gait.theta_plus).abs() < 1e-15);
+    assert!(robot.swing_foot(&zd.q_minus)[1].abs() < 1e-12, "the swing foot is on the ground at theta-");
+}
+
+#[test]
+fn impact_invariance_puts_the_post_impact_state_on_the_surface() {
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let controller = HzdController::new(&robot, &gait, Gains::default());
+    let terms = controller.terms(&impact.q_plus, &impact.dq_plus).expect("terms");
+    assert!(terms.h.norm() < 1e-13, "h(q+) = {}", terms.h);
+    assert!(terms.lfh.norm() < 1e-12 * impact.dq_plus.norm(), "L_f h(x+) = {}", terms.lfh);
+}
+
+#[test]
+fn on_the_surface_the_outputs_stay_zero_through_many_steps() {
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let config = tight().with_samples(0.005, 100_000);
+    let sim = simulate(&robot, &controller, &impact.q_plus, &impact.dq_plus, &config);
+    assert_eq!(sim.outcome, Outcome::StepLimit { steps: 10 });
+    let worst = sim.samples.iter().map(|s| controller.terms(&s.q, &s.dq).expect("terms").h.norm()).fold(0.0, f64::max);
+    assert!(worst < 1e-8, "outputs left the surface by {worst:e}");
+}
+
+#[test]
+fn off_the_surface_the_outputs_decay_as_the_gains_say() {
+    // y'' = -KD y' - KP y with KP = 1/eps^2, KD = 2/eps: y(t) = (y0 + (y0' + y0/eps) t) e^(-t/eps).
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let eps = 0.05;
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(eps));
+    let q0 = impact.q_plus + Vector3::new(0.0, 0.0, 0.03);
+    let dq0 = impact.dq_plus + Vector3::new(0.0, 0.2, 0.0);
+    let start = controller.terms(&q0, &dq0).expect("terms");
+    let config = SimConfig { max_steps: 1, ..tight() }.with_samples(0.01, 1000);
+    let sim = simulate(&robot, &controller, &q0, &dq0, &config);
+    let mut checked = 0;
+    for s in sim.samples.iter().filter(|s| s.step == 0 && s.t > 0.0) {
+        let h = controller.terms(&s.q, &s.dq).expect("terms").h;
+        let expected = (start.h + (start.lfh + start.h / eps) * s.t) * (-s.t / eps).exp();
+        assert!((h - expected).norm() < 1e-8, "t = {}: h = {h}, expected {expected}", s.t);
+        checked += 1;
+    }
+    assert!(checked > 20);
+}
+
+#[test]
+fn a_near_singular_decoupling_matrix_is_a_typed_error() {
+    // An enormous b'(0) makes both rows of dh/dq nearly parallel to the phase row.
+    let robot = ThreeLink::default();
+    let mut gait: Gait<2> = walking_gait();
+    gait.alpha[1] = gait.alpha[0] + Vector2::new(1e12, 1e12);
+    let controller = HzdController::new(&robot, &gait, Gains::default());
+    let q = robot.relabel_matrix() * Vector3::new(-0.39, 0.785, 3.0);
+    match controller.torque(0.0, &q, &Vector3::new(-1.0, 0.5, 0.5)) {
+        Err(ControlError::SingularDecoupling { condition, q: at, .. }) => {
+            assert!(condition > 1e10, "condition {condition:e}");
+            assert_eq!(at, q.as_slice().to_vec());
+        }
+        other => panic!("expected a singular decoupling matrix, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_zero_dynamics_predict_the_simulated_period_and_step_length() {
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    assert!(zd.exists && zd.stable && zd.delta_zero_sq > 0.0 && zd.delta_zero_sq < 1.0, "{zd:?}");
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let sim = simulate(&robot, &controller, &impact.q_plus, &impact.dq_plus, &SimConfig { max_steps: 3, ..tight() });
+    let period = zd.period.expect("an orbit");
+    for step in &sim.steps {
+        assert!((step.t_impact - step.t_start - period).abs() < 1e-9, "simulated {} vs {period}", step.t_impact - step.t_start);
+        assert!((step.step_length - zd.step_length).abs() < 1e-9);
+        assert!((step.dq_minus - zd.dq_minus).norm() < 1e-8, "the orbit's pre-impact velocity");
+    }
+}
+
+#[test]
+fn the_restricted_poincare_map_contracts_by_delta_squared() {
+    // Start on the surface with the wrong speed: zeta- converges to zeta* with ratio delta^2.
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let dq = zd.dq_minus * 1.05;
+    let impact = impact_map(&robot, &zd.q_minus, &dq, 0.7).expect("impact");
+    let sim = simulate(&robot, &controller, &impact.q_plus, &impact.dq_plus, &SimConfig { max_steps: 4, ..tight() });
+    let u = zd.unactuated;
+    let zeta = |q: &Vector3<f64>, dq: &Vector3<f64>| 0.5 * (robot.mass_matrix(q) * dq)[u].powi(2);
+    let errors: Vec<f64> = sim.steps.iter().map(|s| zeta(&s.q_minus, &s.dq_minus) - zd.zeta_star).collect();
+    for pair in errors.windows(2) {
+        let ratio = pair[1] / pair[0];
+        assert!((ratio - zd.delta_zero_sq).abs() < 1e-6, "contraction {ratio} vs delta^2 = {}", zd.delta_zero_sq);
+    }
+}
+
+#[test]
+fn the_dominant_full_order_eigenvalue_is_delta_squared_on_the_surface() {
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.05));
+    let poincare = full_order_poincare(&robot, &controller, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default()).expect("fixed point");
+    assert!(poincare.residual < 1e-10);
+    assert!((poincare.q_minus - zd.q_minus).norm() < 1e-8 && (poincare.dq_minus - zd.dq_minus).norm() < 1e-7, "the full-order fixed point is the zero-dynamics one");
+    let (re, im) = poincare.eigenvalues[0];
+    assert!(im.abs() < 1e-9 && (re - zd.delta_zero_sq).abs() < 1e-6, "dominant eigenvalue {re} + {im}i vs delta^2 = {}", zd.delta_zero_sq);
+    // A faster controller shrinks the others.
+    let fast = HzdController::new(&robot, &gait, Gains::from_epsilon(0.02));
+    let quick = full_order_poincare(&robot, &fast, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default()).expect("fixed point");
+    let second = |p: &biped_runtime::hzd::poincare::FullOrderPoincare<3>| p.eigenvalues[1].0.hypot(p.eigenvalues[1].1);
+    assert!(second(&quick) < second(&poincare), "{} vs {}", second(&quick), second(&poincare));
+}
+
+#[test]
+fn impact_invariance_needs_a_degree_of_at_least_two() {
+    let robot = ThreeLink::default();
+    let gait = Gait { alpha: vec![Vector2::zeros(), Vector2::new(0.785, 3.0)], theta_plus: 0.3, theta_minus: -0.39 };
+    assert!(impact_invariant_gait(&robot, &gait).is_err());
+}
