@@ -308,6 +308,10 @@ impl Body {
 
 /// A float literal that round-trips exactly and reads as a float (`0.5`, `2.0`, `-1.5`).
 pub(crate) fn literal(x: f64) -> TokenStream {
+    if x.abs() == std::f64::consts::PI {
+        let pi = quote!(::core::f64::consts::PI);
+        return if x < 0.0 { quote!(-#pi) } else { pi };
+    }
     let magnitude = Literal::f64_unsuffixed(x.abs());
     if x.is_sign_negative() { quote!(-#magnitude) } else { quote!(#magnitude) }
 }

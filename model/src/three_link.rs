@@ -5,7 +5,7 @@
 /// The generated functions (flat straight-line code; do not edit by hand).
 #[rustfmt::skip]
 #[deny(warnings)]
-#[allow(clippy::let_and_return)]
+#[allow(clippy::let_and_return, clippy::approx_constant)]
 pub mod generated;
 
 pub use generated::{Constants, Params};

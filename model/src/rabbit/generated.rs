@@ -57,7 +57,7 @@ pub const OUTPUT_OFFSET: [f64; 4] = [-0.0, -0.0, -0.0, -0.0];
 /// `c` of the phase `theta = c q + theta0` in `[hzd]`.
 pub const PHASE_ROW: [f64; 5] = [-1.0, 0.0, -0.5, 0.0, -1.0];
 /// `theta0`, the phase's offset.
-pub const PHASE_OFFSET: f64 = 3.141592653589793;
+pub const PHASE_OFFSET: f64 = ::core::f64::consts::PI;
 /// Physical parameters in SI units; `Default` holds the model file's values.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
