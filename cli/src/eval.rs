@@ -1,11 +1,12 @@
 //! `biped eval`: the equations of motion at one state, from generated code or, for a model
 //! file given by path, from its symbolic expressions directly.
 
+use biped_runtime::hzd::VirtualConstraints;
 use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list, rows};
 use anyhow::Result;
 use biped_model::RobotVisitor;
-use biped_runtime::{Robot, impact_map};
+use biped_runtime::impact_map;
 use nalgebra::SVector;
 use serde::Serialize;
 use std::io::Write;
@@ -90,7 +91,7 @@ struct AtState<'a> {
 impl RobotVisitor for AtState<'_> {
     type Output = Result<EvalReport>;
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<EvalReport> {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<EvalReport> {
         let q = SVector::<f64, N>::from_column_slice(self.q);
         let dq = SVector::<f64, N>::from_column_slice(self.dq);
         let terms = robot.dynamics_terms(&q, &dq);

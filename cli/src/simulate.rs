@@ -1,11 +1,12 @@
 //! `biped simulate`: the hybrid system from a state, with per-step records and energies.
 
+use biped_runtime::hzd::VirtualConstraints;
 use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list};
 use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::simulate::{Simulation, energy, simulate};
-use biped_runtime::{Outcome, Robot, SimConfig, ZeroTorque};
+use biped_runtime::{Outcome, SimConfig, ZeroTorque};
 use nalgebra::SVector;
 use serde::Serialize;
 use serde_json::{Value, json};
@@ -138,7 +139,7 @@ pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
 impl RobotVisitor for Run<'_> {
     type Output = Report;
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Report {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Report {
         let q0 = SVector::<f64, N>::from_column_slice(self.q);
         let dq0 = SVector::<f64, N>::from_column_slice(self.dq);
         let sim: Simulation<N, M> = simulate(robot, &ZeroTorque, &q0, &dq0, &self.config);

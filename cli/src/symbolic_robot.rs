@@ -6,6 +6,7 @@ use biped_codegen::mechanics::{Matrix, Mechanics};
 use biped_codegen::symbolic::{Evaluator, Poly};
 use biped_model::RobotVisitor;
 use biped_runtime::Robot;
+use biped_runtime::hzd::VirtualConstraints;
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// A derived model with parameter values; every call evaluates the polynomials directly.
@@ -103,6 +104,45 @@ impl<const N: usize, const M: usize, const NE: usize> Robot<N, M, NE> for Symbol
     fn relabel_matrix(&self) -> SMatrix<f64, N, N> {
         SMatrix::from_fn(|i, j| self.mech.relabel[i][j])
     }
+}
+
+/// Without an `[hzd]` section every virtual-constraint quantity is NaN, which the HZD code
+/// reports as a non-finite error; the commands that need `[hzd]` refuse such models first.
+impl<const N: usize, const M: usize, const NE: usize> VirtualConstraints<N, M, NE> for SymbolicRobot<N, M, NE> {
+    fn output_matrix(&self) -> SMatrix<f64, M, N> {
+        self.mech.hzd.as_ref().map_or(SMatrix::repeat(f64::NAN), |h| SMatrix::from_fn(|i, j| h.output_matrix[i][j]))
+    }
+    fn output_offset(&self) -> SVector<f64, M> {
+        self.mech.hzd.as_ref().map_or(SVector::repeat(f64::NAN), |h| SVector::from_fn(|i, _| h.output_offset[i]))
+    }
+    fn phase_row(&self) -> SMatrix<f64, 1, N> {
+        self.mech.hzd.as_ref().map_or(SMatrix::repeat(f64::NAN), |h| SMatrix::from_fn(|_, j| h.phase_row[j]))
+    }
+    fn phase_offset(&self) -> f64 {
+        self.mech.hzd.as_ref().map_or(f64::NAN, |h| h.phase_offset)
+    }
+    fn output_jacobian(&self, q: &SVector<f64, N>, db: &SVector<f64, M>, inv_span: f64) -> SMatrix<f64, M, N> {
+        let Some(h) = &self.mech.hzd else { return SMatrix::repeat(f64::NAN) };
+        let mut point = self.mech.point(&self.parameters, q.as_slice(), &[0.0; N]);
+        set_bezier(&mut point, &h.inputs, db, &SVector::zeros(), inv_span);
+        let mut ev = Evaluator::new(&self.mech.pool, &point);
+        SMatrix::from_fn(|i, j| ev.eval(&h.output_jacobian[i][j]))
+    }
+    fn output_velocity_term(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, db: &SVector<f64, M>, ddb: &SVector<f64, M>, inv_span: f64) -> SVector<f64, M> {
+        let Some(h) = &self.mech.hzd else { return SVector::repeat(f64::NAN) };
+        let mut point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
+        set_bezier(&mut point, &h.inputs, db, ddb, inv_span);
+        let mut ev = Evaluator::new(&self.mech.pool, &point);
+        SVector::from_fn(|i, _| ev.eval(&h.output_velocity_term[i]))
+    }
+}
+
+fn set_bezier<const M: usize>(point: &mut [f64], inputs: &[biped_codegen::symbolic::Symbol], db: &SVector<f64, M>, ddb: &SVector<f64, M>, inv_span: f64) {
+    for i in 0..M {
+        point[inputs[i].index()] = db[i];
+        point[inputs[M + i].index()] = ddb[i];
+    }
+    point[inputs[2 * M].index()] = inv_span;
 }
 
 fn build<const N: usize, const M: usize, const NE: usize>(mech: Mechanics, parameters: &[f64], name: &str, coordinates: &[String]) -> SymbolicRobot<N, M, NE> {

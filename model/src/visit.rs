@@ -1,14 +1,15 @@
 //! Calls code that is generic over the robot type with a built-in robot chosen by name.
 
 use crate::{compass_gait, rabbit, three_link};
-use biped_runtime::Robot;
+use biped_runtime::hzd::VirtualConstraints;
 
-/// Code generic over the robot type; [`visit`] calls it with the robot a name selects.
+/// Code generic over the robot type; [`visit`] calls it with the robot a name selects. Every
+/// built-in robot has virtual constraints, so visitors may use them.
 pub trait RobotVisitor {
     /// What the visit returns.
     type Output;
     /// Runs with a concrete robot.
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
 }
 
 /// Why [`visit`] could not build a robot.

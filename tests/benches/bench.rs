@@ -4,11 +4,12 @@
 //! and minimum per-call times over the batches are reported. Inputs cycle through a ring of
 //! seeded random states so that nothing can be hoisted out of the loop.
 
+use biped_runtime::hzd::VirtualConstraints;
 use biped_codegen::{RobotSpec, mechanics};
 use biped_model::{MODEL_FILES, RobotVisitor};
 use biped_runtime::ode::rk4_step;
 use biped_runtime::simulate::{SwingPhase, state};
-use biped_runtime::{Robot, SimConfig, ZeroTorque, forward_dynamics, impact_map, simulate};
+use biped_runtime::{SimConfig, ZeroTorque, forward_dynamics, impact_map, simulate};
 use biped_tests::{random_vector, seeded};
 use nalgebra::SVector;
 use std::hint::black_box;
@@ -114,7 +115,7 @@ struct RobotBenches<'a> {
 impl RobotVisitor for RobotBenches<'_> {
     type Output = ();
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
         let name = robot.name().to_owned();
         let mut rng = seeded(&format!("bench {name}"));
         let q: Vec<SVector<f64, N>> = (0..RING).map(|_| random_vector(&mut rng, 1.0)).collect();

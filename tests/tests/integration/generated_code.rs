@@ -1,8 +1,8 @@
 //! Generated code against the symbolic derivation it came from, and its freshness.
 
+use biped_runtime::hzd::VirtualConstraints;
 use biped_codegen::symbolic::{Evaluator, Poly};
 use biped_model::RobotVisitor;
-use biped_runtime::Robot;
 use biped_tests::{Derived, derived_models, random_vector, seeded, workspace_root};
 use nalgebra::{DMatrix, SMatrix};
 use rand::Rng;
@@ -35,7 +35,7 @@ fn assert_close<const R: usize, const C: usize>(what: &str, generated: &SMatrix<
 impl RobotVisitor for MatchesSymbolic<'_> {
     type Output = ();
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
         let mech = &self.derived.mechanics;
         let mut rng = seeded(self.label);
         for _ in 0..200 {

@@ -1,5 +1,6 @@
 //! The hybrid simulation: energy in the passive flow, the guard, and typed outcomes.
 
+use biped_runtime::hzd::VirtualConstraints;
 use biped_model::RobotVisitor;
 use biped_model::compass_gait::CompassGait;
 use biped_model::three_link::ThreeLink;
@@ -15,7 +16,7 @@ struct ConservesEnergy;
 impl RobotVisitor for ConservesEnergy {
     type Output = ();
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
         // A configuration near standing (every absolute angle near 0 or pi does not matter:
         // the pinned flow conserves energy wherever it goes), with some motion.
         let q = SVector::<f64, N>::from_fn(|i, _| 0.3 - 0.2 * i as f64);

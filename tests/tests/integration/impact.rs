@@ -1,7 +1,8 @@
 //! The impact map against the conservation laws of a rigid, instantaneous impact.
 
+use biped_runtime::hzd::VirtualConstraints;
 use biped_model::RobotVisitor;
-use biped_runtime::{InvalidImpact, Robot, impact_map};
+use biped_runtime::{InvalidImpact, impact_map};
 use biped_tests::{for_each_robot, random_vector, seeded};
 use nalgebra::{SVector, Vector2};
 
@@ -24,7 +25,7 @@ struct Conserves(Law);
 impl RobotVisitor for Conserves {
     type Output = ();
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
         let name = robot.name().to_owned();
         let mut rng = seeded(&format!("impact {name} {}", self.0 as u8));
         let mass = robot.total_mass();

@@ -1,5 +1,6 @@
 //! Physics invariants of every built-in model, through its generated code.
 
+use biped_runtime::hzd::VirtualConstraints;
 use biped_model::RobotVisitor;
 use biped_model::three_link::ThreeLink;
 use biped_runtime::Robot;
@@ -26,7 +27,7 @@ struct Physics(Invariant);
 impl RobotVisitor for Physics {
     type Output = ();
 
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) {
         let name = robot.name().to_owned();
         let mut rng = seeded(&format!("{name} {}", self.0 as u8));
         for _ in 0..STATES {
