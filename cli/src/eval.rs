@@ -2,13 +2,16 @@
 //! file given by path, from its symbolic expressions directly.
 
 use biped_runtime::hzd::VirtualConstraints;
+use crate::gait_file::{Alpha, GainArgs, GaitFile, parse_alpha};
 use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list, rows};
 use anyhow::Result;
 use biped_model::RobotVisitor;
 use biped_runtime::impact_map;
 use nalgebra::SVector;
+use biped_runtime::hzd::{Gains, HzdController};
 use serde::Serialize;
+use serde_json::{Value, json};
 use std::io::Write;
 
 /// Arguments of `biped eval`.
@@ -26,6 +29,17 @@ pub(crate) struct EvalArgs {
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     params: Vec<(String, f64)>,
+    /// Bezier coefficients of a gait, rows separated by `;` (then `hzd` is printed too).
+    #[arg(long, value_parser = parse_alpha, allow_hyphen_values = true, requires_all = ["theta_plus", "theta_minus"])]
+    alpha: Option<Alpha>,
+    /// The gait's phase at the start of a step.
+    #[arg(long, allow_hyphen_values = true)]
+    theta_plus: Option<f64>,
+    /// The gait's phase at the end of a step.
+    #[arg(long, allow_hyphen_values = true)]
+    theta_minus: Option<f64>,
+    #[command(flatten)]
+    gains: GainArgs,
     /// Friction coefficient for the impact's validity check.
     #[arg(long, default_value_t = 0.7)]
     mu: f64,
@@ -64,6 +78,8 @@ pub(crate) struct EvalReport {
     De: Vec<Vec<f64>>,
     E2: Vec<Vec<f64>>,
     impact: ImpactReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    hzd: Option<Value>,
 }
 
 pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
@@ -73,7 +89,14 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
     model.check_len("--q", &q)?;
     model.check_len("--dq", &dq)?;
     let parameters = model.parameters(&args.params)?;
-    let report = model.visit(&parameters, AtState { q: &q, dq: &dq, mu: args.mu })??;
+    let gait = match &args.alpha {
+        None => None,
+        Some(rows) => {
+            model.require_hzd()?;
+            Some(GaitFile { model: model.spec.name.clone(), alpha: rows.0.clone(), theta_plus: args.theta_plus.unwrap_or(f64::NAN), theta_minus: args.theta_minus.unwrap_or(f64::NAN) })
+        }
+    };
+    let report = model.visit(&parameters, AtState { q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? })??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
@@ -86,6 +109,8 @@ struct AtState<'a> {
     q: &'a [f64],
     dq: &'a [f64],
     mu: f64,
+    gait: Option<&'a GaitFile>,
+    gains: Gains,
 }
 
 impl RobotVisitor for AtState<'_> {
@@ -96,6 +121,26 @@ impl RobotVisitor for AtState<'_> {
         let dq = SVector::<f64, N>::from_column_slice(self.dq);
         let terms = robot.dynamics_terms(&q, &dq);
         let impact = impact_map(robot, &q, &dq, self.mu)?;
+        let hzd = match self.gait {
+            None => None,
+            Some(file) => {
+                let gait = file.gait::<M>()?;
+                let t = HzdController::new(robot, &gait, self.gains).terms(&q, &dq)?;
+                let vector = |v: &SVector<f64, M>| v.iter().copied().collect::<Vec<f64>>();
+                Some(json!({
+                    "s": t.s,
+                    "h": vector(&t.h),
+                    "dh_dq": rows(&t.dh_dq),
+                    "Lfh": vector(&t.lfh),
+                    "LgLfh": rows(&t.lglfh),
+                    "Lf2h": vector(&t.lf2h),
+                    "u_star": vector(&t.u_star),
+                    "v": vector(&t.v),
+                    "u": vector(&t.u),
+                    "condition": t.condition,
+                }))
+            }
+        };
         Ok(EvalReport {
             model: robot.name().to_owned(),
             q: self.q.to_vec(),
@@ -118,6 +163,7 @@ impl RobotVisitor for AtState<'_> {
                 valid: impact.validity.is_ok(),
                 invalid_because: impact.validity.err().map(|e| e.to_string()),
             },
+            hzd,
         })
     }
 }
@@ -152,7 +198,11 @@ fn print_text(r: &EvalReport, out: &mut dyn Write) -> std::io::Result<()> {
     vector(out, "impact: dq+", &r.impact.dq_plus)?;
     vector(out, "impact: F2", &r.impact.F2)?;
     match &r.impact.invalid_because {
-        None => writeln!(out, "impact: physically valid"),
-        Some(why) => writeln!(out, "impact: invalid: {why}"),
+        None => writeln!(out, "impact: physically valid")?,
+        Some(why) => writeln!(out, "impact: invalid: {why}")?,
     }
+    if let Some(hzd) = &r.hzd {
+        writeln!(out, "hzd: {hzd}")?;
+    }
+    Ok(())
 }

@@ -1,7 +1,9 @@
 //! `biped`: the command-line front end of the toolkit, as a library so that tests can
 //! run every command in-process and read what it prints.
 
+mod analyze;
 mod eval;
+mod gait_file;
 mod model_arg;
 mod numbers;
 mod simulate;
@@ -22,8 +24,10 @@ struct Cli {
 enum Command {
     /// Evaluate the equations of motion at one state and print D, C, G, B, De, E2, ...
     Eval(eval::EvalArgs),
-    /// Simulate the hybrid walking system from a state.
+    /// Simulate the hybrid walking system from a state, or a gait's closed loop.
     Simulate(simulate::SimulateArgs),
+    /// Zero dynamics, restricted and full-order Poincare maps of a gait.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
@@ -37,5 +41,6 @@ where
     match Cli::try_parse_from(args)?.command {
         Command::Eval(args) => eval::run(&args, out),
         Command::Simulate(args) => simulate::run(&args, out),
+        Command::Analyze(args) => analyze::run(&args, out),
     }
 }

@@ -1,12 +1,14 @@
 //! `biped simulate`: the hybrid system from a state, with per-step records and energies.
 
 use biped_runtime::hzd::VirtualConstraints;
+use crate::gait_file::{GainArgs, GaitFile};
 use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list};
 use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::simulate::{Simulation, energy, simulate};
-use biped_runtime::{Outcome, SimConfig, ZeroTorque};
+use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
+use biped_runtime::{Outcome, SimConfig, ZeroTorque, impact_map};
 use nalgebra::SVector;
 use serde::Serialize;
 use serde_json::{Value, json};
@@ -19,9 +21,9 @@ pub(crate) struct SimulateArgs {
     /// A built-in robot or a path to a model file.
     #[arg(long, default_value = "three_link")]
     model: String,
-    /// Initial coordinates, comma-separated (rad).
+    /// Initial coordinates, comma-separated (rad); with --gait the fixed point is the default.
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
-    q: Numbers,
+    q: Option<Numbers>,
     /// Initial velocities, comma-separated (rad/s); zero when omitted.
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
     dq: Option<Numbers>,
@@ -32,8 +34,16 @@ pub(crate) struct SimulateArgs {
     #[arg(long, default_value_t = 100)]
     steps: usize,
     /// No torques: the passive robot.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "gait")]
     passive: bool,
+    /// Walk this gait under the HZD controller, from its periodic orbit.
+    #[arg(long)]
+    gait: Option<PathBuf>,
+    /// Perturb the start, as `dq1=+10%,q3=-0.02` (relative with %, else an offset).
+    #[arg(long, requires = "gait", allow_hyphen_values = true)]
+    perturb: Option<String>,
+    #[command(flatten)]
+    gains: GainArgs,
     /// Integrate the pinned swing-phase flow alone: no guard, no impacts, no fall checks.
     #[arg(long)]
     no_impacts: bool,
@@ -55,8 +65,8 @@ pub(crate) struct SimulateArgs {
 }
 
 pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
-    if !args.passive {
-        bail!("controlled simulation needs a gait and the HZD controller; pass --passive for the passive robot");
+    if !args.passive && args.gait.is_none() {
+        bail!("give --gait FILE for the HZD-controlled robot, or --passive for the passive one");
     }
     if !(args.duration > 0.0 && args.duration.is_finite()) {
         bail!("--duration must be a positive number of seconds");
@@ -68,10 +78,29 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         bail!("--mu must be a non-negative friction coefficient");
     }
     let model = Model::resolve(&args.model)?;
-    let q = args.q.0.clone();
-    let dq = args.dq.as_ref().map_or_else(|| vec![0.0; q.len()], |d| d.0.clone());
-    model.check_len("--q", &q)?;
-    model.check_len("--dq", &dq)?;
+    let start = match &args.q {
+        Some(q) => {
+            let dq = args.dq.as_ref().map_or_else(|| vec![0.0; q.0.len()], |d| d.0.clone());
+            model.check_len("--q", &q.0)?;
+            model.check_len("--dq", &dq)?;
+            Some((q.0.clone(), dq))
+        }
+        None if args.passive => bail!("--passive needs a start state: --q (and --dq)"),
+        None => None,
+    };
+    let control = match &args.gait {
+        None => None,
+        Some(path) => {
+            model.require_hzd()?;
+            let file = GaitFile::read(path)?;
+            file.check_model(&model.spec.name)?;
+            let perturbation = match &args.perturb {
+                None => Vec::new(),
+                Some(text) => parse_perturbation(text, &model.spec.coordinates)?,
+            };
+            Some(Control { file, gains: args.gains.gains()?, perturbation })
+        }
+    };
     let parameters = model.parameters(&args.params)?;
     let mut config = if args.no_impacts { SimConfig::flow_only(args.duration) } else { SimConfig { duration: args.duration, max_steps: args.steps, ..SimConfig::walking() } };
     config.integrator.rtol = args.rtol;
@@ -81,7 +110,7 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         let samples = (args.duration / 1e-3).ceil() as usize + 2;
         config = config.with_samples(1e-3, samples.min(10_000_000));
     }
-    let report = model.visit(&parameters, Run { q: &q, dq: &dq, config })?;
+    let report = model.visit(&parameters, Run { start, control, config })??;
     if let Some(path) = &args.csv {
         std::fs::write(path, &report.csv).with_context(|| format!("writing {}", path.display()))?;
     }
@@ -93,9 +122,53 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-struct Run<'a> {
-    q: &'a [f64],
-    dq: &'a [f64],
+/// The HZD closed loop of `simulate --gait`.
+struct Control {
+    file: GaitFile,
+    gains: Gains,
+    perturbation: Vec<Perturbation>,
+}
+
+/// One `name=value` of `--perturb`.
+#[derive(Debug, Clone, PartialEq)]
+struct Perturbation {
+    /// Index in `[q; dq]`.
+    index: usize,
+    /// An offset, or a relative change.
+    change: Change,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Change {
+    Offset(f64),
+    Relative(f64),
+}
+
+/// Parses `dq1=+10%,q3=-0.02`: coordinate names for `q`, `d` + name for `dq`.
+fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<Vec<Perturbation>> {
+    let mut out = Vec::new();
+    for item in text.split(',') {
+        let (name, value) = item.split_once('=').ok_or_else(|| anyhow::anyhow!("`{item}` is not name=value"))?;
+        let (name, value) = (name.trim(), value.trim());
+        let index = match coordinates.iter().position(|c| c == name) {
+            Some(i) => i,
+            None => match name.strip_prefix('d').and_then(|n| coordinates.iter().position(|c| c == n)) {
+                Some(i) => coordinates.len() + i,
+                None => bail!("`{name}` is neither a coordinate ({}) nor d<coordinate>", coordinates.join(", ")),
+            },
+        };
+        let change = match value.strip_suffix('%') {
+            Some(percent) => Change::Relative(percent.parse::<f64>().map_err(|_| anyhow::anyhow!("`{value}` is not a percentage"))? / 100.0),
+            None => Change::Offset(value.parse::<f64>().map_err(|_| anyhow::anyhow!("`{value}` is not a number"))?),
+        };
+        out.push(Perturbation { index, change });
+    }
+    Ok(out)
+}
+
+struct Run {
+    start: Option<(Vec<f64>, Vec<f64>)>,
+    control: Option<Control>,
     config: SimConfig,
 }
 
@@ -115,6 +188,8 @@ struct StepJson {
     x_plus: Vec<f64>,
     F2: Vec<f64>,
     step_length: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    distance_to_fixed_point: Option<f64>,
 }
 
 fn concat<const N: usize>(a: &SVector<f64, N>, b: &SVector<f64, N>) -> Vec<f64> {
@@ -136,13 +211,43 @@ pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
     json!({ "kind": outcome.kind(), "t": t, "message": outcome.to_string() })
 }
 
-impl RobotVisitor for Run<'_> {
-    type Output = Report;
+impl RobotVisitor for Run {
+    type Output = Result<Report>;
 
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Report {
-        let q0 = SVector::<f64, N>::from_column_slice(self.q);
-        let dq0 = SVector::<f64, N>::from_column_slice(self.dq);
-        let sim: Simulation<N, M> = simulate(robot, &ZeroTorque, &q0, &dq0, &self.config);
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Report> {
+        let given = self.start.as_ref().map(|(q, dq)| (SVector::<f64, N>::from_column_slice(q), SVector::<f64, N>::from_column_slice(dq)));
+        let (q0, dq0, sim, fixed_point): (SVector<f64, N>, SVector<f64, N>, Simulation<N, M>, Option<(SVector<f64, N>, SVector<f64, N>)>) = match &self.control {
+            None => {
+                let (q0, dq0) = given.expect("a passive run has a start state");
+                let sim = simulate(robot, &ZeroTorque, &q0, &dq0, &self.config);
+                (q0, dq0, sim, None)
+            }
+            Some(control) => {
+                let gait = control.file.gait::<M>()?;
+                let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
+                if !zd.exists {
+                    bail!("the gait has no periodic orbit (zeta does not stay positive along the step)");
+                }
+                let (q0, dq0) = match given {
+                    Some(start) => start,
+                    None => {
+                        let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY)?;
+                        (impact.q_plus, impact.dq_plus)
+                    }
+                };
+                let mut x = [q0.as_slice(), dq0.as_slice()].concat();
+                for p in &control.perturbation {
+                    x[p.index] = match p.change {
+                        Change::Offset(d) => x[p.index] + d,
+                        Change::Relative(r) => x[p.index] * (1.0 + r),
+                    };
+                }
+                let (q0, dq0) = (SVector::from_column_slice(&x[..N]), SVector::from_column_slice(&x[N..]));
+                let controller = HzdController::new(robot, &gait, control.gains);
+                let sim = simulate(robot, &controller, &q0, &dq0, &self.config);
+                (q0, dq0, sim, Some((zd.q_minus, zd.dq_minus)))
+            }
+        };
         let (q1, dq1) = biped_runtime::simulate::split(&sim.final_state);
         let (energy_start, energy_end) = (energy(robot, &q0, &dq0), energy(robot, &q1, &dq1));
         let steps: Vec<StepJson> = sim
@@ -155,6 +260,7 @@ impl RobotVisitor for Run<'_> {
                 x_plus: concat(&s.q_plus, &s.dq_plus),
                 F2: s.impulse.iter().copied().collect(),
                 step_length: s.step_length,
+                distance_to_fixed_point: fixed_point.map(|(q, dq)| (concat(&s.q_minus, &s.dq_minus).iter().zip(concat(&q, &dq)).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).sqrt()),
             })
             .collect();
         let json = json!({
@@ -193,6 +299,6 @@ impl RobotVisitor for Run<'_> {
                 .collect();
             csv += &format!("{},{}\n", row.join(","), s.step);
         }
-        Report { json, text, csv }
+        Ok(Report { json, text, csv })
     }
 }

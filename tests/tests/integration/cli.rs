@@ -148,3 +148,58 @@ fn simulate_refuses_bad_arguments() {
         assert!(error.contains(message), "{args:?}: `{error}`");
     }
 }
+
+/// Writes the test walking gait to a temporary gait file.
+fn gait_file(name: &str) -> std::path::PathBuf {
+    let gait = biped_tests::walking_gait();
+    let dir = std::env::temp_dir().join(format!("biped-gait-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("gait.json");
+    let json = serde_json::json!({ "model": "three_link", "alpha": gait.rows(), "theta_plus": gait.theta_plus, "theta_minus": gait.theta_minus });
+    std::fs::write(&path, json.to_string()).expect("write gait");
+    path
+}
+
+#[test]
+fn analyze_reports_the_zero_dynamics_and_the_full_order_map() {
+    let path = gait_file("analyze");
+    let v = json(&["analyze", "--model", "three_link", "--gait", path.to_str().expect("UTF-8"), "--eps", "0.05", "--json"]);
+    for key in ["delta_zero_sq", "zeta_star", "V_zero_minus", "exists", "stable", "step_length", "period", "speed", "cost", "fixed_point", "poincare_eigenvalues"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["exists"], true);
+    assert_eq!(v["stable"], true);
+    let delta = v["delta_zero_sq"].as_f64().expect("f64");
+    let dominant = &v["poincare_eigenvalues"][0];
+    assert!((dominant[0].as_f64().expect("f64") - delta).abs() < 1e-6, "dominant eigenvalue {dominant} vs delta^2 {delta}");
+    assert_eq!(numbers(&v["fixed_point"]["q_minus"]).len(), 3);
+}
+
+#[test]
+fn simulate_walks_a_gait_and_converges_after_a_perturbation() {
+    let path = gait_file("simulate");
+    let v = json(&["simulate", "--model", "three_link", "--gait", path.to_str().expect("UTF-8"), "--steps", "6", "--perturb", "dq1=+10%,q3=-0.02", "--json"]);
+    assert_eq!(v["outcome"]["kind"], "step_limit");
+    let distances: Vec<f64> = v["steps"].as_array().expect("steps").iter().map(|s| s["distance_to_fixed_point"].as_f64().expect("distance")).collect();
+    assert_eq!(distances.len(), 6);
+    assert!(distances[5] < 0.1 * distances[0], "the perturbation dies out: {distances:?}");
+}
+
+#[test]
+fn eval_prints_the_hzd_terms_for_a_gait() {
+    let gait = biped_tests::walking_gait();
+    let rows: Vec<String> = gait.rows().iter().map(|r| r.iter().map(f64::to_string).collect::<Vec<_>>().join(",")).collect();
+    let alpha = rows.join(";");
+    let (tp, tm) = (format!("--theta-plus={}", gait.theta_plus), format!("--theta-minus={}", gait.theta_minus));
+    let v = json(&["eval", "--q=0.1,-0.5,2.9", "--dq=-1.2,0.5,0.3", "--alpha", &alpha, &tp, &tm, "--kp", "400", "--kd", "40", "--json"]);
+    let hzd = &v["hzd"];
+    for key in ["s", "h", "dh_dq", "Lfh", "LgLfh", "Lf2h", "u_star", "v", "u"] {
+        assert!(hzd.get(key).is_some(), "hzd lacks {key}");
+    }
+    let (u, u_star, w) = (numbers(&hzd["u"]), numbers(&hzd["u_star"]), numbers(&hzd["v"]));
+    for i in 0..2 {
+        assert!((u[i] - u_star[i] - w[i]).abs() < 1e-9 * (1.0 + u[i].abs()), "u = u* + v");
+    }
+    let s = hzd["s"].as_f64().expect("s");
+    assert!((s - (0.1 - gait.theta_plus) / (gait.theta_minus - gait.theta_plus)).abs() < 1e-15);
+}
