@@ -6,7 +6,7 @@ use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list};
 use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
-use biped_runtime::simulate::{Simulation, energy, simulate};
+use biped_runtime::simulate::{energy, simulate};
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
 use biped_runtime::{Outcome, SimConfig, ZeroTorque, impact_map};
 use nalgebra::SVector;
@@ -216,7 +216,7 @@ impl RobotVisitor for Run {
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Report> {
         let given = self.start.as_ref().map(|(q, dq)| (SVector::<f64, N>::from_column_slice(q), SVector::<f64, N>::from_column_slice(dq)));
-        let (q0, dq0, sim, fixed_point): (SVector<f64, N>, SVector<f64, N>, Simulation<N, M>, Option<(SVector<f64, N>, SVector<f64, N>)>) = match &self.control {
+        let (q0, dq0, sim, fixed_point) = match &self.control {
             None => {
                 let (q0, dq0) = given.expect("a passive run has a start state");
                 let sim = simulate(robot, &ZeroTorque, &q0, &dq0, &self.config);

@@ -30,6 +30,12 @@ pub enum ControlError {
 pub trait Controller<const N: usize, const M: usize> {
     /// The torques at time `t` and state `(q, dq)`.
     fn torque(&self, t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError>;
+
+    /// The torques and the accelerations they produce, for controllers that solve the
+    /// dynamics anyway; `None` (the default) lets the caller solve them.
+    fn torque_and_acceleration(&self, _t: f64, _q: &SVector<f64, N>, _dq: &SVector<f64, N>) -> Option<Result<(SVector<f64, M>, SVector<f64, N>), ControlError>> {
+        None
+    }
 }
 
 /// No torque at all: the passive robot.

@@ -11,7 +11,7 @@ pub mod poincare;
 mod surface;
 mod zero_dynamics;
 
-pub use bezier::BezierValues;
+pub use bezier::{BezierValues, MAX_DEGREE};
 pub use controller::{Gains, HzdController, HzdTerms};
 pub use gait::{Gait, GaitError};
 pub use surface::{SurfacePoint, impact_invariant_gait};

@@ -160,6 +160,11 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         &self.x
     }
 
+    /// `f(t, x)` at the current state (kept for the next step: first same as last).
+    pub fn derivative(&self) -> &SMatrix<f64, R, C> {
+        &self.f
+    }
+
     /// Counters so far.
     pub fn stats(&self) -> Stats {
         self.stats

@@ -116,6 +116,10 @@ where
 
     fn derivative(&mut self, t: f64, x: &State<N>) -> Result<State<N>, FlowError> {
         let (q, dq) = split(x);
+        if let Some(closed_loop) = self.controller.torque_and_acceleration(t, &q, &dq) {
+            let (_, ddq) = closed_loop.map_err(FlowError::Control)?;
+            return Ok(state(&dq, &ddq));
+        }
         let u = self.controller.torque(t, &q, &dq).map_err(FlowError::Control)?;
         let ddq = forward_dynamics(self.robot, &q, &dq, &u).map_err(FlowError::Dynamics)?;
         Ok(state(&dq, &ddq))
@@ -223,7 +227,7 @@ where
                 if let Some(t_hit) = self.crossing(&ode, t0, t1, armed) {
                     self.sample_up_to(&ode, t_hit, true);
                     let x_minus = ode.dense(t_hit);
-                    if let Some(fall) = self.fall(&x_minus) {
+                    if let Some(fall) = self.fall(&x_minus, None) {
                         return self.finish(Outcome::Fell { t: t_hit, reason: fall }, t_hit, x_minus, ode.stats());
                     }
                     let (q_minus, dq_minus) = split(&x_minus);
@@ -259,7 +263,8 @@ where
                     self.sample_up_to(&ode, t_hit, true);
                     continue;
                 }
-                if let Some(fall) = self.fall(ode.x()) {
+                let (x, f) = (*ode.x(), *ode.derivative());
+                if let Some(fall) = self.fall(&x, Some(&f)) {
                     self.sample_up_to(&ode, t1, false);
                     return self.finish(Outcome::Fell { t: t1, reason: fall }, t1, *ode.x(), ode.stats());
                 }
@@ -292,14 +297,18 @@ where
         None
     }
 
-    fn fall(&self, x: &State<N>) -> Option<Fall> {
+    /// A fall at state `x`; `derivative` is the flow there when the integrator already has it
+    /// (the end of an accepted step), so that the check costs no extra evaluation.
+    fn fall(&mut self, x: &State<N>, derivative: Option<&State<N>>) -> Option<Fall> {
         let (q, dq) = split(x);
         let height = self.robot().hip_position(&q)[1];
         if height < self.config.min_hip_height {
             return Some(Fall::HipTooLow { height });
         }
-        let u = self.flow.controller.torque(0.0, &q, &dq).ok()?;
-        let ddq = forward_dynamics(self.robot(), &q, &dq, &u).ok()?;
+        let ddq: SVector<f64, N> = match derivative {
+            Some(f) => f.column(1).into_owned(),
+            None => self.flow.derivative(0.0, x).ok()?.column(1).into_owned(),
+        };
         let force = ground_force(self.robot(), &q, &dq, &ddq)[1];
         (force < self.config.min_normal_force).then_some(Fall::NormalForceLost { force })
     }

@@ -164,6 +164,42 @@ fn passive_walking_step(runner: &mut Runner) {
     });
 }
 
+/// The three-link robot walking the test gait: closed-loop field, one walking step from the
+/// orbit's post-impact state, and the two Poincare analyses.
+fn hzd_benches(runner: &mut Runner) {
+    use biped_runtime::Controller;
+    use biped_runtime::hzd::poincare::{PoincareConfig, full_order_poincare};
+    use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
+    let robot = biped_model::three_link::ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let mut rng = seeded("bench hzd");
+    let states: Vec<(SVector<f64, 3>, SVector<f64, 3>)> =
+        (0..RING).map(|_| (zd.q_minus + random_vector::<3>(&mut rng, 0.05), zd.dq_minus + random_vector::<3>(&mut rng, 0.1))).collect();
+    runner.bench("three_link/closed_loop_field", None, |i| {
+        let (q, dq) = &states[i % RING];
+        black_box(controller.torque_and_acceleration(0.0, black_box(q), black_box(dq)));
+    });
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let config = SimConfig { max_steps: 1, ..SimConfig::walking() };
+    let starts: Vec<(SVector<f64, 3>, SVector<f64, 3>)> = (0..RING).map(|k| (impact.q_plus, impact.dq_plus * (1.0 + 0.002 * k as f64 / RING as f64))).collect();
+    let first = simulate(&robot, &controller, &starts[0].0, &starts[0].1, &config);
+    assert_eq!(first.steps.len(), 1, "the benchmark step must end in an impact: {}", first.outcome);
+    runner.bench_with("three_link/walking_step", None, vec![("rhs_evaluations", first.stats.evaluations as f64)], |i| {
+        let (q, dq) = &starts[i % RING];
+        black_box(simulate(&robot, &controller, black_box(q), black_box(dq), &config).steps.len());
+    });
+    runner.bench("three_link/restricted_poincare", None, |_| {
+        black_box(analyze_zero_dynamics(&robot, black_box(&gait), DEFAULT_NODES).ok());
+    });
+    let fast = HzdController::new(&robot, &gait, Gains::from_epsilon(0.05));
+    let poincare = PoincareConfig::default();
+    runner.bench("three_link/full_poincare", None, |_| {
+        black_box(full_order_poincare(&robot, &fast, black_box(&zd.q_minus), &zd.dq_minus, &poincare).ok());
+    });
+}
+
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
     let mut runner = Runner { filter: None, json: false, results: Vec::new() };
@@ -188,5 +224,6 @@ fn main() {
         biped_model::visit(file.name, &spec.default_parameters(), RobotBenches { runner: &mut runner, ops: &ops }).expect("built-in robot");
     }
     passive_walking_step(&mut runner);
+    hzd_benches(&mut runner);
     runner.finish();
 }

@@ -13,36 +13,56 @@ pub struct BezierValues<const M: usize> {
     pub second: SVector<f64, M>,
 }
 
-fn binomial(n: usize, k: usize) -> f64 {
-    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
-}
-
-/// The Bernstein basis `C(n, k) s^k (1 - s)^(n - k)` summed against `points`.
-fn bernstein<const M: usize>(points: impl Iterator<Item = SVector<f64, M>>, degree: usize, s: f64) -> SVector<f64, M> {
-    let mut sum = SVector::zeros();
-    for (k, p) in points.enumerate() {
-        sum += p * (binomial(degree, k) * s.powi(k as i32) * (1.0 - s).powi((degree - k) as i32));
-    }
-    sum
-}
+/// The largest Bezier degree [`evaluate`] handles (its work arrays live on the stack).
+pub const MAX_DEGREE: usize = 15;
 
 /// Evaluates the Bezier polynomial with control points `alpha` (column `k` is coefficient `k`
-/// of every output) at `s`. The derivative of a degree-`n` Bezier polynomial is the degree
-/// `n - 1` one on the differences `n (alpha_{k+1} - alpha_k)`.
+/// of every output) at `s`. The Bernstein bases of degrees `n - 2`, `n - 1` and `n` are rows
+/// of one de Casteljau triangle; the derivatives are the lower-degree polynomials on the
+/// differences `n (alpha_{k+1} - alpha_k)` and `n (n - 1) (alpha_{k+2} - 2 alpha_{k+1} + alpha_k)`.
 pub(crate) fn evaluate<const M: usize>(alpha: &[SVector<f64, M>], s: f64) -> BezierValues<M> {
     let n = alpha.len() - 1;
-    let value = bernstein(alpha.iter().copied(), n, s);
-    let first = if n >= 1 {
-        bernstein(alpha.windows(2).map(|w| (w[1] - w[0]) * n as f64), n - 1, s)
-    } else {
-        SVector::zeros()
-    };
-    let second = if n >= 2 {
-        let scale = (n * (n - 1)) as f64;
-        bernstein(alpha.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]) * scale), n - 2, s)
-    } else {
-        SVector::zeros()
-    };
+    debug_assert!(n <= MAX_DEGREE);
+    let t = 1.0 - s;
+    let mut basis = [0.0_f64; MAX_DEGREE + 1];
+    let mut lower = [[0.0_f64; MAX_DEGREE + 1]; 2];
+    basis[0] = 1.0;
+    for j in 1..=n {
+        for k in (1..=j).rev() {
+            basis[k] = t * basis[k] + s * basis[k - 1];
+        }
+        basis[0] *= t;
+        if j + 2 == n {
+            lower[0][..=j].copy_from_slice(&basis[..=j]);
+        }
+        if j + 1 == n {
+            lower[1][..=j].copy_from_slice(&basis[..=j]);
+        }
+    }
+    if n == 1 {
+        lower[1][0] = 1.0;
+    }
+    if n == 2 {
+        lower[0][0] = 1.0;
+    }
+    let mut value = SVector::zeros();
+    for k in 0..=n {
+        value += alpha[k] * basis[k];
+    }
+    let mut first = SVector::zeros();
+    if n >= 1 {
+        for k in 0..n {
+            first += (alpha[k + 1] - alpha[k]) * lower[1][k];
+        }
+        first *= n as f64;
+    }
+    let mut second = SVector::zeros();
+    if n >= 2 {
+        for k in 0..n - 1 {
+            second += (alpha[k + 2] - alpha[k + 1] * 2.0 + alpha[k]) * lower[0][k];
+        }
+        second *= (n * (n - 1)) as f64;
+    }
     BezierValues { value, first, second }
 }
 
@@ -72,6 +92,17 @@ mod tests {
             let fd2 = (evaluate(&a, s + h).first - evaluate(&a, s - h).first) / (2.0 * h);
             assert!((v.first - fd1).norm() < 1e-8, "b' at {s}");
             assert!((v.second - fd2).norm() < 1e-7, "b'' at {s}");
+        }
+    }
+
+    #[test]
+    fn every_degree_matches_the_bernstein_sum() {
+        for n in 1..=super::MAX_DEGREE {
+            let a: Vec<Vector2<f64>> = (0..=n).map(|k| Vector2::new((k as f64 * 1.7).sin(), (k as f64).powi(2) / 10.0)).collect();
+            let s = 0.37_f64;
+            let binomial = |n: usize, k: usize| (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64);
+            let direct: Vector2<f64> = (0..=n).map(|k| a[k] * (binomial(n, k) * s.powi(k as i32) * (1.0 - s).powi((n - k) as i32))).sum();
+            assert!((evaluate(&a, s).value - direct).norm() < 1e-13, "degree {n}");
         }
     }
 

@@ -12,10 +12,12 @@ pub(crate) fn points(a: f64, b: f64, n: usize) -> Vec<f64> {
 /// `f(x_j)` there, by integrating the Chebyshev interpolant term by term.
 pub(crate) fn cumulative(values: &[f64], a: f64, b: f64) -> Vec<f64> {
     let n = values.len() - 1;
-    // Points ascend in x = -cos(j pi / n), so T_k(x_j) = (-1)^k cos(k j pi / n).
+    // Points ascend in x = -cos(j pi / n), so T_k(x_j) = (-1)^k cos(k j pi / n); the cosines
+    // repeat with period 2n in k j.
+    let table: Vec<f64> = (0..2 * n).map(|m| (PI * m as f64 / n as f64).cos()).collect();
     let basis = |k: usize, j: usize| {
         let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-        sign * (PI * (k * j) as f64 / n as f64).cos()
+        sign * table[(k * j) % (2 * n)]
     };
     let mut c = vec![0.0; n + 3];
     for (k, ck) in c.iter_mut().enumerate().take(n + 1) {

@@ -51,6 +51,8 @@ pub struct HzdTerms<const N: usize, const M: usize> {
     pub v: SVector<f64, M>,
     /// `u = u* + v`.
     pub u: SVector<f64, M>,
+    /// The accelerations `ddq = D^-1 (B u - C dq - G)` that `u` produces.
+    pub ddq: SVector<f64, N>,
     /// 1-norm condition number of the decoupling matrix.
     pub condition: f64,
 }
@@ -113,7 +115,8 @@ where
         if !u.iter().all(|x| x.is_finite()) {
             return Err(ControlError::NonFinite { q: q.iter().copied().collect() });
         }
-        Ok(HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, condition })
+        let ddq = d_inv_b * u + d_inv_f;
+        Ok(HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, ddq, condition })
     }
 }
 
@@ -127,5 +130,9 @@ where
 {
     fn torque(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError> {
         self.terms(q, dq).map(|t| t.u)
+    }
+
+    fn torque_and_acceleration(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Option<Result<(SVector<f64, M>, SVector<f64, N>), ControlError>> {
+        Some(self.terms(q, dq).map(|t| (t.u, t.ddq)))
     }
 }

@@ -27,6 +27,12 @@ pub enum GaitError {
         /// Coefficients per output.
         coefficients: usize,
     },
+    /// More coefficients than the evaluator supports.
+    #[error("Bezier degree above {} is not supported (got {coefficients} coefficients)", super::bezier::MAX_DEGREE)]
+    DegreeTooHigh {
+        /// Coefficients per output.
+        coefficients: usize,
+    },
     /// `theta+ = theta-`.
     #[error("theta_plus and theta_minus must differ (both {theta})")]
     EmptyPhaseRange {
@@ -75,6 +81,9 @@ impl<const M: usize> Gait<M> {
     pub fn validate(&self) -> Result<(), GaitError> {
         if self.alpha.len() < 2 {
             return Err(GaitError::DegreeTooLow { coefficients: self.alpha.len() });
+        }
+        if self.alpha.len() > super::bezier::MAX_DEGREE + 1 {
+            return Err(GaitError::DegreeTooHigh { coefficients: self.alpha.len() });
         }
         if !(self.theta_plus.is_finite() && self.theta_minus.is_finite()) || self.alpha.iter().any(|c| c.iter().any(|x| !x.is_finite())) {
             return Err(GaitError::NonFinite);
