@@ -26,6 +26,9 @@ pub enum ControlError {
     Dynamics(#[from] crate::DynamicsError),
 }
 
+/// Torques `u` and the accelerations `ddq` they produce.
+pub type Actuation<const N: usize, const M: usize> = (SVector<f64, M>, SVector<f64, N>);
+
 /// A state feedback for a robot with `N` coordinates and `M` actuators.
 pub trait Controller<const N: usize, const M: usize> {
     /// The torques at time `t` and state `(q, dq)`.
@@ -33,7 +36,7 @@ pub trait Controller<const N: usize, const M: usize> {
 
     /// The torques and the accelerations they produce, for controllers that solve the
     /// dynamics anyway; `None` (the default) lets the caller solve them.
-    fn torque_and_acceleration(&self, _t: f64, _q: &SVector<f64, N>, _dq: &SVector<f64, N>) -> Option<Result<(SVector<f64, M>, SVector<f64, N>), ControlError>> {
+    fn torque_and_acceleration(&self, _t: f64, _q: &SVector<f64, N>, _dq: &SVector<f64, N>) -> Option<Result<Actuation<N, M>, ControlError>> {
         None
     }
 }

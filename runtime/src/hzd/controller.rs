@@ -2,7 +2,7 @@
 //! 46-48): `u = u* + v`, `u* = -(L_g L_f h)^-1 L_f^2 h`, `v = -(L_g L_f h)^-1 (KD L_f h + KP h)`.
 
 use super::{Gait, VirtualConstraints};
-use crate::controller::{ControlError, Controller};
+use crate::controller::{Actuation, ControlError, Controller};
 use crate::dynamics::DynamicsError;
 use crate::linalg::Ldlt;
 use nalgebra::{SMatrix, SVector};
@@ -132,7 +132,7 @@ where
         self.terms(q, dq).map(|t| t.u)
     }
 
-    fn torque_and_acceleration(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Option<Result<(SVector<f64, M>, SVector<f64, N>), ControlError>> {
+    fn torque_and_acceleration(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Option<Result<Actuation<N, M>, ControlError>> {
         Some(self.terms(q, dq).map(|t| (t.u, t.ddq)))
     }
 }
