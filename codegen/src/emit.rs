@@ -283,13 +283,37 @@ impl Body {
                     let a = operand(a);
                     quote!(-#a)
                 }
-                Node::Sin(a) => {
-                    let a = operand(a);
-                    quote!(#a.sin())
-                }
-                Node::Cos(a) => {
-                    let a = operand(a);
-                    quote!(#a.cos())
+                Node::Sin(x) | Node::Cos(x) => {
+                    if names[i].is_some() {
+                        continue; // bound together with its partner
+                    }
+                    // One `libm::sincos` shares the argument reduction when both are needed.
+                    let sin = tape.find(Node::Sin(x)).filter(|s| live[s.index()]);
+                    let cos = tape.find(Node::Cos(x)).filter(|c| live[c.index()]);
+                    let arg = operand(x);
+                    let mut bind = |id: NodeId| {
+                        let t = format_ident!("t{}", next);
+                        next += 1;
+                        names[id.index()] = Some(quote!(#t));
+                        t
+                    };
+                    let statement = match (sin, cos) {
+                        (Some(s), Some(c)) => {
+                            let (s, c) = (bind(s), bind(c));
+                            quote!(let (#s, #c) = libm::sincos(#arg);)
+                        }
+                        (Some(s), None) => {
+                            let s = bind(s);
+                            quote!(let #s = libm::sin(#arg);)
+                        }
+                        (None, Some(c)) => {
+                            let c = bind(c);
+                            quote!(let #c = libm::cos(#arg);)
+                        }
+                        (None, None) => unreachable!("a live node is its own partner"),
+                    };
+                    body.lets.push(statement);
+                    continue;
                 }
                 Node::Sqrt(a) => {
                     let a = operand(a);

@@ -119,6 +119,11 @@ impl Tape {
         &self.nodes
     }
 
+    /// The handle of `node` if it is on the tape.
+    pub fn find(&self, node: Node) -> Option<NodeId> {
+        self.memo.get(&node).copied()
+    }
+
     fn push(&mut self, node: Node) -> NodeId {
         if let Some(&id) = self.memo.get(&node) {
             return id;

@@ -195,10 +195,10 @@ where
         }
     }
 
-    /// Swing-foot height and whether the foot is ahead of the stance foot.
+    /// Swing-foot height and whether the foot is far enough ahead of the stance foot.
     fn guard(&self, x: &State<N>) -> (f64, bool) {
         let p = self.robot().swing_foot(&x.column(0).into_owned());
-        (p[1], p[0] > 0.0)
+        (p[1], p[0] > self.config.min_step_length)
     }
 
     fn run(mut self, x0: State<N>) -> Simulation<N, M> {

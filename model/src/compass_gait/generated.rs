@@ -151,7 +151,7 @@ pub fn prepare(p: &Params) -> Constants {
 pub fn mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 2, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[1].cos();
+    let t0 = libm::cos(q[1]);
     let t1 = k[1] * t0;
     let t2 = k[0] - t1;
     let t3 = t0 * k[3];
@@ -169,7 +169,7 @@ pub fn coriolis_matrix(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].sin();
+    let t0 = libm::sin(q[1]);
     let t1 = dq[1] * t0;
     let t2 = k[3] * t1;
     let t3 = dq[1] + dq[0];
@@ -186,16 +186,14 @@ pub fn coriolis_matrix(
 pub fn gravity_vector(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = k[4] * t0;
-    let t2 = q[0].cos();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[4] * t0;
+    let (t3, t4) = libm::sincos(q[1]);
     let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let t6 = t1 * t3;
     let t7 = t5 + t6;
     let t8 = k[5] * t7;
-    let t9 = t1 + t8;
+    let t9 = t2 + t8;
     let t10 = -t9;
     let t11 = -t8;
     SVector::from_data(ArrayStorage([[t10, t11]]))
@@ -218,33 +216,31 @@ pub fn dynamics_terms(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].cos();
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
-    let t3 = t0 * k[3];
-    let t4 = k[2] - t3;
-    let t5 = k[1] * dq[0];
-    let t6 = k[3] * dq[1];
-    let t7 = t5 + t6;
-    let t8 = q[1].sin();
-    let t9 = t7 * t8;
+    let (t0, t1) = libm::sincos(q[1]);
+    let t2 = k[1] * t1;
+    let t3 = k[0] - t2;
+    let t4 = t1 * k[3];
+    let t5 = k[2] - t4;
+    let t6 = k[1] * dq[0];
+    let t7 = k[3] * dq[1];
+    let t8 = t6 + t7;
+    let t9 = t8 * t0;
     let t10 = dq[1] * t9;
     let t11 = dq[0] * dq[0];
-    let t12 = t8 * t11;
+    let t12 = t0 * t11;
     let t13 = k[3] * t12;
     let t14 = -t13;
-    let t15 = q[0].sin();
-    let t16 = k[4] * t15;
-    let t17 = q[0].cos();
-    let t18 = t0 * t15;
-    let t19 = t8 * t17;
+    let (t15, t16) = libm::sincos(q[0]);
+    let t17 = k[4] * t15;
+    let t18 = t1 * t15;
+    let t19 = t0 * t16;
     let t20 = t18 + t19;
     let t21 = k[5] * t20;
-    let t22 = t16 + t21;
+    let t22 = t17 + t21;
     let t23 = -t22;
     let t24 = -t21;
     (
-        SMatrix::from_data(ArrayStorage([[t2, t4], [t4, k[2]]])),
+        SMatrix::from_data(ArrayStorage([[t3, t5], [t5, k[2]]])),
         SVector::from_data(ArrayStorage([[t10, t14]])),
         SVector::from_data(ArrayStorage([[t23, t24]])),
     )
@@ -256,7 +252,7 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 2>, dq: &SVector<f64, 2>) 
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].cos();
+    let t0 = libm::cos(q[1]);
     let t1 = k[3] * t0;
     let t2 = k[6] - t1;
     let t3 = t2 * dq[0];
@@ -275,16 +271,14 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 2>, dq: &SVector<f64, 2>) 
 pub fn potential_energy(k: &Constants, q: &SVector<f64, 2>) -> f64 {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = k[4] * t0;
-    let t2 = q[0].sin();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
-    let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[4] * t1;
+    let (t3, t4) = libm::sincos(q[1]);
+    let t5 = t1 * t4;
+    let t6 = t0 * t3;
     let t7 = t5 - t6;
     let t8 = k[5] * t7;
-    let t9 = t1 + t8;
+    let t9 = t2 + t8;
     t9
 }
 /// Swing-foot position `[x, y]` relative to the stance foot.
@@ -293,10 +287,8 @@ pub fn potential_energy(k: &Constants, q: &SVector<f64, 2>) -> f64 {
 pub fn swing_foot(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = q[0].cos();
-    let t2 = q[1].sin();
-    let t3 = q[1].cos();
+    let (t0, t1) = libm::sincos(q[0]);
+    let (t2, t3) = libm::sincos(q[1]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
@@ -315,20 +307,18 @@ pub fn swing_foot(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
 pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 2, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = q[0].sin();
-    let t2 = q[1].sin();
-    let t3 = q[1].cos();
-    let t4 = t0 * t3;
-    let t5 = t1 * t2;
+    let (t0, t1) = libm::sincos(q[0]);
+    let (t2, t3) = libm::sincos(q[1]);
+    let t4 = t1 * t3;
+    let t5 = t0 * t2;
     let t6 = t4 - t5;
-    let t7 = t6 - t0;
+    let t7 = t6 - t1;
     let t8 = k[8] * t7;
     let t9 = k[8] * t6;
-    let t10 = t1 * t3;
-    let t11 = t0 * t2;
+    let t10 = t0 * t3;
+    let t11 = t1 * t2;
     let t12 = t10 + t11;
-    let t13 = t12 - t1;
+    let t13 = t12 - t0;
     let t14 = k[8] * t13;
     let t15 = k[8] * t12;
     SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15]]))
@@ -339,19 +329,17 @@ pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 2
 pub fn center_of_mass(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = k[9] * t0;
-    let t2 = q[0].cos();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[9] * t0;
+    let (t3, t4) = libm::sincos(q[1]);
     let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let t6 = t1 * t3;
     let t7 = t5 + t6;
     let t8 = k[10] * t7;
-    let t9 = t1 + t8;
+    let t9 = t2 + t8;
     let t10 = -t9;
-    let t11 = k[9] * t2;
-    let t12 = t2 * t4;
+    let t11 = k[9] * t1;
+    let t12 = t1 * t4;
     let t13 = t0 * t3;
     let t14 = t12 - t13;
     let t15 = k[10] * t14;
@@ -367,21 +355,19 @@ pub fn center_of_mass_jacobian(
 ) -> SMatrix<f64, 2, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = k[9] * t0;
-    let t2 = q[0].sin();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
-    let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[9] * t1;
+    let (t3, t4) = libm::sincos(q[1]);
+    let t5 = t1 * t4;
+    let t6 = t0 * t3;
     let t7 = t5 - t6;
     let t8 = k[10] * t7;
-    let t9 = t1 + t8;
+    let t9 = t2 + t8;
     let t10 = -t9;
     let t11 = -t8;
-    let t12 = k[9] * t2;
-    let t13 = t2 * t4;
-    let t14 = t0 * t3;
+    let t12 = k[9] * t0;
+    let t13 = t0 * t4;
+    let t14 = t1 * t3;
     let t15 = t13 + t14;
     let t16 = k[10] * t15;
     let t17 = t12 + t16;
@@ -407,10 +393,8 @@ pub fn center_of_mass_bias(
     let t4 = dq[1] * dq[1];
     let t5 = k[10] * t4;
     let t6 = t3 + t5;
-    let t7 = q[0].sin();
-    let t8 = q[0].cos();
-    let t9 = q[1].sin();
-    let t10 = q[1].cos();
+    let (t7, t8) = libm::sincos(q[0]);
+    let (t9, t10) = libm::sincos(q[1]);
     let t11 = t7 * t10;
     let t12 = t8 * t9;
     let t13 = t11 + t12;
@@ -441,7 +425,7 @@ pub fn angular_momentum(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].cos();
+    let t0 = libm::cos(q[1]);
     let t1 = k[1] * t0;
     let t2 = k[0] - t1;
     let t3 = t2 * dq[0];
@@ -471,24 +455,22 @@ pub fn gravity(k: &Constants) -> f64 {
 pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 4, 4> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[1].cos();
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
-    let t3 = t0 * k[3];
-    let t4 = k[2] - t3;
-    let t5 = q[0].cos();
-    let t6 = k[14] * t5;
-    let t7 = q[0].sin();
-    let t8 = q[1].sin();
-    let t9 = t0 * t5;
-    let t10 = t7 * t8;
+    let (t0, t1) = libm::sincos(q[1]);
+    let t2 = k[1] * t1;
+    let t3 = k[0] - t2;
+    let t4 = t1 * k[3];
+    let t5 = k[2] - t4;
+    let (t6, t7) = libm::sincos(q[0]);
+    let t8 = k[14] * t7;
+    let t9 = t1 * t7;
+    let t10 = t6 * t0;
     let t11 = t9 - t10;
     let t12 = k[15] * t11;
-    let t13 = t6 + t12;
+    let t13 = t8 + t12;
     let t14 = -t13;
-    let t15 = k[14] * t7;
-    let t16 = t0 * t7;
-    let t17 = t5 * t8;
+    let t15 = k[14] * t6;
+    let t16 = t1 * t6;
+    let t17 = t7 * t0;
     let t18 = t16 + t17;
     let t19 = k[15] * t18;
     let t20 = t15 + t19;
@@ -497,8 +479,8 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 
     let t23 = -t19;
     SMatrix::from_data(
         ArrayStorage([
-            [t2, t4, t14, t21],
-            [t4, k[2], t22, t23],
+            [t3, t5, t14, t21],
+            [t5, k[2], t22, t23],
             [t14, t22, k[12], 0.0],
             [t21, t23, 0.0, k[12]],
         ]),
@@ -513,20 +495,18 @@ pub fn extended_swing_foot_jacobian(
 ) -> SMatrix<f64, 2, 4> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = q[0].sin();
-    let t2 = q[1].sin();
-    let t3 = q[1].cos();
-    let t4 = t0 * t3;
-    let t5 = t1 * t2;
+    let (t0, t1) = libm::sincos(q[0]);
+    let (t2, t3) = libm::sincos(q[1]);
+    let t4 = t1 * t3;
+    let t5 = t0 * t2;
     let t6 = t4 - t5;
-    let t7 = t6 - t0;
+    let t7 = t6 - t1;
     let t8 = k[8] * t7;
     let t9 = k[8] * t6;
-    let t10 = t1 * t3;
-    let t11 = t0 * t2;
+    let t10 = t0 * t3;
+    let t11 = t1 * t2;
     let t12 = t10 + t11;
-    let t13 = t12 - t1;
+    let t13 = t12 - t0;
     let t14 = k[8] * t13;
     let t15 = k[8] * t12;
     SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15], [1.0, 0.0], [0.0, 1.0]]))
@@ -537,12 +517,11 @@ pub fn extended_swing_foot_jacobian(
 pub fn hip_position(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = k[8] * t0;
-    let t2 = -t1;
-    let t3 = q[0].cos();
-    let t4 = k[8] * t3;
-    SVector::from_data(ArrayStorage([[t2, t4]]))
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[8] * t0;
+    let t3 = -t2;
+    let t4 = k[8] * t1;
+    SVector::from_data(ArrayStorage([[t3, t4]]))
 }
 /// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
 /// `b''(s)`, then `1 / (theta- - theta+)`.

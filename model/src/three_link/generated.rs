@@ -154,10 +154,10 @@ pub fn prepare(p: &Params) -> Constants {
 pub fn mass_matrix(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 3, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[1].cos();
+    let t0 = libm::cos(q[1]);
     let t1 = k[1] * t0;
     let t2 = k[0] - t1;
-    let t3 = q[2].cos();
+    let t3 = libm::cos(q[2]);
     let t4 = k[2] * t3;
     let t5 = t2 - t4;
     let t6 = t0 * k[4];
@@ -177,10 +177,10 @@ pub fn coriolis_matrix(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].sin();
+    let t0 = libm::sin(q[1]);
     let t1 = dq[1] * t0;
     let t2 = k[4] * t1;
-    let t3 = q[2].sin();
+    let t3 = libm::sin(q[2]);
     let t4 = dq[2] * t3;
     let t5 = k[5] * t4;
     let t6 = t2 + t5;
@@ -204,20 +204,17 @@ pub fn coriolis_matrix(
 pub fn gravity_vector(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = k[7] * t0;
-    let t2 = q[0].cos();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[7] * t0;
+    let (t3, t4) = libm::sincos(q[1]);
     let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let t6 = t1 * t3;
     let t7 = t5 + t6;
     let t8 = k[8] * t7;
-    let t9 = t8 - t1;
-    let t10 = q[2].sin();
-    let t11 = q[2].cos();
+    let t9 = t8 - t2;
+    let (t10, t11) = libm::sincos(q[2]);
     let t12 = t0 * t11;
-    let t13 = t2 * t10;
+    let t13 = t1 * t10;
     let t14 = t12 + t13;
     let t15 = k[9] * t14;
     let t16 = t9 + t15;
@@ -241,55 +238,52 @@ pub fn dynamics_terms(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].cos();
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
-    let t3 = q[2].cos();
-    let t4 = k[2] * t3;
-    let t5 = t2 - t4;
-    let t6 = t0 * k[4];
-    let t7 = k[3] - t6;
-    let t8 = t3 * k[5];
-    let t9 = k[6] - t8;
-    let t10 = q[1].sin();
-    let t11 = dq[1] * t10;
-    let t12 = k[1] * t11;
-    let t13 = q[2].sin();
-    let t14 = dq[2] * t13;
+    let (t0, t1) = libm::sincos(q[1]);
+    let t2 = k[1] * t1;
+    let t3 = k[0] - t2;
+    let (t4, t5) = libm::sincos(q[2]);
+    let t6 = k[2] * t5;
+    let t7 = t3 - t6;
+    let t8 = t1 * k[4];
+    let t9 = k[3] - t8;
+    let t10 = t5 * k[5];
+    let t11 = k[6] - t10;
+    let t12 = dq[1] * t0;
+    let t13 = k[1] * t12;
+    let t14 = dq[2] * t4;
     let t15 = k[2] * t14;
-    let t16 = t12 + t15;
+    let t16 = t13 + t15;
     let t17 = t16 * dq[0];
     let t18 = dq[1] * dq[1];
-    let t19 = t10 * t18;
+    let t19 = t0 * t18;
     let t20 = k[4] * t19;
     let t21 = dq[2] * dq[2];
-    let t22 = t13 * t21;
+    let t22 = t4 * t21;
     let t23 = k[5] * t22;
     let t24 = t20 + t23;
     let t25 = t17 + t24;
     let t26 = dq[0] * dq[0];
-    let t27 = t10 * t26;
+    let t27 = t0 * t26;
     let t28 = k[4] * t27;
     let t29 = -t28;
-    let t30 = t13 * t26;
+    let t30 = t4 * t26;
     let t31 = k[5] * t30;
     let t32 = -t31;
-    let t33 = q[0].sin();
-    let t34 = k[7] * t33;
-    let t35 = q[0].cos();
-    let t36 = t0 * t33;
-    let t37 = t10 * t35;
+    let (t33, t34) = libm::sincos(q[0]);
+    let t35 = k[7] * t33;
+    let t36 = t1 * t33;
+    let t37 = t0 * t34;
     let t38 = t36 + t37;
     let t39 = k[8] * t38;
-    let t40 = t39 - t34;
-    let t41 = t3 * t33;
-    let t42 = t13 * t35;
+    let t40 = t39 - t35;
+    let t41 = t5 * t33;
+    let t42 = t4 * t34;
     let t43 = t41 + t42;
     let t44 = k[9] * t43;
     let t45 = t40 + t44;
     (
         SMatrix::from_data(
-            ArrayStorage([[t5, t7, t9], [t7, k[3], 0.0], [t9, 0.0, k[6]]]),
+            ArrayStorage([[t7, t9, t11], [t9, k[3], 0.0], [t11, 0.0, k[6]]]),
         ),
         SVector::from_data(ArrayStorage([[t25, t29, t32]])),
         SVector::from_data(ArrayStorage([[t45, t39, t44]])),
@@ -302,10 +296,10 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 3>, dq: &SVector<f64, 3>) 
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].cos();
+    let t0 = libm::cos(q[1]);
     let t1 = k[4] * t0;
     let t2 = k[10] - t1;
-    let t3 = q[2].cos();
+    let t3 = libm::cos(q[2]);
     let t4 = k[5] * t3;
     let t5 = t2 - t4;
     let t6 = t5 * dq[0];
@@ -330,20 +324,17 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 3>, dq: &SVector<f64, 3>) 
 pub fn potential_energy(k: &Constants, q: &SVector<f64, 3>) -> f64 {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = k[7] * t0;
-    let t2 = q[0].sin();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
-    let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[7] * t1;
+    let (t3, t4) = libm::sincos(q[1]);
+    let t5 = t1 * t4;
+    let t6 = t0 * t3;
     let t7 = t5 - t6;
     let t8 = k[8] * t7;
-    let t9 = t1 - t8;
-    let t10 = q[2].sin();
-    let t11 = q[2].cos();
-    let t12 = t0 * t11;
-    let t13 = t2 * t10;
+    let t9 = t2 - t8;
+    let (t10, t11) = libm::sincos(q[2]);
+    let t12 = t1 * t11;
+    let t13 = t0 * t10;
     let t14 = t12 - t13;
     let t15 = k[9] * t14;
     let t16 = t9 - t15;
@@ -355,10 +346,8 @@ pub fn potential_energy(k: &Constants, q: &SVector<f64, 3>) -> f64 {
 pub fn swing_foot(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = q[0].cos();
-    let t2 = q[1].sin();
-    let t3 = q[1].cos();
+    let (t0, t1) = libm::sincos(q[0]);
+    let (t2, t3) = libm::sincos(q[1]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
@@ -377,20 +366,18 @@ pub fn swing_foot(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
 pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 2, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = q[0].sin();
-    let t2 = q[1].sin();
-    let t3 = q[1].cos();
-    let t4 = t0 * t3;
-    let t5 = t1 * t2;
+    let (t0, t1) = libm::sincos(q[0]);
+    let (t2, t3) = libm::sincos(q[1]);
+    let t4 = t1 * t3;
+    let t5 = t0 * t2;
     let t6 = t4 - t5;
-    let t7 = t6 - t0;
+    let t7 = t6 - t1;
     let t8 = k[13] * t7;
     let t9 = k[13] * t6;
-    let t10 = t1 * t3;
-    let t11 = t0 * t2;
+    let t10 = t0 * t3;
+    let t11 = t1 * t2;
     let t12 = t10 + t11;
-    let t13 = t12 - t1;
+    let t13 = t12 - t0;
     let t14 = k[13] * t13;
     let t15 = k[13] * t12;
     SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15], [0.0, 0.0]]))
@@ -401,30 +388,27 @@ pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 2
 pub fn center_of_mass(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = k[14] * t0;
-    let t2 = q[0].cos();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[14] * t0;
+    let (t3, t4) = libm::sincos(q[1]);
     let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let t6 = t1 * t3;
     let t7 = t5 + t6;
     let t8 = k[15] * t7;
-    let t9 = t8 - t1;
-    let t10 = q[2].sin();
-    let t11 = q[2].cos();
+    let t9 = t8 - t2;
+    let (t10, t11) = libm::sincos(q[2]);
     let t12 = t0 * t11;
-    let t13 = t2 * t10;
+    let t13 = t1 * t10;
     let t14 = t12 + t13;
     let t15 = k[16] * t14;
     let t16 = t9 + t15;
-    let t17 = k[14] * t2;
-    let t18 = t2 * t4;
+    let t17 = k[14] * t1;
+    let t18 = t1 * t4;
     let t19 = t0 * t3;
     let t20 = t18 - t19;
     let t21 = k[15] * t20;
     let t22 = t17 - t21;
-    let t23 = t2 * t11;
+    let t23 = t1 * t11;
     let t24 = t0 * t10;
     let t25 = t23 - t24;
     let t26 = k[16] * t25;
@@ -440,31 +424,28 @@ pub fn center_of_mass_jacobian(
 ) -> SMatrix<f64, 2, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = k[14] * t0;
-    let t2 = q[0].sin();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
-    let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[14] * t1;
+    let (t3, t4) = libm::sincos(q[1]);
+    let t5 = t1 * t4;
+    let t6 = t0 * t3;
     let t7 = t5 - t6;
     let t8 = k[15] * t7;
-    let t9 = t8 - t1;
-    let t10 = q[2].sin();
-    let t11 = q[2].cos();
-    let t12 = t0 * t11;
-    let t13 = t2 * t10;
+    let t9 = t8 - t2;
+    let (t10, t11) = libm::sincos(q[2]);
+    let t12 = t1 * t11;
+    let t13 = t0 * t10;
     let t14 = t12 - t13;
     let t15 = k[16] * t14;
     let t16 = t9 + t15;
-    let t17 = k[14] * t2;
-    let t18 = t2 * t4;
-    let t19 = t0 * t3;
+    let t17 = k[14] * t0;
+    let t18 = t0 * t4;
+    let t19 = t1 * t3;
     let t20 = t18 + t19;
     let t21 = k[15] * t20;
     let t22 = t21 - t17;
-    let t23 = t2 * t11;
-    let t24 = t0 * t10;
+    let t23 = t0 * t11;
+    let t24 = t1 * t10;
     let t25 = t23 + t24;
     let t26 = k[16] * t25;
     let t27 = t22 + t26;
@@ -481,20 +462,17 @@ pub fn center_of_mass_bias(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = k[14] * t0;
-    let t2 = q[0].cos();
-    let t3 = q[1].sin();
-    let t4 = q[1].cos();
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[14] * t0;
+    let (t3, t4) = libm::sincos(q[1]);
     let t5 = t0 * t4;
-    let t6 = t2 * t3;
+    let t6 = t1 * t3;
     let t7 = t5 + t6;
     let t8 = k[15] * t7;
-    let t9 = t1 - t8;
-    let t10 = q[2].sin();
-    let t11 = q[2].cos();
+    let t9 = t2 - t8;
+    let (t10, t11) = libm::sincos(q[2]);
     let t12 = t0 * t11;
-    let t13 = t2 * t10;
+    let t13 = t1 * t10;
     let t14 = t12 + t13;
     let t15 = k[16] * t14;
     let t16 = t9 - t15;
@@ -512,13 +490,13 @@ pub fn center_of_mass_bias(
     let t28 = k[16] * t27;
     let t29 = t26 + t28;
     let t30 = t24 - t29;
-    let t31 = k[14] * t2;
-    let t32 = t2 * t4;
+    let t31 = k[14] * t1;
+    let t32 = t1 * t4;
     let t33 = t0 * t3;
     let t34 = t32 - t33;
     let t35 = k[15] * t34;
     let t36 = t35 - t31;
-    let t37 = t2 * t11;
+    let t37 = t1 * t11;
     let t38 = t0 * t10;
     let t39 = t37 - t38;
     let t40 = k[16] * t39;
@@ -550,10 +528,10 @@ pub fn angular_momentum(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = q[1].cos();
+    let t0 = libm::cos(q[1]);
     let t1 = k[1] * t0;
     let t2 = k[0] - t1;
-    let t3 = q[2].cos();
+    let t3 = libm::cos(q[2]);
     let t4 = k[2] * t3;
     let t5 = t2 - t4;
     let t6 = t5 * dq[0];
@@ -587,48 +565,45 @@ pub fn gravity(k: &Constants) -> f64 {
 pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 5, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[1].cos();
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
-    let t3 = q[2].cos();
-    let t4 = k[2] * t3;
-    let t5 = t2 - t4;
-    let t6 = t0 * k[4];
-    let t7 = k[3] - t6;
-    let t8 = t3 * k[5];
-    let t9 = k[6] - t8;
-    let t10 = q[0].cos();
-    let t11 = k[21] * t10;
-    let t12 = q[0].sin();
-    let t13 = q[1].sin();
-    let t14 = t0 * t10;
-    let t15 = t12 * t13;
-    let t16 = t14 - t15;
-    let t17 = k[22] * t16;
-    let t18 = t17 - t11;
-    let t19 = q[2].sin();
-    let t20 = t3 * t10;
-    let t21 = t12 * t19;
+    let (t0, t1) = libm::sincos(q[1]);
+    let t2 = k[1] * t1;
+    let t3 = k[0] - t2;
+    let (t4, t5) = libm::sincos(q[2]);
+    let t6 = k[2] * t5;
+    let t7 = t3 - t6;
+    let t8 = t1 * k[4];
+    let t9 = k[3] - t8;
+    let t10 = t5 * k[5];
+    let t11 = k[6] - t10;
+    let (t12, t13) = libm::sincos(q[0]);
+    let t14 = k[21] * t13;
+    let t15 = t1 * t13;
+    let t16 = t12 * t0;
+    let t17 = t15 - t16;
+    let t18 = k[22] * t17;
+    let t19 = t18 - t14;
+    let t20 = t5 * t13;
+    let t21 = t12 * t4;
     let t22 = t20 - t21;
     let t23 = k[23] * t22;
-    let t24 = t18 + t23;
+    let t24 = t19 + t23;
     let t25 = k[21] * t12;
-    let t26 = t0 * t12;
-    let t27 = t10 * t13;
+    let t26 = t1 * t12;
+    let t27 = t13 * t0;
     let t28 = t26 + t27;
     let t29 = k[22] * t28;
     let t30 = t29 - t25;
-    let t31 = t3 * t12;
-    let t32 = t10 * t19;
+    let t31 = t5 * t12;
+    let t32 = t13 * t4;
     let t33 = t31 + t32;
     let t34 = k[23] * t33;
     let t35 = t30 + t34;
     SMatrix::from_data(
         ArrayStorage([
-            [t5, t7, t9, t24, t35],
-            [t7, k[3], 0.0, t17, t29],
-            [t9, 0.0, k[6], t23, t34],
-            [t24, t17, t23, k[19], 0.0],
+            [t7, t9, t11, t24, t35],
+            [t9, k[3], 0.0, t18, t29],
+            [t11, 0.0, k[6], t23, t34],
+            [t24, t18, t23, k[19], 0.0],
             [t35, t29, t34, 0.0, k[19]],
         ]),
     )
@@ -642,20 +617,18 @@ pub fn extended_swing_foot_jacobian(
 ) -> SMatrix<f64, 2, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].cos();
-    let t1 = q[0].sin();
-    let t2 = q[1].sin();
-    let t3 = q[1].cos();
-    let t4 = t0 * t3;
-    let t5 = t1 * t2;
+    let (t0, t1) = libm::sincos(q[0]);
+    let (t2, t3) = libm::sincos(q[1]);
+    let t4 = t1 * t3;
+    let t5 = t0 * t2;
     let t6 = t4 - t5;
-    let t7 = t6 - t0;
+    let t7 = t6 - t1;
     let t8 = k[13] * t7;
     let t9 = k[13] * t6;
-    let t10 = t1 * t3;
-    let t11 = t0 * t2;
+    let t10 = t0 * t3;
+    let t11 = t1 * t2;
     let t12 = t10 + t11;
-    let t13 = t12 - t1;
+    let t13 = t12 - t0;
     let t14 = k[13] * t13;
     let t15 = k[13] * t12;
     SMatrix::from_data(
@@ -668,12 +641,11 @@ pub fn extended_swing_foot_jacobian(
 pub fn hip_position(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = q[0].sin();
-    let t1 = k[13] * t0;
-    let t2 = -t1;
-    let t3 = q[0].cos();
-    let t4 = k[13] * t3;
-    SVector::from_data(ArrayStorage([[t2, t4]]))
+    let (t0, t1) = libm::sincos(q[0]);
+    let t2 = k[13] * t0;
+    let t3 = -t2;
+    let t4 = k[13] * t1;
+    SVector::from_data(ArrayStorage([[t3, t4]]))
 }
 /// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
 /// `b''(s)`, then `1 / (theta- - theta+)`.

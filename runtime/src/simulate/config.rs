@@ -23,6 +23,10 @@ pub struct SimConfig {
     /// The guard re-arms after an impact once the swing foot is this high (m): the state just
     /// after an impact starts on the guard and must not trigger it again.
     pub rearm_height: f64,
+    /// The guard counts only impacts at least this far ahead of the stance foot (m). Straight
+    /// legs pass each other with the swing foot at the ground exactly at `x = 0` (errata 9);
+    /// that touch is not a step.
+    pub min_step_length: f64,
     /// Record a sample every this many seconds; `None` records none.
     pub sample_interval: Option<f64>,
     /// Never record more samples than this.
@@ -43,6 +47,7 @@ impl SimConfig {
             min_normal_force: 0.0,
             // A tenth of a millimetre: above rounding, below any real foot clearance.
             rearm_height: 1e-4,
+            min_step_length: 1e-3,
             sample_interval: None,
             max_samples: 0,
         }
