@@ -27,9 +27,9 @@ pub(crate) struct SimulateArgs {
     /// Initial velocities, comma-separated (rad/s); zero when omitted.
     #[arg(long, value_parser = parse_list, allow_hyphen_values = true)]
     dq: Option<Numbers>,
-    /// Time limit (s).
-    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
-    duration: f64,
+    /// Time limit (s); 10 s passive, 60 s with a gait.
+    #[arg(long, allow_hyphen_values = true)]
+    duration: Option<f64>,
     /// Stop after this many impacts.
     #[arg(long, default_value_t = 100)]
     steps: usize,
@@ -68,7 +68,8 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
     if !args.passive && args.gait.is_none() {
         bail!("give --gait FILE for the HZD-controlled robot, or --passive for the passive one");
     }
-    if !(args.duration > 0.0 && args.duration.is_finite()) {
+    let duration = args.duration.unwrap_or(if args.gait.is_some() { 60.0 } else { 10.0 });
+    if !(duration > 0.0 && duration.is_finite()) {
         bail!("--duration must be a positive number of seconds");
     }
     if !(args.rtol > 0.0 && args.rtol < 1.0) {
@@ -102,12 +103,12 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         }
     };
     let parameters = model.parameters(&args.params)?;
-    let mut config = if args.no_impacts { SimConfig::flow_only(args.duration) } else { SimConfig { duration: args.duration, max_steps: args.steps, ..SimConfig::walking() } };
+    let mut config = if args.no_impacts { SimConfig::flow_only(duration) } else { SimConfig { duration, max_steps: args.steps, ..SimConfig::walking() } };
     config.integrator.rtol = args.rtol;
     config.integrator.atol = args.rtol;
     config.friction = args.mu;
     if args.csv.is_some() {
-        let samples = (args.duration / 1e-3).ceil() as usize + 2;
+        let samples = (duration / 1e-3).ceil() as usize + 2;
         config = config.with_samples(1e-3, samples.min(10_000_000));
     }
     let report = model.visit(&parameters, Run { start, control, config })??;
@@ -265,7 +266,7 @@ impl RobotVisitor for Run {
             .collect();
         let json = json!({
             "model": robot.name(),
-            "steps": steps,
+            "steps": &steps,
             "outcome": outcome_json(&sim.outcome),
             "energy_start": energy_start,
             "energy_end": energy_end,
@@ -273,8 +274,9 @@ impl RobotVisitor for Run {
             "rhs_evaluations": sim.stats.evaluations,
         });
         let mut text = format!("{} steps; {}\n", sim.steps.len(), sim.outcome);
-        for (i, s) in sim.steps.iter().enumerate() {
-            text += &format!("step {:>3}: impact at t = {:.6} s, step length {:.4} m, impulse [{:.4}, {:.4}] N s\n", i + 1, s.t_impact, s.step_length, s.impulse[0], s.impulse[1]);
+        for (i, s) in steps.iter().enumerate() {
+            let distance = s.distance_to_fixed_point.map_or(String::new(), |d| format!(", {d:.3e} from the fixed point"));
+            text += &format!("step {:>3}: impact at t = {:.6} s, step length {:.4} m, impulse [{:.4}, {:.4}] N s{distance}\n", i + 1, s.t_impact, s.step_length, s.F2[0], s.F2[1]);
         }
         text += &format!("energy {energy_start:.9} J at the start, {energy_end:.9} J at the end ({} right-hand-side evaluations)", sim.stats.evaluations);
         let names = robot.coordinate_names();

@@ -1,5 +1,7 @@
 //! Shared helpers of the integration tests and benchmarks: seeded inputs, finite
-//! differences, and access to every built-in robot.
+//! differences, and access to every built-in robot. The README's library example runs as
+//! this crate's doc test.
+#![doc = include_str!("../../README.md")]
 
 use biped_codegen::mechanics::{self, Mechanics};
 use biped_codegen::RobotSpec;

@@ -203,3 +203,16 @@ fn eval_prints_the_hzd_terms_for_a_gait() {
     let s = hzd["s"].as_f64().expect("s");
     assert!((s - (0.1 - gait.theta_plus) / (gait.theta_minus - gait.theta_plus)).abs() < 1e-15);
 }
+
+#[test]
+fn the_shipped_example_gait_is_the_test_walking_gait() {
+    let path = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let text = std::fs::read_to_string(&path).expect("the example gait ships with the repository");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    let gait = biped_tests::walking_gait();
+    assert_eq!(v["model"], "three_link");
+    let rows: Vec<Vec<f64>> = v["alpha"].as_array().expect("rows").iter().map(numbers).collect();
+    assert_eq!(rows, gait.rows());
+    assert_eq!(v["theta_plus"].as_f64(), Some(gait.theta_plus));
+    assert_eq!(v["theta_minus"].as_f64(), Some(gait.theta_minus));
+}
