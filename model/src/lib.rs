@@ -5,9 +5,54 @@
 //! [`biped_runtime::Robot`] by calling them. The [`generated_robot!`] macro writes that
 //! struct for any generated module, built-in or a user's own (see the README).
 
-pub mod compass_gait;
-pub mod rabbit;
-pub mod three_link;
+/// A built-in robot module: its generated code (`src/<robot>/generated.rs`), its model file
+/// and its robot struct.
+macro_rules! built_in_robot {
+    ($(#[$doc:meta])* $module:ident, $robot:ident) => {
+        $(#[$doc])*
+        ///
+        #[doc = concat!("Generated from `model/robots/", stringify!($module), ".toml` by `cargo xtask gen`.")]
+        pub mod $module {
+            /// The generated functions (flat straight-line code; do not edit by hand).
+            #[rustfmt::skip]
+            #[deny(warnings)]
+            #[allow(clippy::let_and_return, clippy::approx_constant)]
+            #[path = "generated.rs"]
+            pub mod generated;
+
+            pub use generated::{Constants, Params};
+
+            /// The model file this module is generated from.
+            pub const MODEL_FILE: crate::ModelFile = crate::ModelFile {
+                name: generated::NAME,
+                path: concat!("model/robots/", stringify!($module), ".toml"),
+                source: include_str!(concat!("../robots/", stringify!($module), ".toml")),
+            };
+
+            crate::generated_robot!($(#[$doc])* $robot, generated, hzd);
+        }
+    };
+}
+
+built_in_robot!(
+    /// The paper's planar three-link biped: two straight legs with point feet, a hip mass and
+    /// a torso, with two hip motors.
+    three_link,
+    ThreeLink
+);
+
+built_in_robot!(
+    /// The compass gait: two straight legs and a hip mass, with one hip motor.
+    compass_gait,
+    CompassGait
+);
+
+built_in_robot!(
+    /// RABBIT, the five-link biped with knees: torso, femurs, tibias and point feet, with
+    /// motors at hips and knees.
+    rabbit,
+    Rabbit
+);
 mod visit;
 
 pub use visit::{RobotVisitor, VisitError, visit};
