@@ -46,6 +46,7 @@ impl Model {
             };
             values[i] = *value;
         }
+        self.spec.check_parameters(&values).map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok(values)
     }
 

@@ -156,6 +156,32 @@ impl RobotSpec {
         self.parameters.iter().map(|p| p.default).collect()
     }
 
+    /// Checks parameter values other than the defaults: every value finite, every mass
+    /// positive and every inertia non-negative with them. The message names the culprit.
+    pub fn check_parameters(&self, values: &[f64]) -> Result<(), String> {
+        if values.len() != self.parameters.len() {
+            return Err(format!("expected {} parameter values, got {}", self.parameters.len(), values.len()));
+        }
+        if let Some((p, v)) = self.parameters.iter().zip(values).find(|(_, v)| !v.is_finite()) {
+            return Err(format!("parameter `{}` = {v} is not a finite number", p.name));
+        }
+        for body in &self.bodies {
+            for mass in &body.masses {
+                let m = mass.mass.eval(values, &[]);
+                if m.is_nan() || m <= 0.0 {
+                    return Err(format!("a mass of body `{}` is {m} with these parameters; masses must be positive", body.name));
+                }
+                if let Some(i) = &mass.inertia {
+                    let i = i.eval(values, &[]);
+                    if i.is_nan() || i < 0.0 {
+                        return Err(format!("an inertia of body `{}` is {i} with these parameters; inertias must not be negative", body.name));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// `body.point` as written in a model file.
     pub fn point_name(&self, p: PointRef) -> String {
         let body = &self.bodies[p.body];

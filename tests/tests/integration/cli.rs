@@ -67,7 +67,9 @@ fn eval_of_a_model_file_by_path_agrees_with_its_generated_code() {
 
 #[test]
 fn eval_reports_bad_input_as_errors() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 7] = [
+        (&["eval", "--q", "1,2,3", "--param", "m=-5"], "masses must be positive"),
+        (&["eval", "--q", "1,2,3", "--param", "g=nan"], "is not a finite number"),
         (&["eval", "--q", "1,2"], "--q needs 3 values (q1, q2, q3), got 2"),
         (&["eval", "--model", "no_such_robot", "--q", "1"], "neither a built-in model"),
         (&["eval", "--q", "1,2,3", "--param", "mass=3"], "has no parameter `mass`"),
