@@ -78,6 +78,14 @@ impl RobotVisitor for Analyze<'_> {
             report["verdict"] = "no periodic orbit: zeta does not stay positive along the step".into();
             return Ok(report);
         }
+        if let Some(m) = zd.metrics(robot) {
+            report["peak_torque"] = m.peak_torque.iter().copied().collect::<Vec<f64>>().into();
+            report["min_normal_force"] = m.min_normal_force.into();
+            report["max_friction_ratio"] = m.max_friction_ratio.into();
+            report["impact_impulse"] = m.impact_impulse.iter().copied().collect::<Vec<f64>>().into();
+            report["touchdown_velocity"] = m.touchdown_velocity.into();
+            report["lift_off_velocity"] = m.lift_off_velocity.into();
+        }
         let controller = HzdController::new(robot, &gait, self.gains);
         let poincare = full_order_poincare(robot, &controller, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default())?;
         let list = |v: &nalgebra::SVector<f64, N>| v.iter().copied().collect::<Vec<f64>>();
@@ -110,6 +118,15 @@ fn text(report: &Value) -> String {
         number("speed"),
         number("cost")
     );
+    if let Some(peak) = report["peak_torque"].as_array() {
+        let peak: Vec<String> = peak.iter().map(|v| format!("{:.2}", v.as_f64().unwrap_or(f64::NAN))).collect();
+        out += &format!(
+            "peak torque [{}] N m   min normal force {} N   max friction ratio {}\n",
+            peak.join(", "),
+            number("min_normal_force"),
+            number("max_friction_ratio")
+        );
+    }
     if let Some(eigenvalues) = report["poincare_eigenvalues"].as_array() {
         let list: Vec<String> = eigenvalues.iter().map(|e| format!("{:.6}{:+.6}i", e[0].as_f64().unwrap_or(f64::NAN), e[1].as_f64().unwrap_or(f64::NAN))).collect();
         out += &format!("full-order Poincare eigenvalues: {}", list.join(", "));

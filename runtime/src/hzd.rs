@@ -15,7 +15,7 @@ pub use bezier::{BezierValues, MAX_DEGREE};
 pub use controller::{Gains, HzdController, HzdTerms};
 pub use gait::{Gait, GaitError};
 pub use surface::{SurfacePoint, impact_invariant_gait};
-pub use zero_dynamics::{DEFAULT_NODES, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics};
+pub use zero_dynamics::{DEFAULT_NODES, OrbitMetrics, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics};
 
 use crate::Robot;
 use nalgebra::{SMatrix, SVector};

@@ -12,13 +12,20 @@ use super::surface::Surface;
 use super::{Gains, Gait, HzdController, VirtualConstraints, unactuated_coordinate};
 use crate::controller::ControlError;
 use crate::impact::{ImpactError, impact_map};
-use nalgebra::SVector;
+use crate::simulate::ground_force;
+use nalgebra::{SVector, Vector2};
 
 /// The zero dynamics at one phase node.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ZeroDynamicsNode<const M: usize> {
+pub struct ZeroDynamicsNode<const N: usize, const M: usize> {
     /// Phase.
     pub theta: f64,
+    /// Configuration `q(theta)`.
+    pub q: SVector<f64, N>,
+    /// Velocity on the orbit, `q'(theta) theta'` (NaN where `zeta <= 0`).
+    pub dq: SVector<f64, N>,
+    /// Ground reaction on the stance foot `[tangential, normal]` on the orbit (N).
+    pub ground_force: Vector2<f64>,
     /// `zeta = sigma^2 / 2` on the periodic orbit (or from `zeta- = 0` when there is none).
     pub zeta: f64,
     /// Phase rate on the orbit (NaN where `zeta <= 0`).
@@ -57,7 +64,47 @@ pub struct ZeroDynamics<const N: usize, const M: usize> {
     /// Pre-impact velocity on the orbit (NaN when there is none).
     pub dq_minus: SVector<f64, N>,
     /// The phase nodes the quadrature used, from `theta+` to `theta-`.
-    pub nodes: Vec<ZeroDynamicsNode<M>>,
+    pub nodes: Vec<ZeroDynamicsNode<N, M>>,
+}
+
+/// Physical margins of the periodic orbit, over the quadrature nodes of the step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrbitMetrics<const M: usize> {
+    /// Largest `|u_i|` per actuator (N m).
+    pub peak_torque: SVector<f64, M>,
+    /// Smallest normal force on the stance foot (N).
+    pub min_normal_force: f64,
+    /// Largest `|F_t| / F_n` on the stance foot.
+    pub max_friction_ratio: f64,
+    /// The impact impulse on the swing foot `[tangential, normal]` (N s).
+    pub impact_impulse: Vector2<f64>,
+    /// Vertical velocity of the swing foot just before impact (m/s; negative: coming down).
+    pub touchdown_velocity: f64,
+    /// Vertical velocity of the new swing foot just after impact (m/s; positive: lifting off).
+    pub lift_off_velocity: f64,
+}
+
+impl<const N: usize, const M: usize> ZeroDynamics<N, M> {
+    /// The orbit's physical margins; `None` when there is no orbit.
+    pub fn metrics<R, const NE: usize>(&self, robot: &R) -> Option<OrbitMetrics<M>>
+    where
+        R: VirtualConstraints<N, M, NE>,
+    {
+        if !self.exists {
+            return None;
+        }
+        let mut peak_torque = SVector::<f64, M>::zeros();
+        let (mut min_normal_force, mut max_friction_ratio) = (f64::INFINITY, 0.0_f64);
+        for node in &self.nodes {
+            peak_torque = peak_torque.zip_map(&node.u, |a, b| a.max(b.abs()));
+            min_normal_force = min_normal_force.min(node.ground_force[1]);
+            max_friction_ratio = max_friction_ratio.max(node.ground_force[0].abs() / node.ground_force[1]);
+        }
+        let impact = impact_map(robot, &self.q_minus, &self.dq_minus, f64::INFINITY).ok()?;
+        let touchdown_velocity = (robot.swing_foot_jacobian(&self.q_minus) * self.dq_minus)[1];
+        let lift_off_velocity = (robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus)[1];
+        Some(OrbitMetrics { peak_torque, min_normal_force, max_friction_ratio, impact_impulse: impact.impulse, touchdown_velocity, lift_off_velocity })
+    }
 }
 
 /// Why the zero dynamics could not be computed.
@@ -121,17 +168,18 @@ where
     let mut torque_integrand = Vec::with_capacity(intervals + 1);
     for ((p, &i), v) in surface_points.iter().zip(&inertia).zip(&v_zero) {
         let zeta = zeta_plus - v;
-        let (dtheta, u) = if exists && zeta > 0.0 {
+        let (dtheta, u, dq, ground) = if exists && zeta > 0.0 {
             let dtheta = direction * (2.0 * zeta).sqrt() / i.abs();
-            let terms = controller.terms(&p.q, &(p.dq_dtheta * dtheta))?;
-            (dtheta, terms.u)
+            let dq = p.dq_dtheta * dtheta;
+            let terms = controller.terms(&p.q, &dq)?;
+            (dtheta, terms.u, dq, ground_force(robot, &p.q, &dq, &terms.ddq))
         } else {
-            (f64::NAN, SVector::repeat(f64::NAN))
+            (f64::NAN, SVector::repeat(f64::NAN), SVector::repeat(f64::NAN), Vector2::repeat(f64::NAN))
         };
         // dt = d theta / theta', so dt/d theta = 1 / theta' (negative when theta decreases).
         time_integrand.push(1.0 / dtheta);
         torque_integrand.push(u.norm_squared() / dtheta);
-        nodes.push(ZeroDynamicsNode { theta: p.theta, zeta, dtheta, u });
+        nodes.push(ZeroDynamicsNode { theta: p.theta, q: p.q, dq, ground_force: ground, zeta, dtheta, u });
     }
     let step_length = robot.swing_foot(&end.q)[0];
     let (period, cost, speed, dq_minus) = if exists {

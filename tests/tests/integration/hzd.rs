@@ -154,3 +154,25 @@ fn impact_invariance_needs_a_degree_of_at_least_two() {
     let gait = Gait { alpha: vec![Vector2::zeros(), Vector2::new(0.785, 3.0)], theta_plus: 0.3, theta_minus: -0.39 };
     assert!(impact_invariant_gait(&robot, &gait).is_err());
 }
+
+#[test]
+fn orbit_metrics_from_the_zero_dynamics_match_the_simulated_orbit() {
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let metrics = zd.metrics(&robot).expect("an orbit");
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let config = SimConfig { max_steps: 1, ..tight() }.with_samples(1e-3, 10_000);
+    let sim = simulate(&robot, &controller, &impact.q_plus, &impact.dq_plus, &config);
+    assert_eq!(sim.steps.len(), 1);
+    let samples: Vec<_> = sim.samples.iter().filter(|s| s.step == 0).collect();
+    for i in 0..2 {
+        let simulated = samples.iter().map(|s| s.u[i].abs()).fold(0.0, f64::max);
+        assert!((simulated - metrics.peak_torque[i]).abs() < 0.01 * metrics.peak_torque[i], "peak torque {i}: {simulated} vs {}", metrics.peak_torque[i]);
+    }
+    let normal = samples.iter().map(|s| s.ground_force[1]).fold(f64::INFINITY, f64::min);
+    assert!((normal - metrics.min_normal_force).abs() < 0.01 * metrics.min_normal_force.abs().max(1.0), "normal force {normal} vs {}", metrics.min_normal_force);
+    assert!((sim.steps[0].impulse - metrics.impact_impulse).norm() < 1e-8, "impulse");
+    assert!(metrics.touchdown_velocity < 0.0 && metrics.lift_off_velocity > 0.0, "{metrics:?}");
+}
