@@ -89,15 +89,24 @@ impl RobotVisitor for Analyze<'_> {
         let controller = HzdController::new(robot, &gait, self.gains);
         let poincare = full_order_poincare(robot, &controller, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default())?;
         let list = |v: &nalgebra::SVector<f64, N>| v.iter().copied().collect::<Vec<f64>>();
-        report["fixed_point"] = json!({ "q_minus": list(&poincare.q_minus), "dq_minus": list(&poincare.dq_minus), "residual": poincare.residual });
+        report["fixed_point"] =
+            json!({ "q_minus": list(&poincare.q_minus), "dq_minus": list(&poincare.dq_minus), "residual": poincare.residual });
         report["poincare_eigenvalues"] = poincare.eigenvalues.iter().map(|&(re, im)| json!([re, im])).collect();
         report["spectral_radius"] = poincare.spectral_radius().into();
         report["gains"] = json!({ "kp": self.gains.kp, "kd": self.gains.kd });
         let stable = zd.stable && poincare.spectral_radius() < 1.0;
         report["verdict"] = if stable {
-            format!("exponentially stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {:.6})", zd.delta_zero_sq, poincare.spectral_radius())
+            format!(
+                "exponentially stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {:.6})",
+                zd.delta_zero_sq,
+                poincare.spectral_radius()
+            )
         } else {
-            format!("not exponentially stable: delta_zero^2 = {:.6}, largest full-order eigenvalue modulus {:.6}", zd.delta_zero_sq, poincare.spectral_radius())
+            format!(
+                "not exponentially stable: delta_zero^2 = {:.6}, largest full-order eigenvalue modulus {:.6}",
+                zd.delta_zero_sq,
+                poincare.spectral_radius()
+            )
         }
         .into();
         Ok(report)
@@ -128,7 +137,10 @@ fn text(report: &Value) -> String {
         );
     }
     if let Some(eigenvalues) = report["poincare_eigenvalues"].as_array() {
-        let list: Vec<String> = eigenvalues.iter().map(|e| format!("{:.6}{:+.6}i", e[0].as_f64().unwrap_or(f64::NAN), e[1].as_f64().unwrap_or(f64::NAN))).collect();
+        let list: Vec<String> = eigenvalues
+            .iter()
+            .map(|e| format!("{:.6}{:+.6}i", e[0].as_f64().unwrap_or(f64::NAN), e[1].as_f64().unwrap_or(f64::NAN)))
+            .collect();
         out += &format!("full-order Poincare eigenvalues: {}", list.join(", "));
     }
     out

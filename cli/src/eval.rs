@@ -1,15 +1,15 @@
 //! `biped eval`: the equations of motion at one state, from generated code or, for a model
 //! file given by path, from its symbolic expressions directly.
 
-use biped_runtime::hzd::VirtualConstraints;
 use crate::gait_file::{Alpha, GainArgs, GaitFile, parse_alpha};
 use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list, rows};
 use anyhow::Result;
 use biped_model::RobotVisitor;
+use biped_runtime::hzd::VirtualConstraints;
+use biped_runtime::hzd::{Gains, HzdController};
 use biped_runtime::impact_map;
 use nalgebra::SVector;
-use biped_runtime::hzd::{Gains, HzdController};
 use serde::Serialize;
 use serde_json::{Value, json};
 use std::io::Write;
@@ -93,7 +93,12 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
         None => None,
         Some(rows) => {
             model.require_hzd()?;
-            Some(GaitFile { model: model.spec.name.clone(), alpha: rows.0.clone(), theta_plus: args.theta_plus.unwrap_or(f64::NAN), theta_minus: args.theta_minus.unwrap_or(f64::NAN) })
+            Some(GaitFile {
+                model: model.spec.name.clone(),
+                alpha: rows.0.clone(),
+                theta_plus: args.theta_plus.unwrap_or(f64::NAN),
+                theta_minus: args.theta_minus.unwrap_or(f64::NAN),
+            })
         }
     };
     let report = model.visit(&parameters, AtState { q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? })??;

@@ -23,7 +23,8 @@ impl GaitFile {
     /// Reads a gait file.
     pub(crate) fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        serde_json::from_str(&text).with_context(|| format!("{} is not a gait file (needs model, alpha, theta_plus, theta_minus)", path.display()))
+        serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a gait file (needs model, alpha, theta_plus, theta_minus)", path.display()))
     }
 
     /// The gait for a robot with `M` outputs.

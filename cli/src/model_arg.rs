@@ -65,7 +65,10 @@ impl Model {
     /// Refuses a model without an `[hzd]` section for the commands that need one.
     pub(crate) fn require_hzd(&self) -> Result<()> {
         if self.spec.hzd.is_none() {
-            bail!("model `{}` has no [hzd] section: it needs a phase variable and one output per actuator to walk under HZD", self.spec.name);
+            bail!(
+                "model `{}` has no [hzd] section: it needs a phase variable and one output per actuator to walk under HZD",
+                self.spec.name
+            );
         }
         Ok(())
     }

@@ -8,10 +8,7 @@ pub(crate) struct Numbers(pub(crate) Vec<f64>);
 
 /// Parses a [`Numbers`] list.
 pub(crate) fn parse_list(text: &str) -> Result<Numbers, String> {
-    text.split(',')
-        .map(|s| s.trim().parse::<f64>().map_err(|_| format!("`{s}` is not a number")))
-        .collect::<Result<_, _>>()
-        .map(Numbers)
+    text.split(',').map(|s| s.trim().parse::<f64>().map_err(|_| format!("`{s}` is not a number"))).collect::<Result<_, _>>().map(Numbers)
 }
 
 /// `name=value`, as in `--param m=5`.

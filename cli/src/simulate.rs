@@ -1,13 +1,13 @@
 //! `biped simulate`: the hybrid system from a state, with per-step records and energies.
 
-use biped_runtime::hzd::VirtualConstraints;
 use crate::gait_file::{GainArgs, GaitFile};
 use crate::model_arg::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list};
 use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
-use biped_runtime::simulate::{energy, simulate};
+use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
+use biped_runtime::simulate::{energy, simulate};
 use biped_runtime::{Outcome, SimConfig, ZeroTorque, impact_map};
 use nalgebra::SVector;
 use serde::Serialize;
@@ -103,7 +103,11 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         }
     };
     let parameters = model.parameters(&args.params)?;
-    let mut config = if args.no_impacts { SimConfig::flow_only(duration) } else { SimConfig { duration, max_steps: args.steps, ..SimConfig::walking() } };
+    let mut config = if args.no_impacts {
+        SimConfig::flow_only(duration)
+    } else {
+        SimConfig { duration, max_steps: args.steps, ..SimConfig::walking() }
+    };
     config.integrator.rtol = args.rtol;
     config.integrator.atol = args.rtol;
     config.friction = args.mu;
@@ -159,7 +163,9 @@ fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<Vec<Perturba
             },
         };
         let change = match value.strip_suffix('%') {
-            Some(percent) => Change::Relative(percent.parse::<f64>().map_err(|_| anyhow::anyhow!("`{value}` is not a percentage"))? / 100.0),
+            Some(percent) => {
+                Change::Relative(percent.parse::<f64>().map_err(|_| anyhow::anyhow!("`{value}` is not a percentage"))? / 100.0)
+            }
             None => Change::Offset(value.parse::<f64>().map_err(|_| anyhow::anyhow!("`{value}` is not a number"))?),
         };
         out.push(Perturbation { index, change });
@@ -261,7 +267,9 @@ impl RobotVisitor for Run {
                 x_plus: concat(&s.q_plus, &s.dq_plus),
                 F2: s.impulse.iter().copied().collect(),
                 step_length: s.step_length,
-                distance_to_fixed_point: fixed_point.map(|(q, dq)| (concat(&s.q_minus, &s.dq_minus).iter().zip(concat(&q, &dq)).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).sqrt()),
+                distance_to_fixed_point: fixed_point.map(|(q, dq)| {
+                    (concat(&s.q_minus, &s.dq_minus).iter().zip(concat(&q, &dq)).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).sqrt()
+                }),
             })
             .collect();
         let json = json!({
@@ -276,9 +284,19 @@ impl RobotVisitor for Run {
         let mut text = format!("{} steps; {}\n", sim.steps.len(), sim.outcome);
         for (i, s) in steps.iter().enumerate() {
             let distance = s.distance_to_fixed_point.map_or(String::new(), |d| format!(", {d:.3e} from the fixed point"));
-            text += &format!("step {:>3}: impact at t = {:.6} s, step length {:.4} m, impulse [{:.4}, {:.4}] N s{distance}\n", i + 1, s.t_impact, s.step_length, s.F2[0], s.F2[1]);
+            text += &format!(
+                "step {:>3}: impact at t = {:.6} s, step length {:.4} m, impulse [{:.4}, {:.4}] N s{distance}\n",
+                i + 1,
+                s.t_impact,
+                s.step_length,
+                s.F2[0],
+                s.F2[1]
+            );
         }
-        text += &format!("energy {energy_start:.9} J at the start, {energy_end:.9} J at the end ({} right-hand-side evaluations)", sim.stats.evaluations);
+        text += &format!(
+            "energy {energy_start:.9} J at the start, {energy_end:.9} J at the end ({} right-hand-side evaluations)",
+            sim.stats.evaluations
+        );
         let names = robot.coordinate_names();
         let mut csv = String::from("t");
         for n in &names {

@@ -24,7 +24,12 @@ impl<const N: usize, const M: usize, const NE: usize> SymbolicRobot<N, M, NE> {
         f(&mut ev, &self.mech)
     }
 
-    fn matrix<const R: usize, const C: usize>(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, m: impl Fn(&Mechanics) -> &Matrix) -> SMatrix<f64, R, C> {
+    fn matrix<const R: usize, const C: usize>(
+        &self,
+        q: &SVector<f64, N>,
+        dq: &SVector<f64, N>,
+        m: impl Fn(&Mechanics) -> &Matrix,
+    ) -> SMatrix<f64, R, C> {
         self.at(q, dq, |ev, mech| {
             let rows = m(mech);
             SMatrix::from_fn(|i, j| ev.eval(&rows[i][j]))
@@ -128,7 +133,14 @@ impl<const N: usize, const M: usize, const NE: usize> VirtualConstraints<N, M, N
         let mut ev = Evaluator::new(&self.mech.pool, &point);
         SMatrix::from_fn(|i, j| ev.eval(&h.output_jacobian[i][j]))
     }
-    fn output_velocity_term(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, db: &SVector<f64, M>, ddb: &SVector<f64, M>, inv_span: f64) -> SVector<f64, M> {
+    fn output_velocity_term(
+        &self,
+        q: &SVector<f64, N>,
+        dq: &SVector<f64, N>,
+        db: &SVector<f64, M>,
+        ddb: &SVector<f64, M>,
+        inv_span: f64,
+    ) -> SVector<f64, M> {
         let Some(h) = &self.mech.hzd else { return SVector::repeat(f64::NAN) };
         let mut point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
         set_bezier(&mut point, &h.inputs, db, ddb, inv_span);
@@ -137,7 +149,13 @@ impl<const N: usize, const M: usize, const NE: usize> VirtualConstraints<N, M, N
     }
 }
 
-fn set_bezier<const M: usize>(point: &mut [f64], inputs: &[biped_codegen::symbolic::Symbol], db: &SVector<f64, M>, ddb: &SVector<f64, M>, inv_span: f64) {
+fn set_bezier<const M: usize>(
+    point: &mut [f64],
+    inputs: &[biped_codegen::symbolic::Symbol],
+    db: &SVector<f64, M>,
+    ddb: &SVector<f64, M>,
+    inv_span: f64,
+) {
     for i in 0..M {
         point[inputs[i].index()] = db[i];
         point[inputs[M + i].index()] = ddb[i];
@@ -145,14 +163,25 @@ fn set_bezier<const M: usize>(point: &mut [f64], inputs: &[biped_codegen::symbol
     point[inputs[2 * M].index()] = inv_span;
 }
 
-fn build<const N: usize, const M: usize, const NE: usize>(mech: Mechanics, parameters: &[f64], name: &str, coordinates: &[String]) -> SymbolicRobot<N, M, NE> {
+fn build<const N: usize, const M: usize, const NE: usize>(
+    mech: Mechanics,
+    parameters: &[f64],
+    name: &str,
+    coordinates: &[String],
+) -> SymbolicRobot<N, M, NE> {
     SymbolicRobot { mech, parameters: parameters.to_vec(), name: name.to_owned(), coordinates: coordinates.to_vec() }
 }
 
 /// Visits the model of `mech` as a [`SymbolicRobot`]. The dimensions must be known at compile
 /// time, so this covers robots of two to seven coordinates with one unactuated degree of
 /// freedom (what HZD walking needs); generate code for other shapes.
-pub(crate) fn visit<V: RobotVisitor>(mech: Mechanics, parameters: &[f64], name: &str, coordinates: &[String], visitor: V) -> Result<V::Output> {
+pub(crate) fn visit<V: RobotVisitor>(
+    mech: Mechanics,
+    parameters: &[f64],
+    name: &str,
+    coordinates: &[String],
+    visitor: V,
+) -> Result<V::Output> {
     macro_rules! shapes {
         ($(($n:literal, $m:literal, $ne:literal)),*) => {
             match (mech.dof(), mech.actuators()) {

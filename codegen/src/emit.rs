@@ -4,7 +4,7 @@ mod model;
 
 pub use model::{FunctionReport, Generated, function_specs, generate};
 
-use crate::symbolic::{Pool, Poly, Symbol};
+use crate::symbolic::{Poly, Pool, Symbol};
 use crate::tape::lower::{Hoisted, Lowerer};
 use crate::tape::{Input, Node, NodeId, OpCount, Tape};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
@@ -221,7 +221,15 @@ impl Body {
     pub(crate) fn emit(tape: &Tape, outputs: &[NodeId], parameters: &[String]) -> Self {
         let live = tape.reachable(outputs);
         let mut names: Vec<Option<TokenStream>> = vec![None; tape.nodes().len()];
-        let mut body = Body { lets: Vec::new(), outputs: Vec::new(), uses_constants: false, uses_q: false, uses_dq: false, uses_extra: false, uses_parameters: false };
+        let mut body = Body {
+            lets: Vec::new(),
+            outputs: Vec::new(),
+            uses_constants: false,
+            uses_q: false,
+            uses_dq: false,
+            uses_extra: false,
+            uses_parameters: false,
+        };
         let mut next = 0usize;
         for (i, node) in tape.nodes().iter().enumerate() {
             if !live[i] {

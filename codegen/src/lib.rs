@@ -4,10 +4,10 @@
 //! formalism in the [`symbolic`] engine) → [`tape`] (hoisting, factoring and common
 //! subexpressions) → [`emit`] (Rust through `quote!` and `prettyplease`).
 
+pub mod emit;
 pub mod mechanics;
 pub mod spec;
 pub mod symbolic;
-pub mod emit;
 pub mod tape;
 
 pub use emit::{FunctionReport, Generated};

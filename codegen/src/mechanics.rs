@@ -7,7 +7,7 @@ mod lagrange;
 mod relabel;
 
 use crate::spec::{BinaryOp, Expr, Function, RobotSpec, SpecError};
-use crate::symbolic::{Pool, Poly, Symbol, SymbolKind};
+use crate::symbolic::{Poly, Pool, Symbol, SymbolKind};
 
 /// A matrix of expressions, as rows.
 pub type Matrix = Vec<Vec<Poly>>;

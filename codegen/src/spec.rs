@@ -174,7 +174,10 @@ impl RobotSpec {
                 if let Some(i) = &mass.inertia {
                     let i = i.eval(values, &[]);
                     if i.is_nan() || i < 0.0 {
-                        return Err(format!("an inertia of body `{}` is {i} with these parameters; inertias must not be negative", body.name));
+                        return Err(format!(
+                            "an inertia of body `{}` is {i} with these parameters; inertias must not be negative",
+                            body.name
+                        ));
                     }
                 }
             }

@@ -368,11 +368,7 @@ impl Pool {
     fn intern_mono(&mut self, mono: Monomial) -> MonoId {
         let id = MonoId(self.monos.intern(mono));
         if id.index() == self.mono_dependence.len() {
-            let dependence = self
-                .mono(id)
-                .factors
-                .iter()
-                .fold(Dependence::default(), |d, &(a, _)| d.union(self.atom_dependence(a)));
+            let dependence = self.mono(id).factors.iter().fold(Dependence::default(), |d, &(a, _)| d.union(self.atom_dependence(a)));
             self.mono_dependence.push(dependence);
         }
         id

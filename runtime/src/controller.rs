@@ -36,7 +36,12 @@ pub trait Controller<const N: usize, const M: usize> {
 
     /// The torques and the accelerations they produce, for controllers that solve the
     /// dynamics anyway; `None` (the default) lets the caller solve them.
-    fn torque_and_acceleration(&self, _t: f64, _q: &SVector<f64, N>, _dq: &SVector<f64, N>) -> Option<Result<Actuation<N, M>, ControlError>> {
+    fn torque_and_acceleration(
+        &self,
+        _t: f64,
+        _q: &SVector<f64, N>,
+        _dq: &SVector<f64, N>,
+    ) -> Option<Result<Actuation<N, M>, ControlError>> {
         None
     }
 }

@@ -34,7 +34,14 @@ pub trait VirtualConstraints<const N: usize, const M: usize, const NE: usize>: R
     /// `dh/dq` of `h = H0 q + y0 - b(s)` given `b'(s)` and `1 / (theta- - theta+)`.
     fn output_jacobian(&self, q: &SVector<f64, N>, db: &SVector<f64, M>, inv_span: f64) -> SMatrix<f64, M, N>;
     /// `d/dq (dh/dq dq) dq` given `b'(s)`, `b''(s)` and `1 / (theta- - theta+)`.
-    fn output_velocity_term(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, db: &SVector<f64, M>, ddb: &SVector<f64, M>, inv_span: f64) -> SVector<f64, M>;
+    fn output_velocity_term(
+        &self,
+        q: &SVector<f64, N>,
+        dq: &SVector<f64, N>,
+        db: &SVector<f64, M>,
+        ddb: &SVector<f64, M>,
+        inv_span: f64,
+    ) -> SVector<f64, M>;
 
     /// `theta(q)`.
     fn phase(&self, q: &SVector<f64, N>) -> f64 {

@@ -133,7 +133,12 @@ pub struct DormandPrince<const R: usize, const C: usize> {
 
 impl<const R: usize, const C: usize> DormandPrince<R, C> {
     /// Starts at `(t0, x0)`, choosing the first step from the local behaviour of `f`.
-    pub fn new<S: OdeSystem<R, C>>(system: &mut S, t0: f64, x0: SMatrix<f64, R, C>, config: IntegratorConfig) -> Result<Self, OdeError<S::Error>> {
+    pub fn new<S: OdeSystem<R, C>>(
+        system: &mut S,
+        t0: f64,
+        x0: SMatrix<f64, R, C>,
+        config: IntegratorConfig,
+    ) -> Result<Self, OdeError<S::Error>> {
         let mut stats = Stats::default();
         let f = Self::eval(system, t0, &x0, &mut stats)?;
         let mut me = Self { config, t: t0, x: x0, f, h: 0.0, dense: Dense { t0, h: 0.0, r: [x0; 5] }, stats };
@@ -175,7 +180,12 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         self.dense.t0
     }
 
-    fn eval<S: OdeSystem<R, C>>(system: &mut S, t: f64, x: &SMatrix<f64, R, C>, stats: &mut Stats) -> Result<SMatrix<f64, R, C>, OdeError<S::Error>> {
+    fn eval<S: OdeSystem<R, C>>(
+        system: &mut S,
+        t: f64,
+        x: &SMatrix<f64, R, C>,
+        stats: &mut Stats,
+    ) -> Result<SMatrix<f64, R, C>, OdeError<S::Error>> {
         stats.evaluations += 1;
         system.derivative(t, x).map_err(|error| OdeError::System { t, error })
     }
@@ -266,7 +276,12 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
 
 /// One classical fourth-order Runge-Kutta step of size `h` (fixed-step baseline for
 /// benchmarks and for users who want a fixed grid).
-pub fn rk4_step<S: OdeSystem<R, C>, const R: usize, const C: usize>(system: &mut S, t: f64, x: &SMatrix<f64, R, C>, h: f64) -> Result<SMatrix<f64, R, C>, S::Error> {
+pub fn rk4_step<S: OdeSystem<R, C>, const R: usize, const C: usize>(
+    system: &mut S,
+    t: f64,
+    x: &SMatrix<f64, R, C>,
+    h: f64,
+) -> Result<SMatrix<f64, R, C>, S::Error> {
     let k1 = system.derivative(t, x)?;
     let k2 = system.derivative(t + 0.5 * h, &(x + k1 * (0.5 * h)))?;
     let k3 = system.derivative(t + 0.5 * h, &(x + k2 * (0.5 * h)))?;

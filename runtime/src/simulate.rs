@@ -7,11 +7,11 @@ mod outcome;
 pub use config::SimConfig;
 pub use outcome::{Fall, Outcome};
 
+use crate::Robot;
 use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};
 use crate::impact::impact_map;
 use crate::ode::{DormandPrince, OdeError, OdeSystem, Stats, locate_root};
-use crate::Robot;
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// `[q dq]`, the state as an `N x 2` matrix.
@@ -127,7 +127,12 @@ where
 }
 
 /// Ground reaction force on the stance foot: `F = M (a_com + g e_y)`.
-pub fn ground_force<R, const N: usize, const M: usize, const NE: usize>(robot: &R, q: &SVector<f64, N>, dq: &SVector<f64, N>, ddq: &SVector<f64, N>) -> Vector2<f64>
+pub fn ground_force<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    q: &SVector<f64, N>,
+    dq: &SVector<f64, N>,
+    ddq: &SVector<f64, N>,
+) -> Vector2<f64>
 where
     R: Robot<N, M, NE> + ?Sized,
 {

@@ -4,9 +4,9 @@
 //! and minimum per-call times over the batches are reported. Inputs cycle through a ring of
 //! seeded random states so that nothing can be hoisted out of the loop.
 
-use biped_runtime::hzd::VirtualConstraints;
 use biped_codegen::{RobotSpec, mechanics};
 use biped_model::{MODEL_FILES, RobotVisitor};
+use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::ode::rk4_step;
 use biped_runtime::simulate::{SwingPhase, state};
 use biped_runtime::{SimConfig, ZeroTorque, forward_dynamics, impact_map, simulate};
@@ -183,7 +183,8 @@ fn hzd_benches(runner: &mut Runner) {
     });
     let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
     let config = SimConfig { max_steps: 1, ..SimConfig::walking() };
-    let starts: Vec<(SVector<f64, 3>, SVector<f64, 3>)> = (0..RING).map(|k| (impact.q_plus, impact.dq_plus * (1.0 + 0.002 * k as f64 / RING as f64))).collect();
+    let starts: Vec<(SVector<f64, 3>, SVector<f64, 3>)> =
+        (0..RING).map(|k| (impact.q_plus, impact.dq_plus * (1.0 + 0.002 * k as f64 / RING as f64))).collect();
     let first = simulate(&robot, &controller, &starts[0].0, &starts[0].1, &config);
     assert_eq!(first.steps.len(), 1, "the benchmark step must end in an impact: {}", first.outcome);
     runner.bench_with("three_link/walking_step", None, vec![("rhs_evaluations", first.stats.evaluations as f64)], |i| {

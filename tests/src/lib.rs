@@ -3,8 +3,8 @@
 //! this crate's doc test.
 #![doc = include_str!("../../README.md")]
 
-use biped_codegen::mechanics::{self, Mechanics};
 use biped_codegen::RobotSpec;
+use biped_codegen::mechanics::{self, Mechanics};
 use biped_model::{MODEL_FILES, ModelFile, RobotVisitor};
 use nalgebra::{SMatrix, SVector};
 use rand::rngs::StdRng;

@@ -47,21 +47,46 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
     };
     let mut specs = vec![
         f("mass_matrix", &["The mass matrix `D(q) = d2K/ddq2` (paper eq. 18)."], &[K, Q], Shape::Matrix(n, n), rows(&mech.mass_matrix)),
-        f("coriolis_matrix", &["The Coriolis matrix `C(q, dq)` from the Christoffel symbols of `D` (paper eq. 19)."], &[K, Q, DQ], Shape::Matrix(n, n), rows(&mech.coriolis_matrix)),
+        f(
+            "coriolis_matrix",
+            &["The Coriolis matrix `C(q, dq)` from the Christoffel symbols of `D` (paper eq. 19)."],
+            &[K, Q, DQ],
+            Shape::Matrix(n, n),
+            rows(&mech.coriolis_matrix),
+        ),
         f("gravity_vector", &["The gravity vector `G(q) = dV/dq` (paper eq. 20)."], &[K, Q], Shape::Vector(n), mech.gravity_vector.clone()),
-        f("input_matrix", &["The input matrix `B(q)`, one column per actuator (paper eq. 21)."], &[K, Q], Shape::Matrix(n, m), rows(&mech.input_matrix)),
+        f(
+            "input_matrix",
+            &["The input matrix `B(q)`, one column per actuator (paper eq. 21)."],
+            &[K, Q],
+            Shape::Matrix(n, m),
+            rows(&mech.input_matrix),
+        ),
         f(
             "dynamics_terms",
-            &["`(D, C dq, G)` together, sharing their common subexpressions: everything the", "swing-phase flow `D ddq = B u - C dq - G` needs."],
+            &[
+                "`(D, C dq, G)` together, sharing their common subexpressions: everything the",
+                "swing-phase flow `D ddq = B u - C dq - G` needs.",
+            ],
             &[K, Q, DQ],
             Shape::Tuple(vec![Shape::Matrix(n, n), Shape::Vector(n), Shape::Vector(n)]),
-            rows(&mech.mass_matrix).into_iter().chain(mech.coriolis_times_dq.iter().cloned()).chain(mech.gravity_vector.iter().cloned()).collect(),
+            rows(&mech.mass_matrix)
+                .into_iter()
+                .chain(mech.coriolis_times_dq.iter().cloned())
+                .chain(mech.gravity_vector.iter().cloned())
+                .collect(),
         ),
         f("kinetic_energy", &["Kinetic energy `K(q, dq)` (paper eq. 16)."], &[K, Q, DQ], Shape::Scalar, vec![mech.kinetic_energy.clone()]),
         f("potential_energy", &["Potential energy `V(q)` (paper eq. 16)."], &[K, Q], Shape::Scalar, vec![mech.potential_energy.clone()]),
         f("swing_foot", &["Swing-foot position `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.swing_foot.clone()),
         f("swing_foot_jacobian", &["`d p_swing / dq`, 2 x n."], &[K, Q], Shape::Matrix(2, n), rows(&mech.swing_foot_jacobian)),
-        f("center_of_mass", &["Centre of mass `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.center_of_mass.clone()),
+        f(
+            "center_of_mass",
+            &["Centre of mass `[x, y]` relative to the stance foot."],
+            &[K, Q],
+            Shape::Vector(2),
+            mech.center_of_mass.clone(),
+        ),
         f("center_of_mass_jacobian", &["`d com / dq`, 2 x n."], &[K, Q], Shape::Matrix(2, n), rows(&mech.center_of_mass_jacobian)),
         f(
             "center_of_mass_bias",
@@ -70,7 +95,13 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
             Shape::Vector(2),
             mech.center_of_mass_bias.clone(),
         ),
-        f("angular_momentum", &["Angular momentum about the stance foot, `sum m (p x v) + sum I w`."], &[K, Q, DQ], Shape::Scalar, vec![mech.angular_momentum.clone()]),
+        f(
+            "angular_momentum",
+            &["Angular momentum about the stance foot, `sum m (p x v) + sum I w`."],
+            &[K, Q, DQ],
+            Shape::Scalar,
+            vec![mech.angular_momentum.clone()],
+        ),
         f("total_mass", &["Total mass."], &[K], Shape::Scalar, vec![mech.total_mass.clone()]),
         f("gravity", &["Magnitude of gravity (along `-y`)."], &[K], Shape::Scalar, vec![mech.gravity.clone()]),
         f(
@@ -90,7 +121,9 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
     ];
     let (hip, doc) = match &mech.hip {
         Some(hip) => (hip.clone(), "Position `[x, y]` of the point named `[contact] hip` (it decides a fall)."),
-        None => (mech.center_of_mass.clone(), "The model names no `[contact] hip`: the centre of mass stands in for it (it decides a fall)."),
+        None => {
+            (mech.center_of_mass.clone(), "The model names no `[contact] hip`: the centre of mass stands in for it (it decides a fall).")
+        }
     };
     specs.push(f("hip_position", &[doc], &[K, Q], Shape::Vector(2), hip));
     if let Some(h) = &mech.hzd {
@@ -98,7 +131,10 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
         let bezier = Bezier(2 * p + 1);
         specs.push(f(
             "output_jacobian",
-            &["`dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then", "`b''(s)`, then `1 / (theta- - theta+)`."],
+            &[
+                "`dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then",
+                "`b''(s)`, then `1 / (theta- - theta+)`.",
+            ],
             &[K, Q, bezier],
             Shape::Matrix(p, n),
             rows(&h.output_jacobian),

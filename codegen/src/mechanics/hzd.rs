@@ -3,7 +3,7 @@
 
 use super::{Matrix, Symbols, relabel::linear_coefficients};
 use crate::spec::{RobotSpec, SpecError};
-use crate::symbolic::{Pool, Poly, Symbol, SymbolKind};
+use crate::symbolic::{Poly, Pool, Symbol, SymbolKind};
 use nalgebra::DMatrix;
 
 /// The HZD quantities of a model with an `[hzd]` section.
@@ -37,10 +37,10 @@ pub(super) fn derive(
     let (phase_span, output_spans) = spec.spans.hzd.clone().unwrap_or_default();
     let n = symbols.q.len();
     if outputs.len() != actuators {
-        return Err(spec.source.error(&output_spans.first().cloned().unwrap_or(phase_span.clone()), format!(
-            "[hzd] has {} outputs but the robot has {actuators} actuators: the decoupling matrix must be square",
-            outputs.len()
-        )));
+        return Err(spec.source.error(
+            &output_spans.first().cloned().unwrap_or(phase_span.clone()),
+            format!("[hzd] has {} outputs but the robot has {actuators} actuators: the decoupling matrix must be square", outputs.len()),
+        ));
     }
     let linear = |pool: &Pool, p: &Poly, span: &std::ops::Range<usize>, what: &str| -> Result<(Vec<f64>, f64), SpecError> {
         let coefficients = linear_coefficients(pool, p, &symbols.q);
@@ -65,7 +65,10 @@ pub(super) fn derive(
     }
     let stacked = DMatrix::from_fn(n, n, |i, j| if i < actuators { output_matrix[i][j] } else { phase_row[j] });
     if outputs.len() + 1 != n || stacked.rank(1e-9) < n {
-        return Err(spec.source.error(&phase_span, "the outputs and the phase together must determine q (one output per coordinate but one, and [H0; c] invertible)"));
+        return Err(spec.source.error(
+            &phase_span,
+            "the outputs and the phase together must determine q (one output per coordinate but one, and [H0; c] invertible)",
+        ));
     }
 
     let m = outputs.len();

@@ -2,7 +2,7 @@
 
 use super::{Matrix, Mechanics, Symbols, lower, relabel};
 use crate::spec::{Expr, RobotSpec, SpecError};
-use crate::symbolic::{Pool, Poly, SymbolKind};
+use crate::symbolic::{Poly, Pool, SymbolKind};
 
 /// A point mass (with rotational inertia) in world coordinates.
 struct MassPoint {
@@ -60,7 +60,8 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     }
     let point = |p: crate::spec::PointRef| points[p.body][p.point].clone();
     if !point(spec.stance_foot).iter().all(Poly::is_zero) {
-        return Err(source.error(&spec.spans.stance_foot, "the stance foot must be at the root of the tree (the world origin) for every configuration"));
+        return Err(source
+            .error(&spec.spans.stance_foot, "the stance foot must be at the root of the tree (the world origin) for every configuration"));
     }
 
     let q = &symbols.q;
@@ -134,7 +135,10 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     }
     for (i, column) in (0..n).map(|i| (i, mass_matrix.iter().map(|r| r[i].clone()).collect::<Vec<_>>())) {
         if column.iter().all(Poly::is_zero) {
-            return Err(source.error(&spec.spans.coordinates, format!("coordinate `{}` moves no mass: the mass matrix is singular", spec.coordinates[i])));
+            return Err(source.error(
+                &spec.spans.coordinates,
+                format!("coordinate `{}` moves no mass: the mass matrix is singular", spec.coordinates[i]),
+            ));
         }
     }
     let kinetic_energy = Poly::sum(&kinetic);
@@ -200,7 +204,8 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         row.push(pool.constant(if a == 0 { 1.0 } else { 0.0 }));
         row.push(pool.constant(if a == 1 { 1.0 } else { 0.0 }));
     }
-    let inverse_mass = pool.div(&pool.constant(1.0), &total_mass).ok_or_else(|| source.error(&spec.spans.bodies[0], "the robot has no mass"))?;
+    let inverse_mass =
+        pool.div(&pool.constant(1.0), &total_mass).ok_or_else(|| source.error(&spec.spans.bodies[0], "the robot has no mass"))?;
     let center_of_mass: Vec<Poly> = moment.iter().map(|m| pool.mul(m, &inverse_mass)).collect();
     let center_of_mass_jacobian = pool.jacobian(&center_of_mass, q);
     let center_of_mass_bias = center_of_mass_jacobian

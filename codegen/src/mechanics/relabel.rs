@@ -2,7 +2,7 @@
 
 use super::Mechanics;
 use crate::spec::{Impact, RobotSpec, SpecError};
-use crate::symbolic::{Atom, Evaluator, Pool, Poly, SymbolKind};
+use crate::symbolic::{Atom, Evaluator, Poly, Pool, SymbolKind};
 use nalgebra::DMatrix;
 
 /// `R` with `q+ = R q-`: the new absolute angle of each body is the old one of its partner.
@@ -24,7 +24,13 @@ pub(super) fn relabel_matrix(spec: &RobotSpec, mech: &mut Mechanics, angles: &[P
             let mut offset = vec![0.0; nb];
             for (b, angle) in angles.iter().enumerate() {
                 let linear = linear_coefficients(&mech.pool, angle, &mech.symbols.q).ok_or_else(|| {
-                    spec.source.error(span, format!("the angle of body `{}` is not linear in the coordinates; give `relabel = [[...]]` instead of `swap`", spec.bodies[b].name))
+                    spec.source.error(
+                        span,
+                        format!(
+                            "the angle of body `{}` is not linear in the coordinates; give `relabel = [[...]]` instead of `swap`",
+                            spec.bodies[b].name
+                        ),
+                    )
                 })?;
                 for (k, c) in linear.into_iter().enumerate() {
                     a[(b, k)] = c;
@@ -35,7 +41,9 @@ pub(super) fn relabel_matrix(spec: &RobotSpec, mech: &mut Mechanics, angles: &[P
             let permuted = DMatrix::from_fn(nb, n, |b, k| a[(partner[b], k)]);
             let normal = a.transpose() * &a;
             let Some(inverse) = normal.clone().try_inverse().filter(|_| normal.rank(1e-9) == n) else {
-                return Err(spec.source.error(span, "the body angles do not determine the coordinates; give `relabel = [[...]]` instead of `swap`"));
+                return Err(spec
+                    .source
+                    .error(span, "the body angles do not determine the coordinates; give `relabel = [[...]]` instead of `swap`"));
             };
             let r = inverse * a.transpose() * &permuted;
             let residual = (&a * &r - &permuted).abs().max();
@@ -105,7 +113,10 @@ fn check_swap(spec: &RobotSpec, mech: &Mechanics, r: &[Vec<f64>], defaults: &[f6
             let com = at_q.eval(&mech.center_of_mass[a]);
             let new_com = at_rq.eval(&mech.center_of_mass[a]);
             if (new_com - (com - foot[a])).abs() > 1e-9 * scale {
-                return Err(spec.source.error(&spec.spans.impact, "the swapped bodies do not carry the same masses at the same places: the relabeled robot is a different robot"));
+                return Err(spec.source.error(
+                    &spec.spans.impact,
+                    "the swapped bodies do not carry the same masses at the same places: the relabeled robot is a different robot",
+                ));
             }
         }
     }

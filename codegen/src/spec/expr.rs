@@ -91,12 +91,7 @@ pub(crate) struct Scope<'a> {
 }
 
 /// Parses `text`, whose TOML string value starts at `span` in the file.
-pub(crate) fn parse_expr(
-    text: &str,
-    span: &Range<usize>,
-    scope: &Scope<'_>,
-    source: &SourceMap,
-) -> Result<Expr, SpecError> {
+pub(crate) fn parse_expr(text: &str, span: &Range<usize>, scope: &Scope<'_>, source: &SourceMap) -> Result<Expr, SpecError> {
     let locate = |column: usize| {
         // The value's span covers the opening quote; columns count characters.
         let byte = text.char_indices().nth(column).map_or(text.len(), |(i, _)| i);
@@ -123,14 +118,10 @@ type Fail<'a> = dyn Fn(&dyn syn::spanned::Spanned, String) -> SpecError + 'a;
 fn convert(e: &syn::Expr, scope: &Scope<'_>, fail: &Fail<'_>) -> Result<Expr, SpecError> {
     match e {
         syn::Expr::Lit(lit) => match &lit.lit {
-            syn::Lit::Int(i) => i
-                .base10_parse::<u64>()
-                .map(|v| Expr::Number(v as f64))
-                .map_err(|err| fail(i, format!("bad number: {err}"))),
-            syn::Lit::Float(f) => f
-                .base10_parse::<f64>()
-                .map(Expr::Number)
-                .map_err(|err| fail(f, format!("bad number: {err}"))),
+            syn::Lit::Int(i) => {
+                i.base10_parse::<u64>().map(|v| Expr::Number(v as f64)).map_err(|err| fail(i, format!("bad number: {err}")))
+            }
+            syn::Lit::Float(f) => f.base10_parse::<f64>().map(Expr::Number).map_err(|err| fail(f, format!("bad number: {err}"))),
             other => Err(fail(other, "only numbers are allowed as literals".into())),
         },
         syn::Expr::Path(path) => {
@@ -149,11 +140,7 @@ fn convert(e: &syn::Expr, scope: &Scope<'_>, fail: &Fail<'_>) -> Result<Expr, Sp
             }
             Err(fail(
                 ident,
-                format!(
-                    "unknown name `{name}` (parameters: {}; coordinates: {})",
-                    list(scope.parameters),
-                    list(scope.coordinates)
-                ),
+                format!("unknown name `{name}` (parameters: {}; coordinates: {})", list(scope.parameters), list(scope.coordinates)),
             ))
         }
         syn::Expr::Paren(p) => convert(&p.expr, scope, fail),

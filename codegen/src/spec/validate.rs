@@ -2,10 +2,7 @@
 
 use super::expr::{Scope, parse_expr};
 use super::raw::{Pair, RawModel, Text};
-use super::{
-    Actuator, Body, Expr, Hzd, Impact, Mass, Parameter, Point, PointRef, RobotSpec, SourceMap,
-    SpecError, Spans,
-};
+use super::{Actuator, Body, Expr, Hzd, Impact, Mass, Parameter, Point, PointRef, RobotSpec, SourceMap, Spans, SpecError};
 use std::collections::HashMap;
 
 const RESERVED: &[&str] = &["pi", "PI", "sin", "cos", "sqrt", "ground"];
@@ -244,7 +241,10 @@ impl Checker {
                 let mass = self.constant_expr(&raw_mass.mass, scope, "mass")?;
                 let value = mass.eval(defaults, &[]);
                 if value.is_nan() || value <= 0.0 {
-                    return Err(self.err(&raw_mass.mass, format!("mass `{}` is {value} with the default parameters; a mass must be positive", raw_mass.mass.get_ref())));
+                    return Err(self.err(
+                        &raw_mass.mass,
+                        format!("mass `{}` is {value} with the default parameters; a mass must be positive", raw_mass.mass.get_ref()),
+                    ));
                 }
                 let inertia = match &raw_mass.inertia {
                     None => None,
@@ -252,7 +252,10 @@ impl Checker {
                         let e = self.constant_expr(t, scope, "inertia")?;
                         let value = e.eval(defaults, &[]);
                         if value.is_nan() || value < 0.0 {
-                            return Err(self.err(t, format!("inertia `{}` is {value} with the default parameters; it must not be negative", t.get_ref())));
+                            return Err(self.err(
+                                t,
+                                format!("inertia `{}` is {value} with the default parameters; it must not be negative", t.get_ref()),
+                            ));
                         }
                         Some(e)
                     }

@@ -1,6 +1,6 @@
 //! Differentiation: the product rule over monomials, memoized per (monomial, symbol).
 
-use super::{Atom, AtomId, Monomial, MonoId, Pool, Poly, Symbol, Term};
+use super::{Atom, AtomId, MonoId, Monomial, Poly, Pool, Symbol, Term};
 
 impl Pool {
     /// `dp/ds`.

@@ -1,7 +1,7 @@
 //! Direct numeric evaluation of symbolic expressions: the reference that generated code is
 //! checked against.
 
-use super::{Atom, AtomId, Pool, Poly};
+use super::{Atom, AtomId, Poly, Pool};
 
 /// Evaluates expressions of one pool at one point, caching each atom's value.
 pub struct Evaluator<'a> {

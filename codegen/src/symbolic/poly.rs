@@ -111,11 +111,7 @@ impl Poly {
 impl PartialEq for Poly {
     fn eq(&self, other: &Self) -> bool {
         self.terms.len() == other.terms.len()
-            && self
-                .terms
-                .iter()
-                .zip(&other.terms)
-                .all(|(a, b)| a.mono == b.mono && a.coef.to_bits() == b.coef.to_bits())
+            && self.terms.iter().zip(&other.terms).all(|(a, b)| a.mono == b.mono && a.coef.to_bits() == b.coef.to_bits())
     }
 }
 

@@ -1,6 +1,6 @@
 //! Canonical trigonometry: `sin`/`cos` of linear angles and their products as sums.
 
-use super::{Angle, AngleId, Atom, AtomId, Pool, Poly, Symbol, SymbolKind};
+use super::{Angle, AngleId, Atom, AtomId, Poly, Pool, Symbol, SymbolKind};
 
 /// Rounding leaves `sin(pi) = 1.2e-16`; values this close to 0 or +-1 are snapped so that
 /// an angle offset of `pi` gives exact sign flips.
@@ -37,8 +37,7 @@ impl Pool {
         let mut offset = Vec::new();
         for t in p.terms() {
             match self.mono(t.mono).factors() {
-                &[(atom, 1)] if matches!(self.atom(atom), Atom::Symbol(s) if self.symbol_kind(*s) == SymbolKind::Coordinate) =>
-                {
+                &[(atom, 1)] if matches!(self.atom(atom), Atom::Symbol(s) if self.symbol_kind(*s) == SymbolKind::Coordinate) => {
                     let Atom::Symbol(s) = *self.atom(atom) else { unreachable!() };
                     linear.push((s, t.coef));
                 }
@@ -147,4 +146,3 @@ impl Pool {
         [first, second]
     }
 }
-

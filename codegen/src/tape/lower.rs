@@ -2,7 +2,7 @@
 //! factoring, and `sin`/`cos` of angle sums by the addition formulas.
 
 use super::{Input, NodeId, Tape};
-use crate::symbolic::{Atom, AtomId, ExprId, Pool, Poly, Symbol, Term};
+use crate::symbolic::{Atom, AtomId, ExprId, Poly, Pool, Symbol, Term};
 use rustc_hash::FxHashMap;
 
 /// Parameter-only coefficients hoisted out of the state-dependent functions; the generated
@@ -76,12 +76,7 @@ pub struct Lowerer<'a> {
 impl<'a> Lowerer<'a> {
     /// A lowerer that hoists parameter-only coefficients into `hoisted`; with `None`, every
     /// symbol must be an input (that is how `prepare` itself is lowered).
-    pub fn new(
-        pool: &'a mut Pool,
-        tape: &'a mut Tape,
-        hoisted: Option<&'a mut Hoisted>,
-        inputs: &'a FxHashMap<Symbol, Input>,
-    ) -> Self {
+    pub fn new(pool: &'a mut Pool, tape: &'a mut Tape, hoisted: Option<&'a mut Hoisted>, inputs: &'a FxHashMap<Symbol, Input>) -> Self {
         Self { pool, tape, hoisted, inputs, atoms: FxHashMap::default(), exprs: FxHashMap::default(), trig: FxHashMap::default() }
     }
 

@@ -72,7 +72,14 @@ mod tests {
     use nalgebra::Vector2;
 
     fn alpha() -> Vec<Vector2<f64>> {
-        vec![Vector2::new(0.1, 3.0), Vector2::new(0.4, 3.2), Vector2::new(-0.2, 3.5), Vector2::new(0.7, 2.9), Vector2::new(0.3, 3.1), Vector2::new(0.9, 3.0)]
+        vec![
+            Vector2::new(0.1, 3.0),
+            Vector2::new(0.4, 3.2),
+            Vector2::new(-0.2, 3.5),
+            Vector2::new(0.7, 2.9),
+            Vector2::new(0.3, 3.1),
+            Vector2::new(0.9, 3.0),
+        ]
     }
 
     #[test]

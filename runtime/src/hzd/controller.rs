@@ -103,7 +103,11 @@ where
         let lfh = dh_dq * dq;
         let lglfh = dh_dq * d_inv_b;
         let lf2h = dh_dq * d_inv_f + velocity_term;
-        let singular = |condition: f64| ControlError::SingularDecoupling { condition, q: q.iter().copied().collect(), dq: dq.iter().copied().collect() };
+        let singular = |condition: f64| ControlError::SingularDecoupling {
+            condition,
+            q: q.iter().copied().collect(),
+            dq: dq.iter().copied().collect(),
+        };
         let inverse = lglfh.try_inverse().ok_or_else(|| singular(f64::INFINITY))?;
         let condition = norm1(&lglfh) * norm1(&inverse);
         if !condition.is_finite() || condition > self.max_condition {

@@ -1,10 +1,10 @@
 //! The full-order Poincare map on the section just before impact: its fixed point by Newton's
 //! method and the eigenvalues of its Jacobian (central differences; faer for the spectrum).
 
+use crate::Robot;
 use crate::controller::Controller;
 use crate::impact::impact_map;
 use crate::simulate::{Outcome, SimConfig, simulate};
-use crate::Robot;
 use nalgebra::{DMatrix, DVector, SVector};
 
 /// Settings of the fixed-point search.
@@ -138,7 +138,8 @@ where
         jacobian = self::jacobian(&map, &x, config.difference_step)?;
     }
     let matrix = faer::Mat::<f64>::from_fn(2 * N, 2 * N, |i, j| jacobian[(i, j)]);
-    let mut eigenvalues: Vec<(f64, f64)> = matrix.eigenvalues().map_err(|_| PoincareError::Eigenvalues)?.iter().map(|z| (z.re, z.im)).collect();
+    let mut eigenvalues: Vec<(f64, f64)> =
+        matrix.eigenvalues().map_err(|_| PoincareError::Eigenvalues)?.iter().map(|z| (z.re, z.im)).collect();
     eigenvalues.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)));
     Ok(FullOrderPoincare {
         q_minus: SVector::from_fn(|i, _| x[i]),
@@ -151,7 +152,11 @@ where
 }
 
 /// Central differences of the map, one column per state component.
-fn jacobian(map: &impl Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), PoincareError>, x: &DVector<f64>, step: f64) -> Result<DMatrix<f64>, PoincareError> {
+fn jacobian(
+    map: &impl Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), PoincareError>,
+    x: &DVector<f64>,
+    step: f64,
+) -> Result<DMatrix<f64>, PoincareError> {
     let n = x.len();
     let mut jacobian = DMatrix::zeros(n, n);
     for j in 0..n {

@@ -103,7 +103,14 @@ impl<const N: usize, const M: usize> ZeroDynamics<N, M> {
         let impact = impact_map(robot, &self.q_minus, &self.dq_minus, f64::INFINITY).ok()?;
         let touchdown_velocity = (robot.swing_foot_jacobian(&self.q_minus) * self.dq_minus)[1];
         let lift_off_velocity = (robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus)[1];
-        Some(OrbitMetrics { peak_torque, min_normal_force, max_friction_ratio, impact_impulse: impact.impulse, touchdown_velocity, lift_off_velocity })
+        Some(OrbitMetrics {
+            peak_torque,
+            min_normal_force,
+            max_friction_ratio,
+            impact_impulse: impact.impulse,
+            touchdown_velocity,
+            lift_off_velocity,
+        })
     }
 }
 

@@ -114,7 +114,22 @@ fn simulate_without_impacts_conserves_energy_and_writes_the_trajectory() {
     std::fs::create_dir_all(&dir).expect("temp dir");
     let csv = dir.join("trajectory.csv");
     let csv_arg = csv.to_str().expect("UTF-8");
-    let v = json(&["simulate", "--q", "-0.3,0.6,3.3", "--dq", "1,0.5,-0.2", "--passive", "--no-impacts", "--duration", "1", "--rtol", "1e-12", "--csv", csv_arg, "--json"]);
+    let v = json(&[
+        "simulate",
+        "--q",
+        "-0.3,0.6,3.3",
+        "--dq",
+        "1,0.5,-0.2",
+        "--passive",
+        "--no-impacts",
+        "--duration",
+        "1",
+        "--rtol",
+        "1e-12",
+        "--csv",
+        csv_arg,
+        "--json",
+    ]);
     assert_eq!(v["outcome"]["kind"], "time_limit");
     let (start, end) = (v["energy_start"].as_f64().expect("f64"), v["energy_end"].as_f64().expect("f64"));
     assert!((end - start).abs() < 1e-9 * start.abs(), "{start} -> {end}");
@@ -130,9 +145,7 @@ fn simulate_without_impacts_conserves_energy_and_writes_the_trajectory() {
 #[test]
 fn simulate_of_a_model_file_by_path_matches_the_built_in_robot() {
     let path = biped_tests::workspace_root().join("model/robots/compass_gait.toml");
-    let args = |model: &str| {
-        json(&["simulate", "--model", model, "--q=0.3,-0.6", "--dq=-1.5,1", "--passive", "--steps", "1", "--json"])
-    };
+    let args = |model: &str| json(&["simulate", "--model", model, "--q=0.3,-0.6", "--dq=-1.5,1", "--passive", "--steps", "1", "--json"]);
     let (generated, symbolic) = (args("compass_gait"), args(path.to_str().expect("UTF-8")));
     let (a, b) = (generated["steps"][0]["t_impact"].as_f64().expect("f64"), symbolic["steps"][0]["t_impact"].as_f64().expect("f64"));
     assert!((a - b).abs() < 1e-9, "impact at {a} (generated) vs {b} (symbolic)");
@@ -157,7 +170,8 @@ fn gait_file(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("biped-gait-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("gait.json");
-    let json = serde_json::json!({ "model": "three_link", "alpha": gait.rows(), "theta_plus": gait.theta_plus, "theta_minus": gait.theta_minus });
+    let json =
+        serde_json::json!({ "model": "three_link", "alpha": gait.rows(), "theta_plus": gait.theta_plus, "theta_minus": gait.theta_minus });
     std::fs::write(&path, json.to_string()).expect("write gait");
     path
 }
@@ -166,7 +180,19 @@ fn gait_file(name: &str) -> std::path::PathBuf {
 fn analyze_reports_the_zero_dynamics_and_the_full_order_map() {
     let path = gait_file("analyze");
     let v = json(&["analyze", "--model", "three_link", "--gait", path.to_str().expect("UTF-8"), "--eps", "0.05", "--json"]);
-    for key in ["delta_zero_sq", "zeta_star", "V_zero_minus", "exists", "stable", "step_length", "period", "speed", "cost", "fixed_point", "poincare_eigenvalues"] {
+    for key in [
+        "delta_zero_sq",
+        "zeta_star",
+        "V_zero_minus",
+        "exists",
+        "stable",
+        "step_length",
+        "period",
+        "speed",
+        "cost",
+        "fixed_point",
+        "poincare_eigenvalues",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["exists"], true);
@@ -180,9 +206,21 @@ fn analyze_reports_the_zero_dynamics_and_the_full_order_map() {
 #[test]
 fn simulate_walks_a_gait_and_converges_after_a_perturbation() {
     let path = gait_file("simulate");
-    let v = json(&["simulate", "--model", "three_link", "--gait", path.to_str().expect("UTF-8"), "--steps", "6", "--perturb", "dq1=+10%,q3=-0.02", "--json"]);
+    let v = json(&[
+        "simulate",
+        "--model",
+        "three_link",
+        "--gait",
+        path.to_str().expect("UTF-8"),
+        "--steps",
+        "6",
+        "--perturb",
+        "dq1=+10%,q3=-0.02",
+        "--json",
+    ]);
     assert_eq!(v["outcome"]["kind"], "step_limit");
-    let distances: Vec<f64> = v["steps"].as_array().expect("steps").iter().map(|s| s["distance_to_fixed_point"].as_f64().expect("distance")).collect();
+    let distances: Vec<f64> =
+        v["steps"].as_array().expect("steps").iter().map(|s| s["distance_to_fixed_point"].as_f64().expect("distance")).collect();
     assert_eq!(distances.len(), 6);
     assert!(distances[5] < 0.1 * distances[0], "the perturbation dies out: {distances:?}");
 }

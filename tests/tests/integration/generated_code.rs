@@ -1,8 +1,8 @@
 //! Generated code against the symbolic derivation it came from, and its freshness.
 
-use biped_runtime::hzd::VirtualConstraints;
 use biped_codegen::symbolic::{Evaluator, Poly};
 use biped_model::RobotVisitor;
+use biped_runtime::hzd::VirtualConstraints;
 use biped_tests::{Derived, derived_models, random_vector, seeded, workspace_root};
 use nalgebra::{DMatrix, SMatrix};
 use rand::Rng;
@@ -28,7 +28,8 @@ fn column(v: &[Poly]) -> Vec<Vec<Poly>> {
 fn assert_close<const R: usize, const C: usize>(what: &str, generated: &SMatrix<f64, R, C>, symbolic: &DMatrix<f64>) {
     assert_eq!((symbolic.nrows(), symbolic.ncols()), (R, C), "{what}: shape");
     let scale = 1.0 + symbolic.abs().max();
-    let error = (0..R).flat_map(|i| (0..C).map(move |j| (i, j))).map(|(i, j)| (generated[(i, j)] - symbolic[(i, j)]).abs()).fold(0.0, f64::max);
+    let error =
+        (0..R).flat_map(|i| (0..C).map(move |j| (i, j))).map(|(i, j)| (generated[(i, j)] - symbolic[(i, j)]).abs()).fold(0.0, f64::max);
     assert!(error <= 1e-12 * scale, "{what}: generated and symbolic differ by {error:e} (scale {scale})");
 }
 
@@ -50,16 +51,28 @@ impl RobotVisitor for MatchesSymbolic<'_> {
             assert_close(&format!("{name} B"), &robot.input_matrix(&q), &values(&mut ev, &mech.input_matrix));
             let terms = robot.dynamics_terms(&q, &dq);
             assert_close(&format!("{name} dynamics_terms D"), &terms.mass_matrix, &values(&mut ev, &mech.mass_matrix));
-            assert_close(&format!("{name} dynamics_terms C dq"), &terms.coriolis_times_dq, &values(&mut ev, &column(&mech.coriolis_times_dq)));
+            assert_close(
+                &format!("{name} dynamics_terms C dq"),
+                &terms.coriolis_times_dq,
+                &values(&mut ev, &column(&mech.coriolis_times_dq)),
+            );
             assert_close(&format!("{name} dynamics_terms G"), &terms.gravity_vector, &values(&mut ev, &column(&mech.gravity_vector)));
             let energy = SMatrix::<f64, 2, 1>::new(robot.kinetic_energy(&q, &dq), robot.potential_energy(&q));
             let symbolic_energy = values(&mut ev, &column(&[mech.kinetic_energy.clone(), mech.potential_energy.clone()]));
             assert_close(&format!("{name} K, V"), &energy, &symbolic_energy);
             assert_close(&format!("{name} swing foot"), &robot.swing_foot(&q), &values(&mut ev, &column(&mech.swing_foot)));
-            assert_close(&format!("{name} swing foot Jacobian"), &robot.swing_foot_jacobian(&q), &values(&mut ev, &mech.swing_foot_jacobian));
+            assert_close(
+                &format!("{name} swing foot Jacobian"),
+                &robot.swing_foot_jacobian(&q),
+                &values(&mut ev, &mech.swing_foot_jacobian),
+            );
             assert_close(&format!("{name} centre of mass"), &robot.center_of_mass(&q), &values(&mut ev, &column(&mech.center_of_mass)));
             assert_close(&format!("{name} De"), &robot.extended_mass_matrix(&q), &values(&mut ev, &mech.extended_mass_matrix));
-            assert_close(&format!("{name} E2"), &robot.extended_swing_foot_jacobian(&q), &values(&mut ev, &mech.extended_swing_foot_jacobian));
+            assert_close(
+                &format!("{name} E2"),
+                &robot.extended_swing_foot_jacobian(&q),
+                &values(&mut ev, &mech.extended_swing_foot_jacobian),
+            );
         }
         let relabel = DMatrix::from_fn(N, N, |i, j| mech.relabel[i][j]);
         assert_close(&format!("{} R", robot.name()), &robot.relabel_matrix(), &relabel);

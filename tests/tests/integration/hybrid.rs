@@ -1,9 +1,9 @@
 //! The hybrid simulation: energy in the passive flow, the guard, and typed outcomes.
 
-use biped_runtime::hzd::VirtualConstraints;
 use biped_model::RobotVisitor;
 use biped_model::compass_gait::CompassGait;
 use biped_model::three_link::ThreeLink;
+use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::simulate::{energy, split};
 use biped_runtime::{Fall, Outcome, Robot, SimConfig, ZeroTorque, simulate};
 use biped_tests::for_each_robot;

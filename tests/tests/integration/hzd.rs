@@ -138,7 +138,10 @@ fn the_dominant_full_order_eigenvalue_is_delta_squared_on_the_surface() {
     let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.05));
     let poincare = full_order_poincare(&robot, &controller, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default()).expect("fixed point");
     assert!(poincare.residual < 1e-10);
-    assert!((poincare.q_minus - zd.q_minus).norm() < 1e-8 && (poincare.dq_minus - zd.dq_minus).norm() < 1e-7, "the full-order fixed point is the zero-dynamics one");
+    assert!(
+        (poincare.q_minus - zd.q_minus).norm() < 1e-8 && (poincare.dq_minus - zd.dq_minus).norm() < 1e-7,
+        "the full-order fixed point is the zero-dynamics one"
+    );
     let (re, im) = poincare.eigenvalues[0];
     assert!(im.abs() < 1e-9 && (re - zd.delta_zero_sq).abs() < 1e-6, "dominant eigenvalue {re} + {im}i vs delta^2 = {}", zd.delta_zero_sq);
     // A faster controller shrinks the others.
@@ -169,10 +172,18 @@ fn orbit_metrics_from_the_zero_dynamics_match_the_simulated_orbit() {
     let samples: Vec<_> = sim.samples.iter().filter(|s| s.step == 0).collect();
     for i in 0..2 {
         let simulated = samples.iter().map(|s| s.u[i].abs()).fold(0.0, f64::max);
-        assert!((simulated - metrics.peak_torque[i]).abs() < 0.01 * metrics.peak_torque[i], "peak torque {i}: {simulated} vs {}", metrics.peak_torque[i]);
+        assert!(
+            (simulated - metrics.peak_torque[i]).abs() < 0.01 * metrics.peak_torque[i],
+            "peak torque {i}: {simulated} vs {}",
+            metrics.peak_torque[i]
+        );
     }
     let normal = samples.iter().map(|s| s.ground_force[1]).fold(f64::INFINITY, f64::min);
-    assert!((normal - metrics.min_normal_force).abs() < 0.01 * metrics.min_normal_force.abs().max(1.0), "normal force {normal} vs {}", metrics.min_normal_force);
+    assert!(
+        (normal - metrics.min_normal_force).abs() < 0.01 * metrics.min_normal_force.abs().max(1.0),
+        "normal force {normal} vs {}",
+        metrics.min_normal_force
+    );
     assert!((sim.steps[0].impulse - metrics.impact_impulse).norm() < 1e-8, "impulse");
     assert!(metrics.touchdown_velocity < 0.0 && metrics.lift_off_velocity > 0.0, "{metrics:?}");
 }

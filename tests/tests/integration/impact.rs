@@ -1,7 +1,7 @@
 //! The impact map against the conservation laws of a rigid, instantaneous impact.
 
-use biped_runtime::hzd::VirtualConstraints;
 use biped_model::RobotVisitor;
+use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::{InvalidImpact, impact_map};
 use biped_tests::{for_each_robot, random_vector, seeded};
 use nalgebra::{SVector, Vector2};
@@ -50,7 +50,11 @@ impl RobotVisitor for Conserves {
                 }
                 Law::LinearMomentumChangesByImpulse => {
                     let change = momentum_after - momentum_before;
-                    assert!((change - impact.impulse).norm() < 1e-11 * scale, "{name}: momentum change {change} vs impulse {}", impact.impulse);
+                    assert!(
+                        (change - impact.impulse).norm() < 1e-11 * scale,
+                        "{name}: momentum change {change} vs impulse {}",
+                        impact.impulse
+                    );
                 }
                 Law::ContactAtRest => {
                     let velocity = robot.swing_foot_jacobian(&q) * dq_e + v_stance;

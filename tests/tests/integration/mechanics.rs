@@ -1,9 +1,9 @@
 //! Physics invariants of every built-in model, through its generated code.
 
-use biped_runtime::hzd::VirtualConstraints;
 use biped_model::RobotVisitor;
 use biped_model::three_link::ThreeLink;
 use biped_runtime::Robot;
+use biped_runtime::hzd::VirtualConstraints;
 use biped_tests::{derived_models, directional_derivative, for_each_robot, random_vector, relative_error, seeded};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -44,7 +44,10 @@ impl RobotVisitor for Physics {
                     // dD/dt = sum_i dD/dq_i dq_i, a directional derivative along dq.
                     let d_dot = directional_derivative(|x| robot.mass_matrix(x), &q, &dq, H);
                     let n = d_dot - robot.coriolis_matrix(&q, &dq) * 2.0;
-                    assert!(relative_error(&(n + n.transpose()), &SMatrix::<f64, N, N>::zeros()) < 1e-7, "{name}: dD/dt - 2C is not skew-symmetric");
+                    assert!(
+                        relative_error(&(n + n.transpose()), &SMatrix::<f64, N, N>::zeros()) < 1e-7,
+                        "{name}: dD/dt - 2C is not skew-symmetric"
+                    );
                 }
                 Invariant::GravityIsGradient => {
                     let g = robot.gravity_vector(&q);
@@ -69,14 +72,20 @@ impl RobotVisitor for Physics {
                     let d = robot.mass_matrix(&q);
                     let total = de[(N, N)];
                     assert!(relative_error(&de.fixed_view::<N, N>(0, 0).into_owned(), &d) < 1e-14, "{name}: De's pinned block is D");
-                    assert!((de[(N + 1, N + 1)] - total).abs() < 1e-12 && de[(N, N + 1)].abs() < 1e-12, "{name}: De's translation block is M I");
+                    assert!(
+                        (de[(N + 1, N + 1)] - total).abs() < 1e-12 && de[(N, N + 1)].abs() < 1e-12,
+                        "{name}: De's translation block is M I"
+                    );
                     // The coupling block is M times the centre-of-mass Jacobian.
                     let com_velocity = directional_derivative(|x| robot.center_of_mass(x), &q, &dq, H) * total;
                     let coupling = de.fixed_view::<2, N>(N, 0) * dq;
                     assert!(relative_error(&coupling, &com_velocity) < 1e-7, "{name}: De's coupling block");
                     assert!(relative_error(&de, &de.transpose()) < 1e-15, "{name}: De is symmetric");
                     let e2 = robot.extended_swing_foot_jacobian(&q);
-                    assert!(relative_error(&e2.fixed_view::<2, N>(0, 0).into_owned(), &robot.swing_foot_jacobian(&q)) < 1e-15, "{name}: E2 = [J, I]");
+                    assert!(
+                        relative_error(&e2.fixed_view::<2, N>(0, 0).into_owned(), &robot.swing_foot_jacobian(&q)) < 1e-15,
+                        "{name}: E2 = [J, I]"
+                    );
                     assert_eq!(e2.fixed_view::<2, 2>(0, N).into_owned(), nalgebra::Matrix2::identity(), "{name}: E2 = [J, I]");
                 }
                 Invariant::RelabelingTwiceIsIdentity => {
@@ -136,7 +145,12 @@ fn mass_matrix_is_the_hessian_of_kinetic_energy_symbolically() {
             for k in 0..n {
                 let hessian = mech.pool.diff(&dk, mech.symbols.dq[k]);
                 let difference = hessian.sub(&mech.mass_matrix[j][k]);
-                assert!(difference.is_zero(), "{}: d2K/ddq{j}ddq{k} differs from D[{j}][{k}]: {} terms left", derived.file.name, difference.terms().len());
+                assert!(
+                    difference.is_zero(),
+                    "{}: d2K/ddq{j}ddq{k} differs from D[{j}][{k}]: {} terms left",
+                    derived.file.name,
+                    difference.terms().len()
+                );
             }
         }
     }

@@ -55,28 +55,44 @@ fn an_unsupported_function_is_reported() {
 
 #[test]
 fn an_undefined_parent_body_is_reported() {
-    expect_error(r#"parent = "stance_leg.hip"
-angle = "q1 + q2""#, r#"parent = "thigh.hip"
-angle = "q1 + q2""#, "\"thigh.hip\"", "no body is named `thigh`");
+    expect_error(
+        r#"parent = "stance_leg.hip"
+angle = "q1 + q2""#,
+        r#"parent = "thigh.hip"
+angle = "q1 + q2""#,
+        "\"thigh.hip\"",
+        "no body is named `thigh`",
+    );
 }
 
 #[test]
 fn an_undefined_parent_point_is_reported() {
-    expect_error(r#"parent = "stance_leg.hip"
-angle = "q1 + q3""#, r#"parent = "stance_leg.knee"
-angle = "q1 + q3""#, "\"stance_leg.knee\"", "has no point `knee`");
+    expect_error(
+        r#"parent = "stance_leg.hip"
+angle = "q1 + q3""#,
+        r#"parent = "stance_leg.knee"
+angle = "q1 + q3""#,
+        "\"stance_leg.knee\"",
+        "has no point `knee`",
+    );
 }
 
 #[test]
 fn a_cycle_of_parents_is_reported() {
-    expect_error(r#"parent = "stance_leg.hip"
-angle = "q1 + q2""#, r#"parent = "swing_leg.foot"
-angle = "q1 + q2""#, "\"swing_leg.foot\"", "cycle");
+    expect_error(
+        r#"parent = "stance_leg.hip"
+angle = "q1 + q2""#,
+        r#"parent = "swing_leg.foot"
+angle = "q1 + q2""#,
+        "\"swing_leg.foot\"",
+        "cycle",
+    );
 }
 
 #[test]
 fn a_body_that_no_coordinate_moves_is_reported() {
-    let rock = "[[bodies]]\nname = \"rock\"\nparent = \"ground\"\nangle = \"0.3\"\nmasses = [{ mass = \"m\", at = [\"1\", \"0\"] }]\n\n[gravity]";
+    let rock =
+        "[[bodies]]\nname = \"rock\"\nparent = \"ground\"\nangle = \"0.3\"\nmasses = [{ mass = \"m\", at = [\"1\", \"0\"] }]\n\n[gravity]";
     expect_error("[gravity]", rock, "\"rock\"", "body `rock` is not moved by any coordinate");
 }
 
@@ -99,12 +115,22 @@ fn a_mass_that_depends_on_the_configuration_is_reported() {
 #[test]
 fn a_swap_that_does_not_map_the_stance_foot_onto_the_swing_foot_is_reported() {
     // A shorter swing leg: the swapped robot would have its feet in the wrong places.
-    expect_error(r#"points = { foot = ["0", "-r"] }"#, r#"points = { foot = ["0", "-0.9 * r"] }"#, "[impact]", "does not map the stance foot");
+    expect_error(
+        r#"points = { foot = ["0", "-r"] }"#,
+        r#"points = { foot = ["0", "-0.9 * r"] }"#,
+        "[impact]",
+        "does not map the stance foot",
+    );
 }
 
 #[test]
 fn a_swap_of_bodies_that_cannot_be_relabeled_is_reported() {
-    expect_error(r#"swap = [["stance_leg", "swing_leg"]]"#, r#"swap = [["stance_leg", "torso"]]"#, "[impact]", "does not map the stance foot");
+    expect_error(
+        r#"swap = [["stance_leg", "swing_leg"]]"#,
+        r#"swap = [["stance_leg", "torso"]]"#,
+        "[impact]",
+        "does not map the stance foot",
+    );
 }
 
 #[test]
@@ -137,8 +163,30 @@ fn a_parameter_that_is_not_an_identifier_is_reported() {
 /// Small edits that a person might make by mistake.
 fn mutate(text: &str, rng: &mut impl Rng) -> String {
     const SNIPPETS: [&str; 24] = [
-        "\"", "[", "]", "=", ",", "-", "*", "/ 0", "q1", "nope", "pi", "sin(", ")", "\n", "0", "-1e308", "1e999", "\"ground\"", ".", "#", "{", "}",
-        "/ (r - r)", "sqrt(-1) *",
+        "\"",
+        "[",
+        "]",
+        "=",
+        ",",
+        "-",
+        "*",
+        "/ 0",
+        "q1",
+        "nope",
+        "pi",
+        "sin(",
+        ")",
+        "\n",
+        "0",
+        "-1e308",
+        "1e999",
+        "\"ground\"",
+        ".",
+        "#",
+        "{",
+        "}",
+        "/ (r - r)",
+        "sqrt(-1) *",
     ];
     let mut chars: Vec<char> = text.chars().collect();
     for _ in 0..rng.random_range(1..=3) {
