@@ -6,6 +6,10 @@ fn main() {
         if let Some(clap_error) = e.downcast_ref::<clap::Error>() {
             clap_error.exit();
         }
+        // A reader that stops early (`biped ... | head`) is not an error of ours.
+        if e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) {
+            std::process::exit(0);
+        }
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
