@@ -11,6 +11,7 @@ pub mod hzd;
 pub mod impact;
 pub mod linalg;
 pub mod ode;
+pub mod optimize;
 mod robot;
 pub mod simulate;
 

@@ -1,0 +1,322 @@
+//! The SQP iteration (Nocedal and Wright, ch. 18): QP step, L1 merit line search, damped BFGS.
+
+use super::qp;
+use super::{Evaluation, Nlp};
+use nalgebra::{DMatrix, DVector};
+
+/// Tolerances and limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SqpConfig {
+    /// At most this many iterations.
+    pub max_iterations: usize,
+    /// Converged when the Lagrangian's gradient (infinity norm, relative to `1 + |grad f|`) and
+    /// the complementarity are below this.
+    pub optimality_tolerance: f64,
+    /// Converged when no constraint is violated by more than this.
+    pub feasibility_tolerance: f64,
+    /// Largest step per variable in one iteration (the QP's trust box).
+    pub max_step: f64,
+}
+
+impl Default for SqpConfig {
+    fn default() -> Self {
+        Self { max_iterations: 200, optimality_tolerance: 1e-8, feasibility_tolerance: 1e-9, max_step: 1.0 }
+    }
+}
+
+/// Counters and the final residuals.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SqpStats {
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Problem evaluations.
+    pub evaluations: usize,
+    /// Final `|grad L|_inf / (1 + |grad f|_inf)`.
+    pub stationarity: f64,
+    /// Final largest constraint violation.
+    pub violation: f64,
+    /// Final largest `|mu_i g_i|`.
+    pub complementarity: f64,
+}
+
+/// How the solve ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SqpOutcome {
+    /// A KKT point within the tolerances.
+    Converged {
+        /// The solution.
+        x: DVector<f64>,
+        /// `f(x)`.
+        objective: f64,
+        /// Counters and residuals.
+        stats: SqpStats,
+    },
+    /// The iteration settled on a point that violates constraints: the problem looks infeasible.
+    Infeasible {
+        /// Where it stopped.
+        x: DVector<f64>,
+        /// The violated constraints by name, with their violations.
+        violated: Vec<(String, f64)>,
+        /// Counters and residuals.
+        stats: SqpStats,
+    },
+    /// The iteration limit came first.
+    IterationLimit {
+        /// The last iterate.
+        x: DVector<f64>,
+        /// Counters and residuals.
+        stats: SqpStats,
+    },
+    /// The problem could not be evaluated (at the start or along every step tried).
+    EvaluationFailed {
+        /// Where.
+        x: DVector<f64>,
+        /// Why.
+        message: String,
+    },
+}
+
+fn violation(e: &Evaluation) -> f64 {
+    let eq = e.equalities.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
+    let ineq = e.inequalities.iter().fold(0.0_f64, |m, g| m.max(-g));
+    eq.max(ineq)
+}
+
+fn l1_violation(e: &Evaluation) -> f64 {
+    e.equalities.iter().map(|c| c.abs()).sum::<f64>() + e.inequalities.iter().map(|g| (-g).max(0.0)).sum::<f64>()
+}
+
+fn lagrangian_gradient(e: &Evaluation, lambda: &DVector<f64>, mu: &DVector<f64>) -> DVector<f64> {
+    &e.gradient - e.equality_jacobian.transpose() * lambda - e.inequality_jacobian.transpose() * mu
+}
+
+/// Minimizes `problem` from `x0` (a warm start may pass a previous solution).
+pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> SqpOutcome {
+    let n = problem.dimension();
+    let mut x = x0.clone();
+    let mut stats = SqpStats::default();
+    let mut current = match problem.evaluate(&x) {
+        Ok(e) => e,
+        Err(message) => return SqpOutcome::EvaluationFailed { x, message },
+    };
+    stats.evaluations += 1;
+    let mut hessian = DMatrix::<f64>::identity(n, n);
+    let mut rho = 1.0_f64;
+    let mut stalled = 0;
+    for iteration in 0..config.max_iterations {
+        stats.iterations = iteration;
+        let step = match qp::solve(
+            &hessian,
+            &current.gradient,
+            &current.equalities,
+            &current.equality_jacobian,
+            &current.inequalities,
+            &current.inequality_jacobian,
+            rho.max(1.0) * 10.0,
+            config.max_step,
+        ) {
+            Ok(step) => step,
+            Err(message) => return SqpOutcome::EvaluationFailed { x, message },
+        };
+        let (lambda, mu) = (step.equality_multipliers.clone(), step.inequality_multipliers.clone());
+        let grad_l = lagrangian_gradient(&current, &lambda, &mu);
+        stats.stationarity = grad_l.amax() / (1.0 + current.gradient.amax());
+        stats.violation = violation(&current);
+        stats.complementarity = mu.iter().zip(current.inequalities.iter()).fold(0.0_f64, |m, (u, g)| m.max((u * g).abs()));
+        if stats.stationarity < config.optimality_tolerance
+            && stats.violation < config.feasibility_tolerance
+            && stats.complementarity < config.optimality_tolerance * (1.0 + current.objective.abs())
+        {
+            return SqpOutcome::Converged { x, objective: current.objective, stats };
+        }
+        // L1 merit with a penalty above every multiplier.
+        let largest = lambda.amax().max(mu.amax());
+        if rho < 1.1 * largest {
+            rho = 2.0 * largest;
+        }
+        let merit = |e: &Evaluation| e.objective + rho * l1_violation(e);
+        let d = step.step;
+        let slope = current.gradient.dot(&d) - rho * l1_violation(&current);
+        let phi0 = merit(&current);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        while alpha > 1e-10 {
+            let trial = &x + &d * alpha;
+            if let Ok(e) = problem.evaluate(&trial) {
+                stats.evaluations += 1;
+                if merit(&e) <= phi0 + 1e-4 * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
+                    accepted = Some((trial, e));
+                    break;
+                }
+            } else {
+                stats.evaluations += 1;
+            }
+            alpha *= 0.5;
+        }
+        let Some((x_new, next)) = accepted else {
+            stalled += 1;
+            if stalled > 3 {
+                break;
+            }
+            hessian = DMatrix::identity(n, n) * hessian.diagonal().amax().max(1.0);
+            continue;
+        };
+        stalled = 0;
+        // Damped BFGS (Powell) on the Lagrangian with the new multipliers.
+        let s = &x_new - &x;
+        let y = lagrangian_gradient(&next, &lambda, &mu) - &grad_l;
+        let bs = &hessian * &s;
+        let sbs = s.dot(&bs);
+        let sy = s.dot(&y);
+        if sbs > 1e-300 {
+            let theta = if sy >= 0.2 * sbs { 1.0 } else { 0.8 * sbs / (sbs - sy) };
+            let r = &y * theta + &bs * (1.0 - theta);
+            let sr = s.dot(&r);
+            if sr > 1e-300 {
+                hessian = &hessian - &bs * bs.transpose() / sbs + &r * r.transpose() / sr;
+            }
+        }
+        x = x_new;
+        current = next;
+    }
+    stats.violation = violation(&current);
+    if stats.violation > config.feasibility_tolerance.max(1e-6) && stalled > 3 {
+        let mut violated: Vec<(String, f64)> = Vec::new();
+        for (i, c) in current.equalities.iter().enumerate() {
+            if c.abs() > config.feasibility_tolerance {
+                violated.push((problem.equality_name(i), c.abs()));
+            }
+        }
+        for (i, g) in current.inequalities.iter().enumerate() {
+            if -g > config.feasibility_tolerance {
+                violated.push((problem.inequality_name(i), -g));
+            }
+        }
+        return SqpOutcome::Infeasible { x, violated, stats };
+    }
+    stats.iterations = stats.iterations.max(config.max_iterations.min(stats.iterations + 1));
+    SqpOutcome::IterationLimit { x, stats }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{SqpConfig, SqpOutcome, minimize};
+    use crate::optimize::{Evaluation, Nlp};
+    use nalgebra::{DMatrix, DVector, dmatrix, dvector};
+
+    /// Hock and Schittkowski problem 71: `min x1 x4 (x1 + x2 + x3) + x3` with
+    /// `x1 x2 x3 x4 >= 25`, `sum x^2 = 40`, `1 <= x <= 5`; optimum 17.0140173.
+    struct Hs071;
+
+    impl Nlp for Hs071 {
+        fn dimension(&self) -> usize {
+            4
+        }
+        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+            let (a, b, c, d) = (x[0], x[1], x[2], x[3]);
+            let mut inequalities = vec![a * b * c * d - 25.0];
+            let mut rows = vec![vec![b * c * d, a * c * d, a * b * d, a * b * c]];
+            for i in 0..4 {
+                inequalities.push(x[i] - 1.0);
+                inequalities.push(5.0 - x[i]);
+                let mut up = vec![0.0; 4];
+                up[i] = 1.0;
+                let down = up.iter().map(|v| -v).collect();
+                rows.push(up);
+                rows.push(down);
+            }
+            Ok(Evaluation {
+                objective: a * d * (a + b + c) + c,
+                gradient: dvector![d * (2.0 * a + b + c), a * d, a * d + 1.0, a * (a + b + c)],
+                equalities: dvector![x.norm_squared() - 40.0],
+                equality_jacobian: dmatrix![2.0 * a, 2.0 * b, 2.0 * c, 2.0 * d],
+                inequalities: DVector::from_vec(inequalities),
+                inequality_jacobian: DMatrix::from_fn(9, 4, |i, j| rows[i][j]),
+            })
+        }
+    }
+
+    #[test]
+    fn solves_hock_schittkowski_71() {
+        match minimize(&Hs071, &dvector![1.0, 5.0, 5.0, 1.0], &SqpConfig::default()) {
+            SqpOutcome::Converged { x, objective, stats } => {
+                assert!((objective - 17.014_017_3).abs() < 1e-6, "f = {objective}");
+                let expected = dvector![1.0, 4.742_999_4, 3.821_150_3, 1.379_408_2];
+                assert!((x - expected).amax() < 1e-5, "after {} iterations", stats.iterations);
+                assert!(stats.violation < 1e-9 && stats.stationarity < 1e-8);
+            }
+            other => panic!("expected convergence, got {other:?}"),
+        }
+    }
+
+    /// The Rosenbrock valley on the disc `x^2 + y^2 <= 1`: optimum near (0.7864, 0.6177).
+    struct DiscRosenbrock;
+
+    impl Nlp for DiscRosenbrock {
+        fn dimension(&self) -> usize {
+            2
+        }
+        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+            let (a, b) = (x[0], x[1]);
+            Ok(Evaluation {
+                objective: (1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2),
+                gradient: dvector![-2.0 * (1.0 - a) - 400.0 * a * (b - a * a), 200.0 * (b - a * a)],
+                equalities: DVector::zeros(0),
+                equality_jacobian: DMatrix::zeros(0, 2),
+                inequalities: dvector![1.0 - a * a - b * b],
+                inequality_jacobian: dmatrix![-2.0 * a, -2.0 * b],
+            })
+        }
+    }
+
+    #[test]
+    fn follows_a_curved_valley_to_an_active_constraint() {
+        match minimize(&DiscRosenbrock, &dvector![-0.5, 0.5], &SqpConfig { max_iterations: 300, ..SqpConfig::default() }) {
+            SqpOutcome::Converged { x, .. } => {
+                assert!((x[0] - 0.786_4).abs() < 1e-3 && (x[1] - 0.617_7).abs() < 1e-3, "x = {x}");
+                // Complementarity below 1e-8 with a multiplier of about 0.4 allows g = 1 - |x|^2 of a few 1e-8.
+                assert!((x.norm() - 1.0).abs() < 5e-8, "on the boundary: {x}, norm {}", x.norm());
+            }
+            other => panic!("expected convergence, got {other:?}"),
+        }
+    }
+
+    /// `x >= 1` and `x <= 0` cannot both hold.
+    struct Contradiction;
+
+    impl Nlp for Contradiction {
+        fn dimension(&self) -> usize {
+            1
+        }
+        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+            Ok(Evaluation {
+                objective: x[0] * x[0],
+                gradient: dvector![2.0 * x[0]],
+                equalities: DVector::zeros(0),
+                equality_jacobian: DMatrix::zeros(0, 1),
+                inequalities: dvector![x[0] - 1.0, -x[0]],
+                inequality_jacobian: dmatrix![1.0; -1.0],
+            })
+        }
+        fn inequality_name(&self, i: usize) -> String {
+            ["x >= 1", "x <= 0"][i].to_owned()
+        }
+    }
+
+    #[test]
+    fn an_infeasible_problem_names_its_violated_constraints() {
+        match minimize(&Contradiction, &dvector![3.0], &SqpConfig { max_iterations: 50, ..SqpConfig::default() }) {
+            SqpOutcome::Infeasible { violated, .. } => {
+                assert!(!violated.is_empty());
+                assert!(violated.iter().all(|(name, v)| (name == "x >= 1" || name == "x <= 0") && *v > 0.0), "{violated:?}");
+            }
+            other => panic!("expected an infeasible outcome, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_iteration_limit_is_a_typed_outcome() {
+        let outcome = minimize(&Hs071, &dvector![1.0, 5.0, 5.0, 1.0], &SqpConfig { max_iterations: 2, ..SqpConfig::default() });
+        assert!(matches!(outcome, SqpOutcome::IterationLimit { .. }), "{outcome:?}");
+    }
+}
