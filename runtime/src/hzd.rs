@@ -6,6 +6,7 @@
 mod bezier;
 mod chebyshev;
 mod controller;
+pub mod design;
 mod gait;
 pub mod poincare;
 mod surface;
@@ -15,7 +16,9 @@ pub use bezier::{BezierValues, MAX_DEGREE};
 pub use controller::{Gains, HzdController, HzdTerms};
 pub use gait::{Gait, GaitError};
 pub use surface::{SurfacePoint, impact_invariant_gait};
-pub use zero_dynamics::{DEFAULT_NODES, OrbitMetrics, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics};
+pub use zero_dynamics::{
+    DEFAULT_NODES, OrbitMetrics, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics, zero_dynamics_along,
+};
 
 use crate::Robot;
 use nalgebra::{SMatrix, SVector};

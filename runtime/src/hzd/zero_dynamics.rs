@@ -134,11 +134,28 @@ pub enum ZeroDynamicsError {
 /// Number of Chebyshev intervals of the phase quadrature.
 pub const DEFAULT_NODES: usize = 48;
 
-/// Computes the zero dynamics of `gait` with `intervals` Chebyshev intervals in the phase.
+/// Computes the zero dynamics of `gait` with `intervals` Chebyshev intervals in the phase,
+/// along its periodic orbit.
 pub fn analyze_zero_dynamics<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     gait: &Gait<M>,
     intervals: usize,
+) -> Result<ZeroDynamics<N, M>, ZeroDynamicsError>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    zero_dynamics_along(robot, gait, intervals, None)
+}
+
+/// As [`analyze_zero_dynamics`], but the nodes, period, cost and speed follow the step that
+/// ends with `zeta- = zeta_minus` (and so starts with `delta^2 zeta-`) instead of the periodic
+/// orbit: what gait design needs, where periodicity is a constraint rather than a given.
+/// `exists` then says whether `zeta` stays positive along that step.
+pub fn zero_dynamics_along<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    gait: &Gait<M>,
+    intervals: usize,
+    zeta_minus: Option<f64>,
 ) -> Result<ZeroDynamics<N, M>, ZeroDynamicsError>
 where
     R: VirtualConstraints<N, M, NE>,
@@ -162,12 +179,17 @@ where
     let delta = inertia[0] * phase_rate / inertia[intervals];
     let delta_zero_sq = delta * delta;
     let zeta_star = -v_zero_minus / (1.0 - delta_zero_sq);
-    let exists = zeta_star > 0.0 && delta_zero_sq * zeta_star > v_zero_max;
-    let stable = exists && delta_zero_sq < 1.0;
+    let (exists, zeta_plus) = match zeta_minus {
+        None => {
+            let exists = zeta_star > 0.0 && delta_zero_sq * zeta_star > v_zero_max;
+            (exists, if exists { delta_zero_sq * zeta_star } else { 0.0 })
+        }
+        Some(z) => (delta_zero_sq * z > v_zero_max && z > 0.0, delta_zero_sq * z),
+    };
+    let stable = exists && zeta_minus.is_none() && delta_zero_sq < 1.0;
 
-    // On the orbit zeta(theta) = delta^2 zeta* - V(theta); sigma keeps the sign that moves
-    // theta from theta+ to theta-.
-    let zeta_plus = if exists { delta_zero_sq * zeta_star } else { 0.0 };
+    // On the step zeta(theta) = zeta+ - V(theta); sigma keeps the sign that moves theta from
+    // theta+ to theta-.
     let direction = (theta_minus - theta_plus).signum();
     let controller = HzdController::new(robot, gait, Gains::default());
     let mut nodes = Vec::with_capacity(intervals + 1);
@@ -175,8 +197,11 @@ where
     let mut torque_integrand = Vec::with_capacity(intervals + 1);
     for ((p, &i), v) in surface_points.iter().zip(&inertia).zip(&v_zero) {
         let zeta = zeta_plus - v;
-        let (dtheta, u, dq, ground) = if exists && zeta > 0.0 {
-            let dtheta = direction * (2.0 * zeta).sqrt() / i.abs();
+        // A prescribed step is evaluated everywhere (zeta clamped just above zero), so that
+        // design constraints stay defined where zeta dips.
+        let profile = zeta_minus.is_some() || (exists && zeta > 0.0);
+        let (dtheta, u, dq, ground) = if profile {
+            let dtheta = direction * (2.0 * zeta.max(1e-9)).sqrt() / i.abs();
             let dq = p.dq_dtheta * dtheta;
             let terms = controller.terms(&p.q, &dq)?;
             (dtheta, terms.u, dq, ground_force(robot, &p.q, &dq, &terms.ddq))
@@ -189,7 +214,7 @@ where
         nodes.push(ZeroDynamicsNode { theta: p.theta, q: p.q, dq, ground_force: ground, zeta, dtheta, u });
     }
     let step_length = robot.swing_foot(&end.q)[0];
-    let (period, cost, speed, dq_minus) = if exists {
+    let (period, cost, speed, dq_minus) = if exists || zeta_minus.is_some() {
         let period = cumulative(&time_integrand, theta_plus, theta_minus)[intervals];
         let effort = cumulative(&torque_integrand, theta_plus, theta_minus)[intervals];
         let dtheta_minus = nodes[intervals].dtheta;

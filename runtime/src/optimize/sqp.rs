@@ -105,18 +105,29 @@ pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> Sqp
     let mut stalled = 0;
     for iteration in 0..config.max_iterations {
         stats.iterations = iteration;
-        let step = match qp::solve(
-            &hessian,
-            &current.gradient,
-            &current.equalities,
-            &current.equality_jacobian,
-            &current.inequalities,
-            &current.inequality_jacobian,
-            rho.max(1.0) * 10.0,
-            config.max_step,
-        ) {
+        let subproblem = |hessian: &DMatrix<f64>| {
+            qp::solve(
+                hessian,
+                &current.gradient,
+                &current.equalities,
+                &current.equality_jacobian,
+                &current.inequalities,
+                &current.inequality_jacobian,
+                rho.clamp(1.0, 1e4) * 10.0,
+                config.max_step,
+            )
+        };
+        // A badly conditioned quasi-Newton matrix can defeat the interior-point QP; restart
+        // it from a scaled identity before giving up.
+        let step = match subproblem(&hessian) {
             Ok(step) => step,
-            Err(message) => return SqpOutcome::EvaluationFailed { x, message },
+            Err(_) => {
+                hessian = DMatrix::identity(n, n) * hessian.diagonal().abs().mean().max(1.0);
+                match subproblem(&hessian) {
+                    Ok(step) => step,
+                    Err(message) => return SqpOutcome::EvaluationFailed { x, message },
+                }
+            }
         };
         let (lambda, mu) = (step.equality_multipliers.clone(), step.inequality_multipliers.clone());
         let grad_l = lagrangian_gradient(&current, &lambda, &mu);
@@ -132,7 +143,7 @@ pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> Sqp
         // L1 merit with a penalty above every multiplier.
         let largest = lambda.amax().max(mu.amax());
         if rho < 1.1 * largest {
-            rho = 2.0 * largest;
+            rho = 1.5 * largest;
         }
         let merit = |e: &Evaluation| e.objective + rho * l1_violation(e);
         let d = step.step;
@@ -173,7 +184,14 @@ pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> Sqp
             let r = &y * theta + &bs * (1.0 - theta);
             let sr = s.dot(&r);
             if sr > 1e-300 {
-                hessian = &hessian - &bs * bs.transpose() / sbs + &r * r.transpose() / sr;
+                let updated = &hessian - &bs * bs.transpose() / sbs + &r * r.transpose() / sr;
+                let updated = (&updated + updated.transpose()) * 0.5;
+                // Rounding can cost positive definiteness on badly scaled problems; the QP needs it.
+                hessian = if updated.clone().cholesky().is_some() {
+                    updated
+                } else {
+                    DMatrix::identity(n, n) * hessian.diagonal().amax().max(1.0)
+                };
             }
         }
         x = x_new;

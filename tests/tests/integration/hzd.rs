@@ -187,3 +187,27 @@ fn orbit_metrics_from_the_zero_dynamics_match_the_simulated_orbit() {
     assert!((sim.steps[0].impulse - metrics.impact_impulse).norm() < 1e-8, "impulse");
     assert!(metrics.touchdown_velocity < 0.0 && metrics.lift_off_velocity > 0.0, "{metrics:?}");
 }
+
+#[test]
+fn the_design_problem_is_feasible_for_periodicity_at_a_periodic_gait() {
+    use biped_runtime::hzd::design::{GaitDesign, GaitProblem};
+    use biped_runtime::optimize::Nlp;
+    // At the test gait with its own orbit's phase rate, the foot is on the ground and the
+    // step maps zeta- onto itself: both equalities vanish, and the speed residual is the
+    // orbit's speed minus the target.
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let problem = GaitProblem::three_link(0.5);
+    let design = GaitDesign::new(&robot, &problem, gait.degree());
+    let dtheta_minus = (robot.phase_row() * zd.dq_minus)[0];
+    let x = design.encode(&gait, dtheta_minus);
+    let (decoded, rate) = design.decode(&x).expect("decodes");
+    assert!((decoded.alpha[1] - gait.alpha[1]).norm() < 1e-12 && rate == dtheta_minus, "encode/decode round trip");
+    let e = design.evaluate(&x).expect("evaluates");
+    assert!(e.equalities[0].abs() < 1e-12, "foot height {}", e.equalities[0]);
+    assert!(e.equalities[1].abs() < 1e-9, "periodicity residual {}", e.equalities[1]);
+    assert!((e.equalities[2] - (zd.speed.expect("speed") - 0.5)).abs() < 1e-6, "speed residual {}", e.equalities[2]);
+    // The central-difference derivatives of the quadrature are defined everywhere here.
+    assert!(e.gradient.iter().all(|g| g.is_finite()) && e.equality_jacobian.iter().all(|g| g.is_finite()));
+}

@@ -1,0 +1,269 @@
+//! Gait design as a nonlinear program (paper section VIII): choose the free Bezier columns,
+//! `theta-` and the pre-impact phase rate to minimize `J = (1/L) int ||u||^2 dt` subject to a
+//! periodic, physically realizable step, all through the zero dynamics (no time integration).
+//!
+//! Derivatives are central differences of the exact quadrature for now; exact derivatives
+//! (forward-mode AD or generated derivative code) are the open part of the design issue.
+
+use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
+use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, minimize};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+/// The cost is divided by this inside the NLP (`J` of walking gaits is of order 100-1000
+/// N^2 m s), so that the objective's gradient is of the constraints' order.
+const COST_SCALE: f64 = 100.0;
+
+/// A bound `lower <= row q + offset <= upper` along the step (a torso lean, a knee range).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigurationBound {
+    /// What it bounds, for reports.
+    pub name: String,
+    /// The linear function of `q`.
+    pub row: Vec<f64>,
+    /// Its offset.
+    pub offset: f64,
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+/// The design problem's data; every bound is a field with the issue's default.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitProblem {
+    /// Average walking speed (m/s).
+    pub speed: f64,
+    /// Largest torque of any motor (N m).
+    pub max_torque: f64,
+    /// Friction coefficient of the stance foot and of the impact impulse.
+    pub friction: f64,
+    /// Smallest normal force on the stance foot (N).
+    pub min_normal_force: f64,
+    /// Smallest vertical speed of the swing foot at lift-off and at touchdown (m/s).
+    pub min_foot_speed: f64,
+    /// Smallest step length (m): the swing foot lands ahead of the stance foot.
+    pub min_step_length: f64,
+    /// Configuration bounds along the step.
+    pub bounds: Vec<ConfigurationBound>,
+    /// Chebyshev intervals of the phase quadrature.
+    pub intervals: usize,
+}
+
+impl GaitProblem {
+    /// The three-link problem of the design issue at `speed`: torques 150 N m, friction 0.7,
+    /// normal force 1 N, foot speeds 0.02 m/s, torso lean `|q1 + q3 - pi| <= 0.35`.
+    pub fn three_link(speed: f64) -> Self {
+        Self {
+            speed,
+            max_torque: 150.0,
+            friction: 0.7,
+            min_normal_force: 1.0,
+            min_foot_speed: 0.02,
+            min_step_length: 0.01,
+            bounds: vec![ConfigurationBound {
+                name: "torso lean".into(),
+                row: vec![1.0, 0.0, 1.0],
+                offset: -std::f64::consts::PI,
+                lower: -0.35,
+                upper: 0.35,
+            }],
+            intervals: 32,
+        }
+    }
+}
+
+/// The NLP of one robot and problem; the decision vector is the Bezier columns `2..=degree`
+/// (output by output within a column), then `theta-`, then the phase rate `dtheta-`.
+pub struct GaitDesign<'a, R, const N: usize, const M: usize, const NE: usize> {
+    robot: &'a R,
+    problem: &'a GaitProblem,
+    degree: usize,
+    names: Vec<String>,
+}
+
+/// Why a design could not be set up or did not converge.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// The initial gait is unusable.
+    #[error("the initial gait is unusable: {0}")]
+    InitialGait(String),
+    /// The solver did not reach a feasible optimum.
+    #[error("the optimizer did not converge: {0}")]
+    Solver(String),
+}
+
+impl<'a, R, const N: usize, const M: usize, const NE: usize> GaitDesign<'a, R, N, M, NE>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    /// The design NLP for gaits of Bezier `degree`.
+    pub fn new(robot: &'a R, problem: &'a GaitProblem, degree: usize) -> Self {
+        Self { robot, problem, degree, names: Vec::new() }
+    }
+
+    /// The decision vector of a gait with pre-impact phase rate `dtheta_minus`.
+    pub fn encode(&self, gait: &Gait<M>, dtheta_minus: f64) -> DVector<f64> {
+        let mut x: Vec<f64> = gait.alpha[2..].iter().flat_map(|c| c.iter().copied()).collect();
+        x.push(gait.theta_minus);
+        x.push(dtheta_minus);
+        DVector::from_vec(x)
+    }
+
+    /// The impact-invariant gait of a decision vector, and its phase rate.
+    pub fn decode(&self, x: &DVector<f64>) -> Result<(Gait<M>, f64), String> {
+        let mut alpha = vec![SVector::<f64, M>::zeros(); self.degree + 1];
+        for (k, column) in alpha.iter_mut().enumerate().skip(2) {
+            *column = SVector::from_fn(|i, _| x[(k - 2) * M + i]);
+        }
+        let theta_minus = x[(self.degree - 1) * M];
+        let draft = Gait { alpha, theta_plus: theta_minus + 1.0, theta_minus };
+        let gait = impact_invariant_gait(self.robot, &draft).map_err(|e| e.to_string())?;
+        Ok((gait, x[(self.degree - 1) * M + 1]))
+    }
+
+    /// Cost, equalities and inequalities at `x`, with their names.
+    fn values(&self, x: &DVector<f64>) -> Result<(f64, Vec<(String, f64)>, Vec<(String, f64)>), String> {
+        let p = self.problem;
+        let (gait, dtheta_minus) = self.decode(x)?;
+        let surface = super::surface::Surface::new(self.robot, &gait).ok_or("singular outputs")?;
+        let end = surface.at(gait.theta_minus);
+        let u_index = super::unactuated_coordinate(self.robot, &end.q).ok_or("no unactuated coordinate")?;
+        let sigma_minus = (self.robot.mass_matrix(&end.q) * end.dq_dtheta)[u_index] * dtheta_minus;
+        let zeta_minus = 0.5 * sigma_minus * sigma_minus;
+        let zd = zero_dynamics_along(self.robot, &gait, p.intervals, Some(zeta_minus)).map_err(|e| e.to_string())?;
+        let period = zd.period.ok_or("no period")?;
+        let cost = zd.cost.ok_or("no cost")?;
+        let foot = self.robot.swing_foot(&end.q);
+        let mut eq = vec![
+            ("swing foot on the ground at theta-".to_owned(), foot[1]),
+            (
+                "periodic orbit (zeta- maps onto itself)".to_owned(),
+                (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (1.0 + zeta_minus),
+            ),
+            ("average speed".to_owned(), zd.step_length / period - p.speed),
+        ];
+        // The phase must run the right way: dtheta- has the sign of theta- - theta+.
+        eq.truncate(3);
+        // Constraints are scaled to order one (torques by the limit, forces by the weight) so
+        // that their multipliers, and the merit function's penalty, stay moderate.
+        let weight = self.robot.total_mass() * self.robot.gravity();
+        let mut ineq = vec![("step length".to_owned(), foot[0] - p.min_step_length)];
+        ineq.push(("phase runs forward".to_owned(), dtheta_minus * (gait.theta_minus - gait.theta_plus).signum()));
+        for (k, node) in zd.nodes.iter().enumerate() {
+            ineq.push((format!("zeta > 0 at node {k}"), node.zeta / (1.0 + zeta_minus)));
+            for i in 0..M {
+                ineq.push((format!("torque {i} <= max at node {k}"), 1.0 - node.u[i] / p.max_torque));
+                ineq.push((format!("torque {i} >= -max at node {k}"), 1.0 + node.u[i] / p.max_torque));
+            }
+            let f = node.ground_force;
+            ineq.push((format!("normal force at node {k}"), (f[1] - p.min_normal_force) / weight));
+            ineq.push((format!("friction (+) at node {k}"), (p.friction * f[1] - f[0]) / weight));
+            ineq.push((format!("friction (-) at node {k}"), (p.friction * f[1] + f[0]) / weight));
+            let swing = self.robot.swing_foot(&node.q);
+            ineq.push((format!("swing foot above the ground ahead at node {k}"), swing[1] + (-swing[0]).max(0.0)));
+            for b in &p.bounds {
+                let value = b.row.iter().zip(node.q.iter()).map(|(r, q)| r * q).sum::<f64>() + b.offset;
+                ineq.push((format!("{} >= lower at node {k}", b.name), value - b.lower));
+                ineq.push((format!("{} <= upper at node {k}", b.name), b.upper - value));
+            }
+        }
+        let dq_minus = end.dq_dtheta * dtheta_minus;
+        let impact = crate::impact::impact_map(self.robot, &end.q, &dq_minus, f64::INFINITY).map_err(|e| e.to_string())?;
+        let momentum = weight / self.robot.gravity();
+        ineq.push(("impact impulse upward".to_owned(), impact.impulse[1] / momentum));
+        ineq.push(("impact impulse in the friction cone (+)".to_owned(), (p.friction * impact.impulse[1] - impact.impulse[0]) / momentum));
+        ineq.push(("impact impulse in the friction cone (-)".to_owned(), (p.friction * impact.impulse[1] + impact.impulse[0]) / momentum));
+        let touchdown: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&end.q) * dq_minus;
+        let lift_off: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
+        ineq.push(("swing foot comes down at impact".to_owned(), -touchdown[1] - p.min_foot_speed));
+        ineq.push(("new swing foot lifts off".to_owned(), lift_off[1] - p.min_foot_speed));
+        Ok((cost / COST_SCALE, eq, ineq))
+    }
+}
+
+impl<R, const N: usize, const M: usize, const NE: usize> Nlp for GaitDesign<'_, R, N, M, NE>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    fn dimension(&self) -> usize {
+        (self.degree - 1) * M + 2
+    }
+
+    fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+        let (f, eq, ineq) = self.values(x)?;
+        let n = x.len();
+        let mut gradient = DVector::zeros(n);
+        let mut jc = DMatrix::zeros(eq.len(), n);
+        let mut jh = DMatrix::zeros(ineq.len(), n);
+        for j in 0..n {
+            let h = 1e-6 * (1.0 + x[j].abs());
+            let (mut plus, mut minus) = (x.clone(), x.clone());
+            plus[j] += h;
+            minus[j] -= h;
+            let (fp, ep, ip) = self.values(&plus)?;
+            let (fm, em, im) = self.values(&minus)?;
+            gradient[j] = (fp - fm) / (2.0 * h);
+            for i in 0..eq.len() {
+                jc[(i, j)] = (ep[i].1 - em[i].1) / (2.0 * h);
+            }
+            for i in 0..ineq.len() {
+                jh[(i, j)] = (ip[i].1 - im[i].1) / (2.0 * h);
+            }
+        }
+        Ok(Evaluation {
+            objective: f,
+            gradient,
+            equalities: DVector::from_iterator(eq.len(), eq.iter().map(|e| e.1)),
+            equality_jacobian: jc,
+            inequalities: DVector::from_iterator(ineq.len(), ineq.iter().map(|e| e.1)),
+            inequality_jacobian: jh,
+        })
+    }
+
+    fn equality_name(&self, i: usize) -> String {
+        self.names.get(i).cloned().unwrap_or_else(|| {
+            ["swing foot on the ground at theta-", "periodic orbit", "average speed"]
+                .get(i)
+                .map_or(format!("equality {i}"), |s| (*s).to_owned())
+        })
+    }
+
+    fn inequality_name(&self, i: usize) -> String {
+        format!("design inequality {i}")
+    }
+}
+
+/// The designed gait and how the solve went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignedGait<const M: usize> {
+    /// The optimal gait.
+    pub gait: Gait<M>,
+    /// Its pre-impact phase rate.
+    pub dtheta_minus: f64,
+    /// `J`.
+    pub cost: f64,
+    /// Solver counters.
+    pub stats: crate::optimize::SqpStats,
+}
+
+/// Designs a gait from `initial` (its columns 2 and up, `theta-`) and `dtheta_minus`.
+pub fn design_gait<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    problem: &GaitProblem,
+    initial: &Gait<M>,
+    dtheta_minus: f64,
+    config: &SqpConfig,
+) -> Result<DesignedGait<M>, DesignError>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    let design = GaitDesign::new(robot, problem, initial.degree());
+    let x0 = design.encode(initial, dtheta_minus);
+    match minimize(&design, &x0, config) {
+        SqpOutcome::Converged { x, objective, stats } => {
+            let (gait, dtheta_minus) = design.decode(&x).map_err(DesignError::Solver)?;
+            Ok(DesignedGait { gait, dtheta_minus, cost: objective * COST_SCALE, stats })
+        }
+        other => Err(DesignError::Solver(format!("{other:?}").chars().take(400).collect())),
+    }
+}
