@@ -8,6 +8,10 @@
 use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
 use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, minimize};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use std::cell::RefCell;
+
+/// Constraint values with their names.
+type Named = Vec<(String, f64)>;
 
 /// The cost is divided by this inside the NLP (`J` of walking gaits is of order 100-1000
 /// N^2 m s), so that the objective's gradient is of the constraints' order.
@@ -78,7 +82,9 @@ pub struct GaitDesign<'a, R, const N: usize, const M: usize, const NE: usize> {
     robot: &'a R,
     problem: &'a GaitProblem,
     degree: usize,
-    names: Vec<String>,
+    /// Names of the equalities and inequalities, from the last evaluation (they depend only on
+    /// the problem's shape).
+    names: RefCell<(Vec<String>, Vec<String>)>,
 }
 
 /// Why a design could not be set up or did not converge.
@@ -98,7 +104,7 @@ where
 {
     /// The design NLP for gaits of Bezier `degree`.
     pub fn new(robot: &'a R, problem: &'a GaitProblem, degree: usize) -> Self {
-        Self { robot, problem, degree, names: Vec::new() }
+        Self { robot, problem, degree, names: RefCell::new((Vec::new(), Vec::new())) }
     }
 
     /// The decision vector of a gait with pre-impact phase rate `dtheta_minus`.
@@ -122,7 +128,7 @@ where
     }
 
     /// Cost, equalities and inequalities at `x`, with their names.
-    fn values(&self, x: &DVector<f64>) -> Result<(f64, Vec<(String, f64)>, Vec<(String, f64)>), String> {
+    fn values(&self, x: &DVector<f64>) -> Result<(f64, Named, Named), String> {
         let p = self.problem;
         let (gait, dtheta_minus) = self.decode(x)?;
         let surface = super::surface::Surface::new(self.robot, &gait).ok_or("singular outputs")?;
@@ -134,7 +140,7 @@ where
         let period = zd.period.ok_or("no period")?;
         let cost = zd.cost.ok_or("no cost")?;
         let foot = self.robot.swing_foot(&end.q);
-        let mut eq = vec![
+        let eq = vec![
             ("swing foot on the ground at theta-".to_owned(), foot[1]),
             (
                 "periodic orbit (zeta- maps onto itself)".to_owned(),
@@ -142,8 +148,6 @@ where
             ),
             ("average speed".to_owned(), zd.step_length / period - p.speed),
         ];
-        // The phase must run the right way: dtheta- has the sign of theta- - theta+.
-        eq.truncate(3);
         // Constraints are scaled to order one (torques by the limit, forces by the weight) so
         // that their multipliers, and the merit function's penalty, stay moderate.
         let weight = self.robot.total_mass() * self.robot.gravity();
@@ -159,8 +163,12 @@ where
             ineq.push((format!("normal force at node {k}"), (f[1] - p.min_normal_force) / weight));
             ineq.push((format!("friction (+) at node {k}"), (p.friction * f[1] - f[0]) / weight));
             ineq.push((format!("friction (-) at node {k}"), (p.friction * f[1] + f[0]) / weight));
-            let swing = self.robot.swing_foot(&node.q);
-            ineq.push((format!("swing foot above the ground ahead at node {k}"), swing[1] + (-swing[0]).max(0.0)));
+            // The end nodes have the feet on the ground by construction (an equality at theta-);
+            // repeating that as an inequality would make the constraints degenerate.
+            if k > 0 && k + 1 < zd.nodes.len() {
+                let swing = self.robot.swing_foot(&node.q);
+                ineq.push((format!("swing foot above the ground ahead at node {k}"), swing[1] + (-swing[0]).max(0.0)));
+            }
             for b in &p.bounds {
                 let value = b.row.iter().zip(node.q.iter()).map(|(r, q)| r * q).sum::<f64>() + b.offset;
                 ineq.push((format!("{} >= lower at node {k}", b.name), value - b.lower));
@@ -191,6 +199,7 @@ where
 
     fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
         let (f, eq, ineq) = self.values(x)?;
+        *self.names.borrow_mut() = (eq.iter().map(|e| e.0.clone()).collect(), ineq.iter().map(|e| e.0.clone()).collect());
         let n = x.len();
         let mut gradient = DVector::zeros(n);
         let mut jc = DMatrix::zeros(eq.len(), n);
@@ -221,15 +230,11 @@ where
     }
 
     fn equality_name(&self, i: usize) -> String {
-        self.names.get(i).cloned().unwrap_or_else(|| {
-            ["swing foot on the ground at theta-", "periodic orbit", "average speed"]
-                .get(i)
-                .map_or(format!("equality {i}"), |s| (*s).to_owned())
-        })
+        self.names.borrow().0.get(i).cloned().unwrap_or_else(|| format!("equality {i}"))
     }
 
     fn inequality_name(&self, i: usize) -> String {
-        format!("design inequality {i}")
+        self.names.borrow().1.get(i).cloned().unwrap_or_else(|| format!("inequality {i}"))
     }
 }
 
