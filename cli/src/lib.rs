@@ -6,6 +6,7 @@ mod eval;
 mod gait_file;
 mod model_arg;
 mod numbers;
+mod optimize;
 mod simulate;
 mod symbolic_robot;
 
@@ -28,6 +29,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Zero dynamics, restricted and full-order Poincare maps of a gait.
     Analyze(analyze::AnalyzeArgs),
+    /// Design the energy-optimal gait at a speed.
+    Optimize(optimize::OptimizeArgs),
 }
 
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
@@ -42,5 +45,6 @@ where
         Command::Eval(args) => eval::run(&args, out),
         Command::Simulate(args) => simulate::run(&args, out),
         Command::Analyze(args) => analyze::run(&args, out),
+        Command::Optimize(args) => optimize::run(&args, out),
     }
 }

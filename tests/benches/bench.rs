@@ -194,6 +194,24 @@ fn hzd_benches(runner: &mut Runner) {
     runner.bench("three_link/restricted_poincare", None, |_| {
         black_box(analyze_zero_dynamics(&robot, black_box(&gait), DEFAULT_NODES).ok());
     });
+    let problem = biped_runtime::hzd::design::GaitProblem::three_link(0.8);
+    let paper = biped_runtime::hzd::Gait {
+        alpha: vec![
+            nalgebra::Vector2::zeros(),
+            nalgebra::Vector2::zeros(),
+            nalgebra::Vector2::new(0.436, 3.14),
+            nalgebra::Vector2::new(0.70, 3.40),
+            nalgebra::Vector2::new(0.785, 3.49),
+        ],
+        theta_plus: 0.0,
+        theta_minus: (-20.0_f64).to_radians(),
+    };
+    let sqp = biped_runtime::optimize::SqpConfig::default();
+    let designed =
+        biped_runtime::hzd::design::design_gait(&robot, &problem, &paper, (-210.0_f64).to_radians(), &sqp).expect("the design converges");
+    runner.bench_with("three_link/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], |_| {
+        black_box(biped_runtime::hzd::design::design_gait(&robot, &problem, black_box(&paper), (-210.0_f64).to_radians(), &sqp).is_ok());
+    });
     let fast = HzdController::new(&robot, &gait, Gains::from_epsilon(0.05));
     let poincare = PoincareConfig::default();
     runner.bench("three_link/full_poincare", None, |_| {

@@ -127,6 +127,13 @@ where
         Ok((gait, x[(self.degree - 1) * M + 1]))
     }
 
+    /// Every constraint's value at `x` by name (equalities first; an inequality's value is its
+    /// margin, non-negative when it holds).
+    pub fn constraint_report(&self, x: &DVector<f64>) -> Result<Named, String> {
+        let (_, eq, ineq) = self.values(x)?;
+        Ok(eq.into_iter().chain(ineq).collect())
+    }
+
     /// Cost, equalities and inequalities at `x`, with their names.
     fn values(&self, x: &DVector<f64>) -> Result<(f64, Named, Named), String> {
         let p = self.problem;
@@ -163,11 +170,14 @@ where
             ineq.push((format!("normal force at node {k}"), (f[1] - p.min_normal_force) / weight));
             ineq.push((format!("friction (+) at node {k}"), (p.friction * f[1] - f[0]) / weight));
             ineq.push((format!("friction (-) at node {k}"), (p.friction * f[1] + f[0]) / weight));
-            // The end nodes have the feet on the ground by construction (an equality at theta-);
-            // repeating that as an inequality would make the constraints degenerate.
-            if k > 0 && k + 1 < zd.nodes.len() {
+            // Clearance ahead of the stance foot. Straight legs touch the ground as they pass
+            // (both coordinates of the swing foot vanish there), where `y >= 0` is degenerate,
+            // and the last node has the foot on the ground by an equality already. So the check
+            // is `y >= 0` from a tenth of a step ahead, relaxed continuously closer in.
+            if k + 1 < zd.nodes.len() {
                 let swing = self.robot.swing_foot(&node.q);
-                ineq.push((format!("swing foot above the ground ahead at node {k}"), swing[1] + (-swing[0]).max(0.0)));
+                let relaxation = (0.1 * zd.step_length - swing[0]).max(0.0);
+                ineq.push((format!("swing foot above the ground ahead at node {k}"), swing[1] + relaxation));
             }
             for b in &p.bounds {
                 let value = b.row.iter().zip(node.q.iter()).map(|(r, q)| r * q).sum::<f64>() + b.offset;

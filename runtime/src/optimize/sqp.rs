@@ -90,6 +90,16 @@ fn lagrangian_gradient(e: &Evaluation, lambda: &DVector<f64>, mu: &DVector<f64>)
     &e.gradient - e.equality_jacobian.transpose() * lambda - e.inequality_jacobian.transpose() * mu
 }
 
+/// `-J^T (J J^T)^-1 c`: the least-norm step that zeroes the linearized equalities `c + J d`.
+fn second_order_correction(jacobian: &DMatrix<f64>, c: &DVector<f64>) -> Option<DVector<f64>> {
+    if c.is_empty() {
+        return None;
+    }
+    let gram = jacobian * jacobian.transpose();
+    let y = gram.cholesky()?.solve(c);
+    Some(-(jacobian.transpose() * y))
+}
+
 /// Minimizes `problem` from `x0` (a warm start may pass a previous solution).
 pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> SqpOutcome {
     let n = problem.dimension();
@@ -158,6 +168,19 @@ pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> Sqp
                 if merit(&e) <= phi0 + 1e-4 * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
                     accepted = Some((trial, e));
                     break;
+                }
+                if alpha == 1.0 {
+                    // Second-order correction against the Maratos effect: pull the full step
+                    // back onto the curved equality constraints by a least-norm correction.
+                    if let Some(corrected) = second_order_correction(&current.equality_jacobian, &e.equalities).map(|c| &trial + c) {
+                        if let Ok(ec) = problem.evaluate(&corrected) {
+                            stats.evaluations += 1;
+                            if merit(&ec) <= phi0 + 1e-4 * slope.min(0.0) {
+                                accepted = Some((corrected, ec));
+                                break;
+                            }
+                        }
+                    }
                 }
             } else {
                 stats.evaluations += 1;

@@ -256,3 +256,24 @@ fn the_shipped_example_gait_is_the_test_walking_gait() {
     assert_eq!(v["theta_plus"].as_f64(), Some(gait.theta_plus));
     assert_eq!(v["theta_minus"].as_f64(), Some(gait.theta_minus));
 }
+
+#[test]
+fn optimize_writes_a_gait_that_analyze_reads() {
+    let dir = std::env::temp_dir().join(format!("biped-optimize-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("gait.json");
+    let path = path.to_str().expect("UTF-8");
+    let v = json(&["optimize", "--speed", "0.8", "--out", path, "--json"]);
+    for key in
+        ["alpha", "theta_plus", "theta_minus", "cost", "speed", "step_length", "period", "constraint_margins", "solver", "fixed_point"]
+    {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    let analyzed = json(&["analyze", "--gait", path, "--json"]);
+    assert_eq!(analyzed["stable"], true);
+    assert!((analyzed["speed"].as_f64().expect("speed") - 0.8).abs() < 1e-6);
+    assert!(
+        (analyzed["cost"].as_f64().expect("cost") - v["cost"].as_f64().expect("cost")).abs() < 1e-3 * v["cost"].as_f64().expect("cost")
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

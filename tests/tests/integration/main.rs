@@ -1,6 +1,7 @@
 //! Integration tests, one module per stage of the pipeline.
 
 mod cli;
+mod design;
 mod generated_code;
 mod hybrid;
 mod hzd;

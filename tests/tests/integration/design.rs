@@ -1,0 +1,54 @@
+//! Gait design: the optimizer from the paper's guess, checked in closed-loop simulation.
+
+use biped_model::three_link::ThreeLink;
+use biped_runtime::hzd::design::{GaitDesign, GaitProblem, design_gait};
+use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, analyze_zero_dynamics};
+use biped_runtime::optimize::SqpConfig;
+use biped_runtime::{SimConfig, impact_map, simulate};
+use nalgebra::Vector2;
+
+fn paper_guess() -> (Gait<2>, f64) {
+    let alpha = vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 3.14), Vector2::new(0.70, 3.40), Vector2::new(0.785, 3.49)];
+    (Gait { alpha, theta_plus: 0.0, theta_minus: (-20.0_f64).to_radians() }, (-210.0_f64).to_radians())
+}
+
+#[test]
+fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
+    let robot = ThreeLink::default();
+    let problem = GaitProblem::three_link(0.8);
+    let (initial, rate) = paper_guess();
+    let designed = design_gait(&robot, &problem, &initial, rate, &SqpConfig::default()).expect("the design converges");
+    assert!(designed.stats.stationarity < 1e-8 && designed.stats.violation < 1e-9);
+    let gait = &designed.gait;
+
+    // Every constraint holds at the solution.
+    let design = GaitDesign::new(&robot, &problem, gait.degree());
+    for (name, value) in design.constraint_report(&design.encode(gait, designed.dtheta_minus)).expect("evaluates") {
+        assert!(value > -1e-8, "{name} is violated by {value}");
+    }
+
+    // The zero dynamics agree: speed, a stable orbit, the same cost.
+    let zd = analyze_zero_dynamics(&robot, gait, DEFAULT_NODES).expect("zero dynamics");
+    assert!(zd.stable && zd.delta_zero_sq > 0.0 && zd.delta_zero_sq < 1.0, "delta^2 = {}", zd.delta_zero_sq);
+    assert!((zd.speed.expect("speed") - 0.8).abs() < 1e-6);
+    assert!((zd.cost.expect("cost") - designed.cost).abs() < 1e-3 * designed.cost, "{:?} vs {}", zd.cost, designed.cost);
+
+    // Closed loop with the full model: periodic from the fixed point, and the simulated cost
+    // (trapezoid on 0.1 ms samples) equals the quadrature.
+    let controller = HzdController::new(&robot, gait, Gains::from_epsilon(0.05));
+    let start = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let mut config = SimConfig { max_steps: 5, ..SimConfig::walking() }.with_samples(1e-4, 1_000_000);
+    config.integrator.rtol = 1e-12;
+    config.integrator.atol = 1e-12;
+    let sim = simulate(&robot, &controller, &start.q_plus, &start.dq_plus, &config);
+    assert_eq!(sim.steps.len(), 5, "{}", sim.outcome);
+    for step in &sim.steps {
+        let residual = (step.q_minus - zd.q_minus).norm() + (step.dq_minus - zd.dq_minus).norm();
+        assert!(residual < 1e-8, "fixed-point residual {residual:e}");
+    }
+    let first: Vec<_> = sim.samples.iter().filter(|s| s.step == 0).collect();
+    let effort: f64 = first.windows(2).map(|w| 0.5 * (w[0].u.norm_squared() + w[1].u.norm_squared()) * (w[1].t - w[0].t)).sum();
+    let simulated_cost = effort / sim.steps[0].step_length;
+    let quadrature = zd.cost.expect("cost");
+    assert!((simulated_cost - quadrature).abs() < 1e-5 * quadrature, "simulated {simulated_cost} vs quadrature {quadrature}");
+}
