@@ -80,6 +80,7 @@ struct Optimize<'a> {
 
 /// The paper's initial guess (section VIII.B.4): q1- = -20 deg, dq1- = -210 deg/s, and
 /// coefficients 2-4 of the q2 and q3 rows.
+#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
 fn paper_guess<const M: usize>() -> Result<(Gait<M>, f64)> {
     let rows = [[0.0, 0.0, 0.436, 0.70, 0.785], [0.0, 0.0, 3.14, 3.40, 3.49]];
     if M != 2 {
