@@ -166,6 +166,7 @@ fn passive_walking_step(runner: &mut Runner) {
 
 /// The three-link robot walking the test gait: closed-loop field, one walking step from the
 /// orbit's post-impact state, and the two Poincare analyses.
+#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
 fn hzd_benches(runner: &mut Runner) {
     use biped_runtime::Controller;
     use biped_runtime::hzd::poincare::{PoincareConfig, full_order_poincare};

@@ -7,6 +7,7 @@ use biped_runtime::optimize::SqpConfig;
 use biped_runtime::{SimConfig, impact_map, simulate};
 use nalgebra::Vector2;
 
+#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
 fn paper_guess() -> (Gait<2>, f64) {
     let alpha = vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 3.14), Vector2::new(0.70, 3.40), Vector2::new(0.785, 3.49)];
     (Gait { alpha, theta_plus: 0.0, theta_minus: (-20.0_f64).to_radians() }, (-210.0_f64).to_radians())
