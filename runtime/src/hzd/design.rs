@@ -229,6 +229,12 @@ where
                 jh[(i, j)] = (ip[i].1 - im[i].1) / (2.0 * h);
             }
         }
+        // Where zeta nearly vanishes the step takes forever and the derivatives explode; such a
+        // point is refused (the line search backs off) rather than handed to the QP.
+        let huge = |v: f64| !v.is_finite() || v.abs() > 1e8;
+        if huge(f) || gradient.iter().chain(jc.iter()).chain(jh.iter()).any(|&v| huge(v)) {
+            return Err("the step is too slow to evaluate (zeta nearly vanishes)".to_owned());
+        }
         Ok(Evaluation {
             objective: f,
             gradient,

@@ -115,7 +115,7 @@ pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> Sqp
     let mut stalled = 0;
     for iteration in 0..config.max_iterations {
         stats.iterations = iteration;
-        let subproblem = |hessian: &DMatrix<f64>| {
+        let subproblem = |hessian: &DMatrix<f64>, trust: f64| {
             qp::solve(
                 hessian,
                 &current.gradient,
@@ -124,16 +124,16 @@ pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> Sqp
                 &current.inequalities,
                 &current.inequality_jacobian,
                 rho.clamp(1.0, 1e4) * 10.0,
-                config.max_step,
+                trust,
             )
         };
         // A badly conditioned quasi-Newton matrix can defeat the interior-point QP; restart
         // it from a scaled identity before giving up.
-        let step = match subproblem(&hessian) {
+        let step = match subproblem(&hessian, config.max_step) {
             Ok(step) => step,
             Err(_) => {
                 hessian = DMatrix::identity(n, n) * hessian.diagonal().abs().mean().max(1.0);
-                match subproblem(&hessian) {
+                match subproblem(&hessian, config.max_step).or_else(|_| subproblem(&DMatrix::identity(n, n), 0.1 * config.max_step)) {
                     Ok(step) => step,
                     Err(message) => return SqpOutcome::EvaluationFailed { x, message },
                 }
