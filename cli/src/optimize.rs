@@ -1,5 +1,6 @@
 //! `biped optimize`: the energy-optimal gait at a speed, from the paper's initial guess.
 
+use crate::gait_file::GaitFile;
 use crate::model_arg::Model;
 use anyhow::{Result, bail};
 use biped_model::RobotVisitor;
@@ -30,6 +31,10 @@ pub(crate) struct OptimizeArgs {
     /// Largest torso lean |q1 + q3 - pi| (rad).
     #[arg(long, default_value_t = 0.35)]
     torso_lean: f64,
+    /// Start from this gait file (its columns 2 and up, theta_minus, and dtheta_minus if it
+    /// has one, else its orbit's) instead of the paper's guess.
+    #[arg(long)]
+    init: Option<PathBuf>,
     /// Where to write the gait file.
     #[arg(long)]
     out: PathBuf,
@@ -54,7 +59,17 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
         b.upper = args.torso_lean;
     }
     let parameters = model.parameters(&[])?;
-    let report = model.visit(&parameters, Optimize { problem: &problem })??;
+    let init = match &args.init {
+        None => None,
+        Some(path) => {
+            let file = GaitFile::read(path)?;
+            file.check_model(&model.spec.name)?;
+            let text = std::fs::read_to_string(path)?;
+            let rate = serde_json::from_str::<Value>(&text)?.get("dtheta_minus").and_then(Value::as_f64);
+            Some((file, rate))
+        }
+    };
+    let report = model.visit(&parameters, Optimize { problem: &problem, init: init.as_ref() })??;
     std::fs::write(&args.out, serde_json::to_string_pretty(&report)? + "\n")?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
@@ -76,6 +91,7 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
 
 struct Optimize<'a> {
     problem: &'a GaitProblem,
+    init: Option<&'a (GaitFile, Option<f64>)>,
 }
 
 /// The paper's initial guess (section VIII.B.4): q1- = -20 deg, dq1- = -210 deg/s, and
@@ -94,7 +110,23 @@ impl RobotVisitor for Optimize<'_> {
     type Output = Result<Value>;
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Value> {
-        let (initial, rate) = paper_guess::<M>()?;
+        let (initial, rate) = match self.init {
+            None => paper_guess::<M>()?,
+            Some((file, rate)) => {
+                let gait = file.gait::<M>()?;
+                let rate = match rate {
+                    Some(r) => *r,
+                    None => {
+                        let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
+                        if !zd.exists {
+                            bail!("the initial gait has no periodic orbit and gives no dtheta_minus");
+                        }
+                        (robot.phase_row() * zd.dq_minus)[0]
+                    }
+                };
+                (gait, rate)
+            }
+        };
         let DesignedGait { gait, dtheta_minus, cost, stats } = design_gait(robot, self.problem, &initial, rate, &SqpConfig::default())?;
         let design = GaitDesign::new(robot, self.problem, gait.degree());
         let mut margins: BTreeMap<String, f64> = BTreeMap::new();

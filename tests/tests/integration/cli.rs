@@ -277,3 +277,16 @@ fn optimize_writes_a_gait_that_analyze_reads() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn optimize_from_another_initial_gait_finds_the_same_optimum() {
+    let dir = std::env::temp_dir().join(format!("biped-optimize-init-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let (a, b) = (dir.join("a.json"), dir.join("b.json"));
+    let init = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let from_paper = json(&["optimize", "--out", a.to_str().expect("UTF-8"), "--json"]);
+    let from_file = json(&["optimize", "--init", init.to_str().expect("UTF-8"), "--out", b.to_str().expect("UTF-8"), "--json"]);
+    let (j1, j2) = (from_paper["cost"].as_f64().expect("cost"), from_file["cost"].as_f64().expect("cost"));
+    assert!((j1 - j2).abs() < 1e-6 * j1, "{j1} vs {j2}");
+    std::fs::remove_dir_all(&dir).ok();
+}
