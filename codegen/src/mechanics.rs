@@ -107,6 +107,12 @@ pub fn derive(spec: &RobotSpec) -> Result<Mechanics, SpecError> {
     lagrange::derive(spec, pool, symbols)
 }
 
+/// `sum a_i b_i`.
+pub(crate) fn dot(pool: &mut Pool, a: &[Poly], b: &[Poly]) -> Poly {
+    let terms: Vec<Poly> = a.iter().zip(b).map(|(x, y)| pool.mul(x, y)).collect();
+    Poly::sum(&terms)
+}
+
 /// Lowers a model-file expression into the pool; `None` on a division by zero.
 pub(crate) fn lower(pool: &mut Pool, symbols: &Symbols, e: &Expr) -> Option<Poly> {
     Some(match e {

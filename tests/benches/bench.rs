@@ -166,7 +166,6 @@ fn passive_walking_step(runner: &mut Runner) {
 
 /// The three-link robot walking the test gait: closed-loop field, one walking step from the
 /// orbit's post-impact state, and the two Poincare analyses.
-#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
 fn hzd_benches(runner: &mut Runner) {
     use biped_runtime::Controller;
     use biped_runtime::hzd::poincare::{PoincareConfig, full_order_poincare};
@@ -196,22 +195,11 @@ fn hzd_benches(runner: &mut Runner) {
         black_box(analyze_zero_dynamics(&robot, black_box(&gait), DEFAULT_NODES).ok());
     });
     let problem = biped_runtime::hzd::design::GaitProblem::three_link(0.8);
-    let paper = biped_runtime::hzd::Gait {
-        alpha: vec![
-            nalgebra::Vector2::zeros(),
-            nalgebra::Vector2::zeros(),
-            nalgebra::Vector2::new(0.436, 3.14),
-            nalgebra::Vector2::new(0.70, 3.40),
-            nalgebra::Vector2::new(0.785, 3.49),
-        ],
-        theta_plus: 0.0,
-        theta_minus: (-20.0_f64).to_radians(),
-    };
+    let (paper, rate) = biped_tests::paper_guess();
     let sqp = biped_runtime::optimize::SqpConfig::default();
-    let designed =
-        biped_runtime::hzd::design::design_gait(&robot, &problem, &paper, (-210.0_f64).to_radians(), &sqp).expect("the design converges");
+    let designed = biped_runtime::hzd::design::design_gait(&robot, &problem, &paper, rate, &sqp).expect("the design converges");
     runner.bench_with("three_link/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], |_| {
-        black_box(biped_runtime::hzd::design::design_gait(&robot, &problem, black_box(&paper), (-210.0_f64).to_radians(), &sqp).is_ok());
+        black_box(biped_runtime::hzd::design::design_gait(&robot, &problem, black_box(&paper), rate, &sqp).is_ok());
     });
     let fast = HzdController::new(&robot, &gait, Gains::from_epsilon(0.05));
     let poincare = PoincareConfig::default();

@@ -86,3 +86,12 @@ pub fn walking_gait() -> biped_runtime::hzd::Gait<2> {
     };
     biped_runtime::hzd::impact_invariant_gait(&biped_model::three_link::ThreeLink::default(), &draft).expect("the gait completes")
 }
+
+/// The paper's initial guess (section VIII.B.4): coefficients 2-4 of the q2 and q3 rows,
+/// `q1- = -20 deg` and `dq1- = -210 deg/s` (the phase rate it returns).
+#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
+pub fn paper_guess() -> (biped_runtime::hzd::Gait<2>, f64) {
+    use nalgebra::Vector2;
+    let alpha = vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 3.14), Vector2::new(0.70, 3.40), Vector2::new(0.785, 3.49)];
+    (biped_runtime::hzd::Gait { alpha, theta_plus: 0.0, theta_minus: (-20.0_f64).to_radians() }, (-210.0_f64).to_radians())
+}

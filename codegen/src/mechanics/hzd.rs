@@ -1,7 +1,7 @@
 //! The virtual-constraint side of the model: the phase `theta = c q + theta0`, the outputs
 //! `y = H0 q + y0`, and the pieces of their Lie derivatives with the Bezier values as inputs.
 
-use super::{Matrix, Symbols, relabel::linear_coefficients};
+use super::{Matrix, Symbols, dot, relabel::linear_coefficients};
 use crate::spec::{RobotSpec, SpecError};
 use crate::symbolic::{Poly, Pool, Symbol, SymbolKind};
 use nalgebra::DMatrix;
@@ -114,11 +114,6 @@ pub(super) fn derive(
         output_velocity_term.push(y_term.sub(&b2).sub(&b1));
     }
     Ok(HzdMechanics { output_matrix, output_offset, phase_row, phase_offset, inputs, output_jacobian, output_velocity_term })
-}
-
-fn dot(pool: &mut Pool, a: &[Poly], b: &[Poly]) -> Poly {
-    let terms: Vec<Poly> = a.iter().zip(b).map(|(x, y)| pool.mul(x, y)).collect();
-    Poly::sum(&terms)
 }
 
 /// `dq' (d gradient / dq) dq` for a gradient `d f / dq`.

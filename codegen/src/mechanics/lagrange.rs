@@ -1,6 +1,6 @@
 //! Kinematics of every point, then the Lagrange formalism: D, C, G, B, De, E2.
 
-use super::{Matrix, Mechanics, Symbols, lower, relabel};
+use super::{Matrix, Mechanics, Symbols, dot, lower, relabel};
 use crate::spec::{Expr, RobotSpec, SpecError};
 use crate::symbolic::{Poly, Pool, SymbolKind};
 
@@ -259,9 +259,4 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     };
     mechanics.relabel = relabel::relabel_matrix(spec, &mut mechanics, &angles)?;
     Ok(mechanics)
-}
-
-fn dot(pool: &mut Pool, a: &[Poly], b: &[Poly]) -> Poly {
-    let terms: Vec<Poly> = a.iter().zip(b).map(|(x, y)| pool.mul(x, y)).collect();
-    Poly::sum(&terms)
 }

@@ -2,16 +2,10 @@
 
 use biped_model::three_link::ThreeLink;
 use biped_runtime::hzd::design::{GaitDesign, GaitProblem, design_gait};
-use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, analyze_zero_dynamics};
+use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
 use biped_runtime::{SimConfig, impact_map, simulate};
-use nalgebra::Vector2;
-
-#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
-fn paper_guess() -> (Gait<2>, f64) {
-    let alpha = vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 3.14), Vector2::new(0.70, 3.40), Vector2::new(0.785, 3.49)];
-    (Gait { alpha, theta_plus: 0.0, theta_minus: (-20.0_f64).to_radians() }, (-210.0_f64).to_radians())
-}
+use biped_tests::paper_guess;
 
 #[test]
 fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
