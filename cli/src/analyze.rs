@@ -6,7 +6,7 @@ use crate::numbers::parse_assignment;
 use anyhow::Result;
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::poincare::{PoincareConfig, full_order_poincare};
-use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, VirtualConstraints, ZeroDynamics, analyze_zero_dynamics};
+use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, VirtualConstraints, ZeroDynamics, analyze_zero_dynamics};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -70,47 +70,55 @@ impl RobotVisitor for Analyze<'_> {
     type Output = Result<Value>;
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Value> {
-        let gait = self.file.gait::<M>()?;
-        let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-        let mut report = zero_dynamics_json(&zd);
-        report["model"] = robot.name().into();
-        if !zd.exists {
-            report["verdict"] = "no periodic orbit: zeta does not stay positive along the step".into();
-            return Ok(report);
-        }
-        if let Some(m) = zd.metrics(robot) {
-            report["peak_torque"] = m.peak_torque.iter().copied().collect::<Vec<f64>>().into();
-            report["min_normal_force"] = m.min_normal_force.into();
-            report["max_friction_ratio"] = m.max_friction_ratio.into();
-            report["impact_impulse"] = m.impact_impulse.iter().copied().collect::<Vec<f64>>().into();
-            report["touchdown_velocity"] = m.touchdown_velocity.into();
-            report["lift_off_velocity"] = m.lift_off_velocity.into();
-        }
-        let controller = HzdController::new(robot, &gait, self.gains);
-        let poincare = full_order_poincare(robot, &controller, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default())?;
-        let list = |v: &nalgebra::SVector<f64, N>| v.iter().copied().collect::<Vec<f64>>();
-        report["fixed_point"] =
-            json!({ "q_minus": list(&poincare.q_minus), "dq_minus": list(&poincare.dq_minus), "residual": poincare.residual });
-        report["poincare_eigenvalues"] = poincare.eigenvalues.iter().map(|&(re, im)| json!([re, im])).collect();
-        report["spectral_radius"] = poincare.spectral_radius().into();
-        report["gains"] = json!({ "kp": self.gains.kp, "kd": self.gains.kd });
-        let stable = zd.stable && poincare.spectral_radius() < 1.0;
-        report["verdict"] = if stable {
-            format!(
-                "exponentially stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {:.6})",
-                zd.delta_zero_sq,
-                poincare.spectral_radius()
-            )
-        } else {
-            format!(
-                "not exponentially stable: delta_zero^2 = {:.6}, largest full-order eigenvalue modulus {:.6}",
-                zd.delta_zero_sq,
-                poincare.spectral_radius()
-            )
-        }
-        .into();
-        Ok(report)
+        Ok(analysis(robot, &self.file.gait::<M>()?, self.gains)?.0)
     }
+}
+
+/// The report of `biped analyze` (shared with `walk`), with the zero dynamics it came from.
+pub(crate) fn analysis<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    gait: &Gait<M>,
+    gains: Gains,
+) -> Result<(Value, ZeroDynamics<N, M>)> {
+    let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES)?;
+    let mut report = zero_dynamics_json(&zd);
+    report["model"] = robot.name().into();
+    if !zd.exists {
+        report["verdict"] = "no periodic orbit: zeta does not stay positive along the step".into();
+        return Ok((report, zd));
+    }
+    if let Some(m) = zd.metrics(robot) {
+        report["peak_torque"] = m.peak_torque.iter().copied().collect::<Vec<f64>>().into();
+        report["min_normal_force"] = m.min_normal_force.into();
+        report["max_friction_ratio"] = m.max_friction_ratio.into();
+        report["impact_impulse"] = m.impact_impulse.iter().copied().collect::<Vec<f64>>().into();
+        report["touchdown_velocity"] = m.touchdown_velocity.into();
+        report["lift_off_velocity"] = m.lift_off_velocity.into();
+    }
+    let controller = HzdController::new(robot, gait, gains);
+    let poincare = full_order_poincare(robot, &controller, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default())?;
+    let list = |v: &nalgebra::SVector<f64, N>| v.iter().copied().collect::<Vec<f64>>();
+    report["fixed_point"] =
+        json!({ "q_minus": list(&poincare.q_minus), "dq_minus": list(&poincare.dq_minus), "residual": poincare.residual });
+    report["poincare_eigenvalues"] = poincare.eigenvalues.iter().map(|&(re, im)| json!([re, im])).collect();
+    report["spectral_radius"] = poincare.spectral_radius().into();
+    report["gains"] = json!({ "kp": gains.kp, "kd": gains.kd });
+    let stable = zd.stable && poincare.spectral_radius() < 1.0;
+    report["verdict"] = if stable {
+        format!(
+            "exponentially stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {:.6})",
+            zd.delta_zero_sq,
+            poincare.spectral_radius()
+        )
+    } else {
+        format!(
+            "not exponentially stable: delta_zero^2 = {:.6}, largest full-order eigenvalue modulus {:.6}",
+            zd.delta_zero_sq,
+            poincare.spectral_radius()
+        )
+    }
+    .into();
+    Ok((report, zd))
 }
 
 fn text(report: &Value) -> String {

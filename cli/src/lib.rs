@@ -7,8 +7,11 @@ mod gait_file;
 mod model_arg;
 mod numbers;
 mod optimize;
+mod progress;
+mod report;
 mod simulate;
 mod symbolic_robot;
+mod walk;
 
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;
@@ -31,6 +34,9 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Design the energy-optimal gait at a speed.
     Optimize(optimize::OptimizeArgs),
+    /// Design, prove stable and simulate a gait; print a summary and write figures, an
+    /// animation and a page that shows them.
+    Walk(walk::WalkArgs),
 }
 
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
@@ -46,5 +52,6 @@ where
         Command::Simulate(args) => simulate::run(&args, out),
         Command::Analyze(args) => analyze::run(&args, out),
         Command::Optimize(args) => optimize::run(&args, out),
+        Command::Walk(args) => walk::run(&args, out),
     }
 }

@@ -2,9 +2,10 @@
 
 use crate::gait_file::GaitFile;
 use crate::model_arg::Model;
+use crate::progress::Progress;
 use anyhow::{Result, bail};
 use biped_model::RobotVisitor;
-use biped_runtime::hzd::design::{DesignedGait, GaitDesign, GaitProblem, design_gait};
+use biped_runtime::hzd::design::{DesignedGait, GaitDesign, GaitProblem, design_gait_observed};
 use biped_runtime::hzd::{DEFAULT_NODES, Gait, VirtualConstraints, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
 use nalgebra::SVector;
@@ -45,13 +46,10 @@ pub(crate) struct OptimizeArgs {
 
 pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     let model = Model::resolve(&args.model)?;
-    if model.spec.name != "three_link" {
-        bail!("there is no default design problem for `{}` yet; the three-link robot has one", model.spec.name);
-    }
     if !(args.speed > 0.0 && args.max_torque > 0.0 && args.mu > 0.0 && args.torso_lean > 0.0) {
         bail!("--speed, --max-torque, --mu and --torso-lean must be positive");
     }
-    let mut problem = GaitProblem::three_link(args.speed);
+    let mut problem = problem_for(&model.spec.name, args.speed)?;
     problem.max_torque = args.max_torque;
     problem.friction = args.mu;
     for b in &mut problem.bounds {
@@ -89,6 +87,14 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
+/// The design problem of a robot at `speed`.
+pub(crate) fn problem_for(model: &str, speed: f64) -> Result<GaitProblem> {
+    match model {
+        "three_link" => Ok(GaitProblem::three_link(speed)),
+        other => bail!("there is no default design problem for `{other}` yet; the three-link robot has one (walk a gait file with --gait)"),
+    }
+}
+
 struct Optimize<'a> {
     problem: &'a GaitProblem,
     init: Option<&'a (GaitFile, Option<f64>)>,
@@ -110,47 +116,62 @@ impl RobotVisitor for Optimize<'_> {
     type Output = Result<Value>;
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Value> {
-        let (initial, rate) = match self.init {
-            None => paper_guess::<M>()?,
-            Some((file, rate)) => {
-                let gait = file.gait::<M>()?;
-                let rate = match rate {
-                    Some(r) => *r,
-                    None => {
-                        let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-                        if !zd.exists {
-                            bail!("the initial gait has no periodic orbit and gives no dtheta_minus");
-                        }
-                        (robot.phase_row() * zd.dq_minus)[0]
-                    }
-                };
-                (gait, rate)
-            }
-        };
-        let DesignedGait { gait, dtheta_minus, cost, stats } = design_gait(robot, self.problem, &initial, rate, &SqpConfig::default())?;
-        let design = GaitDesign::new(robot, self.problem, gait.degree());
-        let mut margins: BTreeMap<String, f64> = BTreeMap::new();
-        for (name, value) in design.constraint_report(&design.encode(&gait, dtheta_minus)).map_err(anyhow::Error::msg)? {
-            let family = name.split(" at node").next().unwrap_or(&name).to_owned();
-            let entry = margins.entry(family).or_insert(f64::INFINITY);
-            *entry = entry.min(value);
-        }
-        let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-        Ok(json!({
-            "model": robot.name(),
-            "alpha": gait.rows(),
-            "theta_plus": gait.theta_plus,
-            "theta_minus": gait.theta_minus,
-            "dtheta_minus": dtheta_minus,
-            "cost": cost,
-            "speed": zd.speed,
-            "step_length": zd.step_length,
-            "period": zd.period,
-            "delta_zero_sq": zd.delta_zero_sq,
-            "stable": zd.stable,
-            "fixed_point": { "q_minus": zd.q_minus.iter().collect::<Vec<_>>(), "dq_minus": zd.dq_minus.iter().collect::<Vec<_>>() },
-            "constraint_margins": margins,
-            "solver": { "iterations": stats.iterations, "evaluations": stats.evaluations, "stationarity": stats.stationarity, "violation": stats.violation, "derivatives": "central differences" },
-        }))
+        Ok(design(robot, self.problem, self.init, &mut Progress::new("designing the gait"))?.1)
     }
+}
+
+/// Designs the gait of `problem` from `init` (the paper's guess when `None`): the gait and the
+/// gait file's JSON (the keys `biped optimize` writes).
+pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    problem: &GaitProblem,
+    init: Option<&(GaitFile, Option<f64>)>,
+    progress: &mut Progress,
+) -> Result<(Gait<M>, Value)> {
+    let (initial, rate) = match init {
+        None => paper_guess::<M>()?,
+        Some((file, rate)) => {
+            let gait = file.gait::<M>()?;
+            let rate = match rate {
+                Some(r) => *r,
+                None => {
+                    let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
+                    if !zd.exists {
+                        bail!("the initial gait has no periodic orbit and gives no dtheta_minus");
+                    }
+                    (robot.phase_row() * zd.dq_minus)[0]
+                }
+            };
+            (gait, rate)
+        }
+    };
+    let designed =
+        design_gait_observed(robot, problem, &initial, rate, &SqpConfig::default(), &mut |stats, cost| progress.iteration(stats, cost));
+    progress.finish();
+    let DesignedGait { gait, dtheta_minus, cost, stats } = designed?;
+    let design = GaitDesign::new(robot, problem, gait.degree());
+    let mut margins: BTreeMap<String, f64> = BTreeMap::new();
+    for (name, value) in design.constraint_report(&design.encode(&gait, dtheta_minus)).map_err(anyhow::Error::msg)? {
+        let family = name.split(" at node").next().unwrap_or(&name).to_owned();
+        let entry = margins.entry(family).or_insert(f64::INFINITY);
+        *entry = entry.min(value);
+    }
+    let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
+    let report = json!({
+        "model": robot.name(),
+        "alpha": gait.rows(),
+        "theta_plus": gait.theta_plus,
+        "theta_minus": gait.theta_minus,
+        "dtheta_minus": dtheta_minus,
+        "cost": cost,
+        "speed": zd.speed,
+        "step_length": zd.step_length,
+        "period": zd.period,
+        "delta_zero_sq": zd.delta_zero_sq,
+        "stable": zd.stable,
+        "fixed_point": { "q_minus": zd.q_minus.iter().collect::<Vec<_>>(), "dq_minus": zd.dq_minus.iter().collect::<Vec<_>>() },
+        "constraint_margins": margins,
+        "solver": { "iterations": stats.iterations, "evaluations": stats.evaluations, "stationarity": stats.stationarity, "violation": stats.violation, "derivatives": "central differences" },
+    });
+    Ok((gait, report))
 }

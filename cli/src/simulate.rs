@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
-use biped_runtime::simulate::{energy, simulate};
+use biped_runtime::simulate::{Sample, energy, simulate};
 use biped_runtime::{Outcome, SimConfig, ZeroTorque, impact_map};
 use nalgebra::SVector;
 use serde::Serialize;
@@ -136,7 +136,7 @@ struct Control {
 
 /// One `name=value` of `--perturb`.
 #[derive(Debug, Clone, PartialEq)]
-struct Perturbation {
+pub(crate) struct Perturbation {
     /// Index in `[q; dq]`.
     index: usize,
     /// An offset, or a relative change.
@@ -150,7 +150,7 @@ enum Change {
 }
 
 /// Parses `dq1=+10%,q3=-0.02`: coordinate names for `q`, `d` + name for `dq`.
-fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<Vec<Perturbation>> {
+pub(crate) fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<Vec<Perturbation>> {
     let mut out = Vec::new();
     for item in text.split(',') {
         let (name, value) = item.split_once('=').ok_or_else(|| anyhow::anyhow!("`{item}` is not name=value"))?;
@@ -242,14 +242,7 @@ impl RobotVisitor for Run {
                         (impact.q_plus, impact.dq_plus)
                     }
                 };
-                let mut x = [q0.as_slice(), dq0.as_slice()].concat();
-                for p in &control.perturbation {
-                    x[p.index] = match p.change {
-                        Change::Offset(d) => x[p.index] + d,
-                        Change::Relative(r) => x[p.index] * (1.0 + r),
-                    };
-                }
-                let (q0, dq0) = (SVector::from_column_slice(&x[..N]), SVector::from_column_slice(&x[N..]));
+                let (q0, dq0) = perturbed(&q0, &dq0, &control.perturbation);
                 let controller = HzdController::new(robot, &gait, control.gains);
                 let sim = simulate(robot, &controller, &q0, &dq0, &self.config);
                 (q0, dq0, sim, Some((zd.q_minus, zd.dq_minus)))
@@ -297,28 +290,49 @@ impl RobotVisitor for Run {
             "energy {energy_start:.9} J at the start, {energy_end:.9} J at the end ({} right-hand-side evaluations)",
             sim.stats.evaluations
         );
-        let names = robot.coordinate_names();
-        let mut csv = String::from("t");
-        for n in &names {
-            csv += &format!(",{n}");
-        }
-        for n in &names {
-            csv += &format!(",d{n}");
-        }
-        for i in 0..M {
-            csv += &format!(",u{}", i + 1);
-        }
-        csv += ",F_t,F_n,step\n";
-        for s in &sim.samples {
-            let row: Vec<String> = std::iter::once(s.t)
-                .chain(s.q.iter().copied())
-                .chain(s.dq.iter().copied())
-                .chain(s.u.iter().copied())
-                .chain(s.ground_force.iter().copied())
-                .map(|v| v.to_string())
-                .collect();
-            csv += &format!("{},{}\n", row.join(","), s.step);
-        }
+        let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
         Ok(Report { json, text, csv })
     }
+}
+
+/// `[q; dq]` with the perturbations applied.
+pub(crate) fn perturbed<const N: usize>(
+    q: &SVector<f64, N>,
+    dq: &SVector<f64, N>,
+    perturbation: &[Perturbation],
+) -> (SVector<f64, N>, SVector<f64, N>) {
+    let mut x = [q.as_slice(), dq.as_slice()].concat();
+    for p in perturbation {
+        x[p.index] = match p.change {
+            Change::Offset(d) => x[p.index] + d,
+            Change::Relative(r) => x[p.index] * (1.0 + r),
+        };
+    }
+    (SVector::from_column_slice(&x[..N]), SVector::from_column_slice(&x[N..]))
+}
+
+/// The samples as CSV with a header row: `t, q..., dq..., u..., F_t, F_n, step`.
+pub(crate) fn trajectory_csv<const N: usize, const M: usize>(names: &[&str], samples: &[Sample<N, M>]) -> String {
+    let mut csv = String::from("t");
+    for n in names {
+        csv += &format!(",{n}");
+    }
+    for n in names {
+        csv += &format!(",d{n}");
+    }
+    for i in 0..M {
+        csv += &format!(",u{}", i + 1);
+    }
+    csv += ",F_t,F_n,step\n";
+    for s in samples {
+        let row: Vec<String> = std::iter::once(s.t)
+            .chain(s.q.iter().copied())
+            .chain(s.dq.iter().copied())
+            .chain(s.u.iter().copied())
+            .chain(s.ground_force.iter().copied())
+            .map(|v| v.to_string())
+            .collect();
+        csv += &format!("{},{}\n", row.join(","), s.step);
+    }
+    csv
 }

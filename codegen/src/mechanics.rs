@@ -6,7 +6,7 @@ pub mod hzd;
 mod lagrange;
 mod relabel;
 
-use crate::spec::{BinaryOp, Expr, Function, RobotSpec, SpecError};
+use crate::spec::{BinaryOp, Expr, Function, PointRef, RobotSpec, SpecError};
 use crate::symbolic::{Poly, Pool, Symbol, SymbolKind};
 
 /// A matrix of expressions, as rows.
@@ -71,6 +71,34 @@ pub struct Mechanics {
     pub relabel: Vec<Vec<f64>>,
     /// Phase variable, outputs and their Lie-derivative pieces, when the model has `[hzd]`.
     pub hzd: Option<hzd::HzdMechanics>,
+    /// Every body's joint, points and masses in world coordinates, for drawing the robot.
+    pub limbs: Vec<Limb>,
+}
+
+/// Which part of the walker a body belongs to, so a drawing can tell the legs apart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimbRole {
+    /// On the chain from the stance foot to the hip.
+    Stance,
+    /// On the chain from the hip to the swing foot.
+    Swing,
+    /// Anything else (the torso).
+    Upper,
+}
+
+/// One rigid body, placed in the world: what a stick figure draws.
+#[derive(Debug, Clone)]
+pub struct Limb {
+    /// The body's name in the model file.
+    pub body: String,
+    /// Its part of the walker.
+    pub role: LimbRole,
+    /// Where its joint sits.
+    pub joint: [Poly; 2],
+    /// Its named points.
+    pub points: Vec<[Poly; 2]>,
+    /// Its masses' positions.
+    pub masses: Vec<[Poly; 2]>,
 }
 
 impl Mechanics {
@@ -105,6 +133,33 @@ pub fn derive(spec: &RobotSpec) -> Result<Mechanics, SpecError> {
     let dq = spec.coordinates.iter().map(|c| pool.symbol(format!("d{c}"), SymbolKind::Velocity)).collect();
     let symbols = Symbols { parameters, q, dq };
     lagrange::derive(spec, pool, symbols)
+}
+
+/// The role of every body: ancestors of the hip are the stance leg, the other ancestors of
+/// the swing foot the swing leg.
+pub(crate) fn limb_roles(spec: &RobotSpec) -> Vec<LimbRole> {
+    let ancestors = |point: PointRef| {
+        let mut chain = vec![point.body];
+        let mut parent = spec.bodies[point.body].parent;
+        while let Some(p) = parent {
+            chain.push(p.body);
+            parent = spec.bodies[p.body].parent;
+        }
+        chain
+    };
+    let stance = spec.hip.map(ancestors).unwrap_or_default();
+    let swing = ancestors(spec.swing_foot);
+    (0..spec.bodies.len())
+        .map(|b| {
+            if stance.contains(&b) {
+                LimbRole::Stance
+            } else if swing.contains(&b) {
+                LimbRole::Swing
+            } else {
+                LimbRole::Upper
+            }
+        })
+        .collect()
 }
 
 /// `sum a_i b_i`.

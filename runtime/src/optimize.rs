@@ -7,7 +7,7 @@
 mod qp;
 mod sqp;
 
-pub use sqp::{SqpConfig, SqpOutcome, SqpStats, minimize};
+pub use sqp::{SqpConfig, SqpOutcome, SqpStats, minimize, minimize_observed};
 
 use nalgebra::{DMatrix, DVector};
 

@@ -1,6 +1,6 @@
 //! Kinematics of every point, then the Lagrange formalism: D, C, G, B, De, E2.
 
-use super::{Matrix, Mechanics, Symbols, dot, lower, relabel};
+use super::{Limb, Matrix, Mechanics, Symbols, dot, limb_roles, lower, relabel};
 use crate::spec::{Expr, RobotSpec, SpecError};
 use crate::symbolic::{Poly, Pool, SymbolKind};
 
@@ -24,6 +24,8 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     let mut points: Vec<Vec<[Poly; 2]>> = Vec::with_capacity(spec.bodies.len());
     let mut masses = Vec::new();
     let mut angles = Vec::with_capacity(spec.bodies.len());
+    let mut limbs = Vec::with_capacity(spec.bodies.len());
+    let roles = limb_roles(spec);
     for (b, body) in spec.bodies.iter().enumerate() {
         let span = &spec.spans.bodies[b];
         let joint = match body.parent {
@@ -46,9 +48,12 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         for p in &body.points {
             body_points.push(place(&mut pool, &p.at)?);
         }
+        let mut limb =
+            Limb { body: body.name.clone(), role: roles[b], joint: joint.clone(), points: body_points.clone(), masses: Vec::new() };
         for (m, mass) in body.masses.iter().enumerate() {
             let mspan = &spec.spans.masses[b][m];
             let position = place(&mut pool, &mass.at)?;
+            limb.masses.push(position.clone());
             let inertia = match &mass.inertia {
                 Some(i) => Some(lower_at(&mut pool, i, mspan)?),
                 None => None,
@@ -57,6 +62,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         }
         points.push(body_points);
         angles.push(angle);
+        limbs.push(limb);
     }
     let point = |p: crate::spec::PointRef| points[p.body][p.point].clone();
     if !point(spec.stance_foot).iter().all(Poly::is_zero) {
@@ -256,6 +262,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         extended_swing_foot_jacobian,
         relabel: Vec::new(),
         hzd,
+        limbs,
     };
     mechanics.relabel = relabel::relabel_matrix(spec, &mut mechanics, &angles)?;
     Ok(mechanics)

@@ -6,7 +6,7 @@
 //! (forward-mode AD or generated derivative code) are the open part of the design issue.
 
 use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
-use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, minimize};
+use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, minimize_observed};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use std::cell::RefCell;
 
@@ -264,7 +264,7 @@ pub struct DesignedGait<const M: usize> {
     /// `J`.
     pub cost: f64,
     /// Solver counters.
-    pub stats: crate::optimize::SqpStats,
+    pub stats: SqpStats,
 }
 
 /// Designs a gait from `initial` (its columns 2 and up, `theta-`) and `dtheta_minus`.
@@ -278,9 +278,24 @@ pub fn design_gait<R, const N: usize, const M: usize, const NE: usize>(
 where
     R: VirtualConstraints<N, M, NE>,
 {
+    design_gait_observed(robot, problem, initial, dtheta_minus, config, &mut |_, _| {})
+}
+
+/// [`design_gait`], calling `observe(stats, cost)` at every SQP iteration.
+pub fn design_gait_observed<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    problem: &GaitProblem,
+    initial: &Gait<M>,
+    dtheta_minus: f64,
+    config: &SqpConfig,
+    observe: &mut dyn FnMut(&SqpStats, f64),
+) -> Result<DesignedGait<M>, DesignError>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
     let design = GaitDesign::new(robot, problem, initial.degree());
     let x0 = design.encode(initial, dtheta_minus);
-    match minimize(&design, &x0, config) {
+    match minimize_observed(&design, &x0, config, &mut |stats, objective| observe(stats, objective * COST_SCALE)) {
         SqpOutcome::Converged { x, objective, stats } => {
             let (gait, dtheta_minus) = design.decode(&x).map_err(DesignError::Solver)?;
             Ok(DesignedGait { gait, dtheta_minus, cost: objective * COST_SCALE, stats })

@@ -102,6 +102,11 @@ fn second_order_correction(jacobian: &DMatrix<f64>, c: &DVector<f64>) -> Option<
 
 /// Minimizes `problem` from `x0` (a warm start may pass a previous solution).
 pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> SqpOutcome {
+    minimize_observed(problem, x0, config, &mut |_, _| {})
+}
+
+/// [`minimize`], calling `observe(stats, objective)` at every iteration (for a progress display).
+pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig, observe: &mut dyn FnMut(&SqpStats, f64)) -> SqpOutcome {
     let n = problem.dimension();
     let mut x = x0.clone();
     let mut stats = SqpStats::default();
@@ -144,6 +149,7 @@ pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> Sqp
         stats.stationarity = grad_l.amax() / (1.0 + current.gradient.amax());
         stats.violation = violation(&current);
         stats.complementarity = mu.iter().zip(current.inequalities.iter()).fold(0.0_f64, |m, (u, g)| m.max((u * g).abs()));
+        observe(&stats, current.objective);
         if stats.stationarity < config.optimality_tolerance
             && stats.violation < config.feasibility_tolerance
             && stats.complementarity < config.optimality_tolerance * (1.0 + current.objective.abs())

@@ -1,0 +1,68 @@
+//! The figures, the animation and the page of a run, drawn from a robot-independent
+//! [`Record`]: what `biped walk` and `biped plot` write.
+
+mod animation;
+mod chart;
+mod figures;
+mod page;
+mod record;
+mod skeleton;
+mod style;
+
+pub(crate) use record::Record;
+pub(crate) use skeleton::Skeleton;
+
+use anyhow::{Context, Result};
+use std::path::Path;
+use std::time::Instant;
+
+/// What [`write_figures`] wrote and how long each part took.
+pub(crate) struct Written {
+    /// File names, in the output folder.
+    pub(crate) files: Vec<String>,
+    /// Seconds spent on the still figures.
+    pub(crate) figures_s: f64,
+    /// Seconds spent on the animation.
+    pub(crate) animation_s: f64,
+    /// Seconds spent on the page and on writing files.
+    pub(crate) page_s: f64,
+}
+
+/// Writes every figure as PNG, `walk.gif` and `index.html` (headed by `title`, `verdict` and
+/// the `table` rows) into `dir`.
+pub(crate) fn write_figures(
+    dir: &Path,
+    record: &Record,
+    skeleton: &Skeleton,
+    title: &str,
+    verdict: &str,
+    table: &[(String, String)],
+) -> Result<Written> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
+    };
+    let clock = Instant::now();
+    let figures = figures::all(record, skeleton)?;
+    let pngs: Vec<Vec<u8>> = figures.iter().map(|f| f.canvas.png()).collect::<Result<_>>()?;
+    let figures_s = clock.elapsed().as_secs_f64();
+    let clock = Instant::now();
+    let gif = animation::walking_gif(record, skeleton)?;
+    let animation_s = clock.elapsed().as_secs_f64();
+    let clock = Instant::now();
+    let mut files = Vec::new();
+    let mut images = Vec::new();
+    for (figure, png) in figures.iter().zip(&pngs) {
+        write(figure.file, png)?;
+        files.push(figure.file.to_owned());
+        images.push(page::PageImage { file: figure.file, mime: "image/png", caption: &figure.caption, bytes: png });
+    }
+    write("walk.gif", &gif)?;
+    files.push("walk.gif".into());
+    let animation_caption = "The robot walking (stance leg blue, swing leg red, torso black), in real time.";
+    images.insert(0, page::PageImage { file: "walk.gif", mime: "image/gif", caption: animation_caption, bytes: &gif });
+    write("index.html", page::index_html(title, verdict, table, &images).as_bytes())?;
+    files.push("index.html".into());
+    Ok(Written { files, figures_s, animation_s, page_s: clock.elapsed().as_secs_f64() })
+}

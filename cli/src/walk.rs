@@ -1,0 +1,309 @@
+//! `biped walk`: design the optimal gait, prove it stable, simulate it from a perturbed start,
+//! print a summary and write the figures, the animation and a page that shows them.
+
+use crate::analyze::analysis;
+use crate::gait_file::{GainArgs, GaitFile};
+use crate::model_arg::Model;
+use crate::numbers::parse_assignment;
+use crate::optimize::{design, problem_for};
+use crate::progress::Progress;
+use crate::report::{Record, Skeleton, write_figures};
+use crate::simulate::{Perturbation, outcome_json, parse_perturbation, perturbed, trajectory_csv};
+use anyhow::{Context, Result, bail};
+use biped_model::RobotVisitor;
+use biped_runtime::hzd::design::GaitProblem;
+use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
+use biped_runtime::simulate::simulate;
+use biped_runtime::{SimConfig, impact_map};
+use serde_json::{Value, json};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `biped walk`.
+#[derive(clap::Args)]
+pub(crate) struct WalkArgs {
+    /// A built-in robot or a path to a model file.
+    #[arg(long, default_value = "three_link")]
+    model: String,
+    /// Average walking speed of the designed gait (m/s).
+    #[arg(long, default_value_t = 0.8)]
+    speed: f64,
+    /// Walk this gait file instead of designing one.
+    #[arg(long)]
+    gait: Option<PathBuf>,
+    /// Steps to simulate.
+    #[arg(long, default_value_t = 20)]
+    steps: usize,
+    /// Perturbation of the post-impact start, as `dq1=+10%` (the default: the first velocity
+    /// up 10 %).
+    #[arg(long, allow_hyphen_values = true)]
+    perturb: Option<String>,
+    #[command(flatten)]
+    gains: GainArgs,
+    /// Friction coefficient (design and impact checks).
+    #[arg(long, default_value_t = 0.7)]
+    mu: f64,
+    /// Override a parameter, as name=value; may be repeated.
+    #[arg(long = "param", value_parser = parse_assignment)]
+    params: Vec<(String, f64)>,
+    /// The folder to write into.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Print summary.json instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
+    let clock = Instant::now();
+    let model = Model::resolve(&args.model)?;
+    model.require_hzd()?;
+    if !(args.speed > 0.0 && args.speed.is_finite()) {
+        bail!("--speed must be a positive number of m/s");
+    }
+    if args.steps == 0 {
+        bail!("--steps must be at least 1");
+    }
+    if !(args.mu > 0.0 && args.mu.is_finite()) {
+        bail!("--mu must be a positive friction coefficient");
+    }
+    let perturbation = match &args.perturb {
+        Some(text) => parse_perturbation(text, &model.spec.coordinates)?,
+        None => parse_perturbation(&format!("d{}=+10%", model.spec.coordinates[0]), &model.spec.coordinates)?,
+    };
+    let gait = match &args.gait {
+        Some(path) => {
+            let file = GaitFile::read(path)?;
+            file.check_model(&model.spec.name)?;
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            Source::File(file, serde_json::from_str(&text)?)
+        }
+        None => {
+            let mut problem = problem_for(&model.spec.name, args.speed)?;
+            problem.friction = args.mu;
+            Source::Design(problem)
+        }
+    };
+    let parameters = model.parameters(&args.params)?;
+    let visitor = Walk { gait, gains: args.gains.gains()?, perturbation, steps: args.steps, friction: args.mu };
+    let mut run = model.visit(&parameters, visitor)??;
+    let skeleton = Skeleton::new(&model.spec, &parameters)?;
+    run.record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
+    let summary = summary(&run, &skeleton);
+    let table = table(&summary);
+    let verdict = summary["verdict"].as_str().unwrap_or_default().to_owned();
+    let title = format!("biped walk: {} at {:.3} m/s", run.record.model, summary["speed"].as_f64().unwrap_or(f64::NAN));
+
+    let dir = &args.out;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let write =
+        |name: &str, text: &str| std::fs::write(dir.join(name), text).with_context(|| format!("writing {}", dir.join(name).display()));
+    write("gait.json", &(serde_json::to_string_pretty(&run.gait_json)? + "\n"))?;
+    write("trajectory.csv", &run.csv)?;
+    let written = write_figures(dir, &run.record, &skeleton, &title, &verdict, &table)?;
+    let mut summary = summary;
+    let mut files = vec!["gait.json".to_owned(), "trajectory.csv".to_owned(), "summary.json".to_owned()];
+    files.extend(written.files.iter().cloned());
+    summary["files"] = files.clone().into();
+    summary["timings_s"] = json!({
+        "design": run.timings.design,
+        "analysis": run.timings.analysis,
+        "simulation": run.timings.simulation,
+        "figures": written.figures_s,
+        "animation": written.animation_s,
+        "page_and_files": written.page_s,
+        "total": clock.elapsed().as_secs_f64(),
+    });
+    write("summary.json", &(serde_json::to_string_pretty(&summary)? + "\n"))?;
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+    } else {
+        writeln!(out, "{title}")?;
+        let width = table.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+        for (name, value) in &table {
+            writeln!(out, "  {name:<width$}  {value}")?;
+        }
+        writeln!(out, "{verdict}")?;
+        writeln!(out, "wrote {} files into {}: {}", files.len(), dir.display(), files.join(", "))?;
+        writeln!(out, "{}", timing_line(&summary["timings_s"]))?;
+        writeln!(out, "open {} to see them all", Path::new(dir).join("index.html").display())?;
+    }
+    Ok(())
+}
+
+/// Where the gait comes from.
+enum Source {
+    /// A gait file and its JSON.
+    File(GaitFile, Value),
+    /// The design problem to solve.
+    Design(GaitProblem),
+}
+
+struct Walk {
+    gait: Source,
+    gains: Gains,
+    perturbation: Vec<Perturbation>,
+    steps: usize,
+    friction: f64,
+}
+
+/// Seconds per stage.
+#[derive(Debug, Clone, Copy, Default)]
+struct Timings {
+    design: f64,
+    analysis: f64,
+    simulation: f64,
+}
+
+/// The robot-independent results of the run.
+struct WalkRun {
+    gait_json: Value,
+    analysis: Value,
+    record: Record,
+    csv: String,
+    outcome: Value,
+    timings: Timings,
+}
+
+impl RobotVisitor for Walk {
+    type Output = Result<WalkRun>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<WalkRun> {
+        let mut timings = Timings::default();
+        let clock = Instant::now();
+        let (gait, gait_json) = match &self.gait {
+            Source::File(file, json) => (file.gait::<M>()?, json.clone()),
+            Source::Design(problem) => design(robot, problem, None, &mut Progress::new("designing the gait"))?,
+        };
+        timings.design = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let (analysis, zd) = analysis(robot, &gait, self.gains)?;
+        timings.analysis = clock.elapsed().as_secs_f64();
+        if !zd.exists {
+            bail!("the gait cannot walk: {}", analysis["verdict"].as_str().unwrap_or("it has no periodic orbit"));
+        }
+        let clock = Instant::now();
+        let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY)?;
+        let (q0, dq0) = perturbed(&impact.q_plus, &impact.dq_plus, &self.perturbation);
+        let period = zd.period.unwrap_or(1.0);
+        let duration = 3.0 * period * self.steps as f64 + 1.0;
+        let config = SimConfig { duration, max_steps: self.steps, friction: self.friction, ..SimConfig::walking() }
+            .with_samples(1e-3, (duration / 1e-3) as usize + 2);
+        let controller = HzdController::new(robot, &gait, self.gains);
+        let sim = simulate(robot, &controller, &q0, &dq0, &config);
+        let record = Record::from_simulation(robot, &gait, &zd, &sim, self.friction);
+        let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
+        timings.simulation = clock.elapsed().as_secs_f64();
+        Ok(WalkRun { gait_json, analysis, record, csv, outcome: outcome_json(&sim.outcome), timings })
+    }
+}
+
+/// `summary.json`: the keys, the analysis and what the simulation showed.
+fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
+    let a = &run.analysis;
+    let record = &run.record;
+    let leans: Vec<f64> = record.hzd.iter().flat_map(|h| h.orbit.q.iter()).filter_map(|q| skeleton.torso_lean(q)).collect();
+    let lean_range = (!leans.is_empty()).then(|| {
+        let lo = leans.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = leans.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        vec![lo, hi]
+    });
+    let distances: Vec<f64> = record.steps.iter().filter_map(|s| s.distance).collect();
+    // The observed contraction per step over the second half of the run.
+    let observed_rate = (distances.len() >= 4).then(|| {
+        let (mid, last) = (distances.len() / 2, distances.len() - 1);
+        (distances[last] / distances[mid]).powf(1.0 / (last - mid) as f64)
+    });
+    let sim_peak_friction = record.rows.iter().map(|r| r.force[0].abs() / r.force[1]).fold(0.0_f64, f64::max);
+    let sim_peak_torque: Vec<f64> = (0..record.rows.first().map_or(0, |r| r.u.len()))
+        .map(|i| record.rows.iter().map(|r| r.u[i].abs()).fold(0.0_f64, f64::max))
+        .collect();
+    json!({
+        "model": record.model,
+        "speed": a["speed"],
+        "step_length": a["step_length"],
+        "period": a["period"],
+        "cost": a["cost"],
+        "peak_torque": a["peak_torque"],
+        "actuators": record.actuators,
+        "torso_lean_range": lean_range,
+        "peak_friction_ratio": a["max_friction_ratio"],
+        "min_normal_force": a["min_normal_force"],
+        "impact_impulse": a["impact_impulse"],
+        "delta_zero_sq": a["delta_zero_sq"],
+        "poincare_eigenvalues": a["poincare_eigenvalues"],
+        "spectral_radius": a["spectral_radius"],
+        "stable": a["stable"].as_bool() == Some(true) && a["spectral_radius"].as_f64().is_some_and(|r| r < 1.0),
+        "verdict": a["verdict"],
+        "analysis": a,
+        "gait": run.gait_json,
+        "simulation": {
+            "steps": record.steps.len(),
+            "outcome": run.outcome,
+            "distance_to_fixed_point": distances,
+            "observed_contraction_per_step": observed_rate,
+            "peak_torque": sim_peak_torque,
+            "peak_friction_ratio": sim_peak_friction,
+        },
+    })
+}
+
+/// The summary table's rows.
+fn table(s: &Value) -> Vec<(String, String)> {
+    let number = |v: &Value, digits: usize, unit: &str| v.as_f64().map_or("-".to_owned(), |x| format!("{x:.digits$}{unit}"));
+    let list = |v: &Value, digits: usize| match v.as_array() {
+        Some(items) => items.iter().map(|x| number(x, digits, "")).collect::<Vec<_>>().join(", "),
+        None => "-".to_owned(),
+    };
+    let eigenvalues = match s["poincare_eigenvalues"].as_array() {
+        Some(items) => items
+            .iter()
+            .map(|e| {
+                let (re, im) = (e[0].as_f64().unwrap_or(f64::NAN), e[1].as_f64().unwrap_or(f64::NAN));
+                if im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}i") }
+            })
+            .collect::<Vec<_>>()
+            .join(", "),
+        None => "-".to_owned(),
+    };
+    let motors = s["actuators"].as_array().map(|a| a.iter().filter_map(Value::as_str).collect::<Vec<_>>().join(", ")).unwrap_or_default();
+    let sim = &s["simulation"];
+    vec![
+        ("speed".into(), number(&s["speed"], 4, " m/s")),
+        ("step length".into(), number(&s["step_length"], 4, " m")),
+        ("period".into(), number(&s["period"], 4, " s")),
+        ("cost J".into(), number(&s["cost"], 3, " N^2 m s")),
+        (format!("peak torque ({motors})"), format!("{} N m", list(&s["peak_torque"], 2))),
+        ("torso lean range".into(), format!("{} rad", list(&s["torso_lean_range"], 4))),
+        ("peak friction ratio".into(), number(&s["peak_friction_ratio"], 4, "")),
+        ("min normal force".into(), number(&s["min_normal_force"], 2, " N")),
+        ("impact impulse".into(), format!("{} N s", list(&s["impact_impulse"], 3))),
+        ("delta_zero^2".into(), number(&s["delta_zero_sq"], 6, "")),
+        ("full-order eigenvalues".into(), eigenvalues),
+        (
+            "simulated steps".into(),
+            format!(
+                "{} ({}); contraction per step {} (delta_zero^2 predicts {})",
+                sim["steps"],
+                sim["outcome"]["kind"].as_str().unwrap_or("-"),
+                number(&sim["observed_contraction_per_step"], 4, ""),
+                number(&s["delta_zero_sq"], 4, "")
+            ),
+        ),
+    ]
+}
+
+fn timing_line(t: &Value) -> String {
+    let ms = |k: &str| t[k].as_f64().map_or("-".to_owned(), |s| format!("{:.0} ms", 1e3 * s));
+    format!(
+        "time: design {}, analysis {}, simulation {}, figures {}, animation {}, page and files {}; total {}",
+        ms("design"),
+        ms("analysis"),
+        ms("simulation"),
+        ms("figures"),
+        ms("animation"),
+        ms("page_and_files"),
+        ms("total")
+    )
+}
