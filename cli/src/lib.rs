@@ -7,6 +7,7 @@ mod gait_file;
 mod model_arg;
 mod numbers;
 mod optimize;
+mod plot;
 mod progress;
 mod report;
 mod simulate;
@@ -37,6 +38,8 @@ enum Command {
     /// Design, prove stable and simulate a gait; print a summary and write figures, an
     /// animation and a page that shows them.
     Walk(walk::WalkArgs),
+    /// Redraw the figures from a gait file or a trajectory CSV.
+    Plot(plot::PlotArgs),
 }
 
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
@@ -53,5 +56,6 @@ where
         Command::Analyze(args) => analyze::run(&args, out),
         Command::Optimize(args) => optimize::run(&args, out),
         Command::Walk(args) => walk::run(&args, out),
+        Command::Plot(args) => plot::run(&args, out),
     }
 }

@@ -31,14 +31,6 @@ impl Progress {
         }
     }
 
-    /// Shows a stage that has no iterations.
-    pub(crate) fn stage(&mut self, text: &str) {
-        if self.enabled {
-            let _ = write!(std::io::stderr().lock(), "\r\x1b[2K{text}");
-            self.shown = true;
-        }
-    }
-
     /// Ends the line.
     pub(crate) fn finish(&mut self) {
         if self.shown {

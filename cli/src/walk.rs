@@ -25,34 +25,34 @@ use std::time::Instant;
 pub(crate) struct WalkArgs {
     /// A built-in robot or a path to a model file.
     #[arg(long, default_value = "three_link")]
-    model: String,
+    pub(crate) model: String,
     /// Average walking speed of the designed gait (m/s).
     #[arg(long, default_value_t = 0.8)]
-    speed: f64,
+    pub(crate) speed: f64,
     /// Walk this gait file instead of designing one.
     #[arg(long)]
-    gait: Option<PathBuf>,
+    pub(crate) gait: Option<PathBuf>,
     /// Steps to simulate.
     #[arg(long, default_value_t = 20)]
-    steps: usize,
+    pub(crate) steps: usize,
     /// Perturbation of the post-impact start, as `dq1=+10%` (the default: the first velocity
     /// up 10 %).
     #[arg(long, allow_hyphen_values = true)]
-    perturb: Option<String>,
+    pub(crate) perturb: Option<String>,
     #[command(flatten)]
-    gains: GainArgs,
+    pub(crate) gains: GainArgs,
     /// Friction coefficient (design and impact checks).
     #[arg(long, default_value_t = 0.7)]
-    mu: f64,
+    pub(crate) mu: f64,
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
-    params: Vec<(String, f64)>,
+    pub(crate) params: Vec<(String, f64)>,
     /// The folder to write into.
     #[arg(long, default_value = "out")]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Print summary.json instead of the table.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
@@ -240,6 +240,7 @@ fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
         "gait": run.gait_json,
         "simulation": {
             "steps": record.steps.len(),
+            "t_end": record.rows.last().map(|r| r.t),
             "outcome": run.outcome,
             "distance_to_fixed_point": distances,
             "observed_contraction_per_step": observed_rate,

@@ -1,6 +1,6 @@
 //! The `biped` command line, run in-process.
 
-fn biped(args: &[&str]) -> Result<String, String> {
+pub(crate) fn biped(args: &[&str]) -> Result<String, String> {
     let mut out = Vec::new();
     let mut argv = vec!["biped"];
     argv.extend_from_slice(args);
@@ -8,12 +8,12 @@ fn biped(args: &[&str]) -> Result<String, String> {
     Ok(String::from_utf8(out).expect("output is UTF-8"))
 }
 
-fn json(args: &[&str]) -> serde_json::Value {
+pub(crate) fn json(args: &[&str]) -> serde_json::Value {
     let out = biped(args).unwrap_or_else(|e| panic!("biped {args:?} failed: {e}"));
     serde_json::from_str(&out).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"))
 }
 
-fn numbers(v: &serde_json::Value) -> Vec<f64> {
+pub(crate) fn numbers(v: &serde_json::Value) -> Vec<f64> {
     match v {
         serde_json::Value::Array(items) => items.iter().flat_map(numbers).collect(),
         serde_json::Value::Number(n) => vec![n.as_f64().expect("f64")],

@@ -8,3 +8,4 @@ mod hzd;
 mod impact;
 mod mechanics;
 mod model_files;
+mod walk;

@@ -1,0 +1,83 @@
+//! `biped plot`: redraw the figures from saved results, a gait file (re-analyzed and
+//! re-simulated) or a trajectory CSV (drawn as it is).
+
+use crate::gait_file::GainArgs;
+use crate::model_arg::Model;
+use crate::numbers::parse_assignment;
+use crate::report::{Record, Skeleton, write_figures};
+use crate::walk::{WalkArgs, run as walk};
+use anyhow::{Context, Result, bail};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Arguments of `biped plot`.
+#[derive(clap::Args)]
+pub(crate) struct PlotArgs {
+    /// A built-in robot or a path to a model file.
+    #[arg(long, default_value = "three_link")]
+    model: String,
+    /// A gait file: analyze it, simulate it and draw everything `biped walk` draws.
+    #[arg(long, conflicts_with = "csv")]
+    gait: Option<PathBuf>,
+    /// A trajectory CSV written by `biped walk` or `biped simulate --csv`: draw the time
+    /// series, the phase portrait, the stick figures and the animation.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Steps to simulate a gait for.
+    #[arg(long, default_value_t = 20)]
+    steps: usize,
+    /// Perturbation of a gait's start (see `biped walk`).
+    #[arg(long, allow_hyphen_values = true)]
+    perturb: Option<String>,
+    #[command(flatten)]
+    gains: GainArgs,
+    /// Friction coefficient (drawn as the limit of the friction ratio).
+    #[arg(long, default_value_t = 0.7)]
+    mu: f64,
+    /// Override a parameter, as name=value; may be repeated.
+    #[arg(long = "param", value_parser = parse_assignment)]
+    params: Vec<(String, f64)>,
+    /// The folder to write into.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+}
+
+pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
+    match (&args.gait, &args.csv) {
+        (Some(gait), None) => walk(
+            &WalkArgs {
+                model: args.model.clone(),
+                speed: 1.0,
+                gait: Some(gait.clone()),
+                steps: args.steps,
+                perturb: args.perturb.clone(),
+                gains: args.gains.clone(),
+                mu: args.mu,
+                params: args.params.clone(),
+                out: args.out.clone(),
+                json: false,
+            },
+            out,
+        ),
+        (None, Some(csv)) => {
+            let model = Model::resolve(&args.model)?;
+            let parameters = model.parameters(&args.params)?;
+            let skeleton = Skeleton::new(&model.spec, &parameters)?;
+            let text = std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
+            let mut record = Record::from_csv(&text, &model.spec.name, &model.spec.coordinates, &skeleton, args.mu)
+                .with_context(|| format!("reading {}", csv.display()))?;
+            record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
+            let (t0, t1) = (record.rows[0].t, record.rows[record.rows.len() - 1].t);
+            let table = vec![
+                ("samples".to_owned(), record.rows.len().to_string()),
+                ("time".to_owned(), format!("{t0:.3} s to {t1:.3} s")),
+                ("steps".to_owned(), record.steps.len().to_string()),
+            ];
+            let title = format!("biped plot: {} from {}", record.model, csv.display());
+            let written = write_figures(&args.out, &record, &skeleton, &title, "figures redrawn from a saved trajectory", &table)?;
+            writeln!(out, "wrote {} files into {}: {}", written.files.len(), args.out.display(), written.files.join(", "))?;
+            Ok(())
+        }
+        _ => bail!("give --gait FILE or --csv FILE"),
+    }
+}
