@@ -154,6 +154,7 @@ pub(crate) fn draw_log_panel(area: &Area<'_>, panel: &Panel) -> Result<()> {
         .x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
         .x_label_formatter(&|v| tidy(*v))
+        .y_labels(5)
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .label_style(font(14))
         .axis_desc_style(font(16))
