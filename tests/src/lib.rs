@@ -95,3 +95,24 @@ pub fn paper_guess() -> (biped_runtime::hzd::Gait<2>, f64) {
     let alpha = vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 3.14), Vector2::new(0.70, 3.40), Vector2::new(0.785, 3.49)];
     (biped_runtime::hzd::Gait { alpha, theta_plus: 0.0, theta_minus: (-20.0_f64).to_radians() }, (-210.0_f64).to_radians())
 }
+
+/// The paper's guess and `count - 1` seeded perturbations of it: every free Bezier
+/// coefficient, `theta-` and the phase rate scaled by `1 + u`, `u` uniform in `[-scale, scale]`.
+pub fn perturbed_paper_guesses(count: usize, scale: f64) -> Vec<(biped_runtime::hzd::Gait<2>, f64)> {
+    let mut rng = seeded("design robustness");
+    (0..count)
+        .map(|k| {
+            let (mut gait, mut rate) = paper_guess();
+            if k > 0 {
+                for column in gait.alpha.iter_mut().skip(2) {
+                    for v in column.iter_mut() {
+                        *v *= 1.0 + rng.random_range(-scale..=scale);
+                    }
+                }
+                gait.theta_minus *= 1.0 + rng.random_range(-scale..=scale);
+                rate *= 1.0 + rng.random_range(-scale..=scale);
+            }
+            (gait, rate)
+        })
+        .collect()
+}

@@ -87,15 +87,38 @@ pub struct GaitDesign<'a, R, const N: usize, const M: usize, const NE: usize> {
     names: RefCell<(Vec<String>, Vec<String>)>,
 }
 
-/// Why a design could not be set up or did not converge.
+/// Why a design did not produce a gait.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DesignError {
-    /// The initial gait is unusable.
-    #[error("the initial gait is unusable: {0}")]
-    InitialGait(String),
-    /// The solver did not reach a feasible optimum.
-    #[error("the optimizer did not converge: {0}")]
-    Solver(String),
+    /// The problem could not be evaluated at the start or along every step tried.
+    #[error("the design problem cannot be evaluated: {0}")]
+    Evaluation(String),
+    /// The iteration settled where constraints stay violated.
+    #[error("no feasible gait found; still violated: {}", list(.violated))]
+    Infeasible {
+        /// The violated constraints by name, with their violations (largest first).
+        violated: Vec<(String, f64)>,
+    },
+    /// The solver stopped short of the tolerances.
+    #[error("the optimizer {reason} after {iterations} iterations (cost {cost:.4}, stationarity {stationarity:.1e}, violation {violation:.1e})")]
+    NotConverged {
+        /// "stalled" or "hit the iteration limit".
+        reason: &'static str,
+        /// Iterations taken.
+        iterations: usize,
+        /// Cost at the last iterate.
+        cost: f64,
+        /// Its KKT stationarity.
+        stationarity: f64,
+        /// Its largest constraint violation.
+        violation: f64,
+    },
+}
+
+fn list(violated: &[(String, f64)]) -> String {
+    let shown: Vec<String> = violated.iter().take(5).map(|(name, v)| format!("{name} (by {v:.2e})")).collect();
+    let more = violated.len().saturating_sub(5);
+    if more > 0 { format!("{} and {more} more", shown.join(", ")) } else { shown.join(", ") }
 }
 
 impl<'a, R, const N: usize, const M: usize, const NE: usize> GaitDesign<'a, R, N, M, NE>
@@ -295,11 +318,24 @@ where
 {
     let design = GaitDesign::new(robot, problem, initial.degree());
     let x0 = design.encode(initial, dtheta_minus);
+    let not_converged = |reason, x: &DVector<f64>, stats: SqpStats| DesignError::NotConverged {
+        reason,
+        iterations: stats.iterations,
+        cost: design.values(x).map_or(f64::NAN, |v| v.0 * COST_SCALE),
+        stationarity: stats.stationarity,
+        violation: stats.violation,
+    };
     match minimize_observed(&design, &x0, config, &mut |stats, objective| observe(stats, objective * COST_SCALE)) {
         SqpOutcome::Converged { x, objective, stats } => {
-            let (gait, dtheta_minus) = design.decode(&x).map_err(DesignError::Solver)?;
+            let (gait, dtheta_minus) = design.decode(&x).map_err(DesignError::Evaluation)?;
             Ok(DesignedGait { gait, dtheta_minus, cost: objective * COST_SCALE, stats })
         }
-        other => Err(DesignError::Solver(format!("{other:?}").chars().take(400).collect())),
+        SqpOutcome::Infeasible { mut violated, .. } => {
+            violated.sort_by(|a, b| b.1.total_cmp(&a.1));
+            Err(DesignError::Infeasible { violated })
+        }
+        SqpOutcome::Stalled { x, stats } => Err(not_converged("stalled", &x, stats)),
+        SqpOutcome::IterationLimit { x, stats } => Err(not_converged("hit the iteration limit", &x, stats)),
+        SqpOutcome::EvaluationFailed { message, .. } => Err(DesignError::Evaluation(message)),
     }
 }

@@ -10,17 +10,19 @@ pub struct SqpConfig {
     /// At most this many iterations.
     pub max_iterations: usize,
     /// Converged when the Lagrangian's gradient (infinity norm, relative to `1 + |grad f|`) and
-    /// the complementarity are below this.
+    /// the complementarity are below this. The default, 1e-6, sits just above the accuracy of
+    /// central-difference derivatives (about 1e-7 relative); exact derivatives allow less.
     pub optimality_tolerance: f64,
     /// Converged when no constraint is violated by more than this.
     pub feasibility_tolerance: f64,
-    /// Largest step per variable in one iteration (the QP's trust box).
+    /// Largest step per variable in one iteration (the QP's trust box; it shrinks after a
+    /// shortened step and grows back after full ones, never beyond this).
     pub max_step: f64,
 }
 
 impl Default for SqpConfig {
     fn default() -> Self {
-        Self { max_iterations: 200, optimality_tolerance: 1e-8, feasibility_tolerance: 1e-9, max_step: 1.0 }
+        Self { max_iterations: 200, optimality_tolerance: 1e-6, feasibility_tolerance: 1e-9, max_step: 1.0 }
     }
 }
 
@@ -57,6 +59,14 @@ pub enum SqpOutcome {
         x: DVector<f64>,
         /// The violated constraints by name, with their violations.
         violated: Vec<(String, f64)>,
+        /// Counters and residuals.
+        stats: SqpStats,
+    },
+    /// The line search found no decrease from a feasible point short of the tolerances (the
+    /// derivatives are too inaccurate there, or the problem is badly scaled).
+    Stalled {
+        /// The last iterate.
+        x: DVector<f64>,
         /// Counters and residuals.
         stats: SqpStats,
     },
@@ -118,6 +128,9 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
     let mut hessian = DMatrix::<f64>::identity(n, n);
     let mut rho = 1.0_f64;
     let mut stalled = 0;
+    // The trust box adapts: it shrinks to the step the line search accepted, so the next QP
+    // stays where its linearization held, and grows back after full steps.
+    let mut trust = config.max_step;
     for iteration in 0..config.max_iterations {
         stats.iterations = iteration;
         let subproblem = |hessian: &DMatrix<f64>, trust: f64| {
@@ -134,11 +147,11 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
         };
         // A badly conditioned quasi-Newton matrix can defeat the interior-point QP; restart
         // it from a scaled identity before giving up.
-        let step = match subproblem(&hessian, config.max_step) {
+        let step = match subproblem(&hessian, trust) {
             Ok(step) => step,
             Err(_) => {
                 hessian = DMatrix::identity(n, n) * hessian.diagonal().abs().mean().max(1.0);
-                match subproblem(&hessian, config.max_step).or_else(|_| subproblem(&DMatrix::identity(n, n), 0.1 * config.max_step)) {
+                match subproblem(&hessian, trust).or_else(|_| subproblem(&DMatrix::identity(n, n), 0.1 * trust)) {
                     Ok(step) => step,
                     Err(message) => return SqpOutcome::EvaluationFailed { x, message },
                 }
@@ -156,11 +169,11 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
         {
             return SqpOutcome::Converged { x, objective: current.objective, stats };
         }
-        // L1 merit with a penalty above every multiplier.
+        // L1 merit with a penalty above every multiplier. Powell's rule lets it come back down
+        // after a spike in the multipliers; a penalty stuck far above them makes every step
+        // along a curved constraint look bad and stalls the line search.
         let largest = lambda.amax().max(mu.amax());
-        if rho < 1.1 * largest {
-            rho = 1.5 * largest;
-        }
+        rho = if rho < 1.1 * largest { 1.5 * largest } else { (1.5 * largest).max(0.5 * (rho + 1.5 * largest)) };
         let merit = |e: &Evaluation| e.objective + rho * l1_violation(e);
         let d = step.step;
         let slope = current.gradient.dot(&d) - rho * l1_violation(&current);
@@ -202,6 +215,14 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
             continue;
         };
         stalled = 0;
+        let taken = (&x_new - &x).amax();
+        trust = if taken < 0.99 * d.amax() {
+            taken.max(0.5 * trust).max(1e-3 * config.max_step)
+        } else if taken >= 0.9 * trust {
+            (2.0 * trust).min(config.max_step)
+        } else {
+            trust
+        };
         // Damped BFGS (Powell) on the Lagrangian with the new multipliers.
         let s = &x_new - &x;
         let y = lagrangian_gradient(&next, &lambda, &mu) - &grad_l;
@@ -241,7 +262,10 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
         }
         return SqpOutcome::Infeasible { x, violated, stats };
     }
-    stats.iterations = stats.iterations.max(config.max_iterations.min(stats.iterations + 1));
+    if stalled > 3 {
+        return SqpOutcome::Stalled { x, stats };
+    }
+    stats.iterations = config.max_iterations;
     SqpOutcome::IterationLimit { x, stats }
 }
 

@@ -12,8 +12,9 @@ fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
     let robot = ThreeLink::default();
     let problem = GaitProblem::three_link(0.8);
     let (initial, rate) = paper_guess();
-    let designed = design_gait(&robot, &problem, &initial, rate, &SqpConfig::default()).expect("the design converges");
-    assert!(designed.stats.stationarity < 1e-8 && designed.stats.violation < 1e-9);
+    let config = SqpConfig::default();
+    let designed = design_gait(&robot, &problem, &initial, rate, &config).expect("the design converges");
+    assert!(designed.stats.stationarity < config.optimality_tolerance && designed.stats.violation < config.feasibility_tolerance);
     let gait = &designed.gait;
 
     // Every constraint holds at the solution.
@@ -46,4 +47,36 @@ fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
     let simulated_cost = effort / sim.steps[0].step_length;
     let quadrature = zd.cost.expect("cost");
     assert!((simulated_cost - quadrature).abs() < 1e-5 * quadrature, "simulated {simulated_cost} vs quadrature {quadrature}");
+}
+
+#[test]
+fn the_design_reaches_the_same_optimum_from_at_least_18_of_21_starts() {
+    let robot = ThreeLink::default();
+    let problem = GaitProblem::three_link(0.8);
+    let starts = biped_tests::perturbed_paper_guesses(21, 0.05);
+    // Two workers: CI has two cores.
+    let results: Vec<Result<f64, String>> = std::thread::scope(|scope| {
+        let halves: Vec<_> = starts
+            .chunks(11)
+            .map(|chunk| {
+                let (robot, problem) = (&robot, &problem);
+                scope.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|(gait, rate)| {
+                            design_gait(robot, problem, gait, *rate, &SqpConfig::default()).map(|d| d.cost).map_err(|e| e.to_string())
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        halves.into_iter().flat_map(|h| h.join().expect("a worker")).collect()
+    });
+    let reference = results[0].clone().expect("the paper's guess converges");
+    let same = results.iter().filter(|r| r.as_ref().is_ok_and(|j| (j - reference).abs() < 0.005 * reference)).count();
+    assert!(same >= 18, "only {same} of 21 starts reach J = {reference}: {results:?}");
+    // A start that does not converge says why, in words.
+    for failure in results.iter().filter_map(|r| r.as_ref().err()) {
+        assert!(failure.contains("iterations") || failure.contains("violated") || failure.contains("evaluated"), "{failure}");
+    }
 }
