@@ -5,7 +5,7 @@ use crate::model_arg::Model;
 use crate::progress::Progress;
 use anyhow::{Result, bail};
 use biped_model::RobotVisitor;
-use biped_runtime::hzd::design::{DesignedGait, GaitDesign, GaitProblem, design_gait_observed};
+use biped_runtime::hzd::design::{DesignedGait, GaitProblem, design_gait_observed};
 use biped_runtime::hzd::{DEFAULT_NODES, Gait, VirtualConstraints, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
 use nalgebra::SVector;
@@ -148,11 +148,11 @@ pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: u
     let designed =
         design_gait_observed(robot, problem, &initial, rate, &SqpConfig::default(), &mut |stats, cost| progress.iteration(stats, cost));
     progress.finish();
-    let DesignedGait { gait, dtheta_minus, cost, stats } = designed?;
-    let design = GaitDesign::new(robot, problem, gait.degree());
+    let DesignedGait { gait, dtheta_minus, cost, stats, margins: all_margins, intervals } = designed?;
+    // The smallest margin of each family (over its nodes or pieces), from the fine grid.
     let mut margins: BTreeMap<String, f64> = BTreeMap::new();
-    for (name, value) in design.constraint_report(&design.encode(&gait, dtheta_minus)).map_err(anyhow::Error::msg)? {
-        let family = name.split(" at node").next().unwrap_or(&name).to_owned();
+    for (name, value) in all_margins {
+        let family = name.split(" at node").next().and_then(|n| n.split(", piece").next()).unwrap_or(&name).to_owned();
         let entry = margins.entry(family).or_insert(f64::INFINITY);
         *entry = entry.min(value);
     }
@@ -171,7 +171,15 @@ pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: u
         "stable": zd.stable,
         "fixed_point": { "q_minus": zd.q_minus.iter().collect::<Vec<_>>(), "dq_minus": zd.dq_minus.iter().collect::<Vec<_>>() },
         "constraint_margins": margins,
-        "solver": { "iterations": stats.iterations, "evaluations": stats.evaluations, "stationarity": stats.stationarity, "violation": stats.violation, "derivatives": "central differences" },
+        "solver": {
+            "iterations": stats.iterations,
+            "evaluations": stats.evaluations,
+            "stationarity": stats.stationarity,
+            "violation": stats.violation,
+            "derivatives": "central differences",
+            "phase_intervals": intervals,
+            "margins_checked_on": format!("{} Chebyshev intervals of the phase", 16 * intervals),
+        },
     });
     Ok((gait, report))
 }

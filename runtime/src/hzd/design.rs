@@ -100,7 +100,9 @@ pub enum DesignError {
         violated: Vec<(String, f64)>,
     },
     /// The solver stopped short of the tolerances.
-    #[error("the optimizer {reason} after {iterations} iterations (cost {cost:.4}, stationarity {stationarity:.1e}, violation {violation:.1e})")]
+    #[error(
+        "the optimizer {reason} after {iterations} iterations (cost {cost:.4}, stationarity {stationarity:.1e}, violation {violation:.1e})"
+    )]
     NotConverged {
         /// "stalled" or "hit the iteration limit".
         reason: &'static str,
@@ -159,6 +161,18 @@ where
 
     /// Cost, equalities and inequalities at `x`, with their names.
     fn values(&self, x: &DVector<f64>) -> Result<(f64, Named, Named), String> {
+        self.values_on(x, self.problem.intervals)
+    }
+
+    /// The equalities' residuals and the inequalities' margins at `x`, with the path
+    /// constraints checked on `intervals` Chebyshev intervals of the phase (a grid finer than
+    /// the design's, for verification).
+    pub fn fine_grid_report(&self, x: &DVector<f64>, intervals: usize) -> Result<(Named, Named), String> {
+        let (_, eq, ineq) = self.values_on(x, intervals)?;
+        Ok((eq, ineq))
+    }
+
+    fn values_on(&self, x: &DVector<f64>, intervals: usize) -> Result<(f64, Named, Named), String> {
         let p = self.problem;
         let (gait, dtheta_minus) = self.decode(x)?;
         let surface = super::surface::Surface::new(self.robot, &gait).ok_or("singular outputs")?;
@@ -166,7 +180,7 @@ where
         let u_index = super::unactuated_coordinate(self.robot, &end.q).ok_or("no unactuated coordinate")?;
         let sigma_minus = (self.robot.mass_matrix(&end.q) * end.dq_dtheta)[u_index] * dtheta_minus;
         let zeta_minus = 0.5 * sigma_minus * sigma_minus;
-        let zd = zero_dynamics_along(self.robot, &gait, p.intervals, Some(zeta_minus)).map_err(|e| e.to_string())?;
+        let zd = zero_dynamics_along(self.robot, &gait, intervals, Some(zeta_minus)).map_err(|e| e.to_string())?;
         let period = zd.period.ok_or("no period")?;
         let cost = zd.cost.ok_or("no cost")?;
         let foot = self.robot.swing_foot(&end.q);
@@ -193,20 +207,49 @@ where
             ineq.push((format!("normal force at node {k}"), (f[1] - p.min_normal_force) / weight));
             ineq.push((format!("friction (+) at node {k}"), (p.friction * f[1] - f[0]) / weight));
             ineq.push((format!("friction (-) at node {k}"), (p.friction * f[1] + f[0]) / weight));
-            // Clearance ahead of the stance foot. Straight legs touch the ground as they pass
-            // (both coordinates of the swing foot vanish there), where `y >= 0` is degenerate,
-            // and the last node has the foot on the ground by an equality already. So the check
-            // is `y >= 0` from a tenth of a step ahead, relaxed continuously closer in.
-            if k + 1 < zd.nodes.len() {
-                let swing = self.robot.swing_foot(&node.q);
-                let relaxation = (0.1 * zd.step_length - swing[0]).max(0.0);
-                ineq.push((format!("swing foot above the ground ahead at node {k}"), swing[1] + relaxation));
-            }
+            // The kinematic constraints hold between the nodes too: each is imposed as its
+            // extreme over the interval to the next node (the surface is cheap to evaluate).
+            let Some(next) = zd.nodes.get(k + 1) else { continue };
             for b in &p.bounds {
-                let value = b.row.iter().zip(node.q.iter()).map(|(r, q)| r * q).sum::<f64>() + b.offset;
-                ineq.push((format!("{} >= lower at node {k}", b.name), value - b.lower));
-                ineq.push((format!("{} <= upper at node {k}", b.name), b.upper - value));
+                let value = |theta: f64| b.row.iter().zip(surface.configuration(theta).iter()).map(|(r, q)| r * q).sum::<f64>() + b.offset;
+                let lowest = interval_minimum(|t| value(t) - b.lower, node.theta, next.theta);
+                let highest = interval_minimum(|t| b.upper - value(t), node.theta, next.theta);
+                ineq.push((format!("{} >= lower at node {k}", b.name), lowest));
+                ineq.push((format!("{} <= upper at node {k}", b.name), highest));
             }
+        }
+        // Clearance: the swing foot is not below the ground while it is ahead of the stance
+        // foot. Straight legs put the feet together as they pass (x and y of the swing foot
+        // both vanish at that phase, theta_c), where `y >= 0` is degenerate. From theta_c to
+        // theta- it is imposed as `y / tau >= 0`, `tau` the fraction of that stretch: the same
+        // set, with a finite limit at theta_c (the slope of the foot's path). Each of
+        // CLEARANCE_PIECES equal pieces of the stretch contributes its minimum; the last stops
+        // 2 % short of theta-, where the foot lands by an equality.
+        let foot_x = |theta: f64| self.robot.swing_foot(&surface.configuration(theta))[0];
+        let passing = passing_phase(&foot_x, &zd.nodes.iter().map(|n| n.theta).collect::<Vec<_>>());
+        for k in 0..CLEARANCE_PIECES {
+            let value = match passing {
+                Some(theta_c) => {
+                    let stretch = gait.theta_minus - theta_c;
+                    let height = |tau: f64| self.robot.swing_foot(&surface.configuration(theta_c + tau * stretch))[1];
+                    let at_passing = height(0.0);
+                    // Where the feet meet, `y / tau` tends to the slope d y / d tau; below
+                    // tau = 1e-4 it is blended towards that limit, as the quotient loses digits.
+                    let start = surface.at(theta_c);
+                    let slope = (self.robot.swing_foot_jacobian(&start.q) * start.dq_dtheta)[1] * stretch;
+                    let meet = at_passing.abs() < 1e-9;
+                    let quotient = |tau: f64| (height(tau) - if meet { at_passing } else { 0.0 }) / tau;
+                    let ratio = |tau: f64| match (meet, tau < 1e-4) {
+                        (true, true) => slope + (quotient(1e-4) - slope) * tau / 1e-4,
+                        (false, true) => quotient(1e-4),
+                        _ => quotient(tau),
+                    };
+                    let (a, b) = (k as f64 / CLEARANCE_PIECES as f64, (k + 1) as f64 / CLEARANCE_PIECES as f64);
+                    interval_minimum(ratio, a, if k + 1 == CLEARANCE_PIECES { a + 0.98 * (b - a) } else { b })
+                }
+                None => 1.0, // never ahead of the stance foot before theta-: nothing to check
+            };
+            ineq.push((format!("swing foot above the ground ahead, piece {k}"), value));
         }
         let dq_minus = end.dq_dtheta * dtheta_minus;
         let impact = crate::impact::impact_map(self.robot, &end.q, &dq_minus, f64::INFINITY).map_err(|e| e.to_string())?;
@@ -277,6 +320,58 @@ where
     }
 }
 
+/// Pieces of the stretch of the step where the swing foot is ahead of the stance foot.
+const CLEARANCE_PIECES: usize = 16;
+
+/// The phase at which the swing foot passes the stance foot (`x` turns positive, the last
+/// time it does before theta-), to full precision by bisection; theta+ if it is ahead from the
+/// start; `None` if it is never ahead before the last node.
+fn passing_phase(x: &impl Fn(f64) -> f64, nodes: &[f64]) -> Option<f64> {
+    let values: Vec<f64> = nodes.iter().map(|&t| x(t)).collect();
+    let k = (0..nodes.len().saturating_sub(1)).rev().find(|&k| values[k] <= 0.0 && values[k + 1] > 0.0);
+    let Some(k) = k else {
+        return values.first().is_some_and(|&v| v > 0.0).then(|| nodes[0]);
+    };
+    let (mut behind, mut ahead) = (nodes[k], nodes[k + 1]);
+    for _ in 0..60 {
+        let middle = 0.5 * (behind + ahead);
+        if x(middle) > 0.0 {
+            ahead = middle;
+        } else {
+            behind = middle;
+        }
+    }
+    Some(0.5 * (behind + ahead))
+}
+
+/// The smallest value of `f` on `[a, b]`: five samples, then golden-section search between
+/// the smallest one's neighbours (within an interval between quadrature nodes the constraint
+/// functions are smooth and have at most one minimum).
+fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+    let samples: Vec<(f64, f64)> = (0..5).map(|i| a + (b - a) * f64::from(i) / 4.0).map(|t| (t, f(t))).collect();
+    let (best, &(_, lowest)) = samples.iter().enumerate().min_by(|x, y| x.1.1.total_cmp(&y.1.1)).unwrap_or((0, &(a, f64::NAN)));
+    // The minimum lies between the best sample's neighbours (an endpoint's only neighbour).
+    let (mut lo, mut hi) = (samples[best.saturating_sub(1)].0, samples[(best + 1).min(4)].0);
+    const GOLDEN: f64 = 0.618_033_988_749_894_8;
+    let (mut c, mut d) = (hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo));
+    let (mut fc, mut fd) = (f(c), f(d));
+    // 16 steps shrink the bracket 2200-fold: the minimum's value is then exact to second order.
+    for _ in 0..16 {
+        if fc < fd {
+            hi = d;
+            (d, fd) = (c, fc);
+            c = hi - GOLDEN * (hi - lo);
+            fc = f(c);
+        } else {
+            lo = c;
+            (c, fc) = (d, fd);
+            d = lo + GOLDEN * (hi - lo);
+            fd = f(d);
+        }
+    }
+    lowest.min(fc).min(fd)
+}
+
 /// The designed gait and how the solve went.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignedGait<const M: usize> {
@@ -286,8 +381,13 @@ pub struct DesignedGait<const M: usize> {
     pub dtheta_minus: f64,
     /// `J`.
     pub cost: f64,
-    /// Solver counters.
+    /// Solver counters (iterations summed over grid refinements).
     pub stats: SqpStats,
+    /// Every constraint's margin, checked on a grid `FINE_GRID` (16) times finer than the
+    /// design's (equalities first; scaled as in the NLP; non-negative when it holds).
+    pub margins: Vec<(String, f64)>,
+    /// Chebyshev intervals of the design grid it converged on.
+    pub intervals: usize,
 }
 
 /// Designs a gait from `initial` (its columns 2 and up, `theta-`) and `dtheta_minus`.
@@ -316,8 +416,57 @@ pub fn design_gait_observed<R, const N: usize, const M: usize, const NE: usize>(
 where
     R: VirtualConstraints<N, M, NE>,
 {
-    let design = GaitDesign::new(robot, problem, initial.degree());
-    let x0 = design.encode(initial, dtheta_minus);
+    let mut problem = problem.clone();
+    let mut x = GaitDesign::new(robot, &problem, initial.degree()).encode(initial, dtheta_minus);
+    let mut iterations = 0;
+    // Solve, then check every constraint on a grid FINE_GRID times finer; a gait that breaks
+    // one between the nodes is solved again, warm, on a grid twice as fine.
+    for _ in 0..=MAX_REFINEMENTS {
+        let design = GaitDesign::new(robot, &problem, initial.degree());
+        let (solution, objective, mut stats) = solve(&design, &x, config, observe)?;
+        iterations += stats.iterations;
+        stats.iterations = iterations;
+        let (equalities, inequalities) =
+            design.fine_grid_report(&solution, FINE_GRID * problem.intervals).map_err(DesignError::Evaluation)?;
+        let violated: Vec<(String, f64)> = equalities
+            .iter()
+            .filter(|(_, v)| v.abs() > FINE_GRID_TOLERANCE)
+            .map(|(n, v)| (n.clone(), v.abs()))
+            .chain(inequalities.iter().filter(|(_, v)| *v < -FINE_GRID_TOLERANCE).map(|(n, v)| (n.clone(), -v)))
+            .collect();
+        if violated.is_empty() {
+            let (gait, dtheta_minus) = design.decode(&solution).map_err(DesignError::Evaluation)?;
+            let margins = equalities.into_iter().chain(inequalities).collect();
+            return Ok(DesignedGait { gait, dtheta_minus, cost: objective * COST_SCALE, stats, margins, intervals: problem.intervals });
+        }
+        if problem.intervals * 2 > MAX_INTERVALS {
+            return Err(DesignError::Infeasible { violated });
+        }
+        problem.intervals *= 2;
+        x = solution;
+    }
+    Err(DesignError::Evaluation("the grid refinement did not settle".into()))
+}
+
+/// How much finer than the design's the verification grid is.
+const FINE_GRID: usize = 16;
+/// A scaled margin below minus this on the verification grid counts as violated.
+const FINE_GRID_TOLERANCE: f64 = 1e-7;
+/// Refinements of the design grid before giving up.
+const MAX_REFINEMENTS: usize = 2;
+/// The finest design grid.
+const MAX_INTERVALS: usize = 256;
+
+/// One SQP solve of `design` from `x0`, with its outcome made an error unless it converged.
+fn solve<R, const N: usize, const M: usize, const NE: usize>(
+    design: &GaitDesign<'_, R, N, M, NE>,
+    x0: &DVector<f64>,
+    config: &SqpConfig,
+    observe: &mut dyn FnMut(&SqpStats, f64),
+) -> Result<(DVector<f64>, f64, SqpStats), DesignError>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
     let not_converged = |reason, x: &DVector<f64>, stats: SqpStats| DesignError::NotConverged {
         reason,
         iterations: stats.iterations,
@@ -325,11 +474,8 @@ where
         stationarity: stats.stationarity,
         violation: stats.violation,
     };
-    match minimize_observed(&design, &x0, config, &mut |stats, objective| observe(stats, objective * COST_SCALE)) {
-        SqpOutcome::Converged { x, objective, stats } => {
-            let (gait, dtheta_minus) = design.decode(&x).map_err(DesignError::Evaluation)?;
-            Ok(DesignedGait { gait, dtheta_minus, cost: objective * COST_SCALE, stats })
-        }
+    match minimize_observed(design, x0, config, &mut |stats, objective| observe(stats, objective * COST_SCALE)) {
+        SqpOutcome::Converged { x, objective, stats } => Ok((x, objective, stats)),
         SqpOutcome::Infeasible { mut violated, .. } => {
             violated.sort_by(|a, b| b.1.total_cmp(&a.1));
             Err(DesignError::Infeasible { violated })

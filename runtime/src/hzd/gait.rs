@@ -114,6 +114,11 @@ impl<const M: usize> Gait<M> {
         (theta - self.theta_plus) / self.span()
     }
 
+    /// `b` alone at `s`.
+    pub fn bezier_value(&self, s: f64) -> SVector<f64, M> {
+        super::bezier::value(&self.alpha, s)
+    }
+
     /// `b`, `b'` and `b''` at `s`.
     pub fn bezier(&self, s: f64) -> BezierValues<M> {
         evaluate(&self.alpha, s)

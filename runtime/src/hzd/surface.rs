@@ -49,6 +49,12 @@ where
         Some(Self { robot, gait, inverse })
     }
 
+    /// `q(theta)` alone.
+    pub(crate) fn configuration(&self, theta: f64) -> SVector<f64, N> {
+        let b = self.gait.bezier_value(self.gait.phase_fraction(theta));
+        solve_stacked(&self.inverse, &(b - self.robot.output_offset()), theta - self.robot.phase_offset())
+    }
+
     /// `q(theta)` from `H0 q + y0 = b(s)` and `c q + theta0 = theta`, and `q'(theta)`.
     pub(crate) fn at(&self, theta: f64) -> SurfacePoint<N> {
         let s = self.gait.phase_fraction(theta);

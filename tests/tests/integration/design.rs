@@ -43,6 +43,24 @@ fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
         assert!(residual < 1e-8, "fixed-point residual {residual:e}");
     }
     let first: Vec<_> = sim.samples.iter().filter(|s| s.step == 0).collect();
+    // Every constraint of the problem holds along the simulated step, sampled every 0.1 ms
+    // (far finer than the optimizer's phase nodes).
+    use biped_runtime::Robot;
+    let mut passed = false;
+    for s in &first {
+        assert!(s.u.amax() <= problem.max_torque, "torque {} at t = {}", s.u.amax(), s.t);
+        let [ft, fn_] = [s.ground_force[0], s.ground_force[1]];
+        assert!(fn_ >= problem.min_normal_force && ft.abs() <= problem.friction * fn_, "ground force {ft}, {fn_} at t = {}", s.t);
+        let lean = s.q[0] + s.q[2] - std::f64::consts::PI;
+        assert!(lean.abs() <= 0.35 + 1e-9, "torso lean {lean} at t = {}", s.t);
+        let foot = robot.swing_foot(&s.q);
+        // Ahead of the stance foot (once it has passed it), the swing foot is not below the ground.
+        passed |= foot[0] > 1e-6;
+        if passed && foot[0] > 0.0 {
+            assert!(foot[1] >= -1e-9, "swing foot {} m below the ground {} m ahead at t = {}", -foot[1], foot[0], s.t);
+        }
+    }
+    assert!(passed, "the swing foot passes the stance foot");
     let effort: f64 = first.windows(2).map(|w| 0.5 * (w[0].u.norm_squared() + w[1].u.norm_squared()) * (w[1].t - w[0].t)).sum();
     let simulated_cost = effort / sim.steps[0].step_length;
     let quadrature = zd.cost.expect("cost");
