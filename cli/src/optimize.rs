@@ -36,9 +36,14 @@ pub(crate) struct OptimizeArgs {
     /// has one, else its orbit's) instead of the paper's guess.
     #[arg(long)]
     init: Option<PathBuf>,
-    /// Where to write the gait file.
+    /// Where to write the gait file (with --sweep, a folder for the gaits, `sweep.json` and
+    /// `cost_vs_speed.png`).
     #[arg(long)]
     out: PathBuf,
+    /// Design at every speed of `START:END:STEP` (m/s), each warm-started from its neighbour,
+    /// beginning at the speed nearest --speed.
+    #[arg(long, value_parser = parse_sweep)]
+    sweep: Option<Sweep>,
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
@@ -67,7 +72,14 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
             Some((file, rate))
         }
     };
-    let report = model.visit(&parameters, Optimize { problem: &problem, init: init.as_ref() })??;
+    if let Some(sweep) = &args.sweep {
+        return run_sweep(&model, &parameters, &problem, init.as_ref(), sweep, &args.out, args.json, out);
+    }
+    let report = model.visit(&parameters, Optimize { problem: &problem, init: init.as_ref(), speeds: vec![args.speed] })??;
+    let report = report.into_iter().next().unwrap_or(Value::Null);
+    if let Some(error) = report.get("error").and_then(Value::as_str) {
+        bail!("{error}");
+    }
     std::fs::write(&args.out, serde_json::to_string_pretty(&report)? + "\n")?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
@@ -87,6 +99,82 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
+/// Speeds `start, start + step, ..., end`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Sweep(Vec<f64>);
+
+fn parse_sweep(text: &str) -> Result<Sweep, String> {
+    let parts: Vec<f64> = text
+        .split(':')
+        .map(|p| p.trim().parse::<f64>().map_err(|_| format!("`{p}` is not a number (expected START:END:STEP)")))
+        .collect::<Result<_, _>>()?;
+    let [start, end, step] = parts[..] else { return Err("expected START:END:STEP, as 0.2:1.2:0.1".into()) };
+    if !(start > 0.0 && end >= start && step > 0.0 && start.is_finite() && end.is_finite()) {
+        return Err("the sweep needs 0 < START <= END and STEP > 0".into());
+    }
+    let count = ((end - start) / step + 1e-9).floor() as usize + 1;
+    if count > 1000 {
+        return Err(format!("{count} speeds is too many"));
+    }
+    Ok(Sweep((0..count).map(|k| start + k as f64 * step).collect()))
+}
+
+/// `--sweep`: every speed, a table, `sweep.json`, one gait file per speed and the plot.
+#[allow(clippy::too_many_arguments)]
+fn run_sweep(
+    model: &Model,
+    parameters: &[f64],
+    problem: &GaitProblem,
+    init: Option<&(GaitFile, Option<f64>)>,
+    sweep: &Sweep,
+    dir: &std::path::Path,
+    json_output: bool,
+    out: &mut dyn Write,
+) -> Result<()> {
+    let clock = std::time::Instant::now();
+    let reports = model.visit(parameters, Optimize { problem, init, speeds: sweep.0.clone() })??;
+    let seconds = clock.elapsed().as_secs_f64();
+    std::fs::create_dir_all(dir)?;
+    let mut rows = Vec::new();
+    let mut text =
+        format!("{:>7} {:>12} {:>9} {:>9} {:>12} {:>12} {:>6}\n", "speed", "cost J", "step", "period", "peak torque", "delta0^2", "iters");
+    for (speed, report) in sweep.0.iter().zip(&reports) {
+        if let Some(error) = report.get("error").and_then(Value::as_str) {
+            text += &format!("{speed:>7.3}  no gait: {error}\n");
+            continue;
+        }
+        let file = format!("gait_{speed:.3}.json");
+        std::fs::write(dir.join(&file), serde_json::to_string_pretty(report)? + "\n")?;
+        let number = |k: &str| report[k].as_f64().unwrap_or(f64::NAN);
+        let peak = report["peak_torque"].as_array().map_or(f64::NAN, |p| p.iter().filter_map(Value::as_f64).fold(0.0, f64::max));
+        text += &format!(
+            "{speed:>7.3} {:>12.4} {:>9.4} {:>9.4} {peak:>12.2} {:>12.6} {:>6}\n",
+            number("cost"),
+            number("step_length"),
+            number("period"),
+            number("delta_zero_sq"),
+            report["solver"]["iterations"]
+        );
+        rows.push((*speed, number("cost"), number("delta_zero_sq")));
+    }
+    std::fs::write(dir.join("cost_vs_speed.png"), crate::report::sweep_figure(&rows)?)?;
+    let summary = json!({ "speeds": sweep.0, "gaits": reports, "seconds": seconds });
+    std::fs::write(dir.join("sweep.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    if json_output {
+        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+    } else {
+        write!(out, "{text}")?;
+        writeln!(
+            out,
+            "{} of {} speeds designed in {seconds:.2} s; wrote the gaits, sweep.json and cost_vs_speed.png into {}",
+            rows.len(),
+            sweep.0.len(),
+            dir.display()
+        )?;
+    }
+    Ok(())
+}
+
 /// The design problem of a robot at `speed`.
 pub(crate) fn problem_for(model: &str, speed: f64) -> Result<GaitProblem> {
     match model {
@@ -98,6 +186,8 @@ pub(crate) fn problem_for(model: &str, speed: f64) -> Result<GaitProblem> {
 struct Optimize<'a> {
     problem: &'a GaitProblem,
     init: Option<&'a (GaitFile, Option<f64>)>,
+    /// One design per speed; the first solved from `init`, the others warm-started.
+    speeds: Vec<f64>,
 }
 
 /// The paper's initial guess (section VIII.B.4): q1- = -20 deg, dq1- = -210 deg/s, and
@@ -113,24 +203,75 @@ fn paper_guess<const M: usize>() -> Result<(Gait<M>, f64)> {
 }
 
 impl RobotVisitor for Optimize<'_> {
-    type Output = Result<Value>;
+    type Output = Result<Vec<Value>>;
 
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Value> {
-        Ok(design(robot, self.problem, self.init, &mut Progress::new("designing the gait"))?.1)
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Vec<Value>> {
+        let speeds = &self.speeds;
+        let anchor = (0..speeds.len())
+            .min_by(|&a, &b| (speeds[a] - self.problem.speed).abs().total_cmp(&(speeds[b] - self.problem.speed).abs()))
+            .unwrap_or(0);
+        let mut out: Vec<Value> = vec![Value::Null; speeds.len()];
+        let mut progress = Progress::new("designing the gait");
+        let mut solve = |k: usize, start: Start<'_, M>, progress: &mut Progress| {
+            let problem = GaitProblem { speed: speeds[k], ..self.problem.clone() };
+            match design(robot, &problem, start, progress) {
+                Ok((gait, report)) => {
+                    let rate = report["dtheta_minus"].as_f64().unwrap_or(f64::NAN);
+                    out[k] = report;
+                    Some((gait, rate))
+                }
+                Err(e) => {
+                    out[k] = json!({ "speed": speeds[k], "error": format!("{e:#}") });
+                    None
+                }
+            }
+        };
+        let first = match self.init {
+            Some(file) => Start::File(file),
+            None => Start::Paper,
+        };
+        let solved = solve(anchor, first, &mut progress);
+        // March outwards from the anchor, each speed from its neighbour's gait (or the
+        // anchor's start when the neighbour failed).
+        for range in [(anchor + 1..speeds.len()).collect::<Vec<_>>(), (0..anchor).rev().collect()] {
+            let mut previous = solved.clone();
+            for k in range {
+                let start = match &previous {
+                    Some((gait, rate)) => Start::Warm(gait.clone(), *rate),
+                    None => match self.init {
+                        Some(file) => Start::File(file),
+                        None => Start::Paper,
+                    },
+                };
+                previous = solve(k, start, &mut progress).or(previous);
+            }
+        }
+        Ok(out)
     }
 }
 
-/// Designs the gait of `problem` from `init` (the paper's guess when `None`): the gait and the
-/// gait file's JSON (the keys `biped optimize` writes).
+/// Where a design starts.
+pub(crate) enum Start<'a, const M: usize> {
+    /// The paper's guess.
+    Paper,
+    /// A gait file, with its `dtheta_minus` if it has one.
+    File(&'a (GaitFile, Option<f64>)),
+    /// A gait and its pre-impact phase rate (a warm start).
+    Warm(Gait<M>, f64),
+}
+
+/// Designs the gait of `problem` from `start`: the gait and the gait file's JSON (the keys
+/// `biped optimize` writes).
 pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     problem: &GaitProblem,
-    init: Option<&(GaitFile, Option<f64>)>,
+    start: Start<'_, M>,
     progress: &mut Progress,
 ) -> Result<(Gait<M>, Value)> {
-    let (initial, rate) = match init {
-        None => paper_guess::<M>()?,
-        Some((file, rate)) => {
+    let (initial, rate) = match start {
+        Start::Paper => paper_guess::<M>()?,
+        Start::Warm(gait, rate) => (gait, rate),
+        Start::File((file, rate)) => {
             let gait = file.gait::<M>()?;
             let rate = match rate {
                 Some(r) => *r,
@@ -169,6 +310,7 @@ pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: u
         "period": zd.period,
         "delta_zero_sq": zd.delta_zero_sq,
         "stable": zd.stable,
+        "peak_torque": zd.metrics(robot).map(|m| m.peak_torque.iter().copied().collect::<Vec<f64>>()),
         "fixed_point": { "q_minus": zd.q_minus.iter().collect::<Vec<_>>(), "dq_minus": zd.dq_minus.iter().collect::<Vec<_>>() },
         "constraint_margins": margins,
         "solver": {

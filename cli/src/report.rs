@@ -9,6 +9,7 @@ mod record;
 mod skeleton;
 mod style;
 
+pub(crate) use figures::sweep_figure;
 pub(crate) use record::Record;
 pub(crate) use skeleton::Skeleton;
 

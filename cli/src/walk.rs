@@ -5,7 +5,7 @@ use crate::analyze::analysis;
 use crate::gait_file::{GainArgs, GaitFile};
 use crate::model_arg::Model;
 use crate::numbers::parse_assignment;
-use crate::optimize::{design, problem_for};
+use crate::optimize::{Start, design, problem_for};
 use crate::progress::Progress;
 use crate::report::{Record, Skeleton, write_figures};
 use crate::simulate::{Perturbation, outcome_json, parse_perturbation, perturbed, trajectory_csv};
@@ -174,7 +174,7 @@ impl RobotVisitor for Walk {
         let clock = Instant::now();
         let (gait, gait_json) = match &self.gait {
             Source::File(file, json) => (file.gait::<M>()?, json.clone()),
-            Source::Design(problem) => design(robot, problem, None, &mut Progress::new("designing the gait"))?,
+            Source::Design(problem) => design(robot, problem, Start::Paper, &mut Progress::new("designing the gait"))?,
         };
         timings.design = clock.elapsed().as_secs_f64();
         let clock = Instant::now();

@@ -39,7 +39,19 @@ impl Runner {
     }
 
     /// [`Runner::bench`] with extra figures reported beside the time.
-    fn bench_with(&mut self, name: &str, ops: Option<usize>, extra: Vec<(&'static str, f64)>, mut f: impl FnMut(usize)) {
+    fn bench_with(&mut self, name: &str, ops: Option<usize>, extra: Vec<(&'static str, f64)>, f: impl FnMut(usize)) {
+        self.bench_samples(name, ops, extra, 30, f);
+    }
+
+    /// [`Runner::bench_with`] with at least `min_samples` samples (fewer for runs of seconds).
+    fn bench_samples(
+        &mut self,
+        name: &str,
+        ops: Option<usize>,
+        extra: Vec<(&'static str, f64)>,
+        min_samples: usize,
+        mut f: impl FnMut(usize),
+    ) {
         if self.filter.as_deref().is_some_and(|filter| !name.contains(filter)) {
             return;
         }
@@ -59,7 +71,7 @@ impl Runner {
         let budget = Instant::now();
         let mut samples = Vec::new();
         let mut i = 0usize;
-        while samples.len() < 30 || (budget.elapsed() < Duration::from_millis(400) && samples.len() < 1000) {
+        while samples.len() < min_samples || (budget.elapsed() < Duration::from_millis(400) && samples.len() < 1000) {
             let start = Instant::now();
             for _ in 0..batch {
                 f(i);
@@ -198,8 +210,21 @@ fn hzd_benches(runner: &mut Runner) {
     let (paper, rate) = biped_tests::paper_guess();
     let sqp = biped_runtime::optimize::SqpConfig::default();
     let designed = biped_runtime::hzd::design::design_gait(&robot, &problem, &paper, rate, &sqp).expect("the design converges");
-    runner.bench_with("three_link/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], |_| {
+    runner.bench_samples("three_link/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], 10, |_| {
         black_box(biped_runtime::hzd::design::design_gait(&robot, &problem, black_box(&paper), rate, &sqp).is_ok());
+    });
+    // One NLP evaluation with its central-difference derivatives: most of an SQP iteration.
+    let design = biped_runtime::hzd::design::GaitDesign::new(&robot, &problem, 4);
+    let x = design.encode(&designed.gait, designed.dtheta_minus);
+    runner.bench("three_link/design_evaluation", None, |_| {
+        black_box(biped_runtime::optimize::Nlp::evaluate(&design, black_box(&x)).is_ok());
+    });
+    // The whole `biped optimize --sweep 0.2:1.2:0.1` (11 warm-started designs, files and plot).
+    let dir = std::env::temp_dir().join(format!("biped-bench-sweep-{}", std::process::id()));
+    let dir = dir.to_str().expect("UTF-8 path").to_owned();
+    runner.bench_samples("three_link/speed_sweep", None, vec![("speeds", 11.0)], 3, |_| {
+        let args = ["biped", "optimize", "--sweep", "0.2:1.2:0.1", "--out", &dir];
+        black_box(biped_cli::run(args, &mut std::io::sink()).is_ok());
     });
     let fast = HzdController::new(&robot, &gait, Gains::from_epsilon(0.05));
     let poincare = PoincareConfig::default();

@@ -343,3 +343,31 @@ fn step_strip(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
         })?,
     })
 }
+
+/// `biped optimize --sweep`: the optimal cost and delta_zero^2 against speed, as a PNG.
+pub(crate) fn sweep_figure(rows: &[(f64, f64, f64)]) -> Result<Vec<u8>> {
+    let line = |name: &str, color, f: fn(&(f64, f64, f64)) -> f64| Line {
+        marks: true,
+        ..Line::solid(name, color, vec![rows.iter().map(|r| (r.0, f(r))).collect()])
+    };
+    let cost = Panel {
+        title: "Energy-optimal cost against speed".into(),
+        x_label: "average speed (m/s)".into(),
+        y_label: "cost J (N^2 m s)".into(),
+        lines: vec![line("J = (1/L) int |u|^2 dt", series(0), |r| r.1)],
+        legend: SeriesLabelPosition::UpperLeft,
+    };
+    let stability = Panel {
+        title: "Stability of the optimal gaits".into(),
+        x_label: "average speed (m/s)".into(),
+        y_label: "delta_zero^2".into(),
+        lines: vec![line("delta_zero^2 (stable below 1)", series(1), |r| r.2)],
+        legend: SeriesLabelPosition::UpperRight,
+    };
+    Canvas::draw(WIDTH, 900, |area| {
+        let halves = area.split_evenly((2, 1));
+        draw_panel(&halves[0], &cost)?;
+        draw_panel(&halves[1], &stability)
+    })?
+    .png()
+}

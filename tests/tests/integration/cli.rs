@@ -290,3 +290,25 @@ fn optimize_from_another_initial_gait_finds_the_same_optimum() {
     assert!((j1 - j2).abs() < 1e-6 * j1, "{j1} vs {j2}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn optimize_sweep_designs_each_speed_warm_and_agrees_with_a_single_design() {
+    let dir = std::env::temp_dir().join(format!("biped-sweep-{}", std::process::id()));
+    let out = dir.to_str().expect("UTF-8 path");
+    let sweep = json(&["optimize", "--sweep", "0.7:0.9:0.1", "--out", out, "--json"]);
+    let gaits = sweep["gaits"].as_array().expect("gaits");
+    assert_eq!(gaits.len(), 3);
+    let costs: Vec<f64> = gaits.iter().map(|g| g["cost"].as_f64().unwrap_or_else(|| panic!("no gait: {g}"))).collect();
+    assert!(costs.windows(2).all(|w| w[1] > w[0]), "walking faster costs more: {costs:?}");
+    for (g, speed) in gaits.iter().zip([0.7, 0.8, 0.9]) {
+        assert!((g["speed"].as_f64().expect("speed") - speed).abs() < 1e-9, "{g}");
+        assert!(dir.join(format!("gait_{speed:.3}.json")).is_file());
+    }
+    // The middle speed is solved from the paper's guess, as a single design is.
+    let single = dir.join("single.json");
+    let alone = json(&["optimize", "--speed", "0.8", "--out", single.to_str().expect("UTF-8"), "--json"]);
+    assert!((alone["cost"].as_f64().expect("cost") - costs[1]).abs() < 1e-9 * costs[1]);
+    let plot = std::fs::read(dir.join("cost_vs_speed.png")).expect("the plot");
+    assert_eq!(&plot[1..4], b"PNG");
+    assert!(biped(&["optimize", "--sweep", "0.9:0.7:0.1", "--out", out]).expect_err("reversed range").contains("START <= END"));
+}
