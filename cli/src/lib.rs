@@ -8,6 +8,9 @@ mod model_arg;
 mod numbers;
 mod optimize;
 mod plot;
+mod problem;
+
+pub use problem::Problem;
 mod progress;
 mod report;
 mod simulate;

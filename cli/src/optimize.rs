@@ -2,13 +2,13 @@
 
 use crate::gait_file::GaitFile;
 use crate::model_arg::Model;
+use crate::problem::Problem;
 use crate::progress::Progress;
 use anyhow::{Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::design::{DesignedGait, GaitProblem, design_gait_observed};
 use biped_runtime::hzd::{DEFAULT_NODES, Gait, VirtualConstraints, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
-use nalgebra::SVector;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -17,23 +17,27 @@ use std::path::PathBuf;
 /// Arguments of `biped optimize`.
 #[derive(clap::Args)]
 pub(crate) struct OptimizeArgs {
-    /// The robot (the three-link robot has the design issue's default problem).
+    /// A built-in robot or a path to a model file.
     #[arg(long, default_value = "three_link")]
     model: String,
-    /// Average walking speed (m/s).
-    #[arg(long, default_value_t = 0.8)]
-    speed: f64,
-    /// Largest motor torque (N m).
-    #[arg(long, default_value_t = 150.0)]
-    max_torque: f64,
-    /// Friction coefficient.
-    #[arg(long, default_value_t = 0.7)]
-    mu: f64,
-    /// Largest torso lean |q1 + q3 - pi| (rad).
-    #[arg(long, default_value_t = 0.35)]
-    torso_lean: f64,
+    /// The design problem (bounds, clearance, initial guess); the model's built-in one from
+    /// `model/problems/` by default.
+    #[arg(long)]
+    problem: Option<PathBuf>,
+    /// Average walking speed (m/s); the problem file's by default.
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Largest motor torque (N m); the problem file's by default.
+    #[arg(long)]
+    max_torque: Option<f64>,
+    /// Friction coefficient; the problem file's by default.
+    #[arg(long)]
+    mu: Option<f64>,
+    /// Largest torso lean (rad): sets both limits of the problem's bound named "torso lean".
+    #[arg(long)]
+    torso_lean: Option<f64>,
     /// Start from this gait file (its columns 2 and up, theta_minus, and dtheta_minus if it
-    /// has one, else its orbit's) instead of the paper's guess.
+    /// has one, else its orbit's) instead of the problem file's guess.
     #[arg(long)]
     init: Option<PathBuf>,
     /// Where to write the gait file (with --sweep, a folder for the gaits, `sweep.json` and
@@ -49,17 +53,46 @@ pub(crate) struct OptimizeArgs {
     json: bool,
 }
 
+/// The design problem of `model`: the problem file's (or the built-in one's), with the
+/// command line's overrides.
+pub(crate) fn load_problem(
+    model: &Model,
+    file: Option<&PathBuf>,
+    speed: Option<f64>,
+    max_torque: Option<f64>,
+    mu: Option<f64>,
+) -> Result<Problem> {
+    model.require_hzd()?;
+    let mut problem = match file {
+        Some(path) => Problem::read(&model.spec, path)?,
+        None => Problem::built_in(&model.spec)?,
+    };
+    let check =
+        |flag: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(v) } else { Err(anyhow::anyhow!("{flag} must be positive, got {v}")) };
+    if let Some(v) = speed {
+        problem.problem.speed = check("--speed", v)?;
+    }
+    if let Some(v) = max_torque {
+        problem.problem.max_torque = check("--max-torque", v)?;
+    }
+    if let Some(v) = mu {
+        problem.problem.friction = check("--mu", v)?;
+    }
+    Ok(problem)
+}
+
 pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     let model = Model::resolve(&args.model)?;
-    if !(args.speed > 0.0 && args.max_torque > 0.0 && args.mu > 0.0 && args.torso_lean > 0.0) {
-        bail!("--speed, --max-torque, --mu and --torso-lean must be positive");
-    }
-    let mut problem = problem_for(&model.spec.name, args.speed)?;
-    problem.max_torque = args.max_torque;
-    problem.friction = args.mu;
-    for b in &mut problem.bounds {
-        b.lower = -args.torso_lean;
-        b.upper = args.torso_lean;
+    let mut problem = load_problem(&model, args.problem.as_ref(), args.speed, args.max_torque, args.mu)?;
+    if let Some(lean) = args.torso_lean {
+        if !(lean > 0.0 && lean.is_finite()) {
+            bail!("--torso-lean must be positive, got {lean}");
+        }
+        let Some(bound) = problem.problem.bounds.iter_mut().find(|b| b.name == "torso lean") else {
+            bail!("the design problem of `{}` has no bound named \"torso lean\"", model.spec.name);
+        };
+        bound.lower = -lean;
+        bound.upper = lean;
     }
     let parameters = model.parameters(&[])?;
     let init = match &args.init {
@@ -75,7 +108,8 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     if let Some(sweep) = &args.sweep {
         return run_sweep(&model, &parameters, &problem, init.as_ref(), sweep, &args.out, args.json, out);
     }
-    let report = model.visit(&parameters, Optimize { problem: &problem, init: init.as_ref(), speeds: vec![args.speed] })??;
+    let speeds = vec![problem.problem.speed];
+    let report = model.visit(&parameters, Optimize { problem: &problem, init: init.as_ref(), speeds })??;
     let report = report.into_iter().next().unwrap_or(Value::Null);
     if let Some(error) = report.get("error").and_then(Value::as_str) {
         bail!("{error}");
@@ -124,7 +158,7 @@ fn parse_sweep(text: &str) -> Result<Sweep, String> {
 fn run_sweep(
     model: &Model,
     parameters: &[f64],
-    problem: &GaitProblem,
+    problem: &Problem,
     init: Option<&(GaitFile, Option<f64>)>,
     sweep: &Sweep,
     dir: &std::path::Path,
@@ -175,31 +209,11 @@ fn run_sweep(
     Ok(())
 }
 
-/// The design problem of a robot at `speed`.
-pub(crate) fn problem_for(model: &str, speed: f64) -> Result<GaitProblem> {
-    match model {
-        "three_link" => Ok(GaitProblem::three_link(speed)),
-        other => bail!("there is no default design problem for `{other}` yet; the three-link robot has one (walk a gait file with --gait)"),
-    }
-}
-
 struct Optimize<'a> {
-    problem: &'a GaitProblem,
+    problem: &'a Problem,
     init: Option<&'a (GaitFile, Option<f64>)>,
     /// One design per speed; the first solved from `init`, the others warm-started.
     speeds: Vec<f64>,
-}
-
-/// The paper's initial guess (section VIII.B.4): q1- = -20 deg, dq1- = -210 deg/s, and
-/// coefficients 2-4 of the q2 and q3 rows.
-#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
-fn paper_guess<const M: usize>() -> Result<(Gait<M>, f64)> {
-    let rows = [[0.0, 0.0, 0.436, 0.70, 0.785], [0.0, 0.0, 3.14, 3.40, 3.49]];
-    if M != 2 {
-        bail!("the paper's guess is for two outputs");
-    }
-    let alpha = (0..5).map(|k| SVector::from_fn(|i, _| rows[i][k])).collect();
-    Ok((Gait { alpha, theta_plus: 0.0, theta_minus: (-20.0_f64).to_radians() }, (-210.0_f64).to_radians()))
 }
 
 impl RobotVisitor for Optimize<'_> {
@@ -207,13 +221,12 @@ impl RobotVisitor for Optimize<'_> {
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Vec<Value>> {
         let speeds = &self.speeds;
-        let anchor = (0..speeds.len())
-            .min_by(|&a, &b| (speeds[a] - self.problem.speed).abs().total_cmp(&(speeds[b] - self.problem.speed).abs()))
-            .unwrap_or(0);
+        let target = self.problem.problem.speed;
+        let anchor = (0..speeds.len()).min_by(|&a, &b| (speeds[a] - target).abs().total_cmp(&(speeds[b] - target).abs())).unwrap_or(0);
         let mut out: Vec<Value> = vec![Value::Null; speeds.len()];
         let mut progress = Progress::new("designing the gait");
         let mut solve = |k: usize, start: Start<'_, M>, progress: &mut Progress| {
-            let problem = GaitProblem { speed: speeds[k], ..self.problem.clone() };
+            let problem = GaitProblem { speed: speeds[k], ..self.problem.problem.clone() };
             match design(robot, &problem, start, progress) {
                 Ok((gait, report)) => {
                     let rate = report["dtheta_minus"].as_f64().unwrap_or(f64::NAN);
@@ -228,7 +241,7 @@ impl RobotVisitor for Optimize<'_> {
         };
         let first = match self.init {
             Some(file) => Start::File(file),
-            None => Start::Paper,
+            None => Start::Guess(self.problem),
         };
         let solved = solve(anchor, first, &mut progress);
         // March outwards from the anchor, each speed from its neighbour's gait (or the
@@ -240,7 +253,7 @@ impl RobotVisitor for Optimize<'_> {
                     Some((gait, rate)) => Start::Warm(gait.clone(), *rate),
                     None => match self.init {
                         Some(file) => Start::File(file),
-                        None => Start::Paper,
+                        None => Start::Guess(self.problem),
                     },
                 };
                 previous = solve(k, start, &mut progress).or(previous);
@@ -252,8 +265,8 @@ impl RobotVisitor for Optimize<'_> {
 
 /// Where a design starts.
 pub(crate) enum Start<'a, const M: usize> {
-    /// The paper's guess.
-    Paper,
+    /// The problem file's initial guess.
+    Guess(&'a Problem),
     /// A gait file, with its `dtheta_minus` if it has one.
     File(&'a (GaitFile, Option<f64>)),
     /// A gait and its pre-impact phase rate (a warm start).
@@ -269,7 +282,10 @@ pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: u
     progress: &mut Progress,
 ) -> Result<(Gait<M>, Value)> {
     let (initial, rate) = match start {
-        Start::Paper => paper_guess::<M>()?,
+        Start::Guess(p) => {
+            let theta_plus = if p.theta_minus == 0.0 { 1.0 } else { 0.0 }; // impact invariance sets it
+            (Gait::from_rows(&p.rows, theta_plus, p.theta_minus)?, p.dtheta_minus)
+        }
         Start::Warm(gait, rate) => (gait, rate),
         Start::File((file, rate)) => {
             let gait = file.gait::<M>()?;

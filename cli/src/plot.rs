@@ -47,12 +47,13 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
         (Some(gait), None) => walk(
             &WalkArgs {
                 model: args.model.clone(),
-                speed: 1.0,
+                speed: None,
+                problem: None,
                 gait: Some(gait.clone()),
                 steps: args.steps,
                 perturb: args.perturb.clone(),
                 gains: args.gains.clone(),
-                mu: args.mu,
+                mu: Some(args.mu),
                 params: args.params.clone(),
                 out: args.out.clone(),
                 json: false,

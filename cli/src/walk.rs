@@ -5,13 +5,13 @@ use crate::analyze::analysis;
 use crate::gait_file::{GainArgs, GaitFile};
 use crate::model_arg::Model;
 use crate::numbers::parse_assignment;
-use crate::optimize::{Start, design, problem_for};
+use crate::optimize::{Start, design, load_problem};
+use crate::problem::Problem;
 use crate::progress::Progress;
 use crate::report::{Record, Skeleton, write_figures};
 use crate::simulate::{Perturbation, outcome_json, parse_perturbation, perturbed, trajectory_csv};
 use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
-use biped_runtime::hzd::design::GaitProblem;
 use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
 use biped_runtime::simulate::simulate;
 use biped_runtime::{SimConfig, impact_map};
@@ -26,9 +26,12 @@ pub(crate) struct WalkArgs {
     /// A built-in robot or a path to a model file.
     #[arg(long, default_value = "three_link")]
     pub(crate) model: String,
-    /// Average walking speed of the designed gait (m/s).
-    #[arg(long, default_value_t = 0.8)]
-    pub(crate) speed: f64,
+    /// Average walking speed of the designed gait (m/s); the problem file's by default.
+    #[arg(long)]
+    pub(crate) speed: Option<f64>,
+    /// The design problem; the model's built-in one (`model/problems/`) by default.
+    #[arg(long, conflicts_with = "gait")]
+    pub(crate) problem: Option<PathBuf>,
     /// Walk this gait file instead of designing one.
     #[arg(long)]
     pub(crate) gait: Option<PathBuf>,
@@ -41,9 +44,9 @@ pub(crate) struct WalkArgs {
     pub(crate) perturb: Option<String>,
     #[command(flatten)]
     pub(crate) gains: GainArgs,
-    /// Friction coefficient (design and impact checks).
-    #[arg(long, default_value_t = 0.7)]
-    pub(crate) mu: f64,
+    /// Friction coefficient (design and impact checks); the problem file's, else 0.7.
+    #[arg(long)]
+    pub(crate) mu: Option<f64>,
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     pub(crate) params: Vec<(String, f64)>,
@@ -59,34 +62,32 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let clock = Instant::now();
     let model = Model::resolve(&args.model)?;
     model.require_hzd()?;
-    if !(args.speed > 0.0 && args.speed.is_finite()) {
-        bail!("--speed must be a positive number of m/s");
-    }
     if args.steps == 0 {
         bail!("--steps must be at least 1");
-    }
-    if !(args.mu > 0.0 && args.mu.is_finite()) {
-        bail!("--mu must be a positive friction coefficient");
     }
     let perturbation = match &args.perturb {
         Some(text) => parse_perturbation(text, &model.spec.coordinates)?,
         None => parse_perturbation(&format!("d{}=+10%", model.spec.coordinates[0]), &model.spec.coordinates)?,
     };
-    let gait = match &args.gait {
+    let (gait, friction) = match &args.gait {
         Some(path) => {
             let file = GaitFile::read(path)?;
             file.check_model(&model.spec.name)?;
             let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            Source::File(file, serde_json::from_str(&text)?)
+            let friction = args.mu.unwrap_or(0.7);
+            if !(friction > 0.0 && friction.is_finite()) {
+                bail!("--mu must be a positive friction coefficient");
+            }
+            (Source::File(file, serde_json::from_str(&text)?), friction)
         }
         None => {
-            let mut problem = problem_for(&model.spec.name, args.speed)?;
-            problem.friction = args.mu;
-            Source::Design(problem)
+            let problem = load_problem(&model, args.problem.as_ref(), args.speed, None, args.mu)?;
+            let friction = problem.problem.friction;
+            (Source::Design(Box::new(problem)), friction)
         }
     };
     let parameters = model.parameters(&args.params)?;
-    let visitor = Walk { gait, gains: args.gains.gains()?, perturbation, steps: args.steps, friction: args.mu };
+    let visitor = Walk { gait, gains: args.gains.gains()?, perturbation, steps: args.steps, friction };
     let mut run = model.visit(&parameters, visitor)??;
     let skeleton = Skeleton::new(&model.spec, &parameters)?;
     run.record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
@@ -136,8 +137,8 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
 enum Source {
     /// A gait file and its JSON.
     File(GaitFile, Value),
-    /// The design problem to solve.
-    Design(GaitProblem),
+    /// The design problem to solve, from its initial guess.
+    Design(Box<Problem>),
 }
 
 struct Walk {
@@ -174,7 +175,7 @@ impl RobotVisitor for Walk {
         let clock = Instant::now();
         let (gait, gait_json) = match &self.gait {
             Source::File(file, json) => (file.gait::<M>()?, json.clone()),
-            Source::Design(problem) => design(robot, problem, Start::Paper, &mut Progress::new("designing the gait"))?,
+            Source::Design(problem) => design(robot, &problem.problem, Start::Guess(problem), &mut Progress::new("designing the gait"))?,
         };
         timings.design = clock.elapsed().as_secs_f64();
         let clock = Instant::now();

@@ -151,6 +151,15 @@ impl RobotSpec {
         validate::validate(text, file)
     }
 
+    /// Parses an expression in this robot's parameters and coordinates written in another file
+    /// (a gait-design problem, say): `file_text` is that file and `span` the TOML string value's
+    /// place in it, quotes included, so that errors point into it.
+    pub fn parse_expression(&self, text: &str, file: &str, file_text: &str, span: Range<usize>) -> Result<Expr, SpecError> {
+        let parameters: Vec<String> = self.parameters.iter().map(|p| p.name.clone()).collect();
+        let scope = expr::Scope { parameters: &parameters, coordinates: &self.coordinates };
+        expr::parse_expr(text, &span, &scope, &SourceMap::new(file, file_text))
+    }
+
     /// The default parameter values, in order.
     pub fn default_parameters(&self) -> Vec<f64> {
         self.parameters.iter().map(|p| p.default).collect()

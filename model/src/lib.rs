@@ -68,6 +68,24 @@ pub struct ModelFile {
     pub source: &'static str,
 }
 
+/// A built-in gait-design problem (TOML: bounds, clearance, initial guess), as data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ProblemFile {
+    /// The robot it is for.
+    pub model: &'static str,
+    /// Its path in the repository.
+    pub path: &'static str,
+    /// Its text.
+    pub source: &'static str,
+}
+
+/// The design problems of the built-in robots.
+pub const PROBLEM_FILES: [ProblemFile; 3] = [
+    ProblemFile { model: "three_link", path: "model/problems/three_link.toml", source: include_str!("../problems/three_link.toml") },
+    ProblemFile { model: "compass_gait", path: "model/problems/compass_gait.toml", source: include_str!("../problems/compass_gait.toml") },
+    ProblemFile { model: "rabbit", path: "model/problems/rabbit.toml", source: include_str!("../problems/rabbit.toml") },
+];
+
 /// Every built-in model.
 pub const MODEL_FILES: [ModelFile; 3] = [three_link::MODEL_FILE, compass_gait::MODEL_FILE, rabbit::MODEL_FILE];
 

@@ -206,7 +206,7 @@ fn hzd_benches(runner: &mut Runner) {
     runner.bench("three_link/restricted_poincare", None, |_| {
         black_box(analyze_zero_dynamics(&robot, black_box(&gait), DEFAULT_NODES).ok());
     });
-    let problem = biped_runtime::hzd::design::GaitProblem::three_link(0.8);
+    let problem = biped_tests::three_link_problem(0.8);
     let (paper, rate) = biped_tests::paper_guess();
     let sqp = biped_runtime::optimize::SqpConfig::default();
     let designed = biped_runtime::hzd::design::design_gait(&robot, &problem, &paper, rate, &sqp).expect("the design converges");

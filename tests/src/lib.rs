@@ -87,13 +87,18 @@ pub fn walking_gait() -> biped_runtime::hzd::Gait<2> {
     biped_runtime::hzd::impact_invariant_gait(&biped_model::three_link::ThreeLink::default(), &draft).expect("the gait completes")
 }
 
-/// The paper's initial guess (section VIII.B.4): coefficients 2-4 of the q2 and q3 rows,
-/// `q1- = -20 deg` and `dq1- = -210 deg/s` (the phase rate it returns).
-#[allow(clippy::approx_constant)] // 3.14 is the paper's number, not pi
+/// The paper's initial guess (section VIII.B.4), as `model/problems/three_link.toml` gives
+/// it: coefficients 2-4 of the q2 and q3 rows, `q1- = -20 deg` and the phase rate
+/// `dq1- = -210 deg/s`.
 pub fn paper_guess() -> (biped_runtime::hzd::Gait<2>, f64) {
-    use nalgebra::Vector2;
-    let alpha = vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 3.14), Vector2::new(0.70, 3.40), Vector2::new(0.785, 3.49)];
-    (biped_runtime::hzd::Gait { alpha, theta_plus: 0.0, theta_minus: (-20.0_f64).to_radians() }, (-210.0_f64).to_radians())
+    let p = biped_cli::Problem::for_built_in("three_link").expect("the three-link problem file");
+    (biped_runtime::hzd::Gait::from_rows(&p.rows, 0.0, p.theta_minus).expect("two outputs"), p.dtheta_minus)
+}
+
+/// The three-link design problem of `model/problems/three_link.toml` at `speed`.
+pub fn three_link_problem(speed: f64) -> biped_runtime::hzd::design::GaitProblem {
+    let p = biped_cli::Problem::for_built_in("three_link").expect("the three-link problem file");
+    biped_runtime::hzd::design::GaitProblem { speed, ..p.problem }
 }
 
 /// The paper's guess and `count - 1` seeded perturbations of it: every free Bezier

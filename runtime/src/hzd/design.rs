@@ -5,7 +5,8 @@
 //! Derivatives are central differences of the exact quadrature for now; exact derivatives
 //! (forward-mode AD or generated derivative code) are the open part of the design issue.
 
-use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
+use super::surface::Surface;
+use super::{Gait, VirtualConstraints, ZeroDynamicsNode, impact_invariant_gait, zero_dynamics_along};
 use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, minimize_observed};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use std::cell::RefCell;
@@ -33,6 +34,23 @@ pub struct ConfigurationBound {
 }
 
 /// The design problem's data; every bound is a field with the issue's default.
+/// How high the swing foot must stay.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Clearance {
+    /// Not below the ground while it is ahead of the stance foot (straight legs, whose feet
+    /// meet as they pass).
+    Ahead,
+    /// At least `peak (4 s (1 - s))^power` over the whole step, `s` the phase fraction
+    /// (legs with knees).
+    Profile {
+        /// Height at mid-step (m).
+        peak: f64,
+        /// Exponent of the bump `4 s (1 - s)`.
+        power: f64,
+    },
+}
+
+/// The design problem's data; every bound is a field (problem files give them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaitProblem {
     /// Average walking speed (m/s).
@@ -47,6 +65,8 @@ pub struct GaitProblem {
     pub min_foot_speed: f64,
     /// Smallest step length (m): the swing foot lands ahead of the stance foot.
     pub min_step_length: f64,
+    /// The swing foot's clearance.
+    pub clearance: Clearance,
     /// Configuration bounds along the step.
     pub bounds: Vec<ConfigurationBound>,
     /// Chebyshev intervals of the phase quadrature.
@@ -54,9 +74,10 @@ pub struct GaitProblem {
 }
 
 impl GaitProblem {
-    /// The three-link problem of the design issue at `speed`: torques 150 N m, friction 0.7,
-    /// normal force 1 N, foot speeds 0.02 m/s, torso lean `|q1 + q3 - pi| <= 0.35`.
-    pub fn three_link(speed: f64) -> Self {
+    /// The design issue's defaults at `speed`: torques 150 N m, friction 0.7, normal force
+    /// 1 N, foot speeds 0.02 m/s, steps of at least 1 cm, the foot above the ground ahead of
+    /// the stance foot, no configuration bounds, 32 phase intervals.
+    pub fn new(speed: f64) -> Self {
         Self {
             speed,
             max_torque: 150.0,
@@ -64,13 +85,8 @@ impl GaitProblem {
             min_normal_force: 1.0,
             min_foot_speed: 0.02,
             min_step_length: 0.01,
-            bounds: vec![ConfigurationBound {
-                name: "torso lean".into(),
-                row: vec![1.0, 0.0, 1.0],
-                offset: -std::f64::consts::PI,
-                lower: -0.35,
-                upper: 0.35,
-            }],
+            clearance: Clearance::Ahead,
+            bounds: Vec::new(),
             intervals: 32,
         }
     }
@@ -175,7 +191,7 @@ where
     fn values_on(&self, x: &DVector<f64>, intervals: usize) -> Result<(f64, Named, Named), String> {
         let p = self.problem;
         let (gait, dtheta_minus) = self.decode(x)?;
-        let surface = super::surface::Surface::new(self.robot, &gait).ok_or("singular outputs")?;
+        let surface = Surface::new(self.robot, &gait).ok_or("singular outputs")?;
         let end = surface.at(gait.theta_minus);
         let u_index = super::unactuated_coordinate(self.robot, &end.q).ok_or("no unactuated coordinate")?;
         let sigma_minus = (self.robot.mass_matrix(&end.q) * end.dq_dtheta)[u_index] * dtheta_minus;
@@ -218,15 +234,33 @@ where
                 ineq.push((format!("{} <= upper at node {k}", b.name), highest));
             }
         }
-        // Clearance: the swing foot is not below the ground while it is ahead of the stance
-        // foot. Straight legs put the feet together as they pass (x and y of the swing foot
-        // both vanish at that phase, theta_c), where `y >= 0` is degenerate. From theta_c to
-        // theta- it is imposed as `y / tau >= 0`, `tau` the fraction of that stretch: the same
-        // set, with a finite limit at theta_c (the slope of the foot's path). Each of
-        // CLEARANCE_PIECES equal pieces of the stretch contributes its minimum; the last stops
-        // 2 % short of theta-, where the foot lands by an equality.
+        match &p.clearance {
+            Clearance::Ahead => self.clearance_ahead(&surface, &gait, &zd.nodes, &mut ineq),
+            Clearance::Profile { peak, power } => self.clearance_profile(&surface, &gait, *peak, *power, &mut ineq),
+        }
+        let dq_minus = end.dq_dtheta * dtheta_minus;
+        let impact = crate::impact::impact_map(self.robot, &end.q, &dq_minus, f64::INFINITY).map_err(|e| e.to_string())?;
+        let momentum = weight / self.robot.gravity();
+        ineq.push(("impact impulse upward".to_owned(), impact.impulse[1] / momentum));
+        ineq.push(("impact impulse in the friction cone (+)".to_owned(), (p.friction * impact.impulse[1] - impact.impulse[0]) / momentum));
+        ineq.push(("impact impulse in the friction cone (-)".to_owned(), (p.friction * impact.impulse[1] + impact.impulse[0]) / momentum));
+        let touchdown: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&end.q) * dq_minus;
+        let lift_off: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
+        ineq.push(("swing foot comes down at impact".to_owned(), -touchdown[1] - p.min_foot_speed));
+        ineq.push(("new swing foot lifts off".to_owned(), lift_off[1] - p.min_foot_speed));
+        Ok((cost / COST_SCALE, eq, ineq))
+    }
+
+    /// The swing foot is not below the ground while it is ahead of the stance foot. Straight
+    /// legs put the feet together as they pass (x and y of the swing foot both vanish at that
+    /// phase, theta_c), where `y >= 0` is degenerate. From theta_c to theta- it is imposed as
+    /// `y / tau >= 0`, `tau` the fraction of that stretch: the same set, with a finite limit at
+    /// theta_c (the slope of the foot's path). Each of CLEARANCE_PIECES equal pieces of the
+    /// stretch contributes its minimum; the last stops 2 % short of theta-, where the foot
+    /// lands by an equality.
+    fn clearance_ahead(&self, surface: &Surface<'_, R, N, M, NE>, gait: &Gait<M>, nodes: &[ZeroDynamicsNode<N, M>], ineq: &mut Named) {
         let foot_x = |theta: f64| self.robot.swing_foot(&surface.configuration(theta))[0];
-        let passing = passing_phase(&foot_x, &zd.nodes.iter().map(|n| n.theta).collect::<Vec<_>>());
+        let passing = passing_phase(&foot_x, &nodes.iter().map(|n| n.theta).collect::<Vec<_>>());
         for k in 0..CLEARANCE_PIECES {
             let value = match passing {
                 Some(theta_c) => {
@@ -244,24 +278,30 @@ where
                         (false, true) => quotient(1e-4),
                         _ => quotient(tau),
                     };
-                    let (a, b) = (k as f64 / CLEARANCE_PIECES as f64, (k + 1) as f64 / CLEARANCE_PIECES as f64);
+                    let (a, b) = piece(k);
                     interval_minimum(ratio, a, if k + 1 == CLEARANCE_PIECES { a + 0.98 * (b - a) } else { b })
                 }
                 None => 1.0, // never ahead of the stance foot before theta-: nothing to check
             };
             ineq.push((format!("swing foot above the ground ahead, piece {k}"), value));
         }
-        let dq_minus = end.dq_dtheta * dtheta_minus;
-        let impact = crate::impact::impact_map(self.robot, &end.q, &dq_minus, f64::INFINITY).map_err(|e| e.to_string())?;
-        let momentum = weight / self.robot.gravity();
-        ineq.push(("impact impulse upward".to_owned(), impact.impulse[1] / momentum));
-        ineq.push(("impact impulse in the friction cone (+)".to_owned(), (p.friction * impact.impulse[1] - impact.impulse[0]) / momentum));
-        ineq.push(("impact impulse in the friction cone (-)".to_owned(), (p.friction * impact.impulse[1] + impact.impulse[0]) / momentum));
-        let touchdown: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&end.q) * dq_minus;
-        let lift_off: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
-        ineq.push(("swing foot comes down at impact".to_owned(), -touchdown[1] - p.min_foot_speed));
-        ineq.push(("new swing foot lifts off".to_owned(), lift_off[1] - p.min_foot_speed));
-        Ok((cost / COST_SCALE, eq, ineq))
+    }
+
+    /// The swing foot is at least `peak w^power` high, `w = 4 s (1 - s)`, all along the step.
+    /// Both ends have the foot on the ground and `w = 0`, so the margin is divided by `w`:
+    /// `(y - peak w^power) / w`, with finite limits there (the foot's vertical speed in `s`,
+    /// over 4). Each of CLEARANCE_PIECES equal pieces of the step contributes its minimum.
+    fn clearance_profile(&self, surface: &Surface<'_, R, N, M, NE>, gait: &Gait<M>, peak: f64, power: f64, ineq: &mut Named) {
+        let margin = |s: f64| {
+            let s = s.clamp(1e-4, 1.0 - 1e-4);
+            let bump = 4.0 * s * (1.0 - s);
+            let theta = gait.theta_plus + s * gait.span();
+            (self.robot.swing_foot(&surface.configuration(theta))[1] - peak * bump.powf(power)) / bump
+        };
+        for k in 0..CLEARANCE_PIECES {
+            let (a, b) = piece(k);
+            ineq.push((format!("swing foot clearance, piece {k}"), interval_minimum(margin, a, b)));
+        }
     }
 }
 
@@ -320,8 +360,14 @@ where
     }
 }
 
-/// Pieces of the stretch of the step where the swing foot is ahead of the stance foot.
+/// Pieces of the step (or of its stretch with the swing foot ahead) on which the clearance
+/// is imposed, each by its minimum.
 const CLEARANCE_PIECES: usize = 16;
+
+/// Piece `k` of [0, 1].
+fn piece(k: usize) -> (f64, f64) {
+    (k as f64 / CLEARANCE_PIECES as f64, (k + 1) as f64 / CLEARANCE_PIECES as f64)
+}
 
 /// The phase at which the swing foot passes the stance foot (`x` turns positive, the last
 /// time it does before theta-), to full precision by bisection; theta+ if it is ahead from the

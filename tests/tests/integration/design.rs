@@ -1,7 +1,7 @@
 //! Gait design: the optimizer from the paper's guess, checked in closed-loop simulation.
 
 use biped_model::three_link::ThreeLink;
-use biped_runtime::hzd::design::{GaitDesign, GaitProblem, design_gait};
+use biped_runtime::hzd::design::{GaitDesign, design_gait};
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
 use biped_runtime::{SimConfig, impact_map, simulate};
@@ -10,7 +10,7 @@ use biped_tests::paper_guess;
 #[test]
 fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
     let robot = ThreeLink::default();
-    let problem = GaitProblem::three_link(0.8);
+    let problem = biped_tests::three_link_problem(0.8);
     let (initial, rate) = paper_guess();
     let config = SqpConfig::default();
     let designed = design_gait(&robot, &problem, &initial, rate, &config).expect("the design converges");
@@ -70,7 +70,7 @@ fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
 #[test]
 fn the_design_reaches_the_same_optimum_from_at_least_18_of_21_starts() {
     let robot = ThreeLink::default();
-    let problem = GaitProblem::three_link(0.8);
+    let problem = biped_tests::three_link_problem(0.8);
     let starts = biped_tests::perturbed_paper_guesses(21, 0.05);
     // Two workers: CI has two cores.
     let results: Vec<Result<f64, String>> = std::thread::scope(|scope| {

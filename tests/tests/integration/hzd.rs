@@ -190,7 +190,7 @@ fn orbit_metrics_from_the_zero_dynamics_match_the_simulated_orbit() {
 
 #[test]
 fn the_design_problem_is_feasible_for_periodicity_at_a_periodic_gait() {
-    use biped_runtime::hzd::design::{GaitDesign, GaitProblem};
+    use biped_runtime::hzd::design::GaitDesign;
     use biped_runtime::optimize::Nlp;
     // At the test gait with its own orbit's phase rate, the foot is on the ground and the
     // step maps zeta- onto itself: both equalities vanish, and the speed residual is the
@@ -198,7 +198,7 @@ fn the_design_problem_is_feasible_for_periodicity_at_a_periodic_gait() {
     let robot = ThreeLink::default();
     let gait = walking_gait();
     let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
-    let problem = GaitProblem::three_link(0.5);
+    let problem = biped_tests::three_link_problem(0.5);
     let design = GaitDesign::new(&robot, &problem, gait.degree());
     let dtheta_minus = (robot.phase_row() * zd.dq_minus)[0];
     let x = design.encode(&gait, dtheta_minus);
