@@ -2,7 +2,9 @@
 
 use anyhow::{Context, Result, bail};
 use biped_codegen::RobotSpec;
+use biped_codegen::symbolic::Evaluator;
 use biped_model::{MODEL_FILES, ModelFile, RobotVisitor};
+use nalgebra::DMatrix;
 use std::path::Path;
 
 /// What `--model` named.
@@ -62,12 +64,50 @@ impl Model {
         }
     }
 
-    /// Refuses a model without an `[hzd]` section for the commands that need one.
+    /// Refuses, saying why, a model that cannot walk under HZD: no `[hzd]` section, more than
+    /// one unactuated degree of freedom, motors that do not act independently, or outputs
+    /// whose decoupling matrix `H0 D^-1 B` is singular at every configuration tried.
     pub(crate) fn require_hzd(&self) -> Result<()> {
+        let name = &self.spec.name;
         if self.spec.hzd.is_none() {
+            bail!("model `{name}` has no [hzd] section: it needs a phase variable and one output per actuator to walk under HZD");
+        }
+        let (n, m) = (self.spec.coordinates.len(), self.spec.actuators.len());
+        if n != m + 1 {
             bail!(
-                "model `{}` has no [hzd] section: it needs a phase variable and one output per actuator to walk under HZD",
-                self.spec.name
+                "model `{name}` has {n} coordinates and {m} motors: HZD needs exactly one unactuated degree of freedom, this model has {}",
+                n.saturating_sub(m)
+            );
+        }
+        let mech = biped_codegen::mechanics::derive(&self.spec)?;
+        let Some(hzd) = &mech.hzd else { bail!("model `{name}` has no [hzd] section") };
+        let parameters = self.spec.default_parameters();
+        let h0 = DMatrix::from_fn(m, n, |i, j| hzd.output_matrix[i][j]);
+        // Seeded configurations spread over the joint space.
+        let mut singular = 0;
+        const TRIES: usize = 8;
+        for k in 0..TRIES {
+            let q: Vec<f64> = (0..n).map(|i| ((k * n + i) as f64 * 2.399_963).sin() * 1.2 + if k % 2 == 0 { 0.0 } else { 0.3 }).collect();
+            let point = mech.point(&parameters, &q, &vec![0.0; n]);
+            let mut ev = Evaluator::new(&mech.pool, &point);
+            let d = DMatrix::from_fn(n, n, |i, j| ev.eval(&mech.mass_matrix[i][j]));
+            let b = DMatrix::from_fn(n, m, |i, j| ev.eval(&mech.input_matrix[i][j]));
+            if b.clone().svd(false, false).singular_values.iter().filter(|s| **s > 1e-9).count() < m {
+                bail!(
+                    "model `{name}`: its {m} motors do not act in {m} independent directions (B has lower rank), so more than one degree of freedom is unactuated"
+                );
+            }
+            let Some(d_inv) = d.try_inverse() else { continue };
+            let decoupling = &h0 * d_inv * b;
+            let sv = decoupling.svd(false, false).singular_values;
+            let (lo, hi) = (sv.min(), sv.max());
+            if !(lo > 1e-9 * hi.max(1e-300)) {
+                singular += 1;
+            }
+        }
+        if singular == TRIES {
+            bail!(
+                "model `{name}`: the decoupling matrix H0 D^-1 B of its outputs is singular at every configuration tried, so no torque can steer them (an output that the motors cannot move independently?)"
             );
         }
         Ok(())

@@ -233,6 +233,42 @@ fn hzd_benches(runner: &mut Runner) {
     });
 }
 
+/// RABBIT's design from its problem file, one closed-loop step of the designed gait, and the
+/// whole `biped walk --model rabbit`.
+fn rabbit_benches(runner: &mut Runner) {
+    use biped_runtime::hzd::design::design_gait;
+    use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, analyze_zero_dynamics};
+    if runner.filter.as_deref().is_some_and(|f| !"rabbit/walking_step rabbit/gait_optimization rabbit/walk".contains(f)) {
+        return;
+    }
+    let robot = biped_model::rabbit::Rabbit::default();
+    let p = biped_cli::Problem::for_built_in("rabbit").expect("the problem file");
+    let initial = Gait::<4>::from_rows(&p.rows, 0.0, p.theta_minus).expect("four outputs");
+    let sqp = biped_runtime::optimize::SqpConfig::default();
+    let designed = design_gait(&robot, &p.problem, &initial, p.dtheta_minus, &sqp).expect("the design converges");
+    let zd = analyze_zero_dynamics(&robot, &designed.gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(&robot, &designed.gait, Gains::from_epsilon(0.1));
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let config = SimConfig { max_steps: 1, ..SimConfig::walking() };
+    let starts: Vec<(SVector<f64, 5>, SVector<f64, 5>)> =
+        (0..RING).map(|k| (impact.q_plus, impact.dq_plus * (1.0 + 0.002 * k as f64 / RING as f64))).collect();
+    let first = simulate(&robot, &controller, &starts[0].0, &starts[0].1, &config);
+    assert_eq!(first.steps.len(), 1, "the benchmark step must end in an impact: {}", first.outcome);
+    runner.bench_with("rabbit/walking_step", None, vec![("rhs_evaluations", first.stats.evaluations as f64)], |i| {
+        let (q, dq) = &starts[i % RING];
+        black_box(simulate(&robot, &controller, black_box(q), black_box(dq), &config).steps.len());
+    });
+    runner.bench_samples("rabbit/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], 5, |_| {
+        black_box(design_gait(&robot, &p.problem, black_box(&initial), p.dtheta_minus, &sqp).is_ok());
+    });
+    let dir = std::env::temp_dir().join(format!("biped-bench-rabbit-{}", std::process::id()));
+    let dir = dir.to_str().expect("UTF-8 path").to_owned();
+    runner.bench_samples("rabbit/walk", None, Vec::new(), 3, |_| {
+        let args = ["biped", "walk", "--model", "rabbit", "--out", &dir];
+        black_box(biped_cli::run(args, &mut std::io::sink()).is_ok());
+    });
+}
+
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
     let mut runner = Runner { filter: None, json: false, results: Vec::new() };
@@ -258,5 +294,6 @@ fn main() {
     }
     passive_walking_step(&mut runner);
     hzd_benches(&mut runner);
+    rabbit_benches(&mut runner);
     runner.finish();
 }

@@ -312,3 +312,33 @@ fn optimize_sweep_designs_each_speed_warm_and_agrees_with_a_single_design() {
     assert_eq!(&plot[1..4], b"PNG");
     assert!(biped(&["optimize", "--sweep", "0.9:0.7:0.1", "--out", out]).expect_err("reversed range").contains("START <= END"));
 }
+
+/// Writes a variant of the three-link model file and runs `biped analyze` on it.
+fn analyze_variant(name: &str, edit: impl Fn(String) -> String) -> String {
+    let text = edit(std::fs::read_to_string(biped_tests::workspace_root().join("model/robots/three_link.toml")).expect("model file"));
+    let dir = std::env::temp_dir().join(format!("biped-variant-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write the variant");
+    let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    biped(&["analyze", "--model", path.to_str().expect("UTF-8"), "--gait", gait.to_str().expect("UTF-8")]).expect_err("refused")
+}
+
+#[test]
+fn models_that_cannot_walk_under_hzd_are_refused_with_the_reason() {
+    // One motor for three coordinates: two unactuated degrees of freedom.
+    let err = analyze_variant("one-motor", |t| {
+        t.replace("[[actuators]]\nname = \"torso_swing\"\nangle = \"q3 - q2\"\n", "")
+            .replace("outputs = [\"q2\", \"q3\"]", "outputs = [\"q3\"]")
+    });
+    assert!(err.contains("exactly one unactuated degree of freedom") && err.contains("has 2"), "{err}");
+    // Two motors on the same joint do not act independently.
+    let err = analyze_variant("same-joint", |t| t.replace("angle = \"q3 - q2\"", "angle = \"q3\""));
+    assert!(err.contains("independent directions"), "{err}");
+    // No swing foot.
+    let err = analyze_variant("no-swing-foot", |t| t.replace("swing_foot = \"swing_leg.foot\"\n", ""));
+    assert!(err.contains("swing_foot"), "{err}");
+    // No [hzd] section.
+    let err = analyze_variant("no-hzd", |t| t[..t.find("[hzd]").expect("an [hzd] section")].to_owned());
+    assert!(err.contains("no [hzd] section"), "{err}");
+}

@@ -8,4 +8,5 @@ mod hzd;
 mod impact;
 mod mechanics;
 mod model_files;
+mod other_robots;
 mod walk;

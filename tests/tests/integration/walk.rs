@@ -266,3 +266,18 @@ fn index_html_loads_in_headless_chromium_with_every_image() {
     let body = dom.find("<body").map_or("", |i| &dom[i..dom.len().min(i + 200)]);
     assert!(dom.contains(&expected), "expected {expected}; the browser's page starts {body}");
 }
+
+#[test]
+fn walk_designs_and_draws_rabbit_and_the_compass_gait_from_their_problem_files() {
+    for model in ["rabbit", "compass_gait"] {
+        let dir = scratch(&format!("walk-{model}"));
+        let summary = json(&["walk", "--model", model, "--steps", "3", "--out", dir.to_str().expect("UTF-8"), "--json"]);
+        assert_eq!(summary["stable"], Value::Bool(true), "{model}: {}", summary["verdict"]);
+        assert_eq!(summary["simulation"]["steps"].as_u64(), Some(3), "{model}");
+        for file in summary["files"].as_array().expect("files").iter().filter_map(Value::as_str) {
+            assert!(dir.join(file).is_file(), "{model}: {file} missing");
+        }
+        let (w, h, _) = decode_png(&dir.join("step_strip.png"));
+        assert!(w >= 800 && h >= 400, "{model}: {w} x {h}");
+    }
+}
