@@ -1,5 +1,5 @@
 //! The user's robot works like a built-in one: sound mechanics, energy-conserving passive
-//! flow, and a stable HZD gait that walks in closed loop.
+//! flow, a stable HZD gait that walks in closed loop, and an energy-optimal one designed for it.
 
 use biped_example_robot::MyBiped;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, analyze_zero_dynamics, impact_invariant_gait};
@@ -50,4 +50,33 @@ fn a_gait_designed_by_hand_walks_stably() {
     assert_eq!(sim.steps.len(), 5, "{}", sim.outcome);
     let period = zd.period.expect("a period");
     assert!(sim.steps.iter().all(|s| (s.t_impact - s.t_start - period).abs() < 1e-6));
+}
+
+#[test]
+fn the_runtime_designs_an_energy_optimal_gait_for_it() {
+    use biped_runtime::hzd::design::{ConfigurationBound, GaitProblem, design_gait};
+    use biped_runtime::optimize::SqpConfig;
+    // The problem as a library user writes it: the defaults at 0.6 m/s and a torso bound.
+    let robot = MyBiped::default();
+    let mut problem = GaitProblem::new(0.6);
+    problem.bounds.push(ConfigurationBound {
+        name: "torso lean".into(),
+        row: vec![1.0, 0.0, 1.0],
+        offset: -std::f64::consts::PI,
+        lower: -0.4,
+        upper: 0.4,
+    });
+    let start = Gait {
+        alpha: vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 2.64), Vector2::new(0.70, 2.90), Vector2::new(0.785, 2.99)],
+        theta_plus: 0.0,
+        theta_minus: -0.3925,
+    };
+    let designed = design_gait(&robot, &problem, &start, -1.2, &SqpConfig::default()).expect("the design converges");
+    let zd = analyze_zero_dynamics(&robot, &designed.gait, DEFAULT_NODES).expect("zero dynamics");
+    assert!(zd.stable && (zd.speed.expect("a speed") - 0.6).abs() < 1e-6, "delta^2 = {}", zd.delta_zero_sq);
+    assert!(designed.stats.violation < 1e-9, "every constraint holds: {}", designed.stats.violation);
+    let controller = HzdController::new(&robot, &designed.gait, Gains::from_epsilon(0.1));
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
+    let sim = simulate(&robot, &controller, &impact.q_plus, &impact.dq_plus, &SimConfig { max_steps: 5, ..SimConfig::walking() });
+    assert_eq!(sim.steps.len(), 5, "{}", sim.outcome);
 }
