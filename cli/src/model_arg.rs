@@ -101,7 +101,8 @@ impl Model {
             let decoupling = &h0 * d_inv * b;
             let sv = decoupling.svd(false, false).singular_values;
             let (lo, hi) = (sv.min(), sv.max());
-            if !(lo > 1e-9 * hi.max(1e-300)) {
+            // NaN (a non-finite D^-1) counts as singular too.
+            if lo.is_nan() || lo <= 1e-9 * hi.max(1e-300) {
                 singular += 1;
             }
         }

@@ -120,7 +120,7 @@ impl Problem {
             let expr = spec.parse_expression(b.expression.get_ref(), file, text, b.expression.span())?;
             let (row, offset) = linear(&expr, spec)
                 .ok_or_else(|| anyhow!("{file}: bound `{}`: `{}` is not linear in the coordinates", b.name, b.expression.get_ref()))?;
-            if !(b.lower < b.upper) {
+            if b.lower.is_nan() || b.upper.is_nan() || b.lower >= b.upper {
                 bail!("{file}: bound `{}` has lower {} not below upper {}", b.name, b.lower, b.upper);
             }
             problem.bounds.push(ConfigurationBound { name: b.name, row, offset, lower: b.lower, upper: b.upper });

@@ -17,8 +17,9 @@ pub struct DynamicsTerms<const N: usize> {
 /// (extended) model of dimension `NE = N + 2` used by the impact map.
 ///
 /// Generated models implement it; the dimensions are const generics so that every runtime
-/// quantity is a fixed-size nalgebra type and nothing allocates.
-pub trait Robot<const N: usize, const M: usize, const NE: usize> {
+/// quantity is a fixed-size nalgebra type and nothing allocates. A robot is immutable data,
+/// shared across threads (`Sync`) by the gait design's derivatives.
+pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     /// The model's name.
     fn name(&self) -> &str;
 

@@ -66,18 +66,21 @@ pub(crate) fn evaluate<const M: usize>(alpha: &[SVector<f64, M>], s: f64) -> Bez
     BezierValues { value, first, second }
 }
 
-/// `b(s)` alone, by de Casteljau's algorithm (for kinematic checks that need no derivatives).
+/// `b(s)` alone (for kinematic checks that need no derivatives): the Bernstein basis by the
+/// de Casteljau triangle on scalars, then one weighted sum of the control points.
 pub(crate) fn value<const M: usize>(alpha: &[SVector<f64, M>], s: f64) -> SVector<f64, M> {
     let n = alpha.len() - 1;
     debug_assert!(n <= MAX_DEGREE);
-    let mut points = [SVector::<f64, M>::zeros(); MAX_DEGREE + 1];
-    points[..=n].copy_from_slice(alpha);
-    for j in (1..=n).rev() {
-        for k in 0..j {
-            points[k] = points[k] + (points[k + 1] - points[k]) * s;
+    let t = 1.0 - s;
+    let mut basis = [0.0_f64; MAX_DEGREE + 1];
+    basis[0] = 1.0;
+    for j in 1..=n {
+        for k in (1..=j).rev() {
+            basis[k] = t * basis[k] + s * basis[k - 1];
         }
+        basis[0] *= t;
     }
-    points[0]
+    alpha.iter().zip(&basis).fold(SVector::zeros(), |sum, (a, b)| sum + a * *b)
 }
 
 #[cfg(test)]
@@ -124,7 +127,7 @@ mod tests {
             let binomial = |n: usize, k: usize| (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64);
             let direct: Vector2<f64> = (0..=n).map(|k| a[k] * (binomial(n, k) * s.powi(k as i32) * (1.0 - s).powi((n - k) as i32))).sum();
             assert!((evaluate(&a, s).value - direct).norm() < 1e-13, "degree {n}");
-            assert!((super::value(&a, s) - direct).norm() < 1e-13, "de Casteljau, degree {n}");
+            assert!((super::value(&a, s) - direct).norm() < 1e-13, "value alone, degree {n}");
         }
     }
 

@@ -9,7 +9,10 @@ use super::surface::Surface;
 use super::{Gait, VirtualConstraints, ZeroDynamicsNode, impact_invariant_gait, zero_dynamics_along};
 use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, minimize_observed};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
-use std::cell::RefCell;
+use std::sync::Mutex;
+
+/// One column of the derivatives: of the cost, the equalities and the inequalities.
+type Column = (f64, Vec<f64>, Vec<f64>);
 
 /// Constraint values with their names.
 type Named = Vec<(String, f64)>;
@@ -100,7 +103,7 @@ pub struct GaitDesign<'a, R, const N: usize, const M: usize, const NE: usize> {
     degree: usize,
     /// Names of the equalities and inequalities, from the last evaluation (they depend only on
     /// the problem's shape).
-    names: RefCell<(Vec<String>, Vec<String>)>,
+    names: Mutex<(Vec<String>, Vec<String>)>,
 }
 
 /// Why a design did not produce a gait.
@@ -145,7 +148,7 @@ where
 {
     /// The design NLP for gaits of Bezier `degree`.
     pub fn new(robot: &'a R, problem: &'a GaitProblem, degree: usize) -> Self {
-        Self { robot, problem, degree, names: RefCell::new((Vec::new(), Vec::new())) }
+        Self { robot, problem, degree, names: Mutex::new((Vec::new(), Vec::new())) }
     }
 
     /// The decision vector of a gait with pre-impact phase rate `dtheta_minus`.
@@ -213,6 +216,8 @@ where
         let weight = self.robot.total_mass() * self.robot.gravity();
         let mut ineq = vec![("step length".to_owned(), foot[0] - p.min_step_length)];
         ineq.push(("phase runs forward".to_owned(), dtheta_minus * (gait.theta_minus - gait.theta_plus).signum()));
+        // Each configuration bound is a scalar Bezier polynomial of s along the surface.
+        let bound_curves: Vec<Vec<SVector<f64, 1>>> = p.bounds.iter().map(|b| surface.linear_function(&b.row, b.offset)).collect();
         for (k, node) in zd.nodes.iter().enumerate() {
             ineq.push((format!("zeta > 0 at node {k}"), node.zeta / (1.0 + zeta_minus)));
             for i in 0..M {
@@ -226,8 +231,8 @@ where
             // The kinematic constraints hold between the nodes too: each is imposed as its
             // extreme over the interval to the next node (the surface is cheap to evaluate).
             let Some(next) = zd.nodes.get(k + 1) else { continue };
-            for b in &p.bounds {
-                let value = |theta: f64| b.row.iter().zip(surface.configuration(theta).iter()).map(|(r, q)| r * q).sum::<f64>() + b.offset;
+            for (b, points) in p.bounds.iter().zip(&bound_curves) {
+                let value = |theta: f64| super::bezier::value(points, gait.phase_fraction(theta))[0];
                 let lowest = interval_minimum(|t| value(t) - b.lower, node.theta, next.theta);
                 let highest = interval_minimum(|t| b.upper - value(t), node.theta, next.theta);
                 ineq.push((format!("{} >= lower at node {k}", b.name), lowest));
@@ -315,25 +320,48 @@ where
 
     fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
         let (f, eq, ineq) = self.values(x)?;
-        *self.names.borrow_mut() = (eq.iter().map(|e| e.0.clone()).collect(), ineq.iter().map(|e| e.0.clone()).collect());
+        if let Ok(mut names) = self.names.lock() {
+            *names = (eq.iter().map(|e| e.0.clone()).collect(), ineq.iter().map(|e| e.0.clone()).collect());
+        }
         let n = x.len();
-        let mut gradient = DVector::zeros(n);
-        let mut jc = DMatrix::zeros(eq.len(), n);
-        let mut jh = DMatrix::zeros(ineq.len(), n);
-        for j in 0..n {
+        // Central differences, one column per variable, the columns shared among the cores.
+        let column = |j: usize| -> Result<Column, String> {
             let h = 1e-6 * (1.0 + x[j].abs());
             let (mut plus, mut minus) = (x.clone(), x.clone());
             plus[j] += h;
             minus[j] -= h;
             let (fp, ep, ip) = self.values(&plus)?;
             let (fm, em, im) = self.values(&minus)?;
-            gradient[j] = (fp - fm) / (2.0 * h);
-            for i in 0..eq.len() {
-                jc[(i, j)] = (ep[i].1 - em[i].1) / (2.0 * h);
-            }
-            for i in 0..ineq.len() {
-                jh[(i, j)] = (ip[i].1 - im[i].1) / (2.0 * h);
-            }
+            let quotient = |a: &Named, b: &Named| a.iter().zip(b).map(|(p, m)| (p.1 - m.1) / (2.0 * h)).collect();
+            Ok(((fp - fm) / (2.0 * h), quotient(&ep, &em), quotient(&ip, &im)))
+        };
+        let workers = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, n);
+        let columns: Vec<Result<Column, String>> = if workers == 1 {
+            (0..n).map(column).collect()
+        } else {
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = (0..workers)
+                    .map(|w| {
+                        let column = &column;
+                        scope.spawn(move || (w..n).step_by(workers).map(|j| (j, column(j))).collect::<Vec<_>>())
+                    })
+                    .collect();
+                let mut all: Vec<(usize, Result<_, String>)> = handles
+                    .into_iter()
+                    .flat_map(|h| h.join().unwrap_or_else(|_| vec![(0, Err("a derivative worker panicked".to_owned()))]))
+                    .collect();
+                all.sort_by_key(|(j, _)| *j);
+                all.into_iter().map(|(_, c)| c).collect()
+            })
+        };
+        let mut gradient = DVector::zeros(n);
+        let mut jc = DMatrix::zeros(eq.len(), n);
+        let mut jh = DMatrix::zeros(ineq.len(), n);
+        for (j, c) in columns.into_iter().enumerate() {
+            let (g, ce, ci) = c?;
+            gradient[j] = g;
+            jc.set_column(j, &DVector::from_vec(ce));
+            jh.set_column(j, &DVector::from_vec(ci));
         }
         // Where zeta nearly vanishes the step takes forever and the derivatives explode; such a
         // point is refused (the line search backs off) rather than handed to the QP.
@@ -352,11 +380,11 @@ where
     }
 
     fn equality_name(&self, i: usize) -> String {
-        self.names.borrow().0.get(i).cloned().unwrap_or_else(|| format!("equality {i}"))
+        self.names.lock().ok().and_then(|n| n.0.get(i).cloned()).unwrap_or_else(|| format!("equality {i}"))
     }
 
     fn inequality_name(&self, i: usize) -> String {
-        self.names.borrow().1.get(i).cloned().unwrap_or_else(|| format!("inequality {i}"))
+        self.names.lock().ok().and_then(|n| n.1.get(i).cloned()).unwrap_or_else(|| format!("inequality {i}"))
     }
 }
 

@@ -49,6 +49,23 @@ where
         Some(Self { robot, gait, inverse })
     }
 
+    /// Control points of `row q(s) + offset` as a scalar Bezier polynomial of the same degree:
+    /// `q` is linear in `b(s)` and in `theta`, which is linear in `s` (its control points are
+    /// `theta+ + (k / n) (theta- - theta+)`).
+    pub(crate) fn linear_function(&self, row: &[f64], offset: f64) -> Vec<SVector<f64, 1>> {
+        let n = self.gait.degree();
+        let weights = SVector::<f64, N>::from_fn(|j, _| row.get(j).copied().unwrap_or(0.0)).transpose() * self.inverse;
+        (0..=n)
+            .map(|k| {
+                let theta = self.gait.theta_plus + k as f64 / n as f64 * self.gait.span();
+                let rhs = SVector::<f64, N>::from_fn(|i, _| {
+                    if i < M { self.gait.alpha[k][i] - self.robot.output_offset()[i] } else { theta - self.robot.phase_offset() }
+                });
+                SVector::<f64, 1>::new((weights * rhs)[0] + offset)
+            })
+            .collect()
+    }
+
     /// `q(theta)` alone.
     pub(crate) fn configuration(&self, theta: f64) -> SVector<f64, N> {
         let b = self.gait.bezier_value(self.gait.phase_fraction(theta));

@@ -342,3 +342,28 @@ fn models_that_cannot_walk_under_hzd_are_refused_with_the_reason() {
     let err = analyze_variant("no-hzd", |t| t[..t.find("[hzd]").expect("an [hzd] section")].to_owned());
     assert!(err.contains("no [hzd] section"), "{err}");
 }
+
+#[test]
+fn a_design_problem_file_with_a_mistake_is_refused_with_where_and_why() {
+    let text = std::fs::read_to_string(biped_tests::workspace_root().join("model/problems/three_link.toml")).expect("problem file");
+    let dir = std::env::temp_dir().join(format!("biped-problem-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    let refused = |name: &str, edited: String| {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, edited).expect("write");
+        let out = dir.join("gait.json");
+        biped(&["optimize", "--problem", path.to_str().expect("UTF-8"), "--out", out.to_str().expect("UTF-8")]).expect_err("refused")
+    };
+    let err = refused("typo", text.replace("max_torque =", "max_torqe ="));
+    assert!(err.contains("max_torqe"), "{err}");
+    let err = refused("nonlinear", text.replace("\"q1 + q3 - pi\"", "\"sin(q1) + q3\""));
+    assert!(err.contains("not linear"), "{err}");
+    let err = refused("unknown-name", text.replace("\"q1 + q3 - pi\"", "\"q1 + q4\""));
+    assert!(err.contains("q4") && err.contains("unknown-name.toml:"), "located in the problem file: {err}");
+    let err = refused("wrong-model", text.replace("model = \"three_link\"", "model = \"rabbit\""));
+    assert!(err.contains("not of `three_link`"), "{err}");
+    let err = refused("short-guess", text.replace("[[0.436, 0.70, 0.785], [3.14, 3.40, 3.49]]", "[[0.436, 0.70, 0.785]]"));
+    assert!(err.contains("2 rows"), "{err}");
+    let err = refused("negative", text.replace("friction = 0.7", "friction = -0.7"));
+    assert!(err.contains("friction must be positive"), "{err}");
+}

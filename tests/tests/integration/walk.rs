@@ -203,8 +203,11 @@ fn plot_and_walk_refuse_bad_input_with_reasons() {
     assert!(err.contains("header"), "{err}");
     let err = biped(&["walk", "--steps", "0", "--out", dir.to_str().expect("UTF-8")]).expect_err("no steps");
     assert!(err.contains("--steps"), "{err}");
-    let err = biped(&["walk", "--model", "compass_gait", "--out", dir.to_str().expect("UTF-8")]).expect_err("no problem");
-    assert!(err.contains("--gait"), "{err}");
+    // A model file of the user's own has no built-in design problem: walk says how to give one.
+    let user_model = biped_tests::workspace_root().join("examples/user_robot/my_biped.toml");
+    let err =
+        biped(&["walk", "--model", user_model.to_str().expect("UTF-8"), "--out", dir.to_str().expect("UTF-8")]).expect_err("no problem");
+    assert!(err.contains("--problem"), "{err}");
 }
 
 /// A Chromium-family browser: `BIPED_CHROMIUM`, else the first of the usual names on `PATH`.
