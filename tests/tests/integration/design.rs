@@ -92,6 +92,7 @@ fn the_design_reaches_the_same_optimum_from_at_least_18_of_21_starts() {
     });
     let reference = results[0].clone().expect("the paper's guess converges");
     let same = results.iter().filter(|r| r.as_ref().is_ok_and(|j| (j - reference).abs() < 0.005 * reference)).count();
+    eprintln!("{same} of 21 starts reach J = {reference}");
     assert!(same >= 18, "only {same} of 21 starts reach J = {reference}: {results:?}");
     // A start that does not converge says why, in words.
     for failure in results.iter().filter_map(|r| r.as_ref().err()) {
