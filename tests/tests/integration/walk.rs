@@ -284,3 +284,26 @@ fn walk_designs_and_draws_rabbit_and_the_compass_gait_from_their_problem_files()
         assert!(w >= 800 && h >= 400, "{model}: {w} x {h}");
     }
 }
+
+#[test]
+fn a_users_model_file_walks_from_its_own_problem_file() {
+    let root = biped_tests::workspace_root();
+    let (model, problem) = (root.join("examples/user_robot/my_biped.toml"), root.join("examples/user_robot/my_problem.toml"));
+    let dir = scratch("walk-user");
+    let summary = json(&[
+        "walk",
+        "--model",
+        model.to_str().expect("UTF-8"),
+        "--problem",
+        problem.to_str().expect("UTF-8"),
+        "--steps",
+        "3",
+        "--out",
+        dir.to_str().expect("UTF-8"),
+        "--json",
+    ]);
+    assert_eq!(summary["model"], "my_biped");
+    assert_eq!(summary["stable"], Value::Bool(true), "{}", summary["verdict"]);
+    assert!((summary["speed"].as_f64().expect("speed") - 0.6).abs() < 1e-6);
+    assert!(dir.join("walk.gif").is_file() && dir.join("index.html").is_file());
+}
