@@ -154,7 +154,6 @@ fn parse_sweep(text: &str) -> Result<Sweep, String> {
 }
 
 /// `--sweep`: every speed, a table, `sweep.json`, one gait file per speed and the plot.
-#[allow(clippy::too_many_arguments)]
 fn run_sweep(
     model: &Model,
     parameters: &[f64],
