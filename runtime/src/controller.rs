@@ -29,8 +29,9 @@ pub enum ControlError {
 /// Torques `u` and the accelerations `ddq` they produce.
 pub type Actuation<const N: usize, const M: usize> = (SVector<f64, M>, SVector<f64, N>);
 
-/// A state feedback for a robot with `N` coordinates and `M` actuators.
-pub trait Controller<const N: usize, const M: usize> {
+/// A state feedback for a robot with `N` coordinates and `M` actuators. Like a robot it is
+/// shared across threads (`Sync`) by the Poincare map's finite differences.
+pub trait Controller<const N: usize, const M: usize>: Sync {
     /// The torques at time `t` and state `(q, dq)`.
     fn torque(&self, t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError>;
 

@@ -12,6 +12,7 @@ pub mod impact;
 pub mod linalg;
 pub mod ode;
 pub mod optimize;
+mod parallel;
 mod robot;
 pub mod simulate;
 

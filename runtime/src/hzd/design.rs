@@ -335,25 +335,7 @@ where
             let quotient = |a: &Named, b: &Named| a.iter().zip(b).map(|(p, m)| (p.1 - m.1) / (2.0 * h)).collect();
             Ok(((fp - fm) / (2.0 * h), quotient(&ep, &em), quotient(&ip, &im)))
         };
-        let workers = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, n);
-        let columns: Vec<Result<Column, String>> = if workers == 1 {
-            (0..n).map(column).collect()
-        } else {
-            std::thread::scope(|scope| {
-                let handles: Vec<_> = (0..workers)
-                    .map(|w| {
-                        let column = &column;
-                        scope.spawn(move || (w..n).step_by(workers).map(|j| (j, column(j))).collect::<Vec<_>>())
-                    })
-                    .collect();
-                let mut all: Vec<(usize, Result<_, String>)> = handles
-                    .into_iter()
-                    .flat_map(|h| h.join().unwrap_or_else(|_| vec![(0, Err("a derivative worker panicked".to_owned()))]))
-                    .collect();
-                all.sort_by_key(|(j, _)| *j);
-                all.into_iter().map(|(_, c)| c).collect()
-            })
-        };
+        let columns = crate::parallel::map_indices(n, column);
         let mut gradient = DVector::zeros(n);
         let mut jc = DMatrix::zeros(eq.len(), n);
         let mut jh = DMatrix::zeros(ineq.len(), n);

@@ -153,20 +153,22 @@ where
 
 /// Central differences of the map, one column per state component.
 fn jacobian(
-    map: &impl Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), PoincareError>,
+    map: &(impl Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), PoincareError> + Sync),
     x: &DVector<f64>,
     step: f64,
 ) -> Result<DMatrix<f64>, PoincareError> {
     let n = x.len();
-    let mut jacobian = DMatrix::zeros(n, n);
-    for j in 0..n {
+    let column = |j: usize| -> Result<DVector<f64>, PoincareError> {
         let h = step * (1.0 + x[j].abs());
         let mut plus = x.clone();
         plus[j] += h;
         let mut minus = x.clone();
         minus[j] -= h;
-        let column = (map(&plus)?.0 - map(&minus)?.0) / (2.0 * h);
-        jacobian.set_column(j, &column);
+        Ok((map(&plus)?.0 - map(&minus)?.0) / (2.0 * h))
+    };
+    let mut jacobian = DMatrix::zeros(n, n);
+    for (j, c) in crate::parallel::map_indices(n, column).into_iter().enumerate() {
+        jacobian.set_column(j, &c?);
     }
     Ok(jacobian)
 }
