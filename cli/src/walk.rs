@@ -62,8 +62,8 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let clock = Instant::now();
     let model = Model::resolve(&args.model)?;
     model.require_hzd()?;
-    if args.steps == 0 {
-        bail!("--steps must be at least 1");
+    if !(1..=MAX_STEPS).contains(&args.steps) {
+        bail!("--steps must lie in 1..={MAX_STEPS}, got {}", args.steps);
     }
     let perturbation = match &args.perturb {
         Some(text) => parse_perturbation(text, &model.spec.coordinates)?,
@@ -91,9 +91,19 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let mut run = model.visit(&parameters, visitor)??;
     let skeleton = Skeleton::new(&model.spec, &parameters)?;
     run.record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
-    let summary = summary(&run, &skeleton);
+    let mut summary = summary(&run, &skeleton);
+    // The gait's verdict, and whether the perturbed run bore it out.
+    let mut verdict = summary["verdict"].as_str().unwrap_or_default().to_owned();
+    if run.record.steps.len() < args.steps {
+        verdict += &format!(
+            "; but the perturbed run stopped after {} of {} steps: {}",
+            run.record.steps.len(),
+            args.steps,
+            run.outcome["message"].as_str().unwrap_or("it did not finish")
+        );
+    }
+    summary["walk_verdict"] = verdict.clone().into();
     let table = table(&summary);
-    let verdict = summary["verdict"].as_str().unwrap_or_default().to_owned();
     let title = format!("biped walk: {} at {:.3} m/s", run.record.model, summary["speed"].as_f64().unwrap_or(f64::NAN));
 
     let dir = &args.out;
@@ -103,7 +113,6 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     write("gait.json", &(serde_json::to_string_pretty(&run.gait_json)? + "\n"))?;
     write("trajectory.csv", &run.csv)?;
     let written = write_figures(dir, &run.record, &skeleton, &title, &verdict, &table)?;
-    let mut summary = summary;
     let mut files = vec!["gait.json".to_owned(), "trajectory.csv".to_owned(), "summary.json".to_owned()];
     files.extend(written.files.iter().cloned());
     summary["files"] = files.clone().into();
@@ -132,6 +141,11 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     }
     Ok(())
 }
+
+/// The most steps one walk simulates.
+const MAX_STEPS: usize = 1000;
+/// The most trajectory samples one walk keeps.
+const MAX_SAMPLES: usize = 2_000_000;
 
 /// Where the gait comes from.
 enum Source {
@@ -189,8 +203,10 @@ impl RobotVisitor for Walk {
         let (q0, dq0) = perturbed(&impact.q_plus, &impact.dq_plus, &self.perturbation);
         let period = zd.period.unwrap_or(1.0);
         let duration = 3.0 * period * self.steps as f64 + 1.0;
+        // Samples every millisecond, fewer for very long runs (they are for drawing).
+        let interval = (duration / MAX_SAMPLES as f64).max(1e-3);
         let config = SimConfig { duration, max_steps: self.steps, friction: self.friction, ..SimConfig::walking() }
-            .with_samples(1e-3, (duration / 1e-3) as usize + 2);
+            .with_samples(interval, (duration / interval) as usize + 2);
         let controller = HzdController::new(robot, &gait, self.gains);
         let sim = simulate(robot, &controller, &q0, &dq0, &config);
         let record = Record::from_simulation(robot, &gait, &zd, &sim, self.friction);

@@ -307,3 +307,18 @@ fn a_users_model_file_walks_from_its_own_problem_file() {
     assert!((summary["speed"].as_f64().expect("speed") - 0.6).abs() < 1e-6);
     assert!(dir.join("walk.gif").is_file() && dir.join("index.html").is_file());
 }
+
+#[test]
+fn a_walk_whose_perturbed_run_falls_says_so_beside_the_gaits_verdict() {
+    let gait = biped_tests::workspace_root().join(SHIPPED_GAIT);
+    let dir = scratch("walk-fall");
+    let args =
+        ["walk", "--gait", gait.to_str().expect("UTF-8"), "--perturb", "dq1=+300%", "--steps", "5", "--out", dir.to_str().expect("UTF-8")];
+    let summary = json(&[&args[..], &["--json"]].concat());
+    assert_eq!(summary["simulation"]["outcome"]["kind"], "fell", "{}", summary["simulation"]);
+    let verdict = summary["walk_verdict"].as_str().expect("a verdict");
+    assert!(verdict.starts_with("exponentially stable") && verdict.contains("stopped after 0 of 5 steps"), "{verdict}");
+    assert!(dir.join("index.html").is_file(), "the figures of the short run are still drawn");
+    let err = biped(&["walk", "--steps", "5000", "--out", dir.to_str().expect("UTF-8")]).expect_err("too many steps");
+    assert!(err.contains("1..=1000"), "{err}");
+}
