@@ -33,14 +33,14 @@ fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
     // (trapezoid on 0.1 ms samples) equals the quadrature.
     let controller = HzdController::new(&robot, gait, Gains::from_epsilon(0.05));
     let start = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
-    let mut config = SimConfig { max_steps: 5, ..SimConfig::walking() }.with_samples(1e-4, 1_000_000);
+    let mut config = SimConfig { max_steps: 20, ..SimConfig::walking() }.with_samples(1e-4, 1_000_000);
     config.integrator.rtol = 1e-12;
     config.integrator.atol = 1e-12;
     let sim = simulate(&robot, &controller, &start.q_plus, &start.dq_plus, &config);
-    assert_eq!(sim.steps.len(), 5, "{}", sim.outcome);
+    assert_eq!(sim.steps.len(), 20, "{}", sim.outcome);
     for step in &sim.steps {
         let residual = (step.q_minus - zd.q_minus).norm() + (step.dq_minus - zd.dq_minus).norm();
-        assert!(residual < 1e-8, "fixed-point residual {residual:e}");
+        assert!(residual < 1e-9, "fixed-point residual {residual:e}");
     }
     let first: Vec<_> = sim.samples.iter().filter(|s| s.step == 0).collect();
     // Every constraint of the problem holds along the simulated step, sampled every 0.1 ms
@@ -65,6 +65,14 @@ fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
     let simulated_cost = effort / sim.steps[0].step_length;
     let quadrature = zd.cost.expect("cost");
     assert!((simulated_cost - quadrature).abs() < 1e-5 * quadrature, "simulated {simulated_cost} vs quadrature {quadrature}");
+
+    // From a perturbed start (dq1 + 5 %) the distance to the fixed point shrinks per step at
+    // the rate delta_zero^2 once the faster modes have died out.
+    let walk = simulate(&robot, &controller, &start.q_plus, &(start.dq_plus * 1.05), &SimConfig { max_steps: 16, ..SimConfig::walking() });
+    assert_eq!(walk.steps.len(), 16, "{}", walk.outcome);
+    let distance = |k: usize| (walk.steps[k].q_minus - zd.q_minus).norm() + (walk.steps[k].dq_minus - zd.dq_minus).norm();
+    let rate = (distance(15) / distance(7)).powf(1.0 / 8.0);
+    assert!((rate - zd.delta_zero_sq).abs() < 0.01 * zd.delta_zero_sq, "contraction {rate} per step, delta^2 {}", zd.delta_zero_sq);
 }
 
 #[test]
