@@ -274,7 +274,7 @@ fn convergence(record: &Record) -> Result<Figure> {
     })
 }
 
-/// The sample at `t`'s world offset and pose.
+/// A sample's stance-foot position in the world and its configuration.
 fn pose_at<'a>(record: &Record, row: &'a Row) -> (f64, &'a [f64]) {
     (record.stance_x(row.step), &row.q)
 }

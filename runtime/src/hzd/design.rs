@@ -5,9 +5,15 @@
 //! Derivatives are central differences of the exact quadrature for now; exact derivatives
 //! (forward-mode AD or generated derivative code) are the open part of the design issue.
 
+mod extrema;
+mod problem;
+
+pub use problem::{Clearance, ConfigurationBound, GaitProblem};
+
 use super::surface::Surface;
 use super::{Gait, VirtualConstraints, ZeroDynamicsNode, impact_invariant_gait, zero_dynamics_along};
 use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, minimize_observed};
+use extrema::{CLEARANCE_PIECES, interval_minimum, passing_phase, piece};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use std::sync::Mutex;
 
@@ -20,80 +26,6 @@ type Named = Vec<(String, f64)>;
 /// The cost is divided by this inside the NLP (`J` of walking gaits is of order 100-1000
 /// N^2 m s), so that the objective's gradient is of the constraints' order.
 const COST_SCALE: f64 = 100.0;
-
-/// A bound `lower <= row q + offset <= upper` along the step (a torso lean, a knee range).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ConfigurationBound {
-    /// What it bounds, for reports.
-    pub name: String,
-    /// The linear function of `q`.
-    pub row: Vec<f64>,
-    /// Its offset.
-    pub offset: f64,
-    /// Lower bound.
-    pub lower: f64,
-    /// Upper bound.
-    pub upper: f64,
-}
-
-/// The design problem's data; every bound is a field with the issue's default.
-/// How high the swing foot must stay.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Clearance {
-    /// Not below the ground while it is ahead of the stance foot (straight legs, whose feet
-    /// meet as they pass).
-    Ahead,
-    /// At least `peak (4 s (1 - s))^power` over the whole step, `s` the phase fraction
-    /// (legs with knees).
-    Profile {
-        /// Height at mid-step (m).
-        peak: f64,
-        /// Exponent of the bump `4 s (1 - s)`.
-        power: f64,
-    },
-}
-
-/// The design problem's data; every bound is a field (problem files give them).
-#[derive(Debug, Clone, PartialEq)]
-pub struct GaitProblem {
-    /// Average walking speed (m/s).
-    pub speed: f64,
-    /// Largest torque of any motor (N m).
-    pub max_torque: f64,
-    /// Friction coefficient of the stance foot and of the impact impulse.
-    pub friction: f64,
-    /// Smallest normal force on the stance foot (N).
-    pub min_normal_force: f64,
-    /// Smallest vertical speed of the swing foot at lift-off and at touchdown (m/s).
-    pub min_foot_speed: f64,
-    /// Smallest step length (m): the swing foot lands ahead of the stance foot.
-    pub min_step_length: f64,
-    /// The swing foot's clearance.
-    pub clearance: Clearance,
-    /// Configuration bounds along the step.
-    pub bounds: Vec<ConfigurationBound>,
-    /// Chebyshev intervals of the phase quadrature.
-    pub intervals: usize,
-}
-
-impl GaitProblem {
-    /// The design issue's defaults at `speed`: torques 150 N m, friction 0.7, normal force
-    /// 1 N, foot speeds 0.02 m/s, steps of at least 1 cm, the foot above the ground ahead of
-    /// the stance foot, no configuration bounds, 32 phase intervals.
-    pub fn new(speed: f64) -> Self {
-        Self {
-            speed,
-            max_torque: 150.0,
-            friction: 0.7,
-            min_normal_force: 1.0,
-            min_foot_speed: 0.02,
-            min_step_length: 0.01,
-            clearance: Clearance::Ahead,
-            bounds: Vec::new(),
-            intervals: 32,
-        }
-    }
-}
 
 /// The NLP of one robot and problem; the decision vector is the Bezier columns `2..=degree`
 /// (output by output within a column), then `theta-`, then the phase rate `dtheta-`.
@@ -368,64 +300,6 @@ where
     fn inequality_name(&self, i: usize) -> String {
         self.names.lock().ok().and_then(|n| n.1.get(i).cloned()).unwrap_or_else(|| format!("inequality {i}"))
     }
-}
-
-/// Pieces of the step (or of its stretch with the swing foot ahead) on which the clearance
-/// is imposed, each by its minimum.
-const CLEARANCE_PIECES: usize = 16;
-
-/// Piece `k` of [0, 1].
-fn piece(k: usize) -> (f64, f64) {
-    (k as f64 / CLEARANCE_PIECES as f64, (k + 1) as f64 / CLEARANCE_PIECES as f64)
-}
-
-/// The phase at which the swing foot passes the stance foot (`x` turns positive, the last
-/// time it does before theta-), to full precision by bisection; theta+ if it is ahead from the
-/// start; `None` if it is never ahead before the last node.
-fn passing_phase(x: &impl Fn(f64) -> f64, nodes: &[f64]) -> Option<f64> {
-    let values: Vec<f64> = nodes.iter().map(|&t| x(t)).collect();
-    let k = (0..nodes.len().saturating_sub(1)).rev().find(|&k| values[k] <= 0.0 && values[k + 1] > 0.0);
-    let Some(k) = k else {
-        return values.first().is_some_and(|&v| v > 0.0).then(|| nodes[0]);
-    };
-    let (mut behind, mut ahead) = (nodes[k], nodes[k + 1]);
-    for _ in 0..60 {
-        let middle = 0.5 * (behind + ahead);
-        if x(middle) > 0.0 {
-            ahead = middle;
-        } else {
-            behind = middle;
-        }
-    }
-    Some(0.5 * (behind + ahead))
-}
-
-/// The smallest value of `f` on `[a, b]`: five samples, then golden-section search between
-/// the smallest one's neighbours (within an interval between quadrature nodes the constraint
-/// functions are smooth and have at most one minimum).
-fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
-    let samples: Vec<(f64, f64)> = (0..5).map(|i| a + (b - a) * f64::from(i) / 4.0).map(|t| (t, f(t))).collect();
-    let (best, &(_, lowest)) = samples.iter().enumerate().min_by(|x, y| x.1.1.total_cmp(&y.1.1)).unwrap_or((0, &(a, f64::NAN)));
-    // The minimum lies between the best sample's neighbours (an endpoint's only neighbour).
-    let (mut lo, mut hi) = (samples[best.saturating_sub(1)].0, samples[(best + 1).min(4)].0);
-    const GOLDEN: f64 = 0.618_033_988_749_894_8;
-    let (mut c, mut d) = (hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo));
-    let (mut fc, mut fd) = (f(c), f(d));
-    // 16 steps shrink the bracket 2200-fold: the minimum's value is then exact to second order.
-    for _ in 0..16 {
-        if fc < fd {
-            hi = d;
-            (d, fd) = (c, fc);
-            c = hi - GOLDEN * (hi - lo);
-            fc = f(c);
-        } else {
-            lo = c;
-            (c, fc) = (d, fd);
-            d = lo + GOLDEN * (hi - lo);
-            fd = f(d);
-        }
-    }
-    lowest.min(fc).min(fd)
 }
 
 /// The designed gait and how the solve went.

@@ -1,0 +1,88 @@
+//! Extremes of smooth functions of the phase over intervals: how the kinematic constraints
+//! (clearance, configuration bounds) hold between the quadrature nodes, not only at them.
+
+/// Pieces of the step (or of its stretch with the swing foot ahead) on which the clearance
+/// is imposed, each by its minimum.
+pub(super) const CLEARANCE_PIECES: usize = 16;
+
+/// Piece `k` of [0, 1].
+pub(super) fn piece(k: usize) -> (f64, f64) {
+    (k as f64 / CLEARANCE_PIECES as f64, (k + 1) as f64 / CLEARANCE_PIECES as f64)
+}
+
+/// The phase at which the swing foot passes the stance foot (`x` turns positive, the last
+/// time it does before theta-), to full precision by bisection; theta+ if it is ahead from the
+/// start; `None` if it is never ahead before the last node.
+pub(super) fn passing_phase(x: &impl Fn(f64) -> f64, nodes: &[f64]) -> Option<f64> {
+    let values: Vec<f64> = nodes.iter().map(|&t| x(t)).collect();
+    let k = (0..nodes.len().saturating_sub(1)).rev().find(|&k| values[k] <= 0.0 && values[k + 1] > 0.0);
+    let Some(k) = k else {
+        return values.first().is_some_and(|&v| v > 0.0).then(|| nodes[0]);
+    };
+    let (mut behind, mut ahead) = (nodes[k], nodes[k + 1]);
+    for _ in 0..60 {
+        let middle = 0.5 * (behind + ahead);
+        if x(middle) > 0.0 {
+            ahead = middle;
+        } else {
+            behind = middle;
+        }
+    }
+    Some(0.5 * (behind + ahead))
+}
+
+/// The smallest value of `f` on `[a, b]`: five samples, then golden-section search between
+/// the smallest one's neighbours (within an interval between quadrature nodes the constraint
+/// functions are smooth and have at most one minimum).
+pub(super) fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+    let samples: Vec<(f64, f64)> = (0..5).map(|i| a + (b - a) * f64::from(i) / 4.0).map(|t| (t, f(t))).collect();
+    let (best, &(_, lowest)) = samples.iter().enumerate().min_by(|x, y| x.1.1.total_cmp(&y.1.1)).unwrap_or((0, &(a, f64::NAN)));
+    // The minimum lies between the best sample's neighbours (an endpoint's only neighbour).
+    let (mut lo, mut hi) = (samples[best.saturating_sub(1)].0, samples[(best + 1).min(4)].0);
+    const GOLDEN: f64 = 0.618_033_988_749_894_8;
+    let (mut c, mut d) = (hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo));
+    let (mut fc, mut fd) = (f(c), f(d));
+    // 16 steps shrink the bracket 2200-fold: the minimum's value is then exact to second order.
+    for _ in 0..16 {
+        if fc < fd {
+            hi = d;
+            (d, fd) = (c, fc);
+            c = hi - GOLDEN * (hi - lo);
+            fc = f(c);
+        } else {
+            lo = c;
+            (c, fc) = (d, fd);
+            d = lo + GOLDEN * (hi - lo);
+            fd = f(d);
+        }
+    }
+    lowest.min(fc).min(fd)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{interval_minimum, passing_phase};
+
+    #[test]
+    fn the_minimum_between_samples_and_at_the_ends_is_found() {
+        // Interior, off every sample; near an end (between the first two samples); at an end.
+        // The golden search shrinks a bracket of two sample spacings (0.5 here) 2200-fold, so
+        // the value is within (0.5 / 2200)^2 f''/2 = 5e-8 of the true minimum, and never below it.
+        let parabola = |c: f64| move |t: f64| (t - c) * (t - c) - 1.0;
+        for c in [0.37, 0.1, 0.618] {
+            let found = interval_minimum(parabola(c), 0.0, 1.0);
+            assert!((-1.0..-1.0 + 5e-8).contains(&found), "minimum at {c}: {found}");
+        }
+        assert!((interval_minimum(parabola(-0.5), 0.0, 1.0) - (0.25 - 1.0)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_passing_phase_is_the_last_upward_crossing_to_full_precision() {
+        let nodes: Vec<f64> = (0..=20).map(|k| f64::from(k) / 20.0).collect();
+        let x = |t: f64| (t - 0.4321).sin();
+        let theta = passing_phase(&x, &nodes).expect("it passes");
+        assert!((theta - 0.4321).abs() < 1e-15);
+        assert_eq!(passing_phase(&|t: f64| t + 1.0, &nodes), Some(0.0), "ahead from the start");
+        assert_eq!(passing_phase(&|t: f64| -1.0 - t, &nodes), None, "never ahead");
+    }
+}

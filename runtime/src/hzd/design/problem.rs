@@ -1,0 +1,74 @@
+//! The data of a gait-design problem: speed, limits, clearance and configuration bounds.
+
+/// A bound `lower <= row q + offset <= upper` along the step (a torso lean, a knee range).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigurationBound {
+    /// What it bounds, for reports.
+    pub name: String,
+    /// The linear function of `q`.
+    pub row: Vec<f64>,
+    /// Its offset.
+    pub offset: f64,
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+/// How high the swing foot must stay.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Clearance {
+    /// Not below the ground while it is ahead of the stance foot (straight legs, whose feet
+    /// meet as they pass).
+    Ahead,
+    /// At least `peak (4 s (1 - s))^power` over the whole step, `s` the phase fraction
+    /// (legs with knees).
+    Profile {
+        /// Height at mid-step (m).
+        peak: f64,
+        /// Exponent of the bump `4 s (1 - s)`.
+        power: f64,
+    },
+}
+
+/// The design problem's data; every bound is a field (problem files give them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitProblem {
+    /// Average walking speed (m/s).
+    pub speed: f64,
+    /// Largest torque of any motor (N m).
+    pub max_torque: f64,
+    /// Friction coefficient of the stance foot and of the impact impulse.
+    pub friction: f64,
+    /// Smallest normal force on the stance foot (N).
+    pub min_normal_force: f64,
+    /// Smallest vertical speed of the swing foot at lift-off and at touchdown (m/s).
+    pub min_foot_speed: f64,
+    /// Smallest step length (m): the swing foot lands ahead of the stance foot.
+    pub min_step_length: f64,
+    /// The swing foot's clearance.
+    pub clearance: Clearance,
+    /// Configuration bounds along the step.
+    pub bounds: Vec<ConfigurationBound>,
+    /// Chebyshev intervals of the phase quadrature.
+    pub intervals: usize,
+}
+
+impl GaitProblem {
+    /// The design issue's defaults at `speed`: torques 150 N m, friction 0.7, normal force
+    /// 1 N, foot speeds 0.02 m/s, steps of at least 1 cm, the foot above the ground ahead of
+    /// the stance foot, no configuration bounds, 32 phase intervals.
+    pub fn new(speed: f64) -> Self {
+        Self {
+            speed,
+            max_torque: 150.0,
+            friction: 0.7,
+            min_normal_force: 1.0,
+            min_foot_speed: 0.02,
+            min_step_length: 0.01,
+            clearance: Clearance::Ahead,
+            bounds: Vec::new(),
+            intervals: 32,
+        }
+    }
+}
