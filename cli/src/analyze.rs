@@ -104,6 +104,7 @@ pub(crate) fn analysis<R: VirtualConstraints<N, M, NE>, const N: usize, const M:
     report["spectral_radius"] = poincare.spectral_radius().into();
     report["gains"] = json!({ "kp": gains.kp, "kd": gains.kd });
     let stable = zd.stable && poincare.spectral_radius() < 1.0;
+    report["exponentially_stable"] = stable.into();
     report["verdict"] = if stable {
         format!(
             "exponentially stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {:.6})",

@@ -251,7 +251,7 @@ fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
         "delta_zero_sq": a["delta_zero_sq"],
         "poincare_eigenvalues": a["poincare_eigenvalues"],
         "spectral_radius": a["spectral_radius"],
-        "stable": a["stable"].as_bool() == Some(true) && a["spectral_radius"].as_f64().is_some_and(|r| r < 1.0),
+        "stable": a["exponentially_stable"].as_bool() == Some(true),
         "verdict": a["verdict"],
         "analysis": a,
         "gait": run.gait_json,

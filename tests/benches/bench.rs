@@ -193,16 +193,7 @@ fn hzd_benches(runner: &mut Runner) {
         let (q, dq) = &states[i % RING];
         black_box(controller.torque_and_acceleration(0.0, black_box(q), black_box(dq)));
     });
-    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
-    let config = SimConfig { max_steps: 1, ..SimConfig::walking() };
-    let starts: Vec<(SVector<f64, 3>, SVector<f64, 3>)> =
-        (0..RING).map(|k| (impact.q_plus, impact.dq_plus * (1.0 + 0.002 * k as f64 / RING as f64))).collect();
-    let first = simulate(&robot, &controller, &starts[0].0, &starts[0].1, &config);
-    assert_eq!(first.steps.len(), 1, "the benchmark step must end in an impact: {}", first.outcome);
-    runner.bench_with("three_link/walking_step", None, vec![("rhs_evaluations", first.stats.evaluations as f64)], |i| {
-        let (q, dq) = &starts[i % RING];
-        black_box(simulate(&robot, &controller, black_box(q), black_box(dq), &config).steps.len());
-    });
+    walking_step(runner, "three_link/walking_step", &robot, &controller, &zd.q_minus, &zd.dq_minus);
     runner.bench("three_link/restricted_poincare", None, |_| {
         black_box(analyze_zero_dynamics(&robot, black_box(&gait), DEFAULT_NODES).ok());
     });
@@ -233,6 +224,31 @@ fn hzd_benches(runner: &mut Runner) {
     });
 }
 
+/// One closed-loop step from just after the impact of a pre-impact state (slightly different
+/// starts so that nothing is cached), with the number of right-hand-side evaluations.
+fn walking_step<R, C, const N: usize, const M: usize, const NE: usize>(
+    runner: &mut Runner,
+    name: &str,
+    robot: &R,
+    controller: &C,
+    q_minus: &SVector<f64, N>,
+    dq_minus: &SVector<f64, N>,
+) where
+    R: biped_runtime::Robot<N, M, NE>,
+    C: biped_runtime::Controller<N, M>,
+{
+    let impact = impact_map(robot, q_minus, dq_minus, 0.7).expect("impact");
+    let config = SimConfig { max_steps: 1, ..SimConfig::walking() };
+    let starts: Vec<(SVector<f64, N>, SVector<f64, N>)> =
+        (0..RING).map(|k| (impact.q_plus, impact.dq_plus * (1.0 + 0.002 * k as f64 / RING as f64))).collect();
+    let first = simulate(robot, controller, &starts[0].0, &starts[0].1, &config);
+    assert_eq!(first.steps.len(), 1, "the benchmark step must end in an impact: {}", first.outcome);
+    runner.bench_with(name, None, vec![("rhs_evaluations", first.stats.evaluations as f64)], |i| {
+        let (q, dq) = &starts[i % RING];
+        black_box(simulate(robot, controller, black_box(q), black_box(dq), &config).steps.len());
+    });
+}
+
 /// RABBIT's design from its problem file, one closed-loop step of the designed gait, and the
 /// whole `biped walk --model rabbit`.
 fn rabbit_benches(runner: &mut Runner) {
@@ -248,16 +264,7 @@ fn rabbit_benches(runner: &mut Runner) {
     let designed = design_gait(&robot, &p.problem, &initial, p.dtheta_minus, &sqp).expect("the design converges");
     let zd = analyze_zero_dynamics(&robot, &designed.gait, DEFAULT_NODES).expect("zero dynamics");
     let controller = HzdController::new(&robot, &designed.gait, Gains::from_epsilon(0.1));
-    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");
-    let config = SimConfig { max_steps: 1, ..SimConfig::walking() };
-    let starts: Vec<(SVector<f64, 5>, SVector<f64, 5>)> =
-        (0..RING).map(|k| (impact.q_plus, impact.dq_plus * (1.0 + 0.002 * k as f64 / RING as f64))).collect();
-    let first = simulate(&robot, &controller, &starts[0].0, &starts[0].1, &config);
-    assert_eq!(first.steps.len(), 1, "the benchmark step must end in an impact: {}", first.outcome);
-    runner.bench_with("rabbit/walking_step", None, vec![("rhs_evaluations", first.stats.evaluations as f64)], |i| {
-        let (q, dq) = &starts[i % RING];
-        black_box(simulate(&robot, &controller, black_box(q), black_box(dq), &config).steps.len());
-    });
+    walking_step(runner, "rabbit/walking_step", &robot, &controller, &zd.q_minus, &zd.dq_minus);
     runner.bench_samples("rabbit/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], 5, |_| {
         black_box(design_gait(&robot, &p.problem, black_box(&initial), p.dtheta_minus, &sqp).is_ok());
     });

@@ -1,7 +1,7 @@
 //! Chart building blocks: a panel of line series, a log-scale panel, and the stick figure.
 
 use super::skeleton::LimbPose;
-use super::style::{Area, GROUND, STANCE, SWING, UPPER, blend, font, padded_range};
+use super::style::{Area, GROUND, STANCE, SWING, UPPER, blend, font, padded_range, range_with_margin};
 use anyhow::Result;
 use biped_codegen::mechanics::LimbRole;
 use plotters::coord::types::RangedCoordf64;
@@ -111,17 +111,19 @@ fn tidy(v: f64) -> String {
     format!("{rounded}")
 }
 
+/// A chart on `area` with the panels' title, margin and room for tick labels.
+fn titled<'a, 'b>(area: &'a Area<'b>, title: &str) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
+    let mut builder = ChartBuilder::on(area);
+    builder.caption(title, font(20)).margin(12).x_label_area_size(46).y_label_area_size(72);
+    builder
+}
+
 /// Draws a linear panel filling `area`.
 pub(crate) fn draw_panel(area: &Area<'_>, panel: &Panel) -> Result<()> {
-    let x = padded_range(points(&panel.lines).map(|p| p.0));
-    let x = (x.start + 0.05 * (x.end - x.start) / 1.1)..(x.end - 0.05 * (x.end - x.start) / 1.1);
+    // Time runs edge to edge; values get a margin.
+    let x = range_with_margin(points(&panel.lines).map(|p| p.0), 0.0);
     let y = padded_range(points(&panel.lines).map(|p| p.1));
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, font(20))
-        .margin(12)
-        .x_label_area_size(46)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x, y)?;
+    let mut chart = titled(area, &panel.title).build_cartesian_2d(x, y)?;
     chart
         .configure_mesh()
         .x_desc(&panel.x_label)
@@ -143,12 +145,7 @@ pub(crate) fn draw_log_panel(area: &Area<'_>, panel: &Panel) -> Result<()> {
     let lo = positive.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = positive.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 2.0) } else { (1e-3, 1.0) };
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, font(20))
-        .margin(12)
-        .x_label_area_size(46)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x, (lo..hi).log_scale())?;
+    let mut chart = titled(area, &panel.title).build_cartesian_2d(x, (lo..hi).log_scale())?;
     chart
         .configure_mesh()
         .x_desc(&panel.x_label)

@@ -98,11 +98,17 @@ pub(crate) fn font(size: u32) -> TextStyle<'static> {
 
 /// `[min, max]` of `values` padded by 5 % (1 either side when flat or empty).
 pub(crate) fn padded_range(values: impl IntoIterator<Item = f64>) -> std::ops::Range<f64> {
+    range_with_margin(values, 0.05)
+}
+
+/// `[min, max]` of `values`, widened by `margin` of the span on each side (by 1, or a tenth
+/// of the value, when flat; -1..1 when empty).
+pub(crate) fn range_with_margin(values: impl IntoIterator<Item = f64>, margin: f64) -> std::ops::Range<f64> {
     let (lo, hi) =
         values.into_iter().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     if !lo.is_finite() {
         return -1.0..1.0;
     }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0_f64.max(lo.abs() * 0.1) };
+    let pad = if hi > lo { margin * (hi - lo) } else { 1.0_f64.max(lo.abs() * 0.1) };
     (lo - pad)..(hi + pad)
 }

@@ -35,7 +35,11 @@ pub(super) fn passing_phase(x: &impl Fn(f64) -> f64, nodes: &[f64]) -> Option<f6
 /// the smallest one's neighbours (within an interval between quadrature nodes the constraint
 /// functions are smooth and have at most one minimum).
 pub(super) fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
-    let samples: Vec<(f64, f64)> = (0..5).map(|i| a + (b - a) * f64::from(i) / 4.0).map(|t| (t, f(t))).collect();
+    // On the stack: this runs thousands of times per evaluation of the design problem.
+    let samples: [(f64, f64); 5] = std::array::from_fn(|i| {
+        let t = a + (b - a) * i as f64 / 4.0;
+        (t, f(t))
+    });
     let (best, &(_, lowest)) = samples.iter().enumerate().min_by(|x, y| x.1.1.total_cmp(&y.1.1)).unwrap_or((0, &(a, f64::NAN)));
     // The minimum lies between the best sample's neighbours (an endpoint's only neighbour).
     let (mut lo, mut hi) = (samples[best.saturating_sub(1)].0, samples[(best + 1).min(4)].0);
