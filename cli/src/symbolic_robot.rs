@@ -5,7 +5,7 @@ use anyhow::{Result, bail};
 use biped_codegen::mechanics::{Matrix, Mechanics};
 use biped_codegen::symbolic::{Evaluator, Poly};
 use biped_model::RobotVisitor;
-use biped_runtime::Robot;
+use biped_runtime::{Real, Robot};
 use biped_runtime::hzd::VirtualConstraints;
 use nalgebra::{SMatrix, SVector, Vector2};
 
@@ -18,32 +18,32 @@ pub(crate) struct SymbolicRobot<const N: usize, const M: usize, const NE: usize>
 }
 
 impl<const N: usize, const M: usize, const NE: usize> SymbolicRobot<N, M, NE> {
-    fn at<T>(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, f: impl FnOnce(&mut Evaluator<'_>, &Mechanics) -> T) -> T {
+    fn at<T: Real, O>(&self, q: &SVector<T, N>, dq: &SVector<T, N>, f: impl FnOnce(&mut Evaluator<'_, T>, &Mechanics) -> O) -> O {
         let point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
         let mut ev = Evaluator::new(&self.mech.pool, &point);
         f(&mut ev, &self.mech)
     }
 
-    fn matrix<const R: usize, const C: usize>(
+    fn matrix<T: Real, const R: usize, const C: usize>(
         &self,
-        q: &SVector<f64, N>,
-        dq: &SVector<f64, N>,
+        q: &SVector<T, N>,
+        dq: &SVector<T, N>,
         m: impl Fn(&Mechanics) -> &Matrix,
-    ) -> SMatrix<f64, R, C> {
+    ) -> SMatrix<T, R, C> {
         self.at(q, dq, |ev, mech| {
             let rows = m(mech);
             SMatrix::from_fn(|i, j| ev.eval(&rows[i][j]))
         })
     }
 
-    fn vector<const R: usize>(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, v: impl Fn(&Mechanics) -> &[Poly]) -> SVector<f64, R> {
+    fn vector<T: Real, const R: usize>(&self, q: &SVector<T, N>, dq: &SVector<T, N>, v: impl Fn(&Mechanics) -> &[Poly]) -> SVector<T, R> {
         self.at(q, dq, |ev, mech| {
             let items = v(mech);
             SVector::from_fn(|i, _| ev.eval(&items[i]))
         })
     }
 
-    fn scalar(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>, p: impl Fn(&Mechanics) -> &Poly) -> f64 {
+    fn scalar<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>, p: impl Fn(&Mechanics) -> &Poly) -> T {
         self.at(q, dq, |ev, mech| ev.eval(p(mech)))
     }
 }
@@ -55,55 +55,55 @@ impl<const N: usize, const M: usize, const NE: usize> Robot<N, M, NE> for Symbol
     fn coordinate_names(&self) -> Vec<&str> {
         self.coordinates.iter().map(String::as_str).collect()
     }
-    fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+    fn mass_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
         self.matrix(q, &SVector::zeros(), |m| &m.mass_matrix)
     }
-    fn coriolis_matrix(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+    fn coriolis_matrix<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> SMatrix<T, N, N> {
         self.matrix(q, dq, |m| &m.coriolis_matrix)
     }
-    fn gravity_vector(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
+    fn gravity_vector<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, N> {
         self.vector(q, &SVector::zeros(), |m| &m.gravity_vector)
     }
-    fn input_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, M> {
+    fn input_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, M> {
         self.matrix(q, &SVector::zeros(), |m| &m.input_matrix)
     }
-    fn kinetic_energy(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> f64 {
+    fn kinetic_energy<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> T {
         self.scalar(q, dq, |m| &m.kinetic_energy)
     }
-    fn potential_energy(&self, q: &SVector<f64, N>) -> f64 {
+    fn potential_energy<T: Real>(&self, q: &SVector<T, N>) -> T {
         self.scalar(q, &SVector::zeros(), |m| &m.potential_energy)
     }
-    fn swing_foot(&self, q: &SVector<f64, N>) -> Vector2<f64> {
+    fn swing_foot<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T> {
         self.vector(q, &SVector::zeros(), |m| &m.swing_foot)
     }
-    fn swing_foot_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
+    fn swing_foot_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, N> {
         self.matrix(q, &SVector::zeros(), |m| &m.swing_foot_jacobian)
     }
-    fn center_of_mass(&self, q: &SVector<f64, N>) -> Vector2<f64> {
+    fn center_of_mass<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T> {
         self.vector(q, &SVector::zeros(), |m| &m.center_of_mass)
     }
-    fn center_of_mass_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
+    fn center_of_mass_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, N> {
         self.matrix(q, &SVector::zeros(), |m| &m.center_of_mass_jacobian)
     }
-    fn center_of_mass_bias(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Vector2<f64> {
+    fn center_of_mass_bias<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Vector2<T> {
         self.vector(q, dq, |m| &m.center_of_mass_bias)
     }
-    fn angular_momentum(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> f64 {
+    fn angular_momentum<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> T {
         self.scalar(q, dq, |m| &m.angular_momentum)
     }
     fn total_mass(&self) -> f64 {
-        self.scalar(&SVector::zeros(), &SVector::zeros(), |m| &m.total_mass)
+        self.scalar::<f64>(&SVector::zeros(), &SVector::zeros(), |m| &m.total_mass)
     }
     fn gravity(&self) -> f64 {
-        self.scalar(&SVector::zeros(), &SVector::zeros(), |m| &m.gravity)
+        self.scalar::<f64>(&SVector::zeros(), &SVector::zeros(), |m| &m.gravity)
     }
-    fn hip_position(&self, q: &SVector<f64, N>) -> Vector2<f64> {
+    fn hip_position<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T> {
         self.vector(q, &SVector::zeros(), |m| m.hip.as_deref().unwrap_or(&m.center_of_mass))
     }
-    fn extended_mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, NE, NE> {
+    fn extended_mass_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, NE, NE> {
         self.matrix(q, &SVector::zeros(), |m| &m.extended_mass_matrix)
     }
-    fn extended_swing_foot_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, NE> {
+    fn extended_swing_foot_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, NE> {
         self.matrix(q, &SVector::zeros(), |m| &m.extended_swing_foot_jacobian)
     }
     fn relabel_matrix(&self) -> SMatrix<f64, N, N> {

@@ -45,19 +45,20 @@ impl Shape {
         self.len() == 0
     }
 
-    fn ty(&self) -> TokenStream {
+    /// The Rust type, with scalar `scalar` (`f64`, or the generic `T`).
+    fn ty(&self, scalar: &TokenStream) -> TokenStream {
         match self {
-            Shape::Scalar => quote!(f64),
+            Shape::Scalar => scalar.clone(),
             Shape::Vector(n) => {
                 let n = index(*n);
-                quote!(SVector<f64, #n>)
+                quote!(SVector<#scalar, #n>)
             }
             Shape::Matrix(r, c) => {
                 let (r, c) = (index(*r), index(*c));
-                quote!(SMatrix<f64, #r, #c>)
+                quote!(SMatrix<#scalar, #r, #c>)
             }
             Shape::Tuple(parts) => {
-                let parts = parts.iter().map(Shape::ty);
+                let parts = parts.iter().map(|p| p.ty(scalar));
                 quote!((#(#parts),*))
             }
         }
@@ -92,11 +93,11 @@ impl Shape {
 pub enum Arg {
     /// `k: &Constants`, the hoisted parameter expressions.
     Constants,
-    /// `q: &SVector<f64, n>`.
+    /// `q: &SVector<T, n>`.
     Coordinates,
-    /// `dq: &SVector<f64, n>`.
+    /// `dq: &SVector<T, n>`.
     Velocities,
-    /// `bezier: &SVector<f64, len>`: the virtual constraints' `b'`, `b''` and `1 / span`.
+    /// `bezier: &SVector<T, len>`: the virtual constraints' `b'`, `b''` and `1 / span`.
     Bezier(usize),
 }
 
@@ -146,10 +147,12 @@ impl LoweredFunction {
         self.tape.eval(&self.outputs, input)
     }
 
-    /// The function's tokens.
+    /// The function's tokens: generic over the scalar `T: biped_runtime::Real` when it takes
+    /// the state, so that the same code runs on `f64` and on dual numbers.
     pub fn emit(&self, n: usize, parameters: &[String]) -> TokenStream {
         let n = index(n);
-        let body = Body::emit(&self.tape, &self.outputs, parameters);
+        let generic = self.spec.args.iter().any(|a| *a != Arg::Constants);
+        let body = Body::emit(&self.tape, &self.outputs, parameters, generic);
         let name = format_ident!("{}", self.spec.name);
         let ops = self.ops();
         let mut doc = self.spec.doc.clone();
@@ -166,16 +169,16 @@ impl LoweredFunction {
             }
             Arg::Coordinates => {
                 let id = if body.uses_q { quote!(q) } else { quote!(_q) };
-                quote!(#id: &SVector<f64, #n>)
+                quote!(#id: &SVector<T, #n>)
             }
             Arg::Velocities => {
                 let id = if body.uses_dq { quote!(dq) } else { quote!(_dq) };
-                quote!(#id: &SVector<f64, #n>)
+                quote!(#id: &SVector<T, #n>)
             }
             Arg::Bezier(len) => {
                 let id = if body.uses_extra { quote!(bezier) } else { quote!(_bezier) };
                 let len = index(*len);
-                quote!(#id: &SVector<f64, #len>)
+                quote!(#id: &SVector<T, #len>)
             }
         });
         let mut prelude = Vec::new();
@@ -191,12 +194,13 @@ impl LoweredFunction {
         if body.uses_extra {
             prelude.push(quote!(let extra = &bezier.data.0[0];));
         }
-        let ty = self.spec.shape.ty();
+        let (scalar, bound) = if generic { (quote!(T), quote!(<T: biped_runtime::Real>)) } else { (quote!(f64), quote!()) };
+        let ty = self.spec.shape.ty(&scalar);
         let value = self.spec.shape.value(&mut body.outputs.iter());
         let lets = &body.lets;
         quote! {
             #(#doc)*
-            pub fn #name(#(#args),*) -> #ty {
+            pub fn #name #bound(#(#args),*) -> #ty {
                 #(#prelude)*
                 #(#lets)*
                 #value
@@ -218,9 +222,15 @@ pub(crate) struct Body {
 
 impl Body {
     /// Numbered single-assignment temporaries for every live operation, in tape order.
-    pub(crate) fn emit(tape: &Tape, outputs: &[NodeId], parameters: &[String]) -> Self {
+    ///
+    /// When `generic`, the state inputs are of the scalar `T` and everything else `f64`: an
+    /// operation keeps the `T` operand on the left (`T op f64` is what `Real` provides; the
+    /// swaps are exact in IEEE arithmetic, `a - b` being `-b + a`), and `f64` outputs are
+    /// converted with `T::from`.
+    pub(crate) fn emit(tape: &Tape, outputs: &[NodeId], parameters: &[String], generic: bool) -> Self {
         let live = tape.reachable(outputs);
         let mut names: Vec<Option<TokenStream>> = vec![None; tape.nodes().len()];
+        let mut varying = vec![false; tape.nodes().len()];
         let mut body = Body {
             lets: Vec::new(),
             outputs: Vec::new(),
@@ -236,6 +246,16 @@ impl Body {
                 continue;
             }
             let operand = |id: NodeId| names[id.index()].clone().expect("operands come first");
+            varying[i] = generic
+                && match *node {
+                    Node::Literal(_) => false,
+                    Node::Input(input) => matches!(input, Input::Coordinate(_) | Input::Velocity(_) | Input::Extra(_)),
+                    Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => varying[a.index()] || varying[b.index()],
+                    Node::Neg(a) | Node::Sin(a) | Node::Cos(a) | Node::Sqrt(a) => varying[a.index()],
+                };
+            let is_varying = |id: NodeId| varying[id.index()];
+            // `f64 op T` has no impl: such an operation is written with `T` first.
+            let constant_first = |a: NodeId, b: NodeId| !is_varying(a) && is_varying(b);
             let expr = match *node {
                 Node::Literal(bits) => {
                     names[i] = Some(literal(f64::from_bits(bits)));
@@ -272,20 +292,24 @@ impl Body {
                     continue;
                 }
                 Node::Add(a, b) => {
+                    let swap = constant_first(a, b);
                     let (a, b) = (operand(a), operand(b));
-                    quote!(#a + #b)
+                    if swap { quote!(#b + #a) } else { quote!(#a + #b) }
                 }
                 Node::Sub(a, b) => {
+                    let swap = constant_first(a, b);
                     let (a, b) = (operand(a), operand(b));
-                    quote!(#a - #b)
+                    if swap { quote!(-#b + #a) } else { quote!(#a - #b) }
                 }
                 Node::Mul(a, b) => {
+                    let swap = constant_first(a, b);
                     let (a, b) = (operand(a), operand(b));
-                    quote!(#a * #b)
+                    if swap { quote!(#b * #a) } else { quote!(#a * #b) }
                 }
                 Node::Div(a, b) => {
+                    let swap = constant_first(a, b);
                     let (a, b) = (operand(a), operand(b));
-                    quote!(#a / #b)
+                    if swap { quote!(T::from(#a) / #b) } else { quote!(#a / #b) }
                 }
                 Node::Neg(a) => {
                     let a = operand(a);
@@ -299,6 +323,11 @@ impl Body {
                     let sin = tape.find(Node::Sin(x)).filter(|s| live[s.index()]);
                     let cos = tape.find(Node::Cos(x)).filter(|c| live[c.index()]);
                     let arg = operand(x);
+                    let (sincos_fn, sin_fn, cos_fn) = if is_varying(x) {
+                        (quote!(biped_runtime::scalar::sincos), quote!(biped_runtime::scalar::sin), quote!(biped_runtime::scalar::cos))
+                    } else {
+                        (quote!(libm::sincos), quote!(libm::sin), quote!(libm::cos))
+                    };
                     let mut bind = |id: NodeId| {
                         let t = format_ident!("t{}", next);
                         next += 1;
@@ -308,15 +337,15 @@ impl Body {
                     let statement = match (sin, cos) {
                         (Some(s), Some(c)) => {
                             let (s, c) = (bind(s), bind(c));
-                            quote!(let (#s, #c) = libm::sincos(#arg);)
+                            quote!(let (#s, #c) = #sincos_fn(#arg);)
                         }
                         (Some(s), None) => {
                             let s = bind(s);
-                            quote!(let #s = libm::sin(#arg);)
+                            quote!(let #s = #sin_fn(#arg);)
                         }
                         (None, Some(c)) => {
                             let c = bind(c);
-                            quote!(let #c = libm::cos(#arg);)
+                            quote!(let #c = #cos_fn(#arg);)
                         }
                         (None, None) => unreachable!("a live node is its own partner"),
                     };
@@ -324,8 +353,9 @@ impl Body {
                     continue;
                 }
                 Node::Sqrt(a) => {
+                    let root = if is_varying(a) { quote!(biped_runtime::scalar::sqrt) } else { quote!(f64::sqrt) };
                     let a = operand(a);
-                    quote!(#a.sqrt())
+                    quote!(#root(#a))
                 }
             };
             let t = format_ident!("t{}", next);
@@ -333,7 +363,13 @@ impl Body {
             body.lets.push(quote!(let #t = #expr;));
             names[i] = Some(quote!(#t));
         }
-        body.outputs = outputs.iter().map(|o| names[o.index()].clone().expect("outputs are live")).collect();
+        body.outputs = outputs
+            .iter()
+            .map(|o| {
+                let name = names[o.index()].clone().expect("outputs are live");
+                if generic && !varying[o.index()] { quote!(T::from(#name)) } else { name }
+            })
+            .collect();
         body
     }
 }

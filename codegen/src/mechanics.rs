@@ -112,11 +112,14 @@ impl Mechanics {
         self.input_matrix.first().map_or(0, Vec::len)
     }
 
-    /// The evaluation input for given parameter values and state.
-    pub fn point(&self, parameters: &[f64], q: &[f64], dq: &[f64]) -> Vec<f64> {
-        let mut values = vec![0.0; self.pool.symbol_count()];
-        let pairs = [(&self.symbols.parameters, parameters), (&self.symbols.q, q), (&self.symbols.dq, dq)];
-        for (symbols, data) in pairs {
+    /// The evaluation input for given parameter values and state (of any scalar: `f64`, or
+    /// dual numbers for derivatives).
+    pub fn point<T: nalgebra::RealField + Copy>(&self, parameters: &[f64], q: &[T], dq: &[T]) -> Vec<T> {
+        let mut values = vec![T::zero(); self.pool.symbol_count()];
+        for (s, v) in self.symbols.parameters.iter().zip(parameters) {
+            values[s.index()] = nalgebra::convert(*v);
+        }
+        for (symbols, data) in [(&self.symbols.q, q), (&self.symbols.dq, dq)] {
             for (s, v) in symbols.iter().zip(data) {
                 values[s.index()] = *v;
             }

@@ -182,88 +182,88 @@ macro_rules! generated_robot {
             }
 
             #[inline]
-            fn mass_matrix(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::DOF }> {
+            fn mass_matrix<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SMatrix<T, { $generated::DOF }, { $generated::DOF }> {
                 $generated::mass_matrix(&self.constants, q)
             }
 
             #[inline]
-            fn coriolis_matrix(
+            fn coriolis_matrix<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
-            ) -> $crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::DOF }> {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> $crate::__private::SMatrix<T, { $generated::DOF }, { $generated::DOF }> {
                 $generated::coriolis_matrix(&self.constants, q, dq)
             }
 
             #[inline]
-            fn gravity_vector(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, { $generated::DOF }> {
+            fn gravity_vector<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SVector<T, { $generated::DOF }> {
                 $generated::gravity_vector(&self.constants, q)
             }
 
             #[inline]
-            fn input_matrix(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::ACTUATORS }> {
+            fn input_matrix<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SMatrix<T, { $generated::DOF }, { $generated::ACTUATORS }> {
                 $generated::input_matrix(&self.constants, q)
             }
 
             #[inline]
-            fn dynamics_terms(
+            fn dynamics_terms<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
-            ) -> $crate::__private::DynamicsTerms<{ $generated::DOF }> {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> $crate::__private::DynamicsTerms<{ $generated::DOF }, T> {
                 let (mass_matrix, coriolis_times_dq, gravity_vector) = $generated::dynamics_terms(&self.constants, q, dq);
                 $crate::__private::DynamicsTerms { mass_matrix, coriolis_times_dq, gravity_vector }
             }
 
             #[inline]
-            fn kinetic_energy(
+            fn kinetic_energy<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
-            ) -> f64 {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> T {
                 $generated::kinetic_energy(&self.constants, q, dq)
             }
 
             #[inline]
-            fn potential_energy(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> f64 {
+            fn potential_energy<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> T {
                 $generated::potential_energy(&self.constants, q)
             }
 
             #[inline]
-            fn swing_foot(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, 2> {
+            fn swing_foot<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SVector<T, 2> {
                 $generated::swing_foot(&self.constants, q)
             }
 
             #[inline]
-            fn swing_foot_jacobian(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, 2, { $generated::DOF }> {
+            fn swing_foot_jacobian<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SMatrix<T, 2, { $generated::DOF }> {
                 $generated::swing_foot_jacobian(&self.constants, q)
             }
 
             #[inline]
-            fn center_of_mass(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, 2> {
+            fn center_of_mass<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SVector<T, 2> {
                 $generated::center_of_mass(&self.constants, q)
             }
 
             #[inline]
-            fn center_of_mass_jacobian(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SMatrix<f64, 2, { $generated::DOF }> {
+            fn center_of_mass_jacobian<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SMatrix<T, 2, { $generated::DOF }> {
                 $generated::center_of_mass_jacobian(&self.constants, q)
             }
 
             #[inline]
-            fn center_of_mass_bias(
+            fn center_of_mass_bias<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
-            ) -> $crate::__private::SVector<f64, 2> {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> $crate::__private::SVector<T, 2> {
                 $generated::center_of_mass_bias(&self.constants, q, dq)
             }
 
             #[inline]
-            fn angular_momentum(
+            fn angular_momentum<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
-            ) -> f64 {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> T {
                 $generated::angular_momentum(&self.constants, q, dq)
             }
 
@@ -276,23 +276,23 @@ macro_rules! generated_robot {
             }
 
             #[inline]
-            fn hip_position(&self, q: &$crate::__private::SVector<f64, { $generated::DOF }>) -> $crate::__private::SVector<f64, 2> {
+            fn hip_position<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SVector<T, 2> {
                 $generated::hip_position(&self.constants, q)
             }
 
             #[inline]
-            fn extended_mass_matrix(
+            fn extended_mass_matrix<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-            ) -> $crate::__private::SMatrix<f64, { $generated::EXTENDED_DOF }, { $generated::EXTENDED_DOF }> {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> $crate::__private::SMatrix<T, { $generated::EXTENDED_DOF }, { $generated::EXTENDED_DOF }> {
                 $generated::extended_mass_matrix(&self.constants, q)
             }
 
             #[inline]
-            fn extended_swing_foot_jacobian(
+            fn extended_swing_foot_jacobian<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-            ) -> $crate::__private::SMatrix<f64, 2, { $generated::EXTENDED_DOF }> {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> $crate::__private::SMatrix<T, 2, { $generated::EXTENDED_DOF }> {
                 $generated::extended_swing_foot_jacobian(&self.constants, q)
             }
 
@@ -322,6 +322,6 @@ macro_rules! bezier_inputs {
 #[doc(hidden)]
 pub mod __private {
     pub use biped_runtime::hzd::VirtualConstraints;
-    pub use biped_runtime::{DynamicsTerms, Robot};
+    pub use biped_runtime::{DynamicsTerms, Real, Robot};
     pub use nalgebra::{SMatrix, SVector};
 }

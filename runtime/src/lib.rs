@@ -14,10 +14,12 @@ pub mod ode;
 pub mod optimize;
 mod parallel;
 mod robot;
+pub mod scalar;
 pub mod simulate;
 
 pub use controller::{ControlError, Controller, ZeroTorque};
 pub use dynamics::{DynamicsError, forward_dynamics};
 pub use impact::{Impact, ImpactError, InvalidImpact, impact_map};
 pub use robot::{DynamicsTerms, Robot};
+pub use scalar::Real;
 pub use simulate::{Fall, Outcome, SimConfig, Simulation, StepRecord, simulate};

@@ -1,16 +1,17 @@
 //! The interface between generated models and the runtime.
 
+use crate::Real;
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// `D`, `C dq` and `G` at one state: what the swing-phase flow needs.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DynamicsTerms<const N: usize> {
+pub struct DynamicsTerms<const N: usize, T = f64> {
     /// The mass matrix `D(q)`.
-    pub mass_matrix: SMatrix<f64, N, N>,
+    pub mass_matrix: SMatrix<T, N, N>,
     /// The Coriolis and centrifugal term `C(q, dq) dq`.
-    pub coriolis_times_dq: SVector<f64, N>,
+    pub coriolis_times_dq: SVector<T, N>,
     /// The gravity vector `G(q)`.
-    pub gravity_vector: SVector<f64, N>,
+    pub gravity_vector: SVector<T, N>,
 }
 
 /// A planar biped pinned at its stance foot: `N` coordinates, `M` actuators and the unpinned
@@ -18,7 +19,9 @@ pub struct DynamicsTerms<const N: usize> {
 ///
 /// Generated models implement it; the dimensions are const generics so that every runtime
 /// quantity is a fixed-size nalgebra type and nothing allocates. A robot is immutable data,
-/// shared across threads (`Sync`) by the gait design's derivatives.
+/// shared across threads (`Sync`) by the gait design's derivatives. Every function of the
+/// state is generic over the scalar: `f64`, or a [`crate::scalar::Jet`] that carries exact
+/// derivatives through it.
 pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     /// The model's name.
     fn name(&self) -> &str;
@@ -27,19 +30,19 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     fn coordinate_names(&self) -> Vec<&str>;
 
     /// The mass matrix `D(q)`, symmetric positive definite.
-    fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+    fn mass_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N>;
 
     /// The Coriolis matrix `C(q, dq)` (Christoffel symbols of `D`).
-    fn coriolis_matrix(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+    fn coriolis_matrix<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> SMatrix<T, N, N>;
 
     /// The gravity vector `G(q) = dV/dq`.
-    fn gravity_vector(&self, q: &SVector<f64, N>) -> SVector<f64, N>;
+    fn gravity_vector<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, N>;
 
     /// The input matrix `B(q)`.
-    fn input_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, M>;
+    fn input_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, M>;
 
     /// `D`, `C dq` and `G` together; generated models share their subexpressions.
-    fn dynamics_terms(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> DynamicsTerms<N> {
+    fn dynamics_terms<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> DynamicsTerms<N, T> {
         DynamicsTerms {
             mass_matrix: self.mass_matrix(q),
             coriolis_times_dq: self.coriolis_matrix(q, dq) * dq,
@@ -48,28 +51,28 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     }
 
     /// Kinetic energy `K(q, dq)`.
-    fn kinetic_energy(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> f64;
+    fn kinetic_energy<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> T;
 
     /// Potential energy `V(q)`.
-    fn potential_energy(&self, q: &SVector<f64, N>) -> f64;
+    fn potential_energy<T: Real>(&self, q: &SVector<T, N>) -> T;
 
     /// Swing-foot position relative to the stance foot.
-    fn swing_foot(&self, q: &SVector<f64, N>) -> Vector2<f64>;
+    fn swing_foot<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T>;
 
     /// `d p_swing / dq`.
-    fn swing_foot_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N>;
+    fn swing_foot_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, N>;
 
     /// Centre of mass relative to the stance foot.
-    fn center_of_mass(&self, q: &SVector<f64, N>) -> Vector2<f64>;
+    fn center_of_mass<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T>;
 
     /// `d com / dq`.
-    fn center_of_mass_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, N>;
+    fn center_of_mass_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, N>;
 
     /// `d/dt (d com / dq) dq`, so that the centre-of-mass acceleration is `J_com ddq + bias`.
-    fn center_of_mass_bias(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Vector2<f64>;
+    fn center_of_mass_bias<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Vector2<T>;
 
     /// Angular momentum about the stance foot.
-    fn angular_momentum(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> f64;
+    fn angular_momentum<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> T;
 
     /// Total mass.
     fn total_mass(&self) -> f64;
@@ -78,13 +81,13 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     fn gravity(&self) -> f64;
 
     /// The hip (the point whose height decides a fall) relative to the stance foot.
-    fn hip_position(&self, q: &SVector<f64, N>) -> Vector2<f64>;
+    fn hip_position<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T>;
 
     /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]`.
-    fn extended_mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, NE, NE>;
+    fn extended_mass_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, NE, NE>;
 
     /// `E2(q) = d p_swing / d q_e`.
-    fn extended_swing_foot_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 2, NE>;
+    fn extended_swing_foot_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, NE>;
 
     /// The relabeling `q+ = R q-` that swaps the legs at impact.
     fn relabel_matrix(&self) -> SMatrix<f64, N, N>;

@@ -200,7 +200,7 @@ fn emit_prepare(mech: &mut Mechanics, hoisted: &Hoisted, parameters: &[String]) 
     let mut lowerer = Lowerer::new(&mut mech.pool, &mut tape, None, &inputs);
     let outputs: Vec<_> = hoisted.polys().iter().map(|p| lowerer.lower(p)).collect();
     let ops = tape.op_count(&outputs);
-    let body = Body::emit(&tape, &outputs, parameters);
+    let body = Body::emit(&tape, &outputs, parameters, false);
     let lets = &body.lets;
     let values = &body.outputs;
     let p = if body.uses_parameters { quote!(p) } else { quote!(_p) };

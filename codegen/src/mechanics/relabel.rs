@@ -36,7 +36,7 @@ pub(super) fn relabel_matrix(spec: &RobotSpec, mech: &mut Mechanics, angles: &[P
                     a[(b, k)] = c;
                 }
                 // What is left is constant: evaluate it at q = 0 with the default parameters.
-                offset[b] = Evaluator::new(&mech.pool, &at_defaults).eval(angle);
+                offset[b] = Evaluator::<f64>::new(&mech.pool, &at_defaults).eval(angle);
             }
             let permuted = DMatrix::from_fn(nb, n, |b, k| a[(partner[b], k)]);
             let normal = a.transpose() * &a;

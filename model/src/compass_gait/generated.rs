@@ -148,51 +148,57 @@ pub fn prepare(p: &Params) -> Constants {
 /// The mass matrix `D(q) = d2K/ddq2` (paper eq. 18).
 ///
 /// Total ops: 5 (4 arithmetic, 1 calls).
-pub fn mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 2, 2> {
+pub fn mass_matrix<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+) -> SMatrix<T, 2, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = libm::cos(q[1]);
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
+    let t0 = biped_runtime::scalar::cos(q[1]);
+    let t1 = t0 * k[1];
+    let t2 = -t1 + k[0];
     let t3 = t0 * k[3];
-    let t4 = k[2] - t3;
-    SMatrix::from_data(ArrayStorage([[t2, t4], [t4, k[2]]]))
+    let t4 = -t3 + k[2];
+    SMatrix::from_data(ArrayStorage([[t2, t4], [t4, T::from(k[2])]]))
 }
 /// The Coriolis matrix `C(q, dq)` from the Christoffel symbols of `D` (paper eq. 19).
 ///
 /// Total ops: 9 (8 arithmetic, 1 calls).
-pub fn coriolis_matrix(
+pub fn coriolis_matrix<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 2>,
-    dq: &SVector<f64, 2>,
-) -> SMatrix<f64, 2, 2> {
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> SMatrix<T, 2, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = libm::sin(q[1]);
+    let t0 = biped_runtime::scalar::sin(q[1]);
     let t1 = dq[1] * t0;
-    let t2 = k[3] * t1;
+    let t2 = t1 * k[3];
     let t3 = dq[1] + dq[0];
-    let t4 = k[3] * t3;
+    let t4 = t3 * k[3];
     let t5 = t0 * t4;
     let t6 = t0 * dq[0];
-    let t7 = k[3] * t6;
+    let t7 = t6 * k[3];
     let t8 = -t7;
-    SMatrix::from_data(ArrayStorage([[t2, t8], [t5, 0.0]]))
+    SMatrix::from_data(ArrayStorage([[t2, t8], [t5, T::from(0.0)]]))
 }
 /// The gravity vector `G(q) = dV/dq` (paper eq. 20).
 ///
 /// Total ops: 12 (8 arithmetic, 4 calls).
-pub fn gravity_vector(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
+pub fn gravity_vector<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[4] * t0;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t0 * k[4];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = k[5] * t7;
+    let t8 = t7 * k[5];
     let t9 = t2 + t8;
     let t10 = -t9;
     let t11 = -t8;
@@ -201,46 +207,49 @@ pub fn gravity_vector(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
 /// The input matrix `B(q)`, one column per actuator (paper eq. 21).
 ///
 /// Total ops: 0 (0 arithmetic, 0 calls).
-pub fn input_matrix(_k: &Constants, _q: &SVector<f64, 2>) -> SMatrix<f64, 2, 1> {
-    SMatrix::from_data(ArrayStorage([[0.0, 1.0]]))
+pub fn input_matrix<T: biped_runtime::Real>(
+    _k: &Constants,
+    _q: &SVector<T, 2>,
+) -> SMatrix<T, 2, 1> {
+    SMatrix::from_data(ArrayStorage([[T::from(0.0), T::from(1.0)]]))
 }
 /// `(D, C dq, G)` together, sharing their common subexpressions: everything the
 /// swing-phase flow `D ddq = B u - C dq - G` needs.
 ///
 /// Total ops: 25 (21 arithmetic, 4 calls).
-pub fn dynamics_terms(
+pub fn dynamics_terms<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 2>,
-    dq: &SVector<f64, 2>,
-) -> (SMatrix<f64, 2, 2>, SVector<f64, 2>, SVector<f64, 2>) {
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> (SMatrix<T, 2, 2>, SVector<T, 2>, SVector<T, 2>) {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[1]);
-    let t2 = k[1] * t1;
-    let t3 = k[0] - t2;
+    let (t0, t1) = biped_runtime::scalar::sincos(q[1]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
     let t4 = t1 * k[3];
-    let t5 = k[2] - t4;
-    let t6 = k[1] * dq[0];
-    let t7 = k[3] * dq[1];
+    let t5 = -t4 + k[2];
+    let t6 = dq[0] * k[1];
+    let t7 = dq[1] * k[3];
     let t8 = t6 + t7;
     let t9 = t8 * t0;
     let t10 = dq[1] * t9;
     let t11 = dq[0] * dq[0];
     let t12 = t0 * t11;
-    let t13 = k[3] * t12;
+    let t13 = t12 * k[3];
     let t14 = -t13;
-    let (t15, t16) = libm::sincos(q[0]);
-    let t17 = k[4] * t15;
+    let (t15, t16) = biped_runtime::scalar::sincos(q[0]);
+    let t17 = t15 * k[4];
     let t18 = t1 * t15;
     let t19 = t0 * t16;
     let t20 = t18 + t19;
-    let t21 = k[5] * t20;
+    let t21 = t20 * k[5];
     let t22 = t17 + t21;
     let t23 = -t22;
     let t24 = -t21;
     (
-        SMatrix::from_data(ArrayStorage([[t3, t5], [t5, k[2]]])),
+        SMatrix::from_data(ArrayStorage([[t3, t5], [t5, T::from(k[2])]])),
         SVector::from_data(ArrayStorage([[t10, t14]])),
         SVector::from_data(ArrayStorage([[t23, t24]])),
     )
@@ -248,128 +257,141 @@ pub fn dynamics_terms(
 /// Kinetic energy `K(q, dq)` (paper eq. 16).
 ///
 /// Total ops: 11 (10 arithmetic, 1 calls).
-pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 2>, dq: &SVector<f64, 2>) -> f64 {
+pub fn kinetic_energy<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = libm::cos(q[1]);
-    let t1 = k[3] * t0;
-    let t2 = k[6] - t1;
+    let t0 = biped_runtime::scalar::cos(q[1]);
+    let t1 = t0 * k[3];
+    let t2 = -t1 + k[6];
     let t3 = t2 * dq[0];
-    let t4 = k[2] - t1;
+    let t4 = -t1 + k[2];
     let t5 = t4 * dq[1];
     let t6 = t3 + t5;
     let t7 = dq[0] * t6;
     let t8 = dq[1] * dq[1];
-    let t9 = k[7] * t8;
+    let t9 = t8 * k[7];
     let t10 = t7 + t9;
     t10
 }
 /// Potential energy `V(q)` (paper eq. 16).
 ///
 /// Total ops: 10 (6 arithmetic, 4 calls).
-pub fn potential_energy(k: &Constants, q: &SVector<f64, 2>) -> f64 {
+pub fn potential_energy<T: biped_runtime::Real>(k: &Constants, q: &SVector<T, 2>) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[4] * t1;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t1 * k[4];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t1 * t4;
     let t6 = t0 * t3;
     let t7 = t5 - t6;
-    let t8 = k[5] * t7;
+    let t8 = t7 * k[5];
     let t9 = t2 + t8;
     t9
 }
 /// Swing-foot position `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 14 (10 arithmetic, 4 calls).
-pub fn swing_foot(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
+pub fn swing_foot<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t6 - t0;
-    let t8 = k[8] * t7;
+    let t8 = t7 * k[8];
     let t9 = t1 * t3;
     let t10 = t0 * t2;
     let t11 = t9 - t10;
     let t12 = t1 - t11;
-    let t13 = k[8] * t12;
+    let t13 = t12 * k[8];
     SVector::from_data(ArrayStorage([[t8, t13]]))
 }
 /// `d p_swing / dq`, 2 x n.
 ///
 /// Total ops: 16 (12 arithmetic, 4 calls).
-pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 2, 2> {
+pub fn swing_foot_jacobian<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+) -> SMatrix<T, 2, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t1 * t3;
     let t5 = t0 * t2;
     let t6 = t4 - t5;
     let t7 = t6 - t1;
-    let t8 = k[8] * t7;
-    let t9 = k[8] * t6;
+    let t8 = t7 * k[8];
+    let t9 = t6 * k[8];
     let t10 = t0 * t3;
     let t11 = t1 * t2;
     let t12 = t10 + t11;
     let t13 = t12 - t0;
-    let t14 = k[8] * t13;
-    let t15 = k[8] * t12;
+    let t14 = t13 * k[8];
+    let t15 = t12 * k[8];
     SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15]]))
 }
 /// Centre of mass `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 17 (13 arithmetic, 4 calls).
-pub fn center_of_mass(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
+pub fn center_of_mass<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[9] * t0;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t0 * k[9];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = k[10] * t7;
+    let t8 = t7 * k[10];
     let t9 = t2 + t8;
     let t10 = -t9;
-    let t11 = k[9] * t1;
+    let t11 = t1 * k[9];
     let t12 = t1 * t4;
     let t13 = t0 * t3;
     let t14 = t12 - t13;
-    let t15 = k[10] * t14;
+    let t15 = t14 * k[10];
     let t16 = t11 + t15;
     SVector::from_data(ArrayStorage([[t10, t16]]))
 }
 /// `d com / dq`, 2 x n.
 ///
 /// Total ops: 20 (16 arithmetic, 4 calls).
-pub fn center_of_mass_jacobian(
+pub fn center_of_mass_jacobian<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 2>,
-) -> SMatrix<f64, 2, 2> {
+    q: &SVector<T, 2>,
+) -> SMatrix<T, 2, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[9] * t1;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t1 * k[9];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t1 * t4;
     let t6 = t0 * t3;
     let t7 = t5 - t6;
-    let t8 = k[10] * t7;
+    let t8 = t7 * k[10];
     let t9 = t2 + t8;
     let t10 = -t9;
     let t11 = -t8;
-    let t12 = k[9] * t0;
+    let t12 = t0 * k[9];
     let t13 = t0 * t4;
     let t14 = t1 * t3;
     let t15 = t13 + t14;
-    let t16 = k[10] * t15;
+    let t16 = t15 * k[10];
     let t17 = t12 + t16;
     let t18 = -t17;
     let t19 = -t16;
@@ -378,30 +400,30 @@ pub fn center_of_mass_jacobian(
 /// `d/dt (d com / dq) dq`: the centre-of-mass acceleration is `J_com ddq + bias`.
 ///
 /// Total ops: 28 (24 arithmetic, 4 calls).
-pub fn center_of_mass_bias(
+pub fn center_of_mass_bias<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 2>,
-    dq: &SVector<f64, 2>,
-) -> SVector<f64, 2> {
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = k[10] * dq[0];
-    let t1 = k[11] * dq[1];
+    let t0 = dq[0] * k[10];
+    let t1 = dq[1] * k[11];
     let t2 = t0 + t1;
     let t3 = dq[0] * t2;
     let t4 = dq[1] * dq[1];
-    let t5 = k[10] * t4;
+    let t5 = t4 * k[10];
     let t6 = t3 + t5;
-    let (t7, t8) = libm::sincos(q[0]);
-    let (t9, t10) = libm::sincos(q[1]);
+    let (t7, t8) = biped_runtime::scalar::sincos(q[0]);
+    let (t9, t10) = biped_runtime::scalar::sincos(q[1]);
     let t11 = t7 * t10;
     let t12 = t8 * t9;
     let t13 = t11 + t12;
     let t14 = t6 * t13;
     let t15 = dq[0] * t7;
     let t16 = dq[0] * t15;
-    let t17 = k[9] * t16;
+    let t17 = t16 * k[9];
     let t18 = t14 + t17;
     let t19 = t8 * t10;
     let t20 = t7 * t9;
@@ -409,7 +431,7 @@ pub fn center_of_mass_bias(
     let t22 = t6 * t21;
     let t23 = dq[0] * t8;
     let t24 = dq[0] * t23;
-    let t25 = k[9] * t24;
+    let t25 = t24 * k[9];
     let t26 = t22 + t25;
     let t27 = -t26;
     SVector::from_data(ArrayStorage([[t18, t27]]))
@@ -417,20 +439,20 @@ pub fn center_of_mass_bias(
 /// Angular momentum about the stance foot, `sum m (p x v) + sum I w`.
 ///
 /// Total ops: 8 (7 arithmetic, 1 calls).
-pub fn angular_momentum(
+pub fn angular_momentum<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 2>,
-    dq: &SVector<f64, 2>,
-) -> f64 {
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = libm::cos(q[1]);
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
+    let t0 = biped_runtime::scalar::cos(q[1]);
+    let t1 = t0 * k[1];
+    let t2 = -t1 + k[0];
     let t3 = t2 * dq[0];
-    let t4 = k[3] * t0;
-    let t5 = k[2] - t4;
+    let t4 = t0 * k[3];
+    let t5 = -t4 + k[2];
     let t6 = t5 * dq[1];
     let t7 = t3 + t6;
     t7
@@ -452,27 +474,30 @@ pub fn gravity(k: &Constants) -> f64 {
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
 /// Total ops: 24 (20 arithmetic, 4 calls).
-pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 4, 4> {
+pub fn extended_mass_matrix<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+) -> SMatrix<T, 4, 4> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[1]);
-    let t2 = k[1] * t1;
-    let t3 = k[0] - t2;
+    let (t0, t1) = biped_runtime::scalar::sincos(q[1]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
     let t4 = t1 * k[3];
-    let t5 = k[2] - t4;
-    let (t6, t7) = libm::sincos(q[0]);
-    let t8 = k[14] * t7;
+    let t5 = -t4 + k[2];
+    let (t6, t7) = biped_runtime::scalar::sincos(q[0]);
+    let t8 = t7 * k[14];
     let t9 = t1 * t7;
     let t10 = t6 * t0;
     let t11 = t9 - t10;
-    let t12 = k[15] * t11;
+    let t12 = t11 * k[15];
     let t13 = t8 + t12;
     let t14 = -t13;
-    let t15 = k[14] * t6;
+    let t15 = t6 * k[14];
     let t16 = t1 * t6;
     let t17 = t7 * t0;
     let t18 = t16 + t17;
-    let t19 = k[15] * t18;
+    let t19 = t18 * k[15];
     let t20 = t15 + t19;
     let t21 = -t20;
     let t22 = -t12;
@@ -480,73 +505,83 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 2>) -> SMatrix<f64, 
     SMatrix::from_data(
         ArrayStorage([
             [t3, t5, t14, t21],
-            [t5, k[2], t22, t23],
-            [t14, t22, k[12], 0.0],
-            [t21, t23, 0.0, k[12]],
+            [t5, T::from(k[2]), t22, t23],
+            [t14, t22, T::from(k[12]), T::from(0.0)],
+            [t21, t23, T::from(0.0), T::from(k[12])],
         ]),
     )
 }
 /// `E2(q) = d p_swing / d q_e`, 2 x (n + 2) (paper eq. 29).
 ///
 /// Total ops: 16 (12 arithmetic, 4 calls).
-pub fn extended_swing_foot_jacobian(
+pub fn extended_swing_foot_jacobian<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 2>,
-) -> SMatrix<f64, 2, 4> {
+    q: &SVector<T, 2>,
+) -> SMatrix<T, 2, 4> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t1 * t3;
     let t5 = t0 * t2;
     let t6 = t4 - t5;
     let t7 = t6 - t1;
-    let t8 = k[8] * t7;
-    let t9 = k[8] * t6;
+    let t8 = t7 * k[8];
+    let t9 = t6 * k[8];
     let t10 = t0 * t3;
     let t11 = t1 * t2;
     let t12 = t10 + t11;
     let t13 = t12 - t0;
-    let t14 = k[8] * t13;
-    let t15 = k[8] * t12;
-    SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15], [1.0, 0.0], [0.0, 1.0]]))
+    let t14 = t13 * k[8];
+    let t15 = t12 * k[8];
+    SMatrix::from_data(
+        ArrayStorage([
+            [t8, t14],
+            [t9, t15],
+            [T::from(1.0), T::from(0.0)],
+            [T::from(0.0), T::from(1.0)],
+        ]),
+    )
 }
 /// Position `[x, y]` of the point named `[contact] hip` (it decides a fall).
 ///
 /// Total ops: 5 (3 arithmetic, 2 calls).
-pub fn hip_position(k: &Constants, q: &SVector<f64, 2>) -> SVector<f64, 2> {
+pub fn hip_position<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[8] * t0;
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t0 * k[8];
     let t3 = -t2;
-    let t4 = k[8] * t1;
+    let t4 = t1 * k[8];
     SVector::from_data(ArrayStorage([[t3, t4]]))
 }
 /// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
 /// `b''(s)`, then `1 / (theta- - theta+)`.
 ///
 /// Total ops: 2 (2 arithmetic, 0 calls).
-pub fn output_jacobian(
+pub fn output_jacobian<T: biped_runtime::Real>(
     _k: &Constants,
-    _q: &SVector<f64, 2>,
-    bezier: &SVector<f64, 3>,
-) -> SMatrix<f64, 1, 2> {
+    _q: &SVector<T, 2>,
+    bezier: &SVector<T, 3>,
+) -> SMatrix<T, 1, 2> {
     let extra = &bezier.data.0[0];
     let t0 = extra[2] * extra[0];
     let t1 = -t0;
-    SMatrix::from_data(ArrayStorage([[t1], [1.0]]))
+    SMatrix::from_data(ArrayStorage([[t1], [T::from(1.0)]]))
 }
 /// `d/dq (dh/dq dq) dq`, so that `L_f^2 h = dh/dq D^-1 (-C dq - G) + this`; `bezier` as for
 /// [`output_jacobian`].
 ///
 /// Total ops: 5 (5 arithmetic, 0 calls).
-pub fn output_velocity_term(
+pub fn output_velocity_term<T: biped_runtime::Real>(
     _k: &Constants,
-    _q: &SVector<f64, 2>,
-    dq: &SVector<f64, 2>,
-    bezier: &SVector<f64, 3>,
-) -> SVector<f64, 1> {
+    _q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+    bezier: &SVector<T, 3>,
+) -> SVector<T, 1> {
     let dq = &dq.data.0[0];
     let extra = &bezier.data.0[0];
     let t0 = dq[0] * dq[0];

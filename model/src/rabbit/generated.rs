@@ -372,14 +372,17 @@ pub fn prepare(p: &Params) -> Constants {
 /// The mass matrix `D(q) = d2K/ddq2` (paper eq. 18).
 ///
 /// Total ops: 83 (75 arithmetic, 8 calls).
-pub fn mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 5, 5> {
+pub fn mass_matrix<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+) -> SMatrix<T, 5, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[2]);
-    let t2 = k[1] * t1;
-    let t3 = k[0] - t2;
-    let (t4, t5) = libm::sincos(q[0]);
-    let (t6, t7) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[2]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[0]);
+    let (t6, t7) = biped_runtime::scalar::sincos(q[1]);
     let t8 = t4 * t7;
     let t9 = t5 * t6;
     let t10 = t8 - t9;
@@ -389,32 +392,32 @@ pub fn mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 5, 5> {
     let t14 = t1 * t13;
     let t15 = t10 * t0;
     let t16 = t14 - t15;
-    let t17 = k[2] * t16;
-    let t18 = k[3] * t13;
+    let t17 = t16 * k[2];
+    let t18 = t13 * k[3];
     let t19 = t17 + t18;
     let t20 = t1 * t10;
     let t21 = t13 * t0;
     let t22 = t20 + t21;
-    let (t23, t24) = libm::sincos(q[3]);
+    let (t23, t24) = biped_runtime::scalar::sincos(q[3]);
     let t25 = t16 * t24;
     let t26 = t22 * t23;
     let t27 = t25 + t26;
-    let t28 = k[4] * t27;
+    let t28 = t27 * k[4];
     let t29 = t19 + t28;
     let t30 = t13 * t24;
     let t31 = t10 * t23;
     let t32 = t30 + t31;
-    let t33 = k[5] * t32;
+    let t33 = t32 * k[5];
     let t34 = t29 + t33;
     let t35 = -t34;
     let t36 = t1 * k[7];
-    let t37 = k[6] - t36;
+    let t37 = -t36 + k[6];
     let t38 = t28 + t33;
     let t39 = -t38;
     let t40 = t1 * t5;
     let t41 = t4 * t0;
     let t42 = t40 - t41;
-    let t43 = k[8] * t42;
+    let t43 = t42 * k[8];
     let t44 = t3 - t43;
     let t45 = t5 * k[9];
     let t46 = t44 - t45;
@@ -423,12 +426,12 @@ pub fn mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 5, 5> {
     let t49 = t48 - t28;
     let t50 = t49 - t33;
     let t51 = t24 * k[11];
-    let t52 = k[10] + t51;
+    let t52 = t51 + k[10];
     let t53 = t17 + t28;
     let t54 = -t53;
-    let t55 = k[5] * t24;
-    let t56 = k[12] + t55;
-    let t57 = k[10] - t17;
+    let t55 = t24 * k[5];
+    let t56 = t55 + k[12];
+    let t57 = -t17 + k[10];
     let t58 = t57 - t18;
     let t59 = t58 - t28;
     let t60 = t59 - t33;
@@ -438,11 +441,11 @@ pub fn mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 5, 5> {
     let t64 = t63 - t17;
     let t65 = t64 - t28;
     let t66 = t24 - t32;
-    let t67 = k[5] * t66;
-    let t68 = k[12] - t28;
+    let t67 = t66 * k[5];
+    let t68 = -t28 + k[12];
     let t69 = t67 + t68;
-    let t70 = k[11] * t66;
-    let t71 = k[13] - t2;
+    let t70 = t66 * k[11];
+    let t71 = -t2 + k[13];
     let t72 = t42 * k[14];
     let t73 = t71 - t72;
     let t74 = t5 * k[15];
@@ -458,8 +461,8 @@ pub fn mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 5, 5> {
         ArrayStorage([
             [t3, t35, t37, t39, t50],
             [t35, t52, t54, t56, t61],
-            [t37, t54, k[6], t62, t65],
-            [t39, t56, t62, k[12], t69],
+            [t37, t54, T::from(k[6]), t62, t65],
+            [t39, t56, t62, T::from(k[12]), t69],
             [t50, t61, t65, t69, t82],
         ]),
     )
@@ -467,19 +470,19 @@ pub fn mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 5, 5> {
 /// The Coriolis matrix `C(q, dq)` from the Christoffel symbols of `D` (paper eq. 19).
 ///
 /// Total ops: 145 (137 arithmetic, 8 calls).
-pub fn coriolis_matrix(
+pub fn coriolis_matrix<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 5>,
-    dq: &SVector<f64, 5>,
-) -> SMatrix<f64, 5, 5> {
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> SMatrix<T, 5, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[2]);
     let t2 = dq[2] * t0;
-    let t3 = k[7] * t2;
-    let (t4, t5) = libm::sincos(q[0]);
-    let (t6, t7) = libm::sincos(q[1]);
+    let t3 = t2 * k[7];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[0]);
+    let (t6, t7) = biped_runtime::scalar::sincos(q[1]);
     let t8 = t4 * t7;
     let t9 = t5 * t6;
     let t10 = t8 - t9;
@@ -489,22 +492,22 @@ pub fn coriolis_matrix(
     let t14 = t10 * t1;
     let t15 = t0 * t13;
     let t16 = t14 + t15;
-    let t17 = k[2] * t16;
-    let t18 = k[3] * t10;
+    let t17 = t16 * k[2];
+    let t18 = t10 * k[3];
     let t19 = t17 + t18;
     let t20 = t13 * t1;
     let t21 = t0 * t10;
     let t22 = t20 - t21;
-    let (t23, t24) = libm::sincos(q[3]);
+    let (t23, t24) = biped_runtime::scalar::sincos(q[3]);
     let t25 = t16 * t24;
     let t26 = t22 * t23;
     let t27 = t25 - t26;
-    let t28 = k[4] * t27;
+    let t28 = t27 * k[4];
     let t29 = t19 + t28;
     let t30 = t10 * t24;
     let t31 = t13 * t23;
     let t32 = t30 - t31;
-    let t33 = k[5] * t32;
+    let t33 = t32 * k[5];
     let t34 = t29 + t33;
     let t35 = t34 * dq[1];
     let t36 = t34 * dq[4];
@@ -515,20 +518,20 @@ pub fn coriolis_matrix(
     let t41 = -t40;
     let t42 = dq[2] + dq[0];
     let t43 = dq[4] + t42;
-    let t44 = k[7] * t43;
+    let t44 = t43 * k[7];
     let t45 = t0 * t44;
     let t46 = dq[1] + dq[3];
     let t47 = dq[4] + t46;
-    let t48 = k[4] * t47;
+    let t48 = t47 * k[4];
     let t49 = t27 * t48;
-    let t50 = k[5] * t47;
+    let t50 = t47 * k[5];
     let t51 = t32 * t50;
     let t52 = t49 + t51;
     let t53 = -t52;
     let t54 = t4 * t1;
     let t55 = t0 * t5;
     let t56 = t54 + t55;
-    let t57 = k[8] * t56;
+    let t57 = t56 * k[8];
     let t58 = t34 + t57;
     let t59 = t4 * k[9];
     let t60 = t58 + t59;
@@ -542,13 +545,13 @@ pub fn coriolis_matrix(
     let t68 = t36 + t67;
     let t69 = t65 + t68;
     let t70 = t23 * dq[3];
-    let t71 = k[5] * t70;
+    let t71 = t70 * k[5];
     let t72 = -t71;
     let t73 = dq[4] + dq[0];
     let t74 = dq[2] + t73;
-    let t75 = k[2] * t74;
+    let t75 = t74 * k[2];
     let t76 = t16 * t75;
-    let t77 = k[4] * t74;
+    let t77 = t74 * k[4];
     let t78 = t27 * t77;
     let t79 = t76 + t78;
     let t80 = t23 * t50;
@@ -556,32 +559,32 @@ pub fn coriolis_matrix(
     let t82 = t67 - t71;
     let t83 = t36 + t82;
     let t84 = t65 + t83;
-    let t85 = k[7] * t73;
+    let t85 = t73 * k[7];
     let t86 = t0 * t85;
     let t87 = -t86;
     let t88 = dq[1] + dq[4];
-    let t89 = k[2] * t88;
+    let t89 = t88 * k[2];
     let t90 = t16 * t89;
     let t91 = t49 + t90;
     let t92 = -t91;
     let t93 = -t49;
-    let t94 = k[7] * t0;
+    let t94 = t0 * k[7];
     let t95 = t66 + t94;
     let t96 = t57 + t95;
     let t97 = dq[4] * t96;
     let t98 = dq[1] * t66;
     let t99 = t27 * dq[3];
-    let t100 = k[4] * t99;
+    let t100 = t99 * k[4];
     let t101 = t0 * dq[0];
-    let t102 = k[7] * t101;
+    let t102 = t101 * k[7];
     let t103 = t100 + t102;
     let t104 = t98 + t103;
     let t105 = t97 + t104;
     let t106 = -t105;
-    let t107 = k[5] * t73;
+    let t107 = t73 * k[5];
     let t108 = t32 * t107;
     let t109 = t78 + t108;
-    let t110 = k[5] * t88;
+    let t110 = t88 * k[5];
     let t111 = t23 * t110;
     let t112 = t23 + t32;
     let t113 = dq[4] * t112;
@@ -589,7 +592,7 @@ pub fn coriolis_matrix(
     let t115 = t23 * dq[1];
     let t116 = t114 + t115;
     let t117 = t113 + t116;
-    let t118 = k[5] * t117;
+    let t118 = t117 * k[5];
     let t119 = t78 + t118;
     let t120 = dq[0] * t60;
     let t121 = t17 + t94;
@@ -598,7 +601,7 @@ pub fn coriolis_matrix(
     let t124 = dq[2] * t123;
     let t125 = t61 + t124;
     let t126 = t120 + t125;
-    let t127 = k[5] * t112;
+    let t127 = t112 * k[5];
     let t128 = t28 + t127;
     let t129 = dq[3] * t128;
     let t130 = t36 + t129;
@@ -610,7 +613,7 @@ pub fn coriolis_matrix(
     let t136 = t32 * t47;
     let t137 = t23 * t47;
     let t138 = t136 + t137;
-    let t139 = k[5] * t138;
+    let t139 = t138 * k[5];
     let t140 = t49 + t139;
     let t141 = -t140;
     let t142 = t124 - t129;
@@ -620,8 +623,8 @@ pub fn coriolis_matrix(
         ArrayStorage([
             [t3, t69, t87, t109, t126],
             [t41, t72, t92, t111, t132],
-            [t45, t79, 0.0, t78, t135],
-            [t53, t81, t93, 0.0, t141],
+            [t45, t79, T::from(0.0), t78, t135],
+            [t53, t81, t93, T::from(0.0), t141],
             [t64, t84, t106, t119, t144],
         ]),
     )
@@ -629,40 +632,43 @@ pub fn coriolis_matrix(
 /// The gravity vector `G(q) = dV/dq` (paper eq. 20).
 ///
 /// Total ops: 43 (33 arithmetic, 10 calls).
-pub fn gravity_vector(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 5> {
+pub fn gravity_vector<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+) -> SVector<T, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t6 * t11;
     let t13 = t9 * t10;
     let t14 = t12 + t13;
-    let t15 = k[19] * t14;
+    let t15 = t14 * k[19];
     let t16 = t0 * t11;
     let t17 = t1 * t10;
     let t18 = t16 + t17;
-    let t19 = k[20] * t18;
+    let t19 = t18 * k[20];
     let t20 = t15 + t19;
-    let (t21, t22) = libm::sincos(q[1]);
+    let (t21, t22) = biped_runtime::scalar::sincos(q[1]);
     let t23 = t11 * t21;
     let t24 = t10 * t22;
     let t25 = t23 + t24;
-    let t26 = k[21] * t25;
+    let t26 = t25 * k[21];
     let t27 = t11 * t22;
     let t28 = t10 * t21;
     let t29 = t27 - t28;
-    let (t30, t31) = libm::sincos(q[3]);
+    let (t30, t31) = biped_runtime::scalar::sincos(q[3]);
     let t32 = t25 * t31;
     let t33 = t29 * t30;
     let t34 = t32 + t33;
-    let t35 = k[22] * t34;
+    let t35 = t34 * k[22];
     let t36 = t26 + t35;
     let t37 = -t36;
     let t38 = -t35;
@@ -675,13 +681,16 @@ pub fn gravity_vector(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 5> {
 /// The input matrix `B(q)`, one column per actuator (paper eq. 21).
 ///
 /// Total ops: 0 (0 arithmetic, 0 calls).
-pub fn input_matrix(_k: &Constants, _q: &SVector<f64, 5>) -> SMatrix<f64, 5, 4> {
+pub fn input_matrix<T: biped_runtime::Real>(
+    _k: &Constants,
+    _q: &SVector<T, 5>,
+) -> SMatrix<T, 5, 4> {
     SMatrix::from_data(
         ArrayStorage([
-            [1.0, 0.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0, 0.0],
+            [T::from(1.0), T::from(0.0), T::from(0.0), T::from(0.0), T::from(0.0)],
+            [T::from(0.0), T::from(1.0), T::from(0.0), T::from(0.0), T::from(0.0)],
+            [T::from(0.0), T::from(0.0), T::from(1.0), T::from(0.0), T::from(0.0)],
+            [T::from(0.0), T::from(0.0), T::from(0.0), T::from(1.0), T::from(0.0)],
         ]),
     )
 }
@@ -689,19 +698,19 @@ pub fn input_matrix(_k: &Constants, _q: &SVector<f64, 5>) -> SMatrix<f64, 5, 4> 
 /// swing-phase flow `D ddq = B u - C dq - G` needs.
 ///
 /// Total ops: 271 (261 arithmetic, 10 calls).
-pub fn dynamics_terms(
+pub fn dynamics_terms<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 5>,
-    dq: &SVector<f64, 5>,
-) -> (SMatrix<f64, 5, 5>, SVector<f64, 5>, SVector<f64, 5>) {
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> (SMatrix<T, 5, 5>, SVector<T, 5>, SVector<T, 5>) {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[2]);
-    let t2 = k[1] * t1;
-    let t3 = k[0] - t2;
-    let (t4, t5) = libm::sincos(q[0]);
-    let (t6, t7) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[2]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[0]);
+    let (t6, t7) = biped_runtime::scalar::sincos(q[1]);
     let t8 = t4 * t7;
     let t9 = t5 * t6;
     let t10 = t8 - t9;
@@ -711,32 +720,32 @@ pub fn dynamics_terms(
     let t14 = t1 * t13;
     let t15 = t10 * t0;
     let t16 = t14 - t15;
-    let t17 = k[2] * t16;
-    let t18 = k[3] * t13;
+    let t17 = t16 * k[2];
+    let t18 = t13 * k[3];
     let t19 = t17 + t18;
     let t20 = t1 * t10;
     let t21 = t13 * t0;
     let t22 = t20 + t21;
-    let (t23, t24) = libm::sincos(q[3]);
+    let (t23, t24) = biped_runtime::scalar::sincos(q[3]);
     let t25 = t16 * t24;
     let t26 = t22 * t23;
     let t27 = t25 + t26;
-    let t28 = k[4] * t27;
+    let t28 = t27 * k[4];
     let t29 = t19 + t28;
     let t30 = t13 * t24;
     let t31 = t10 * t23;
     let t32 = t30 + t31;
-    let t33 = k[5] * t32;
+    let t33 = t32 * k[5];
     let t34 = t29 + t33;
     let t35 = -t34;
     let t36 = t1 * k[7];
-    let t37 = k[6] - t36;
+    let t37 = -t36 + k[6];
     let t38 = t28 + t33;
     let t39 = -t38;
     let t40 = t1 * t5;
     let t41 = t4 * t0;
     let t42 = t40 - t41;
-    let t43 = k[8] * t42;
+    let t43 = t42 * k[8];
     let t44 = t3 - t43;
     let t45 = t5 * k[9];
     let t46 = t44 - t45;
@@ -745,12 +754,12 @@ pub fn dynamics_terms(
     let t49 = t48 - t28;
     let t50 = t49 - t33;
     let t51 = t24 * k[11];
-    let t52 = k[10] + t51;
+    let t52 = t51 + k[10];
     let t53 = t17 + t28;
     let t54 = -t53;
-    let t55 = k[5] * t24;
-    let t56 = k[12] + t55;
-    let t57 = k[10] - t17;
+    let t55 = t24 * k[5];
+    let t56 = t55 + k[12];
+    let t57 = -t17 + k[10];
     let t58 = t57 - t18;
     let t59 = t58 - t28;
     let t60 = t59 - t33;
@@ -760,11 +769,11 @@ pub fn dynamics_terms(
     let t64 = t63 - t17;
     let t65 = t64 - t28;
     let t66 = t24 - t32;
-    let t67 = k[5] * t66;
-    let t68 = k[12] - t28;
+    let t67 = t66 * k[5];
+    let t68 = -t28 + k[12];
     let t69 = t67 + t68;
-    let t70 = k[11] * t66;
-    let t71 = k[13] - t2;
+    let t70 = t66 * k[11];
+    let t71 = -t2 + k[13];
     let t72 = t42 * k[14];
     let t73 = t71 - t72;
     let t74 = t5 * k[15];
@@ -776,23 +785,23 @@ pub fn dynamics_terms(
     let t80 = t27 * k[18];
     let t81 = t79 - t80;
     let t82 = t70 + t81;
-    let t83 = k[2] * t22;
-    let t84 = k[3] * t10;
+    let t83 = t22 * k[2];
+    let t84 = t10 * k[3];
     let t85 = t83 + t84;
     let t86 = t22 * t24;
     let t87 = t16 * t23;
     let t88 = t86 - t87;
-    let t89 = k[4] * t88;
+    let t89 = t88 * k[4];
     let t90 = t85 + t89;
     let t91 = t10 * t24;
     let t92 = t13 * t23;
     let t93 = t91 - t92;
-    let t94 = k[5] * t93;
+    let t94 = t93 * k[5];
     let t95 = t90 + t94;
     let t96 = t1 * t4;
     let t97 = t5 * t0;
     let t98 = t96 + t97;
-    let t99 = k[8] * t98;
+    let t99 = t98 * k[8];
     let t100 = t95 + t99;
     let t101 = t4 * k[9];
     let t102 = t100 + t101;
@@ -800,15 +809,15 @@ pub fn dynamics_terms(
     let t104 = t22 * k[16];
     let t105 = t10 * k[17];
     let t106 = t104 + t105;
-    let t107 = k[18] * t88;
+    let t107 = t88 * k[18];
     let t108 = t106 + t107;
-    let t109 = k[11] * t93;
+    let t109 = t93 * k[11];
     let t110 = t108 + t109;
     let t111 = t110 * dq[1];
     let t112 = t107 + t109;
     let t113 = t112 * dq[3];
     let t114 = t0 * dq[2];
-    let t115 = k[1] * t114;
+    let t115 = t114 * k[1];
     let t116 = t115 - t113;
     let t117 = t116 - t111;
     let t118 = t117 - t103;
@@ -816,8 +825,8 @@ pub fn dynamics_terms(
     let t120 = t95 * dq[1];
     let t121 = t113 + t120;
     let t122 = dq[1] * t121;
-    let t123 = k[1] * dq[0];
-    let t124 = k[7] * dq[2];
+    let t123 = dq[0] * k[1];
+    let t124 = dq[2] * k[7];
     let t125 = t123 + t124;
     let t126 = t0 * t125;
     let t127 = dq[2] * t126;
@@ -832,7 +841,7 @@ pub fn dynamics_terms(
     let t136 = t104 + t107;
     let t137 = dq[2] * t136;
     let t138 = t23 * dq[3];
-    let t139 = k[11] * t138;
+    let t139 = t138 * k[11];
     let t140 = t137 - t139;
     let t141 = t135 + t140;
     let t142 = t134 + t141;
@@ -843,8 +852,8 @@ pub fn dynamics_terms(
     let t147 = t83 + t89;
     let t148 = dq[2] * t147;
     let t149 = dq[2] * t148;
-    let t150 = k[11] * dq[1];
-    let t151 = k[5] * dq[3];
+    let t150 = dq[1] * k[11];
+    let t151 = dq[3] * k[5];
     let t152 = t150 + t151;
     let t153 = t23 * t152;
     let t154 = dq[3] * t153;
@@ -857,9 +866,9 @@ pub fn dynamics_terms(
     let t161 = dq[4] * t160;
     let t162 = dq[1] * t136;
     let t163 = t88 * dq[3];
-    let t164 = k[18] * t163;
+    let t164 = t163 * k[18];
     let t165 = t0 * dq[0];
-    let t166 = k[1] * t165;
+    let t166 = t165 * k[1];
     let t167 = t164 + t166;
     let t168 = t162 + t167;
     let t169 = t161 + t168;
@@ -869,23 +878,23 @@ pub fn dynamics_terms(
     let t173 = dq[1] * t172;
     let t174 = dq[3] * dq[3];
     let t175 = t88 * t174;
-    let t176 = k[4] * t175;
+    let t176 = t175 * k[4];
     let t177 = dq[0] * dq[0];
     let t178 = t0 * t177;
-    let t179 = k[7] * t178;
+    let t179 = t178 * k[7];
     let t180 = t176 + t179;
     let t181 = t173 + t180;
     let t182 = t170 + t181;
     let t183 = -t182;
     let t184 = t23 + t93;
-    let t185 = k[5] * t184;
+    let t185 = t184 * k[5];
     let t186 = t89 + t185;
     let t187 = dq[4] * t186;
     let t188 = t112 * dq[0];
     let t189 = t88 * dq[2];
-    let t190 = k[18] * t189;
+    let t190 = t189 * k[18];
     let t191 = t23 * dq[1];
-    let t192 = k[11] * t191;
+    let t192 = t191 * k[11];
     let t193 = t190 + t192;
     let t194 = t188 + t193;
     let t195 = t187 + t194;
@@ -895,24 +904,24 @@ pub fn dynamics_terms(
     let t199 = dq[0] * t198;
     let t200 = dq[2] * dq[2];
     let t201 = t88 * t200;
-    let t202 = k[4] * t201;
+    let t202 = t201 * k[4];
     let t203 = dq[1] * dq[1];
     let t204 = t23 * t203;
-    let t205 = k[5] * t204;
+    let t205 = t204 * k[5];
     let t206 = t202 + t205;
     let t207 = t199 + t206;
     let t208 = t196 + t207;
-    let t209 = k[14] * t98;
+    let t209 = t98 * k[14];
     let t210 = t110 + t209;
     let t211 = t4 * k[15];
     let t212 = t210 + t211;
     let t213 = dq[0] * t212;
-    let t214 = k[1] * t0;
+    let t214 = t0 * k[1];
     let t215 = t104 + t214;
     let t216 = t107 + t215;
     let t217 = t209 + t216;
     let t218 = dq[2] * t217;
-    let t219 = k[11] * t184;
+    let t219 = t184 * k[11];
     let t220 = t107 + t219;
     let t221 = dq[3] * t220;
     let t222 = t218 - t221;
@@ -935,27 +944,27 @@ pub fn dynamics_terms(
     let t239 = t238 - t230;
     let t240 = t228 + t239;
     let t241 = t225 + t240;
-    let (t242, t243) = libm::sincos(q[4]);
+    let (t242, t243) = biped_runtime::scalar::sincos(q[4]);
     let t244 = t98 * t243;
     let t245 = t42 * t242;
     let t246 = t244 + t245;
-    let t247 = k[19] * t246;
+    let t247 = t246 * k[19];
     let t248 = t4 * t243;
     let t249 = t5 * t242;
     let t250 = t248 + t249;
-    let t251 = k[20] * t250;
+    let t251 = t250 * k[20];
     let t252 = t247 + t251;
     let t253 = t6 * t243;
     let t254 = t7 * t242;
     let t255 = t253 + t254;
-    let t256 = k[21] * t255;
+    let t256 = t255 * k[21];
     let t257 = t7 * t243;
     let t258 = t6 * t242;
     let t259 = t257 - t258;
     let t260 = t24 * t255;
     let t261 = t23 * t259;
     let t262 = t260 + t261;
-    let t263 = k[22] * t262;
+    let t263 = t262 * k[22];
     let t264 = t256 + t263;
     let t265 = -t264;
     let t266 = -t263;
@@ -968,8 +977,8 @@ pub fn dynamics_terms(
             ArrayStorage([
                 [t3, t35, t37, t39, t50],
                 [t35, t52, t54, t56, t61],
-                [t37, t54, k[6], t62, t65],
-                [t39, t56, t62, k[12], t69],
+                [t37, t54, T::from(k[6]), t62, t65],
+                [t39, t56, t62, T::from(k[12]), t69],
                 [t50, t61, t65, t69, t82],
             ]),
         ),
@@ -980,40 +989,44 @@ pub fn dynamics_terms(
 /// Kinetic energy `K(q, dq)` (paper eq. 16).
 ///
 /// Total ops: 108 (100 arithmetic, 8 calls).
-pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 5>, dq: &SVector<f64, 5>) -> f64 {
+pub fn kinetic_energy<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 - t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 + t8;
-    let (t10, t11) = libm::sincos(q[3]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[3]);
     let t12 = t9 * t11;
     let t13 = t6 * t10;
     let t14 = t12 + t13;
     let t15 = t11 - t14;
-    let t16 = k[5] * t15;
-    let (t17, t18) = libm::sincos(q[2]);
-    let t19 = k[7] * t18;
-    let t20 = k[26] - t19;
+    let t16 = t15 * k[5];
+    let (t17, t18) = biped_runtime::scalar::sincos(q[2]);
+    let t19 = t18 * k[7];
+    let t20 = -t19 + k[26];
     let t21 = t1 * t18;
     let t22 = t0 * t17;
     let t23 = t21 - t22;
-    let t24 = k[8] * t23;
+    let t24 = t23 * k[8];
     let t25 = t20 - t24;
-    let t26 = k[9] * t1;
+    let t26 = t1 * k[9];
     let t27 = t25 - t26;
     let t28 = t9 * t18;
     let t29 = t6 * t17;
     let t30 = t28 - t29;
-    let t31 = k[2] * t30;
+    let t31 = t30 * k[2];
     let t32 = t27 - t31;
-    let t33 = k[3] * t9;
+    let t33 = t9 * k[3];
     let t34 = t32 - t33;
     let t35 = t6 * t18;
     let t36 = t9 * t17;
@@ -1021,33 +1034,33 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 5>, dq: &SVector<f64, 5>) 
     let t38 = t11 * t30;
     let t39 = t10 * t37;
     let t40 = t38 + t39;
-    let t41 = k[4] * t40;
+    let t41 = t40 * k[4];
     let t42 = t34 - t41;
     let t43 = t16 + t42;
     let t44 = t43 * dq[4];
-    let t45 = k[1] * t18;
-    let t46 = k[0] - t45;
+    let t45 = t18 * k[1];
+    let t46 = -t45 + k[0];
     let t47 = t46 - t24;
     let t48 = t47 - t26;
     let t49 = t48 - t31;
     let t50 = t49 - t33;
     let t51 = t50 - t41;
-    let t52 = k[5] * t14;
+    let t52 = t14 * k[5];
     let t53 = t51 - t52;
     let t54 = t53 * dq[0];
     let t55 = t31 + t33;
-    let t56 = k[10] - t55;
+    let t56 = -t55 + k[10];
     let t57 = t56 - t41;
     let t58 = t57 - t52;
-    let t59 = k[11] * t11;
+    let t59 = t11 * k[11];
     let t60 = t58 + t59;
     let t61 = t60 * dq[1];
-    let t62 = k[6] - t19;
+    let t62 = -t19 + k[6];
     let t63 = t62 - t24;
     let t64 = t63 - t31;
     let t65 = t64 - t41;
     let t66 = t65 * dq[2];
-    let t67 = k[12] - t41;
+    let t67 = -t41 + k[12];
     let t68 = t16 + t67;
     let t69 = t68 * dq[3];
     let t70 = t66 + t69;
@@ -1058,7 +1071,7 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 5>, dq: &SVector<f64, 5>) 
     let t75 = t41 + t55;
     let t76 = t52 + t75;
     let t77 = dq[1] * t76;
-    let t78 = k[24] - t19;
+    let t78 = -t19 + k[24];
     let t79 = dq[0] * t78;
     let t80 = t62 * dq[2];
     let t81 = t41 + t52;
@@ -1067,23 +1080,23 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 5>, dq: &SVector<f64, 5>) 
     let t84 = t79 + t83;
     let t85 = t84 - t77;
     let t86 = dq[0] * t85;
-    let t87 = k[5] * t11;
-    let t88 = k[27] + t87;
+    let t87 = t11 * k[5];
+    let t88 = t87 + k[27];
     let t89 = dq[1] * t88;
     let t90 = t31 + t41;
     let t91 = dq[2] * t90;
-    let t92 = k[12] + t87;
+    let t92 = t87 + k[12];
     let t93 = dq[3] * t92;
     let t94 = t93 - t91;
     let t95 = t89 + t94;
     let t96 = dq[1] * t95;
-    let t97 = k[25] * dq[2];
+    let t97 = dq[2] * k[25];
     let t98 = t40 * dq[3];
-    let t99 = k[4] * t98;
+    let t99 = t98 * k[4];
     let t100 = t97 - t99;
     let t101 = dq[2] * t100;
     let t102 = dq[3] * dq[3];
-    let t103 = k[28] * t102;
+    let t103 = t102 * k[28];
     let t104 = t101 + t103;
     let t105 = t96 + t104;
     let t106 = t86 + t105;
@@ -1093,66 +1106,69 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 5>, dq: &SVector<f64, 5>) 
 /// Potential energy `V(q)` (paper eq. 16).
 ///
 /// Total ops: 40 (30 arithmetic, 10 calls).
-pub fn potential_energy(k: &Constants, q: &SVector<f64, 5>) -> f64 {
+pub fn potential_energy<T: biped_runtime::Real>(k: &Constants, q: &SVector<T, 5>) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t9 * t11;
     let t13 = t6 * t10;
     let t14 = t12 - t13;
-    let t15 = k[19] * t14;
+    let t15 = t14 * k[19];
     let t16 = t1 * t11;
     let t17 = t0 * t10;
     let t18 = t16 - t17;
-    let t19 = k[20] * t18;
+    let t19 = t18 * k[20];
     let t20 = t15 + t19;
-    let t21 = k[23] * t11;
+    let t21 = t11 * k[23];
     let t22 = t21 - t20;
-    let (t23, t24) = libm::sincos(q[1]);
+    let (t23, t24) = biped_runtime::scalar::sincos(q[1]);
     let t25 = t11 * t24;
     let t26 = t10 * t23;
     let t27 = t25 - t26;
-    let t28 = k[21] * t27;
+    let t28 = t27 * k[21];
     let t29 = t22 + t28;
     let t30 = t10 * t24;
     let t31 = t11 * t23;
     let t32 = t30 + t31;
-    let (t33, t34) = libm::sincos(q[3]);
+    let (t33, t34) = biped_runtime::scalar::sincos(q[3]);
     let t35 = t27 * t34;
     let t36 = t32 * t33;
     let t37 = t35 - t36;
-    let t38 = k[22] * t37;
+    let t38 = t37 * k[22];
     let t39 = t29 + t38;
     t39
 }
 /// Swing-foot position `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 56 (46 arithmetic, 10 calls).
-pub fn swing_foot(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
+pub fn swing_foot<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t6 * t11;
     let t13 = t9 * t10;
     let t14 = t12 + t13;
-    let (t15, t16) = libm::sincos(q[1]);
-    let (t17, t18) = libm::sincos(q[3]);
+    let (t15, t16) = biped_runtime::scalar::sincos(q[1]);
+    let (t17, t18) = biped_runtime::scalar::sincos(q[3]);
     let t19 = t15 * t18;
     let t20 = t16 * t17;
     let t21 = t19 + t20;
@@ -1163,7 +1179,7 @@ pub fn swing_foot(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
     let t26 = t10 * t24;
     let t27 = t25 + t26;
     let t28 = t14 - t27;
-    let t29 = k[29] * t28;
+    let t29 = t28 * k[29];
     let t30 = t0 * t11;
     let t31 = t1 * t10;
     let t32 = t30 + t31;
@@ -1171,7 +1187,7 @@ pub fn swing_foot(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
     let t34 = t10 * t16;
     let t35 = t33 + t34;
     let t36 = t32 - t35;
-    let t37 = k[30] * t36;
+    let t37 = t36 * k[30];
     let t38 = t29 + t37;
     let t39 = t9 * t11;
     let t40 = t6 * t10;
@@ -1180,7 +1196,7 @@ pub fn swing_foot(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
     let t43 = t10 * t21;
     let t44 = t42 - t43;
     let t45 = t44 - t41;
-    let t46 = k[29] * t45;
+    let t46 = t45 * k[29];
     let t47 = t1 * t11;
     let t48 = t0 * t10;
     let t49 = t47 - t48;
@@ -1188,76 +1204,79 @@ pub fn swing_foot(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
     let t51 = t10 * t15;
     let t52 = t50 - t51;
     let t53 = t52 - t49;
-    let t54 = k[30] * t53;
+    let t54 = t53 * k[30];
     let t55 = t46 + t54;
     SVector::from_data(ArrayStorage([[t38, t55]]))
 }
 /// `d p_swing / dq`, 2 x n.
 ///
 /// Total ops: 66 (56 arithmetic, 10 calls).
-pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 2, 5> {
+pub fn swing_foot_jacobian<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+) -> SMatrix<T, 2, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t9 * t11;
     let t13 = t6 * t10;
     let t14 = t12 - t13;
-    let t15 = k[29] * t14;
+    let t15 = t14 * k[29];
     let t16 = t1 * t11;
     let t17 = t0 * t10;
     let t18 = t16 - t17;
-    let t19 = k[30] * t18;
+    let t19 = t18 * k[30];
     let t20 = t15 + t19;
-    let (t21, t22) = libm::sincos(q[1]);
+    let (t21, t22) = biped_runtime::scalar::sincos(q[1]);
     let t23 = t11 * t22;
     let t24 = t10 * t21;
     let t25 = t23 - t24;
-    let t26 = k[30] * t25;
+    let t26 = t25 * k[30];
     let t27 = t11 * t21;
     let t28 = t10 * t22;
     let t29 = t27 + t28;
-    let (t30, t31) = libm::sincos(q[3]);
+    let (t30, t31) = biped_runtime::scalar::sincos(q[3]);
     let t32 = t25 * t31;
     let t33 = t29 * t30;
     let t34 = t32 - t33;
-    let t35 = k[29] * t34;
+    let t35 = t34 * k[29];
     let t36 = t26 + t35;
     let t37 = -t36;
     let t38 = -t35;
     let t39 = t14 - t34;
-    let t40 = k[29] * t39;
+    let t40 = t39 * k[29];
     let t41 = t18 - t25;
-    let t42 = k[30] * t41;
+    let t42 = t41 * k[30];
     let t43 = t40 + t42;
     let t44 = t6 * t11;
     let t45 = t9 * t10;
     let t46 = t44 + t45;
-    let t47 = k[29] * t46;
+    let t47 = t46 * k[29];
     let t48 = t0 * t11;
     let t49 = t1 * t10;
     let t50 = t48 + t49;
-    let t51 = k[30] * t50;
+    let t51 = t50 * k[30];
     let t52 = t47 + t51;
-    let t53 = k[30] * t29;
+    let t53 = t29 * k[30];
     let t54 = t29 * t31;
     let t55 = t25 * t30;
     let t56 = t54 + t55;
-    let t57 = k[29] * t56;
+    let t57 = t56 * k[29];
     let t58 = t53 + t57;
     let t59 = -t58;
     let t60 = -t57;
     let t61 = t46 - t56;
-    let t62 = k[29] * t61;
+    let t62 = t61 * k[29];
     let t63 = t50 - t29;
-    let t64 = k[30] * t63;
+    let t64 = t63 * k[30];
     let t65 = t62 + t64;
     SMatrix::from_data(
         ArrayStorage([[t20, t52], [t37, t59], [t15, t47], [t38, t60], [t43, t65]]),
@@ -1266,104 +1285,107 @@ pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 2
 /// Centre of mass `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 58 (48 arithmetic, 10 calls).
-pub fn center_of_mass(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
+pub fn center_of_mass<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t6 * t11;
     let t13 = t9 * t10;
     let t14 = t12 + t13;
-    let t15 = k[31] * t14;
+    let t15 = t14 * k[31];
     let t16 = t0 * t11;
     let t17 = t1 * t10;
     let t18 = t16 + t17;
-    let t19 = k[32] * t18;
+    let t19 = t18 * k[32];
     let t20 = t15 + t19;
-    let t21 = k[33] * t10;
+    let t21 = t10 * k[33];
     let t22 = t20 - t21;
-    let (t23, t24) = libm::sincos(q[1]);
+    let (t23, t24) = biped_runtime::scalar::sincos(q[1]);
     let t25 = t10 * t24;
     let t26 = t11 * t23;
     let t27 = t25 + t26;
-    let t28 = k[34] * t27;
+    let t28 = t27 * k[34];
     let t29 = t22 - t28;
     let t30 = t11 * t24;
     let t31 = t10 * t23;
     let t32 = t30 - t31;
-    let (t33, t34) = libm::sincos(q[3]);
+    let (t33, t34) = biped_runtime::scalar::sincos(q[3]);
     let t35 = t27 * t34;
     let t36 = t32 * t33;
     let t37 = t35 + t36;
-    let t38 = k[35] * t37;
+    let t38 = t37 * k[35];
     let t39 = t29 - t38;
     let t40 = t9 * t11;
     let t41 = t6 * t10;
     let t42 = t40 - t41;
-    let t43 = k[31] * t42;
+    let t43 = t42 * k[31];
     let t44 = t1 * t11;
     let t45 = t0 * t10;
     let t46 = t44 - t45;
-    let t47 = k[32] * t46;
+    let t47 = t46 * k[32];
     let t48 = t43 + t47;
-    let t49 = k[33] * t11;
+    let t49 = t11 * k[33];
     let t50 = t49 - t48;
-    let t51 = k[34] * t32;
+    let t51 = t32 * k[34];
     let t52 = t50 + t51;
     let t53 = t32 * t34;
     let t54 = t27 * t33;
     let t55 = t53 - t54;
-    let t56 = k[35] * t55;
+    let t56 = t55 * k[35];
     let t57 = t52 + t56;
     SVector::from_data(ArrayStorage([[t39, t57]]))
 }
 /// `d com / dq`, 2 x n.
 ///
 /// Total ops: 64 (54 arithmetic, 10 calls).
-pub fn center_of_mass_jacobian(
+pub fn center_of_mass_jacobian<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 5>,
-) -> SMatrix<f64, 2, 5> {
+    q: &SVector<T, 5>,
+) -> SMatrix<T, 2, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t9 * t11;
     let t13 = t6 * t10;
     let t14 = t12 - t13;
-    let t15 = k[31] * t14;
+    let t15 = t14 * k[31];
     let t16 = t1 * t11;
     let t17 = t0 * t10;
     let t18 = t16 - t17;
-    let t19 = k[32] * t18;
+    let t19 = t18 * k[32];
     let t20 = t15 + t19;
-    let (t21, t22) = libm::sincos(q[1]);
+    let (t21, t22) = biped_runtime::scalar::sincos(q[1]);
     let t23 = t11 * t22;
     let t24 = t10 * t21;
     let t25 = t23 - t24;
-    let t26 = k[34] * t25;
+    let t26 = t25 * k[34];
     let t27 = t11 * t21;
     let t28 = t10 * t22;
     let t29 = t27 + t28;
-    let (t30, t31) = libm::sincos(q[3]);
+    let (t30, t31) = biped_runtime::scalar::sincos(q[3]);
     let t32 = t25 * t31;
     let t33 = t29 * t30;
     let t34 = t32 - t33;
-    let t35 = k[35] * t34;
+    let t35 = t34 * k[35];
     let t36 = t26 + t35;
     let t37 = -t36;
     let t38 = -t35;
@@ -1374,17 +1396,17 @@ pub fn center_of_mass_jacobian(
     let t43 = t6 * t11;
     let t44 = t9 * t10;
     let t45 = t43 + t44;
-    let t46 = k[31] * t45;
+    let t46 = t45 * k[31];
     let t47 = t0 * t11;
     let t48 = t1 * t10;
     let t49 = t47 + t48;
-    let t50 = k[32] * t49;
+    let t50 = t49 * k[32];
     let t51 = t46 + t50;
-    let t52 = k[34] * t29;
+    let t52 = t29 * k[34];
     let t53 = t29 * t31;
     let t54 = t25 * t30;
     let t55 = t53 + t54;
-    let t56 = k[35] * t55;
+    let t56 = t55 * k[35];
     let t57 = t52 + t56;
     let t58 = -t57;
     let t59 = -t56;
@@ -1399,85 +1421,85 @@ pub fn center_of_mass_jacobian(
 /// `d/dt (d com / dq) dq`: the centre-of-mass acceleration is `J_com ddq + bias`.
 ///
 /// Total ops: 120 (110 arithmetic, 10 calls).
-pub fn center_of_mass_bias(
+pub fn center_of_mass_bias<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 5>,
-    dq: &SVector<f64, 5>,
-) -> SVector<f64, 2> {
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t6 * t11;
     let t13 = t9 * t10;
     let t14 = t12 + t13;
-    let t15 = k[31] * t14;
+    let t15 = t14 * k[31];
     let t16 = t0 * t11;
     let t17 = t1 * t10;
     let t18 = t16 + t17;
-    let t19 = k[32] * t18;
+    let t19 = t18 * k[32];
     let t20 = t15 + t19;
-    let (t21, t22) = libm::sincos(q[1]);
+    let (t21, t22) = biped_runtime::scalar::sincos(q[1]);
     let t23 = t11 * t21;
     let t24 = t10 * t22;
     let t25 = t23 + t24;
-    let t26 = k[34] * t25;
+    let t26 = t25 * k[34];
     let t27 = t26 - t20;
     let t28 = t11 * t22;
     let t29 = t10 * t21;
     let t30 = t28 - t29;
-    let (t31, t32) = libm::sincos(q[3]);
+    let (t31, t32) = biped_runtime::scalar::sincos(q[3]);
     let t33 = t25 * t32;
     let t34 = t30 * t31;
     let t35 = t33 + t34;
-    let t36 = k[35] * t35;
+    let t36 = t35 * k[35];
     let t37 = t27 + t36;
-    let t38 = k[33] * t10;
+    let t38 = t10 * k[33];
     let t39 = t37 + t38;
     let t40 = t39 * dq[4];
     let t41 = dq[0] + dq[2];
-    let t42 = k[36] * t41;
+    let t42 = t41 * k[36];
     let t43 = t14 * t42;
     let t44 = dq[1] + dq[3];
-    let t45 = k[38] * t44;
+    let t45 = t44 * k[38];
     let t46 = t35 * t45;
     let t47 = t18 * dq[0];
-    let t48 = k[37] * t47;
+    let t48 = t47 * k[37];
     let t49 = t25 * dq[1];
-    let t50 = k[39] * t49;
+    let t50 = t49 * k[39];
     let t51 = t50 - t48;
     let t52 = t46 + t51;
     let t53 = t52 - t43;
     let t54 = t40 + t53;
     let t55 = dq[4] * t54;
-    let t56 = k[31] * dq[0];
-    let t57 = k[36] * dq[2];
+    let t56 = dq[0] * k[31];
+    let t57 = dq[2] * k[36];
     let t58 = t56 + t57;
     let t59 = dq[0] * t58;
     let t60 = dq[2] * dq[2];
-    let t61 = k[31] * t60;
+    let t61 = t60 * k[31];
     let t62 = t59 + t61;
     let t63 = t14 * t62;
-    let t64 = k[35] * dq[1];
-    let t65 = k[38] * dq[3];
+    let t64 = dq[1] * k[35];
+    let t65 = dq[3] * k[38];
     let t66 = t64 + t65;
     let t67 = dq[1] * t66;
     let t68 = dq[3] * dq[3];
-    let t69 = k[35] * t68;
+    let t69 = t68 * k[35];
     let t70 = t67 + t69;
     let t71 = t35 * t70;
     let t72 = dq[0] * t47;
-    let t73 = k[32] * t72;
+    let t73 = t72 * k[32];
     let t74 = dq[1] * t49;
-    let t75 = k[34] * t74;
+    let t75 = t74 * k[34];
     let t76 = t75 - t73;
     let t77 = t71 + t76;
     let t78 = t77 - t63;
@@ -1485,28 +1507,28 @@ pub fn center_of_mass_bias(
     let t80 = t9 * t11;
     let t81 = t6 * t10;
     let t82 = t80 - t81;
-    let t83 = k[31] * t82;
+    let t83 = t82 * k[31];
     let t84 = t1 * t11;
     let t85 = t0 * t10;
     let t86 = t84 - t85;
-    let t87 = k[32] * t86;
+    let t87 = t86 * k[32];
     let t88 = t83 + t87;
-    let t89 = k[33] * t11;
+    let t89 = t11 * k[33];
     let t90 = t88 - t89;
-    let t91 = k[34] * t30;
+    let t91 = t30 * k[34];
     let t92 = t90 - t91;
     let t93 = t30 * t32;
     let t94 = t25 * t31;
     let t95 = t93 - t94;
-    let t96 = k[35] * t95;
+    let t96 = t95 * k[35];
     let t97 = t92 - t96;
     let t98 = dq[4] * t97;
     let t99 = t42 * t82;
     let t100 = t45 * t95;
     let t101 = dq[0] * t86;
-    let t102 = k[37] * t101;
+    let t102 = t101 * k[37];
     let t103 = t30 * dq[1];
-    let t104 = k[39] * t103;
+    let t104 = t103 * k[39];
     let t105 = t102 - t104;
     let t106 = t105 - t100;
     let t107 = t99 + t106;
@@ -1515,9 +1537,9 @@ pub fn center_of_mass_bias(
     let t110 = t62 * t82;
     let t111 = t70 * t95;
     let t112 = dq[0] * t101;
-    let t113 = k[32] * t112;
+    let t113 = t112 * k[32];
     let t114 = dq[1] * t103;
-    let t115 = k[34] * t114;
+    let t115 = t114 * k[34];
     let t116 = t113 - t115;
     let t117 = t116 - t111;
     let t118 = t110 + t117;
@@ -1527,44 +1549,44 @@ pub fn center_of_mass_bias(
 /// Angular momentum about the stance foot, `sum m (p x v) + sum I w`.
 ///
 /// Total ops: 80 (72 arithmetic, 8 calls).
-pub fn angular_momentum(
+pub fn angular_momentum<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 5>,
-    dq: &SVector<f64, 5>,
-) -> f64 {
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 - t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 + t8;
-    let (t10, t11) = libm::sincos(q[3]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[3]);
     let t12 = t9 * t11;
     let t13 = t6 * t10;
     let t14 = t12 + t13;
     let t15 = t11 - t14;
-    let t16 = k[11] * t15;
-    let (t17, t18) = libm::sincos(q[2]);
-    let t19 = k[1] * t18;
-    let t20 = k[13] - t19;
+    let t16 = t15 * k[11];
+    let (t17, t18) = biped_runtime::scalar::sincos(q[2]);
+    let t19 = t18 * k[1];
+    let t20 = -t19 + k[13];
     let t21 = t1 * t18;
     let t22 = t0 * t17;
     let t23 = t21 - t22;
-    let t24 = k[14] * t23;
+    let t24 = t23 * k[14];
     let t25 = t20 - t24;
-    let t26 = k[15] * t1;
+    let t26 = t1 * k[15];
     let t27 = t25 - t26;
     let t28 = t9 * t18;
     let t29 = t6 * t17;
     let t30 = t28 - t29;
-    let t31 = k[16] * t30;
+    let t31 = t30 * k[16];
     let t32 = t27 - t31;
-    let t33 = k[17] * t9;
+    let t33 = t9 * k[17];
     let t34 = t32 - t33;
     let t35 = t6 * t18;
     let t36 = t9 * t17;
@@ -1572,39 +1594,39 @@ pub fn angular_momentum(
     let t38 = t11 * t30;
     let t39 = t10 * t37;
     let t40 = t38 + t39;
-    let t41 = k[18] * t40;
+    let t41 = t40 * k[18];
     let t42 = t34 - t41;
     let t43 = t16 + t42;
     let t44 = t43 * dq[4];
-    let t45 = k[0] - t19;
-    let t46 = k[8] * t23;
+    let t45 = -t19 + k[0];
+    let t46 = t23 * k[8];
     let t47 = t45 - t46;
-    let t48 = k[9] * t1;
+    let t48 = t1 * k[9];
     let t49 = t47 - t48;
-    let t50 = k[2] * t30;
+    let t50 = t30 * k[2];
     let t51 = t49 - t50;
-    let t52 = k[3] * t9;
+    let t52 = t9 * k[3];
     let t53 = t51 - t52;
-    let t54 = k[4] * t40;
+    let t54 = t40 * k[4];
     let t55 = t53 - t54;
-    let t56 = k[5] * t14;
+    let t56 = t14 * k[5];
     let t57 = t55 - t56;
     let t58 = t57 * dq[0];
     let t59 = t50 + t52;
-    let t60 = k[10] - t59;
+    let t60 = -t59 + k[10];
     let t61 = t60 - t54;
     let t62 = t61 - t56;
-    let t63 = k[11] * t11;
+    let t63 = t11 * k[11];
     let t64 = t62 + t63;
     let t65 = t64 * dq[1];
-    let t66 = k[7] * t18;
-    let t67 = k[6] - t66;
+    let t66 = t18 * k[7];
+    let t67 = -t66 + k[6];
     let t68 = t67 - t46;
     let t69 = t68 - t50;
     let t70 = t69 - t54;
     let t71 = t70 * dq[2];
-    let t72 = k[5] * t15;
-    let t73 = k[12] - t54;
+    let t72 = t15 * k[5];
+    let t73 = -t54 + k[12];
     let t74 = t72 + t73;
     let t75 = t74 * dq[3];
     let t76 = t71 + t75;
@@ -1630,14 +1652,17 @@ pub fn gravity(k: &Constants) -> f64 {
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
 /// Total ops: 136 (126 arithmetic, 10 calls).
-pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 7, 7> {
+pub fn extended_mass_matrix<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+) -> SMatrix<T, 7, 7> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[2]);
-    let t2 = k[1] * t1;
-    let t3 = k[0] - t2;
-    let (t4, t5) = libm::sincos(q[0]);
-    let (t6, t7) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[2]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[0]);
+    let (t6, t7) = biped_runtime::scalar::sincos(q[1]);
     let t8 = t4 * t7;
     let t9 = t5 * t6;
     let t10 = t8 - t9;
@@ -1647,32 +1672,32 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
     let t14 = t1 * t13;
     let t15 = t10 * t0;
     let t16 = t14 - t15;
-    let t17 = k[2] * t16;
-    let t18 = k[3] * t13;
+    let t17 = t16 * k[2];
+    let t18 = t13 * k[3];
     let t19 = t17 + t18;
     let t20 = t1 * t10;
     let t21 = t13 * t0;
     let t22 = t20 + t21;
-    let (t23, t24) = libm::sincos(q[3]);
+    let (t23, t24) = biped_runtime::scalar::sincos(q[3]);
     let t25 = t16 * t24;
     let t26 = t22 * t23;
     let t27 = t25 + t26;
-    let t28 = k[4] * t27;
+    let t28 = t27 * k[4];
     let t29 = t19 + t28;
     let t30 = t13 * t24;
     let t31 = t10 * t23;
     let t32 = t30 + t31;
-    let t33 = k[5] * t32;
+    let t33 = t32 * k[5];
     let t34 = t29 + t33;
     let t35 = -t34;
     let t36 = t1 * k[7];
-    let t37 = k[6] - t36;
+    let t37 = -t36 + k[6];
     let t38 = t28 + t33;
     let t39 = -t38;
     let t40 = t1 * t5;
     let t41 = t4 * t0;
     let t42 = t40 - t41;
-    let t43 = k[8] * t42;
+    let t43 = t42 * k[8];
     let t44 = t3 - t43;
     let t45 = t5 * k[9];
     let t46 = t44 - t45;
@@ -1683,32 +1708,32 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
     let t51 = t1 * t4;
     let t52 = t5 * t0;
     let t53 = t51 + t52;
-    let (t54, t55) = libm::sincos(q[4]);
+    let (t54, t55) = biped_runtime::scalar::sincos(q[4]);
     let t56 = t42 * t55;
     let t57 = t53 * t54;
     let t58 = t56 - t57;
-    let t59 = k[42] * t58;
+    let t59 = t58 * k[42];
     let t60 = t5 * t55;
     let t61 = t4 * t54;
     let t62 = t60 - t61;
-    let t63 = k[43] * t62;
+    let t63 = t62 * k[43];
     let t64 = t59 + t63;
     let t65 = t53 * t55;
     let t66 = t42 * t54;
     let t67 = t65 + t66;
-    let t68 = k[42] * t67;
+    let t68 = t67 * k[42];
     let t69 = t4 * t55;
     let t70 = t5 * t54;
     let t71 = t69 + t70;
-    let t72 = k[43] * t71;
+    let t72 = t71 * k[43];
     let t73 = t68 + t72;
     let t74 = t24 * k[11];
-    let t75 = k[10] + t74;
+    let t75 = t74 + k[10];
     let t76 = t17 + t28;
     let t77 = -t76;
-    let t78 = k[5] * t24;
-    let t79 = k[12] + t78;
-    let t80 = k[10] - t17;
+    let t78 = t24 * k[5];
+    let t79 = t78 + k[12];
+    let t80 = -t17 + k[10];
     let t81 = t80 - t18;
     let t82 = t81 - t28;
     let t83 = t82 - t33;
@@ -1716,21 +1741,21 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
     let t85 = t7 * t55;
     let t86 = t6 * t54;
     let t87 = t85 - t86;
-    let t88 = k[44] * t87;
+    let t88 = t87 * k[44];
     let t89 = t6 * t55;
     let t90 = t7 * t54;
     let t91 = t89 + t90;
     let t92 = t24 * t87;
     let t93 = t23 * t91;
     let t94 = t92 - t93;
-    let t95 = k[45] * t94;
+    let t95 = t94 * k[45];
     let t96 = t88 + t95;
     let t97 = -t96;
-    let t98 = k[44] * t91;
+    let t98 = t91 * k[44];
     let t99 = t24 * t91;
     let t100 = t23 * t87;
     let t101 = t99 + t100;
-    let t102 = k[45] * t101;
+    let t102 = t101 * k[45];
     let t103 = t98 + t102;
     let t104 = -t103;
     let t105 = -t28;
@@ -1738,13 +1763,13 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
     let t107 = t106 - t17;
     let t108 = t107 - t28;
     let t109 = t24 - t32;
-    let t110 = k[5] * t109;
-    let t111 = k[12] - t28;
+    let t110 = t109 * k[5];
+    let t111 = -t28 + k[12];
     let t112 = t110 + t111;
     let t113 = -t95;
     let t114 = -t102;
-    let t115 = k[11] * t109;
-    let t116 = k[13] - t2;
+    let t115 = t109 * k[11];
+    let t116 = -t2 + k[13];
     let t117 = t42 * k[14];
     let t118 = t116 - t117;
     let t119 = t5 * k[15];
@@ -1768,83 +1793,83 @@ pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 5>) -> SMatrix<f64, 
         ArrayStorage([
             [t3, t35, t37, t39, t50, t64, t73],
             [t35, t75, t77, t79, t84, t97, t104],
-            [t37, t77, k[6], t105, t108, t59, t68],
-            [t39, t79, t105, k[12], t112, t113, t114],
+            [t37, t77, T::from(k[6]), t105, t108, t59, t68],
+            [t39, t79, t105, T::from(k[12]), t112, t113, t114],
             [t50, t84, t108, t112, t127, t131, t135],
-            [t64, t97, t59, t113, t131, k[40], 0.0],
-            [t73, t104, t68, t114, t135, 0.0, k[40]],
+            [t64, t97, t59, t113, t131, T::from(k[40]), T::from(0.0)],
+            [t73, t104, t68, t114, t135, T::from(0.0), T::from(k[40])],
         ]),
     )
 }
 /// `E2(q) = d p_swing / d q_e`, 2 x (n + 2) (paper eq. 29).
 ///
 /// Total ops: 66 (56 arithmetic, 10 calls).
-pub fn extended_swing_foot_jacobian(
+pub fn extended_swing_foot_jacobian<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 5>,
-) -> SMatrix<f64, 2, 7> {
+    q: &SVector<T, 5>,
+) -> SMatrix<T, 2, 7> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t9 * t11;
     let t13 = t6 * t10;
     let t14 = t12 - t13;
-    let t15 = k[29] * t14;
+    let t15 = t14 * k[29];
     let t16 = t1 * t11;
     let t17 = t0 * t10;
     let t18 = t16 - t17;
-    let t19 = k[30] * t18;
+    let t19 = t18 * k[30];
     let t20 = t15 + t19;
-    let (t21, t22) = libm::sincos(q[1]);
+    let (t21, t22) = biped_runtime::scalar::sincos(q[1]);
     let t23 = t11 * t22;
     let t24 = t10 * t21;
     let t25 = t23 - t24;
-    let t26 = k[30] * t25;
+    let t26 = t25 * k[30];
     let t27 = t11 * t21;
     let t28 = t10 * t22;
     let t29 = t27 + t28;
-    let (t30, t31) = libm::sincos(q[3]);
+    let (t30, t31) = biped_runtime::scalar::sincos(q[3]);
     let t32 = t25 * t31;
     let t33 = t29 * t30;
     let t34 = t32 - t33;
-    let t35 = k[29] * t34;
+    let t35 = t34 * k[29];
     let t36 = t26 + t35;
     let t37 = -t36;
     let t38 = -t35;
     let t39 = t14 - t34;
-    let t40 = k[29] * t39;
+    let t40 = t39 * k[29];
     let t41 = t18 - t25;
-    let t42 = k[30] * t41;
+    let t42 = t41 * k[30];
     let t43 = t40 + t42;
     let t44 = t6 * t11;
     let t45 = t9 * t10;
     let t46 = t44 + t45;
-    let t47 = k[29] * t46;
+    let t47 = t46 * k[29];
     let t48 = t0 * t11;
     let t49 = t1 * t10;
     let t50 = t48 + t49;
-    let t51 = k[30] * t50;
+    let t51 = t50 * k[30];
     let t52 = t47 + t51;
-    let t53 = k[30] * t29;
+    let t53 = t29 * k[30];
     let t54 = t29 * t31;
     let t55 = t25 * t30;
     let t56 = t54 + t55;
-    let t57 = k[29] * t56;
+    let t57 = t56 * k[29];
     let t58 = t53 + t57;
     let t59 = -t58;
     let t60 = -t57;
     let t61 = t46 - t56;
-    let t62 = k[29] * t61;
+    let t62 = t61 * k[29];
     let t63 = t50 - t29;
-    let t64 = k[30] * t63;
+    let t64 = t63 * k[30];
     let t65 = t62 + t64;
     SMatrix::from_data(
         ArrayStorage([
@@ -1853,43 +1878,46 @@ pub fn extended_swing_foot_jacobian(
             [t15, t47],
             [t38, t60],
             [t43, t65],
-            [1.0, 0.0],
-            [0.0, 1.0],
+            [T::from(1.0), T::from(0.0)],
+            [T::from(0.0), T::from(1.0)],
         ]),
     )
 }
 /// Position `[x, y]` of the point named `[contact] hip` (it decides a fall).
 ///
 /// Total ops: 31 (25 arithmetic, 6 calls).
-pub fn hip_position(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
+pub fn hip_position<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[2]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t1 * t3;
     let t8 = t0 * t2;
     let t9 = t7 - t8;
-    let (t10, t11) = libm::sincos(q[4]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
     let t12 = t6 * t11;
     let t13 = t9 * t10;
     let t14 = t12 + t13;
-    let t15 = k[29] * t14;
+    let t15 = t14 * k[29];
     let t16 = t0 * t11;
     let t17 = t1 * t10;
     let t18 = t16 + t17;
-    let t19 = k[30] * t18;
+    let t19 = t18 * k[30];
     let t20 = t15 + t19;
     let t21 = t9 * t11;
     let t22 = t6 * t10;
     let t23 = t21 - t22;
-    let t24 = k[29] * t23;
+    let t24 = t23 * k[29];
     let t25 = t1 * t11;
     let t26 = t0 * t10;
     let t27 = t25 - t26;
-    let t28 = k[30] * t27;
+    let t28 = t27 * k[30];
     let t29 = t24 + t28;
     let t30 = -t29;
     SVector::from_data(ArrayStorage([[t20, t30]]))
@@ -1898,28 +1926,28 @@ pub fn hip_position(k: &Constants, q: &SVector<f64, 5>) -> SVector<f64, 2> {
 /// `b''(s)`, then `1 / (theta- - theta+)`.
 ///
 /// Total ops: 10 (10 arithmetic, 0 calls).
-pub fn output_jacobian(
+pub fn output_jacobian<T: biped_runtime::Real>(
     _k: &Constants,
-    _q: &SVector<f64, 5>,
-    bezier: &SVector<f64, 9>,
-) -> SMatrix<f64, 4, 5> {
+    _q: &SVector<T, 5>,
+    bezier: &SVector<T, 9>,
+) -> SMatrix<T, 4, 5> {
     let extra = &bezier.data.0[0];
     let t0 = extra[8] * extra[0];
-    let t1 = 1.0 + t0;
+    let t1 = t0 + 1.0;
     let t2 = t0 * 0.5;
     let t3 = extra[8] * extra[1];
-    let t4 = 0.5 * t3;
+    let t4 = t3 * 0.5;
     let t5 = extra[8] * extra[2];
-    let t6 = 0.5 * t5;
-    let t7 = 1.0 + t6;
+    let t6 = t5 * 0.5;
+    let t7 = t6 + 1.0;
     let t8 = extra[8] * extra[3];
-    let t9 = 0.5 * t8;
+    let t9 = t8 * 0.5;
     SMatrix::from_data(
         ArrayStorage([
             [t1, t3, t5, t8],
-            [0.0, 1.0, 0.0, 0.0],
+            [T::from(0.0), T::from(1.0), T::from(0.0), T::from(0.0)],
             [t2, t4, t7, t9],
-            [0.0, 0.0, 0.0, 1.0],
+            [T::from(0.0), T::from(0.0), T::from(0.0), T::from(1.0)],
             [t0, t3, t5, t8],
         ]),
     )
@@ -1928,19 +1956,19 @@ pub fn output_jacobian(
 /// [`output_jacobian`].
 ///
 /// Total ops: 26 (26 arithmetic, 0 calls).
-pub fn output_velocity_term(
+pub fn output_velocity_term<T: biped_runtime::Real>(
     _k: &Constants,
-    _q: &SVector<f64, 5>,
-    dq: &SVector<f64, 5>,
-    bezier: &SVector<f64, 9>,
-) -> SVector<f64, 4> {
+    _q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+    bezier: &SVector<T, 9>,
+) -> SVector<T, 4> {
     let dq = &dq.data.0[0];
     let extra = &bezier.data.0[0];
     let t0 = dq[0] + dq[2];
-    let t1 = 2.0 * dq[4];
+    let t1 = dq[4] * 2.0;
     let t2 = t0 + t1;
     let t3 = dq[0] * t2;
-    let t4 = 0.25 * dq[2];
+    let t4 = dq[2] * 0.25;
     let t5 = dq[4] + t4;
     let t6 = dq[2] * t5;
     let t7 = dq[4] * dq[4];

@@ -151,139 +151,169 @@ pub fn prepare(p: &Params) -> Constants {
 /// The mass matrix `D(q) = d2K/ddq2` (paper eq. 18).
 ///
 /// Total ops: 10 (8 arithmetic, 2 calls).
-pub fn mass_matrix(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 3, 3> {
+pub fn mass_matrix<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+) -> SMatrix<T, 3, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let t0 = libm::cos(q[1]);
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
-    let t3 = libm::cos(q[2]);
-    let t4 = k[2] * t3;
+    let t0 = biped_runtime::scalar::cos(q[1]);
+    let t1 = t0 * k[1];
+    let t2 = -t1 + k[0];
+    let t3 = biped_runtime::scalar::cos(q[2]);
+    let t4 = t3 * k[2];
     let t5 = t2 - t4;
     let t6 = t0 * k[4];
-    let t7 = k[3] - t6;
+    let t7 = -t6 + k[3];
     let t8 = t3 * k[5];
-    let t9 = k[6] - t8;
-    SMatrix::from_data(ArrayStorage([[t5, t7, t9], [t7, k[3], 0.0], [t9, 0.0, k[6]]]))
+    let t9 = -t8 + k[6];
+    SMatrix::from_data(
+        ArrayStorage([
+            [t5, t7, t9],
+            [t7, T::from(k[3]), T::from(0.0)],
+            [t9, T::from(0.0), T::from(k[6])],
+        ]),
+    )
 }
 /// The Coriolis matrix `C(q, dq)` from the Christoffel symbols of `D` (paper eq. 19).
 ///
 /// Total ops: 19 (17 arithmetic, 2 calls).
-pub fn coriolis_matrix(
+pub fn coriolis_matrix<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 3>,
-    dq: &SVector<f64, 3>,
-) -> SMatrix<f64, 3, 3> {
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> SMatrix<T, 3, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = libm::sin(q[1]);
+    let t0 = biped_runtime::scalar::sin(q[1]);
     let t1 = dq[1] * t0;
-    let t2 = k[4] * t1;
-    let t3 = libm::sin(q[2]);
+    let t2 = t1 * k[4];
+    let t3 = biped_runtime::scalar::sin(q[2]);
     let t4 = dq[2] * t3;
-    let t5 = k[5] * t4;
+    let t5 = t4 * k[5];
     let t6 = t2 + t5;
     let t7 = dq[1] + dq[0];
-    let t8 = k[4] * t7;
+    let t8 = t7 * k[4];
     let t9 = t0 * t8;
     let t10 = dq[2] + dq[0];
-    let t11 = k[5] * t10;
+    let t11 = t10 * k[5];
     let t12 = t3 * t11;
     let t13 = t0 * dq[0];
-    let t14 = k[4] * t13;
+    let t14 = t13 * k[4];
     let t15 = -t14;
     let t16 = t3 * dq[0];
-    let t17 = k[5] * t16;
+    let t17 = t16 * k[5];
     let t18 = -t17;
-    SMatrix::from_data(ArrayStorage([[t6, t15, t18], [t9, 0.0, 0.0], [t12, 0.0, 0.0]]))
+    SMatrix::from_data(
+        ArrayStorage([
+            [t6, t15, t18],
+            [t9, T::from(0.0), T::from(0.0)],
+            [t12, T::from(0.0), T::from(0.0)],
+        ]),
+    )
 }
 /// The gravity vector `G(q) = dV/dq` (paper eq. 20).
 ///
 /// Total ops: 17 (11 arithmetic, 6 calls).
-pub fn gravity_vector(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 3> {
+pub fn gravity_vector<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+) -> SVector<T, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[7] * t0;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t0 * k[7];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = k[8] * t7;
+    let t8 = t7 * k[8];
     let t9 = t8 - t2;
-    let (t10, t11) = libm::sincos(q[2]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t0 * t11;
     let t13 = t1 * t10;
     let t14 = t12 + t13;
-    let t15 = k[9] * t14;
+    let t15 = t14 * k[9];
     let t16 = t9 + t15;
     SVector::from_data(ArrayStorage([[t16, t8, t15]]))
 }
 /// The input matrix `B(q)`, one column per actuator (paper eq. 21).
 ///
 /// Total ops: 0 (0 arithmetic, 0 calls).
-pub fn input_matrix(_k: &Constants, _q: &SVector<f64, 3>) -> SMatrix<f64, 3, 2> {
-    SMatrix::from_data(ArrayStorage([[0.0, 0.0, 1.0], [0.0, -1.0, 1.0]]))
+pub fn input_matrix<T: biped_runtime::Real>(
+    _k: &Constants,
+    _q: &SVector<T, 3>,
+) -> SMatrix<T, 3, 2> {
+    SMatrix::from_data(
+        ArrayStorage([
+            [T::from(0.0), T::from(0.0), T::from(1.0)],
+            [T::from(0.0), T::from(-1.0), T::from(1.0)],
+        ]),
+    )
 }
 /// `(D, C dq, G)` together, sharing their common subexpressions: everything the
 /// swing-phase flow `D ddq = B u - C dq - G` needs.
 ///
 /// Total ops: 46 (40 arithmetic, 6 calls).
-pub fn dynamics_terms(
+pub fn dynamics_terms<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 3>,
-    dq: &SVector<f64, 3>,
-) -> (SMatrix<f64, 3, 3>, SVector<f64, 3>, SVector<f64, 3>) {
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> (SMatrix<T, 3, 3>, SVector<T, 3>, SVector<T, 3>) {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[1]);
-    let t2 = k[1] * t1;
-    let t3 = k[0] - t2;
-    let (t4, t5) = libm::sincos(q[2]);
-    let t6 = k[2] * t5;
+    let (t0, t1) = biped_runtime::scalar::sincos(q[1]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[2]);
+    let t6 = t5 * k[2];
     let t7 = t3 - t6;
     let t8 = t1 * k[4];
-    let t9 = k[3] - t8;
+    let t9 = -t8 + k[3];
     let t10 = t5 * k[5];
-    let t11 = k[6] - t10;
+    let t11 = -t10 + k[6];
     let t12 = dq[1] * t0;
-    let t13 = k[1] * t12;
+    let t13 = t12 * k[1];
     let t14 = dq[2] * t4;
-    let t15 = k[2] * t14;
+    let t15 = t14 * k[2];
     let t16 = t13 + t15;
     let t17 = t16 * dq[0];
     let t18 = dq[1] * dq[1];
     let t19 = t0 * t18;
-    let t20 = k[4] * t19;
+    let t20 = t19 * k[4];
     let t21 = dq[2] * dq[2];
     let t22 = t4 * t21;
-    let t23 = k[5] * t22;
+    let t23 = t22 * k[5];
     let t24 = t20 + t23;
     let t25 = t17 + t24;
     let t26 = dq[0] * dq[0];
     let t27 = t0 * t26;
-    let t28 = k[4] * t27;
+    let t28 = t27 * k[4];
     let t29 = -t28;
     let t30 = t4 * t26;
-    let t31 = k[5] * t30;
+    let t31 = t30 * k[5];
     let t32 = -t31;
-    let (t33, t34) = libm::sincos(q[0]);
-    let t35 = k[7] * t33;
+    let (t33, t34) = biped_runtime::scalar::sincos(q[0]);
+    let t35 = t33 * k[7];
     let t36 = t1 * t33;
     let t37 = t0 * t34;
     let t38 = t36 + t37;
-    let t39 = k[8] * t38;
+    let t39 = t38 * k[8];
     let t40 = t39 - t35;
     let t41 = t5 * t33;
     let t42 = t4 * t34;
     let t43 = t41 + t42;
-    let t44 = k[9] * t43;
+    let t44 = t43 * k[9];
     let t45 = t40 + t44;
     (
         SMatrix::from_data(
-            ArrayStorage([[t7, t9, t11], [t9, k[3], 0.0], [t11, 0.0, k[6]]]),
+            ArrayStorage([
+                [t7, t9, t11],
+                [t9, T::from(k[3]), T::from(0.0)],
+                [t11, T::from(0.0), T::from(k[6])],
+            ]),
         ),
         SVector::from_data(ArrayStorage([[t25, t29, t32]])),
         SVector::from_data(ArrayStorage([[t45, t39, t44]])),
@@ -292,28 +322,32 @@ pub fn dynamics_terms(
 /// Kinetic energy `K(q, dq)` (paper eq. 16).
 ///
 /// Total ops: 20 (18 arithmetic, 2 calls).
-pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 3>, dq: &SVector<f64, 3>) -> f64 {
+pub fn kinetic_energy<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = libm::cos(q[1]);
-    let t1 = k[4] * t0;
-    let t2 = k[10] - t1;
-    let t3 = libm::cos(q[2]);
-    let t4 = k[5] * t3;
+    let t0 = biped_runtime::scalar::cos(q[1]);
+    let t1 = t0 * k[4];
+    let t2 = -t1 + k[10];
+    let t3 = biped_runtime::scalar::cos(q[2]);
+    let t4 = t3 * k[5];
     let t5 = t2 - t4;
     let t6 = t5 * dq[0];
-    let t7 = k[3] - t1;
+    let t7 = -t1 + k[3];
     let t8 = t7 * dq[1];
-    let t9 = k[6] - t4;
+    let t9 = -t4 + k[6];
     let t10 = t9 * dq[2];
     let t11 = t8 + t10;
     let t12 = t6 + t11;
     let t13 = dq[0] * t12;
     let t14 = dq[1] * dq[1];
-    let t15 = k[11] * t14;
+    let t15 = t14 * k[11];
     let t16 = dq[2] * dq[2];
-    let t17 = k[12] * t16;
+    let t17 = t16 * k[12];
     let t18 = t15 + t17;
     let t19 = t13 + t18;
     t19
@@ -321,198 +355,209 @@ pub fn kinetic_energy(k: &Constants, q: &SVector<f64, 3>, dq: &SVector<f64, 3>) 
 /// Potential energy `V(q)` (paper eq. 16).
 ///
 /// Total ops: 17 (11 arithmetic, 6 calls).
-pub fn potential_energy(k: &Constants, q: &SVector<f64, 3>) -> f64 {
+pub fn potential_energy<T: biped_runtime::Real>(k: &Constants, q: &SVector<T, 3>) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[7] * t1;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t1 * k[7];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t1 * t4;
     let t6 = t0 * t3;
     let t7 = t5 - t6;
-    let t8 = k[8] * t7;
+    let t8 = t7 * k[8];
     let t9 = t2 - t8;
-    let (t10, t11) = libm::sincos(q[2]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t1 * t11;
     let t13 = t0 * t10;
     let t14 = t12 - t13;
-    let t15 = k[9] * t14;
+    let t15 = t14 * k[9];
     let t16 = t9 - t15;
     t16
 }
 /// Swing-foot position `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 14 (10 arithmetic, 4 calls).
-pub fn swing_foot(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
+pub fn swing_foot<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t0 * t3;
     let t5 = t1 * t2;
     let t6 = t4 + t5;
     let t7 = t6 - t0;
-    let t8 = k[13] * t7;
+    let t8 = t7 * k[13];
     let t9 = t1 * t3;
     let t10 = t0 * t2;
     let t11 = t9 - t10;
     let t12 = t1 - t11;
-    let t13 = k[13] * t12;
+    let t13 = t12 * k[13];
     SVector::from_data(ArrayStorage([[t8, t13]]))
 }
 /// `d p_swing / dq`, 2 x n.
 ///
 /// Total ops: 16 (12 arithmetic, 4 calls).
-pub fn swing_foot_jacobian(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 2, 3> {
+pub fn swing_foot_jacobian<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+) -> SMatrix<T, 2, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t1 * t3;
     let t5 = t0 * t2;
     let t6 = t4 - t5;
     let t7 = t6 - t1;
-    let t8 = k[13] * t7;
-    let t9 = k[13] * t6;
+    let t8 = t7 * k[13];
+    let t9 = t6 * k[13];
     let t10 = t0 * t3;
     let t11 = t1 * t2;
     let t12 = t10 + t11;
     let t13 = t12 - t0;
-    let t14 = k[13] * t13;
-    let t15 = k[13] * t12;
-    SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15], [0.0, 0.0]]))
+    let t14 = t13 * k[13];
+    let t15 = t12 * k[13];
+    SMatrix::from_data(
+        ArrayStorage([[t8, t14], [t9, t15], [T::from(0.0), T::from(0.0)]]),
+    )
 }
 /// Centre of mass `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 28 (22 arithmetic, 6 calls).
-pub fn center_of_mass(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
+pub fn center_of_mass<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[14] * t0;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t0 * k[14];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = k[15] * t7;
+    let t8 = t7 * k[15];
     let t9 = t8 - t2;
-    let (t10, t11) = libm::sincos(q[2]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t0 * t11;
     let t13 = t1 * t10;
     let t14 = t12 + t13;
-    let t15 = k[16] * t14;
+    let t15 = t14 * k[16];
     let t16 = t9 + t15;
-    let t17 = k[14] * t1;
+    let t17 = t1 * k[14];
     let t18 = t1 * t4;
     let t19 = t0 * t3;
     let t20 = t18 - t19;
-    let t21 = k[15] * t20;
+    let t21 = t20 * k[15];
     let t22 = t17 - t21;
     let t23 = t1 * t11;
     let t24 = t0 * t10;
     let t25 = t23 - t24;
-    let t26 = k[16] * t25;
+    let t26 = t25 * k[16];
     let t27 = t22 - t26;
     SVector::from_data(ArrayStorage([[t16, t27]]))
 }
 /// `d com / dq`, 2 x n.
 ///
 /// Total ops: 28 (22 arithmetic, 6 calls).
-pub fn center_of_mass_jacobian(
+pub fn center_of_mass_jacobian<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 3>,
-) -> SMatrix<f64, 2, 3> {
+    q: &SVector<T, 3>,
+) -> SMatrix<T, 2, 3> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[14] * t1;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t1 * k[14];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t1 * t4;
     let t6 = t0 * t3;
     let t7 = t5 - t6;
-    let t8 = k[15] * t7;
+    let t8 = t7 * k[15];
     let t9 = t8 - t2;
-    let (t10, t11) = libm::sincos(q[2]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t1 * t11;
     let t13 = t0 * t10;
     let t14 = t12 - t13;
-    let t15 = k[16] * t14;
+    let t15 = t14 * k[16];
     let t16 = t9 + t15;
-    let t17 = k[14] * t0;
+    let t17 = t0 * k[14];
     let t18 = t0 * t4;
     let t19 = t1 * t3;
     let t20 = t18 + t19;
-    let t21 = k[15] * t20;
+    let t21 = t20 * k[15];
     let t22 = t21 - t17;
     let t23 = t0 * t11;
     let t24 = t1 * t10;
     let t25 = t23 + t24;
-    let t26 = k[16] * t25;
+    let t26 = t25 * k[16];
     let t27 = t22 + t26;
     SMatrix::from_data(ArrayStorage([[t16, t27], [t8, t21], [t15, t26]]))
 }
 /// `d/dt (d com / dq) dq`: the centre-of-mass acceleration is `J_com ddq + bias`.
 ///
 /// Total ops: 56 (50 arithmetic, 6 calls).
-pub fn center_of_mass_bias(
+pub fn center_of_mass_bias<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 3>,
-    dq: &SVector<f64, 3>,
-) -> SVector<f64, 2> {
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[14] * t0;
-    let (t3, t4) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t0 * k[14];
+    let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = k[15] * t7;
+    let t8 = t7 * k[15];
     let t9 = t2 - t8;
-    let (t10, t11) = libm::sincos(q[2]);
+    let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t0 * t11;
     let t13 = t1 * t10;
     let t14 = t12 + t13;
-    let t15 = k[16] * t14;
+    let t15 = t14 * k[16];
     let t16 = t9 - t15;
     let t17 = t16 * dq[0];
     let t18 = t7 * dq[1];
-    let t19 = k[17] * t18;
+    let t19 = t18 * k[17];
     let t20 = t14 * dq[2];
-    let t21 = k[18] * t20;
+    let t21 = t20 * k[18];
     let t22 = t19 + t21;
     let t23 = t17 - t22;
     let t24 = dq[0] * t23;
     let t25 = dq[1] * t18;
-    let t26 = k[15] * t25;
+    let t26 = t25 * k[15];
     let t27 = dq[2] * t20;
-    let t28 = k[16] * t27;
+    let t28 = t27 * k[16];
     let t29 = t26 + t28;
     let t30 = t24 - t29;
-    let t31 = k[14] * t1;
+    let t31 = t1 * k[14];
     let t32 = t1 * t4;
     let t33 = t0 * t3;
     let t34 = t32 - t33;
-    let t35 = k[15] * t34;
+    let t35 = t34 * k[15];
     let t36 = t35 - t31;
     let t37 = t1 * t11;
     let t38 = t0 * t10;
     let t39 = t37 - t38;
-    let t40 = k[16] * t39;
+    let t40 = t39 * k[16];
     let t41 = t36 + t40;
     let t42 = dq[0] * t41;
     let t43 = dq[1] * t34;
-    let t44 = k[17] * t43;
+    let t44 = t43 * k[17];
     let t45 = dq[2] * t39;
-    let t46 = k[18] * t45;
+    let t46 = t45 * k[18];
     let t47 = t44 + t46;
     let t48 = t42 + t47;
     let t49 = dq[0] * t48;
     let t50 = dq[1] * t43;
-    let t51 = k[15] * t50;
+    let t51 = t50 * k[15];
     let t52 = dq[2] * t45;
-    let t53 = k[16] * t52;
+    let t53 = t52 * k[16];
     let t54 = t51 + t53;
     let t55 = t49 + t54;
     SVector::from_data(ArrayStorage([[t30, t55]]))
@@ -520,26 +565,26 @@ pub fn center_of_mass_bias(
 /// Angular momentum about the stance foot, `sum m (p x v) + sum I w`.
 ///
 /// Total ops: 15 (13 arithmetic, 2 calls).
-pub fn angular_momentum(
+pub fn angular_momentum<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 3>,
-    dq: &SVector<f64, 3>,
-) -> f64 {
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> T {
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = libm::cos(q[1]);
-    let t1 = k[1] * t0;
-    let t2 = k[0] - t1;
-    let t3 = libm::cos(q[2]);
-    let t4 = k[2] * t3;
+    let t0 = biped_runtime::scalar::cos(q[1]);
+    let t1 = t0 * k[1];
+    let t2 = -t1 + k[0];
+    let t3 = biped_runtime::scalar::cos(q[2]);
+    let t4 = t3 * k[2];
     let t5 = t2 - t4;
     let t6 = t5 * dq[0];
-    let t7 = k[4] * t0;
-    let t8 = k[3] - t7;
+    let t7 = t0 * k[4];
+    let t8 = -t7 + k[3];
     let t9 = t8 * dq[1];
-    let t10 = k[5] * t3;
-    let t11 = k[6] - t10;
+    let t10 = t3 * k[5];
+    let t11 = -t10 + k[6];
     let t12 = t11 * dq[2];
     let t13 = t9 + t12;
     let t14 = t6 + t13;
@@ -562,117 +607,135 @@ pub fn gravity(k: &Constants) -> f64 {
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
 /// Total ops: 36 (30 arithmetic, 6 calls).
-pub fn extended_mass_matrix(k: &Constants, q: &SVector<f64, 3>) -> SMatrix<f64, 5, 5> {
+pub fn extended_mass_matrix<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+) -> SMatrix<T, 5, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[1]);
-    let t2 = k[1] * t1;
-    let t3 = k[0] - t2;
-    let (t4, t5) = libm::sincos(q[2]);
-    let t6 = k[2] * t5;
+    let (t0, t1) = biped_runtime::scalar::sincos(q[1]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[2]);
+    let t6 = t5 * k[2];
     let t7 = t3 - t6;
     let t8 = t1 * k[4];
-    let t9 = k[3] - t8;
+    let t9 = -t8 + k[3];
     let t10 = t5 * k[5];
-    let t11 = k[6] - t10;
-    let (t12, t13) = libm::sincos(q[0]);
-    let t14 = k[21] * t13;
+    let t11 = -t10 + k[6];
+    let (t12, t13) = biped_runtime::scalar::sincos(q[0]);
+    let t14 = t13 * k[21];
     let t15 = t1 * t13;
     let t16 = t12 * t0;
     let t17 = t15 - t16;
-    let t18 = k[22] * t17;
+    let t18 = t17 * k[22];
     let t19 = t18 - t14;
     let t20 = t5 * t13;
     let t21 = t12 * t4;
     let t22 = t20 - t21;
-    let t23 = k[23] * t22;
+    let t23 = t22 * k[23];
     let t24 = t19 + t23;
-    let t25 = k[21] * t12;
+    let t25 = t12 * k[21];
     let t26 = t1 * t12;
     let t27 = t13 * t0;
     let t28 = t26 + t27;
-    let t29 = k[22] * t28;
+    let t29 = t28 * k[22];
     let t30 = t29 - t25;
     let t31 = t5 * t12;
     let t32 = t13 * t4;
     let t33 = t31 + t32;
-    let t34 = k[23] * t33;
+    let t34 = t33 * k[23];
     let t35 = t30 + t34;
     SMatrix::from_data(
         ArrayStorage([
             [t7, t9, t11, t24, t35],
-            [t9, k[3], 0.0, t18, t29],
-            [t11, 0.0, k[6], t23, t34],
-            [t24, t18, t23, k[19], 0.0],
-            [t35, t29, t34, 0.0, k[19]],
+            [t9, T::from(k[3]), T::from(0.0), t18, t29],
+            [t11, T::from(0.0), T::from(k[6]), t23, t34],
+            [t24, t18, t23, T::from(k[19]), T::from(0.0)],
+            [t35, t29, t34, T::from(0.0), T::from(k[19])],
         ]),
     )
 }
 /// `E2(q) = d p_swing / d q_e`, 2 x (n + 2) (paper eq. 29).
 ///
 /// Total ops: 16 (12 arithmetic, 4 calls).
-pub fn extended_swing_foot_jacobian(
+pub fn extended_swing_foot_jacobian<T: biped_runtime::Real>(
     k: &Constants,
-    q: &SVector<f64, 3>,
-) -> SMatrix<f64, 2, 5> {
+    q: &SVector<T, 3>,
+) -> SMatrix<T, 2, 5> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let (t2, t3) = libm::sincos(q[1]);
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
     let t4 = t1 * t3;
     let t5 = t0 * t2;
     let t6 = t4 - t5;
     let t7 = t6 - t1;
-    let t8 = k[13] * t7;
-    let t9 = k[13] * t6;
+    let t8 = t7 * k[13];
+    let t9 = t6 * k[13];
     let t10 = t0 * t3;
     let t11 = t1 * t2;
     let t12 = t10 + t11;
     let t13 = t12 - t0;
-    let t14 = k[13] * t13;
-    let t15 = k[13] * t12;
+    let t14 = t13 * k[13];
+    let t15 = t12 * k[13];
     SMatrix::from_data(
-        ArrayStorage([[t8, t14], [t9, t15], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+        ArrayStorage([
+            [t8, t14],
+            [t9, t15],
+            [T::from(0.0), T::from(0.0)],
+            [T::from(1.0), T::from(0.0)],
+            [T::from(0.0), T::from(1.0)],
+        ]),
     )
 }
 /// Position `[x, y]` of the point named `[contact] hip` (it decides a fall).
 ///
 /// Total ops: 5 (3 arithmetic, 2 calls).
-pub fn hip_position(k: &Constants, q: &SVector<f64, 3>) -> SVector<f64, 2> {
+pub fn hip_position<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+) -> SVector<T, 2> {
     let k = &k.0;
     let q = &q.data.0[0];
-    let (t0, t1) = libm::sincos(q[0]);
-    let t2 = k[13] * t0;
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let t2 = t0 * k[13];
     let t3 = -t2;
-    let t4 = k[13] * t1;
+    let t4 = t1 * k[13];
     SVector::from_data(ArrayStorage([[t3, t4]]))
 }
 /// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
 /// `b''(s)`, then `1 / (theta- - theta+)`.
 ///
 /// Total ops: 4 (4 arithmetic, 0 calls).
-pub fn output_jacobian(
+pub fn output_jacobian<T: biped_runtime::Real>(
     _k: &Constants,
-    _q: &SVector<f64, 3>,
-    bezier: &SVector<f64, 5>,
-) -> SMatrix<f64, 2, 3> {
+    _q: &SVector<T, 3>,
+    bezier: &SVector<T, 5>,
+) -> SMatrix<T, 2, 3> {
     let extra = &bezier.data.0[0];
     let t0 = extra[4] * extra[0];
     let t1 = -t0;
     let t2 = extra[4] * extra[1];
     let t3 = -t2;
-    SMatrix::from_data(ArrayStorage([[t1, t3], [1.0, 0.0], [0.0, 1.0]]))
+    SMatrix::from_data(
+        ArrayStorage([
+            [t1, t3],
+            [T::from(1.0), T::from(0.0)],
+            [T::from(0.0), T::from(1.0)],
+        ]),
+    )
 }
 /// `d/dq (dh/dq dq) dq`, so that `L_f^2 h = dh/dq D^-1 (-C dq - G) + this`; `bezier` as for
 /// [`output_jacobian`].
 ///
 /// Total ops: 7 (7 arithmetic, 0 calls).
-pub fn output_velocity_term(
+pub fn output_velocity_term<T: biped_runtime::Real>(
     _k: &Constants,
-    _q: &SVector<f64, 3>,
-    dq: &SVector<f64, 3>,
-    bezier: &SVector<f64, 5>,
-) -> SVector<f64, 2> {
+    _q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+    bezier: &SVector<T, 5>,
+) -> SVector<T, 2> {
     let dq = &dq.data.0[0];
     let extra = &bezier.data.0[0];
     let t0 = dq[0] * dq[0];
