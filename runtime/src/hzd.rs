@@ -20,7 +20,7 @@ pub use zero_dynamics::{
     DEFAULT_NODES, OrbitMetrics, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics, zero_dynamics_along,
 };
 
-use crate::Robot;
+use crate::{Real, Robot};
 use nalgebra::{SMatrix, SVector};
 
 /// A robot with a phase variable `theta = c q + theta0` and outputs `y = H0 q + y0`, one per
@@ -47,13 +47,13 @@ pub trait VirtualConstraints<const N: usize, const M: usize, const NE: usize>: R
     ) -> SVector<f64, M>;
 
     /// `theta(q)`.
-    fn phase(&self, q: &SVector<f64, N>) -> f64 {
-        (self.phase_row() * q)[0] + self.phase_offset()
+    fn phase<T: Real>(&self, q: &SVector<T, N>) -> T {
+        (self.phase_row().map(T::from) * q)[0] + self.phase_offset()
     }
 
     /// `H0 q + y0`.
-    fn outputs(&self, q: &SVector<f64, N>) -> SVector<f64, M> {
-        self.output_matrix() * q + self.output_offset()
+    fn outputs<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, M> {
+        self.output_matrix().map(T::from) * q + self.output_offset().map(T::from)
     }
 }
 

@@ -1,8 +1,8 @@
 //! The rigid impact map (paper eqs. 25-38): post-impact velocities, the impulse on the swing
 //! foot, the leg swap, and whether the impact is physically possible.
 
-use crate::Robot;
 use crate::linalg::solve_spd;
+use crate::{Real, Robot};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
 /// What makes an impact physically impossible.
@@ -49,17 +49,17 @@ pub enum ImpactError {
 
 /// The result of one impact.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Impact<const N: usize> {
+pub struct Impact<const N: usize, T = f64> {
     /// Coordinates after the leg swap, `R q-`.
-    pub q_plus: SVector<f64, N>,
+    pub q_plus: SVector<T, N>,
     /// Velocities after impact and leg swap.
-    pub dq_plus: SVector<f64, N>,
+    pub dq_plus: SVector<T, N>,
     /// Velocities after impact, before the swap, in the unpinned coordinates `[q; p_stance]`.
-    pub dq_extended: SVector<f64, N>,
+    pub dq_extended: SVector<T, N>,
     /// Velocity of the old stance foot just after impact.
-    pub old_stance_foot_velocity: Vector2<f64>,
+    pub old_stance_foot_velocity: Vector2<T>,
     /// The impulse `F2` of the ground on the swing foot, `[tangential, normal]` (N s).
-    pub impulse: Vector2<f64>,
+    pub impulse: Vector2<T>,
     /// `Ok` when the impact is physically possible with the friction coefficient given.
     pub validity: Result<(), InvalidImpact>,
 }
@@ -69,31 +69,32 @@ pub struct Impact<const N: usize> {
 /// Solves `[[De, -E2^T], [E2, 0]] [dqe+; F2] = [De dqe-; 0]` (eq. 31) by eliminating `dqe+`:
 /// `F2 = -(E2 De^-1 E2^T)^-1 E2 dqe-` and `dqe+ = dqe- + De^-1 E2^T F2`, with `dqe- = [dq-; 0]`
 /// since the stance foot is at rest before impact.
-pub fn impact_map<R, const N: usize, const M: usize, const NE: usize>(
+pub fn impact_map<R, T: Real, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
-    q_minus: &SVector<f64, N>,
-    dq_minus: &SVector<f64, N>,
+    q_minus: &SVector<T, N>,
+    dq_minus: &SVector<T, N>,
     mu: f64,
-) -> Result<Impact<N>, ImpactError>
+) -> Result<Impact<N, T>, ImpactError>
 where
     R: Robot<N, M, NE> + ?Sized,
 {
     let de = robot.extended_mass_matrix(q_minus);
     let e2 = robot.extended_swing_foot_jacobian(q_minus);
-    let singular = || ImpactError::SingularExtendedMassMatrix { q: q_minus.iter().copied().collect() };
-    let de_inv_e2t: SMatrix<f64, NE, 2> = solve_spd(&de, &e2.transpose()).ok_or_else(singular)?;
-    let schur: Matrix2<f64> = e2 * de_inv_e2t;
-    let dqe_minus = SVector::<f64, NE>::from_fn(|i, _| if i < N { dq_minus[i] } else { 0.0 });
+    let values = || q_minus.iter().map(|x| x.value()).collect();
+    let de_inv_e2t: SMatrix<T, NE, 2> =
+        solve_spd(&de, &e2.transpose()).ok_or_else(|| ImpactError::SingularExtendedMassMatrix { q: values() })?;
+    let schur: Matrix2<T> = e2 * de_inv_e2t;
+    let dqe_minus = SVector::<T, NE>::from_fn(|i, _| if i < N { dq_minus[i] } else { T::zero() });
     let impulse = -schur
         .try_inverse()
-        .filter(|inv| inv.iter().all(|x| x.is_finite()))
-        .ok_or_else(|| ImpactError::DegenerateConstraint { q: q_minus.iter().copied().collect() })?
+        .filter(|inv| inv.iter().all(|x| x.value().is_finite()))
+        .ok_or_else(|| ImpactError::DegenerateConstraint { q: values() })?
         * (e2 * dqe_minus);
     let dqe_plus = dqe_minus + de_inv_e2t * impulse;
-    let dq_extended = SVector::<f64, N>::from_fn(|i, _| dqe_plus[i]);
+    let dq_extended = SVector::<T, N>::from_fn(|i, _| dqe_plus[i]);
     let old_stance_foot_velocity = Vector2::new(dqe_plus[N], dqe_plus[N + 1]);
-    let relabel = robot.relabel_matrix();
-    let validity = check(&impulse, &old_stance_foot_velocity, mu);
+    let relabel = robot.relabel_matrix().map(T::from);
+    let validity = check(&impulse.map(T::value), &old_stance_foot_velocity.map(T::value), mu);
     Ok(Impact { q_plus: relabel * q_minus, dq_plus: relabel * dq_extended, dq_extended, old_stance_foot_velocity, impulse, validity })
 }
 

@@ -4,34 +4,35 @@
 //! `LDL^T` (no square roots) costs a few, which is most of the difference between a
 //! forward-dynamics call of 140 ns and one under 40.
 
-use nalgebra::SMatrix;
+use crate::Real;
+use nalgebra::{SMatrix, SVector};
 
 /// An `LDL^T` factorization (no square roots) of a symmetric positive definite matrix.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Ldlt<const N: usize> {
-    l: [[f64; N]; N],
-    d_inv: [f64; N],
+pub struct Ldlt<const N: usize, T = f64> {
+    l: [[T; N]; N],
+    d_inv: [T; N],
 }
 
-impl<const N: usize> Ldlt<N> {
+impl<const N: usize, T: Real> Ldlt<N, T> {
     /// Factors `a`; `None` when a pivot is not positive (so `a` is not positive definite, or
     /// holds a NaN), relative to the size of `a`'s diagonal.
     #[inline]
-    pub fn new(a: &SMatrix<f64, N, N>) -> Option<Self> {
-        let mut l = [[0.0_f64; N]; N];
-        let mut d = [0.0_f64; N];
-        let mut d_inv = [0.0_f64; N];
-        let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].abs()).fold(0.0, f64::max);
+    pub fn new(a: &SMatrix<T, N, N>) -> Option<Self> {
+        let mut l = [[T::zero(); N]; N];
+        let mut d = [T::zero(); N];
+        let mut d_inv = [T::zero(); N];
+        let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].value().abs()).fold(0.0, f64::max);
         for j in 0..N {
             let mut dj = a[(j, j)];
             for k in 0..j {
                 dj -= l[j][k] * l[j][k] * d[k];
             }
-            if dj.is_nan() || dj <= tiny {
+            if dj.value().is_nan() || dj.value() <= tiny {
                 return None;
             }
             d[j] = dj;
-            d_inv[j] = 1.0 / dj;
+            d_inv[j] = T::one() / dj;
             for i in j + 1..N {
                 let mut s = a[(i, j)];
                 for k in 0..j {
@@ -45,7 +46,7 @@ impl<const N: usize> Ldlt<N> {
 
     /// `A^-1 b`, column by column.
     #[inline]
-    pub fn solve<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
+    pub fn solve<const C: usize>(&self, b: &SMatrix<T, N, C>) -> SMatrix<T, N, C> {
         let l = &self.l;
         let mut x = *b;
         for c in 0..C {
@@ -75,9 +76,42 @@ impl<const N: usize> Ldlt<N> {
 /// Solves `A X = B` for symmetric positive definite `A`; `None` when `A` is not, or when the
 /// solution is not finite.
 #[inline]
-pub fn solve_spd<const N: usize, const C: usize>(a: &SMatrix<f64, N, N>, b: &SMatrix<f64, N, C>) -> Option<SMatrix<f64, N, C>> {
+pub fn solve_spd<T: Real, const N: usize, const C: usize>(a: &SMatrix<T, N, N>, b: &SMatrix<T, N, C>) -> Option<SMatrix<T, N, C>> {
     let x = Ldlt::new(a)?.solve(b);
-    x.iter().all(|v| v.is_finite()).then_some(x)
+    x.iter().all(|v| v.value().is_finite()).then_some(x)
+}
+
+/// Solves `A x = b` for a general square `A` by Gaussian elimination with partial pivoting
+/// (nalgebra's LU needs dimensions known to typenum, which const-generic code cannot name);
+/// `None` when a pivot vanishes or the solution is not finite.
+pub fn solve_general<T: Real, const N: usize>(a: &SMatrix<T, N, N>, b: &SVector<T, N>) -> Option<SVector<T, N>> {
+    let (mut a, mut x) = (*a, *b);
+    let scale = a.iter().map(|v| v.value().abs()).fold(0.0, f64::max);
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&i, &j| a[(i, col)].value().abs().total_cmp(&a[(j, col)].value().abs()))?;
+        if !(a[(pivot, col)].value().abs() > f64::EPSILON * scale) {
+            return None;
+        }
+        a.swap_rows(col, pivot);
+        x.swap_rows(col, pivot);
+        for row in col + 1..N {
+            let factor = a[(row, col)] / a[(col, col)];
+            for k in col..N {
+                let delta = a[(col, k)] * factor;
+                a[(row, k)] -= delta;
+            }
+            let delta = x[col] * factor;
+            x[row] -= delta;
+        }
+    }
+    for row in (0..N).rev() {
+        let mut sum = x[row];
+        for k in row + 1..N {
+            sum -= a[(row, k)] * x[k];
+        }
+        x[row] = sum / a[(row, row)];
+    }
+    x.iter().all(|v| v.value().is_finite()).then_some(x)
 }
 
 #[cfg(test)]
@@ -109,6 +143,17 @@ mod tests {
         solves::<3>();
         solves::<5>();
         solves::<8>();
+    }
+
+    #[test]
+    fn general_systems_are_solved_with_pivoting_and_singular_ones_refused() {
+        // A zero leading entry needs the row swap.
+        let a = SMatrix::<f64, 3, 3>::new(0.0, 2.0, 1.0, 1.0, -1.0, 0.5, 3.0, 0.2, -2.0);
+        let x = SVector::<f64, 3>::new(0.3, -1.2, 2.5);
+        let solved = super::solve_general(&a, &(a * x)).expect("regular");
+        assert!((solved - x).norm() < 1e-14);
+        let singular = SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 4.0);
+        assert!(super::solve_general(&singular, &SVector::<f64, 2>::new(1.0, 0.0)).is_none());
     }
 
     #[test]

@@ -7,7 +7,7 @@ mod outcome;
 pub use config::SimConfig;
 pub use outcome::{Fall, Outcome};
 
-use crate::Robot;
+use crate::{Real, Robot};
 use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};
 use crate::impact::impact_map;
@@ -127,17 +127,17 @@ where
 }
 
 /// Ground reaction force on the stance foot: `F = M (a_com + g e_y)`.
-pub fn ground_force<R, const N: usize, const M: usize, const NE: usize>(
+pub fn ground_force<R, T: Real, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
-    q: &SVector<f64, N>,
-    dq: &SVector<f64, N>,
-    ddq: &SVector<f64, N>,
-) -> Vector2<f64>
+    q: &SVector<T, N>,
+    dq: &SVector<T, N>,
+    ddq: &SVector<T, N>,
+) -> Vector2<T>
 where
     R: Robot<N, M, NE> + ?Sized,
 {
     let acceleration = robot.center_of_mass_jacobian(q) * ddq + robot.center_of_mass_bias(q, dq);
-    (acceleration + Vector2::new(0.0, robot.gravity())) * robot.total_mass()
+    (acceleration + Vector2::new(T::zero(), T::from(robot.gravity()))) * T::from(robot.total_mass())
 }
 
 /// Total energy `K + V`.

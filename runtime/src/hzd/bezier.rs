@@ -1,16 +1,17 @@
 //! Bezier polynomials of any degree and their first two derivatives.
 
+use crate::Real;
 use nalgebra::SVector;
 
 /// `b(s)`, `b'(s)` and `b''(s)` for every output (derivatives with respect to `s`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BezierValues<const M: usize> {
+pub struct BezierValues<const M: usize, T = f64> {
     /// `b(s)`.
-    pub value: SVector<f64, M>,
+    pub value: SVector<T, M>,
     /// `db/ds`.
-    pub first: SVector<f64, M>,
+    pub first: SVector<T, M>,
     /// `d2b/ds2`.
-    pub second: SVector<f64, M>,
+    pub second: SVector<T, M>,
 }
 
 /// The largest Bezier degree [`evaluate`] handles (its work arrays live on the stack).
@@ -20,13 +21,13 @@ pub const MAX_DEGREE: usize = 15;
 /// of every output) at `s`. The Bernstein bases of degrees `n - 2`, `n - 1` and `n` are rows
 /// of one de Casteljau triangle; the derivatives are the lower-degree polynomials on the
 /// differences `n (alpha_{k+1} - alpha_k)` and `n (n - 1) (alpha_{k+2} - 2 alpha_{k+1} + alpha_k)`.
-pub(crate) fn evaluate<const M: usize>(alpha: &[SVector<f64, M>], s: f64) -> BezierValues<M> {
+pub(crate) fn evaluate<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> BezierValues<M, T> {
     let n = alpha.len() - 1;
     debug_assert!(n <= MAX_DEGREE);
-    let t = 1.0 - s;
-    let mut basis = [0.0_f64; MAX_DEGREE + 1];
-    let mut lower = [[0.0_f64; MAX_DEGREE + 1]; 2];
-    basis[0] = 1.0;
+    let t = -s + 1.0;
+    let mut basis = [T::zero(); MAX_DEGREE + 1];
+    let mut lower = [[T::zero(); MAX_DEGREE + 1]; 2];
+    basis[0] = T::one();
     for j in 1..=n {
         for k in (1..=j).rev() {
             basis[k] = t * basis[k] + s * basis[k - 1];
@@ -40,10 +41,10 @@ pub(crate) fn evaluate<const M: usize>(alpha: &[SVector<f64, M>], s: f64) -> Bez
         }
     }
     if n == 1 {
-        lower[1][0] = 1.0;
+        lower[1][0] = T::one();
     }
     if n == 2 {
-        lower[0][0] = 1.0;
+        lower[0][0] = T::one();
     }
     let mut value = SVector::zeros();
     for k in 0..=n {
@@ -54,26 +55,26 @@ pub(crate) fn evaluate<const M: usize>(alpha: &[SVector<f64, M>], s: f64) -> Bez
         for k in 0..n {
             first += (alpha[k + 1] - alpha[k]) * lower[1][k];
         }
-        first *= n as f64;
+        first *= T::from(n as f64);
     }
     let mut second = SVector::zeros();
     if n >= 2 {
         for k in 0..n - 1 {
-            second += (alpha[k + 2] - alpha[k + 1] * 2.0 + alpha[k]) * lower[0][k];
+            second += (alpha[k + 2] - alpha[k + 1] * T::from(2.0) + alpha[k]) * lower[0][k];
         }
-        second *= (n * (n - 1)) as f64;
+        second *= T::from((n * (n - 1)) as f64);
     }
     BezierValues { value, first, second }
 }
 
 /// `b(s)` alone (for kinematic checks that need no derivatives): the Bernstein basis by the
 /// de Casteljau triangle on scalars, then one weighted sum of the control points.
-pub(crate) fn value<const M: usize>(alpha: &[SVector<f64, M>], s: f64) -> SVector<f64, M> {
+pub(crate) fn value<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> SVector<T, M> {
     let n = alpha.len() - 1;
     debug_assert!(n <= MAX_DEGREE);
-    let t = 1.0 - s;
-    let mut basis = [0.0_f64; MAX_DEGREE + 1];
-    basis[0] = 1.0;
+    let t = -s + 1.0;
+    let mut basis = [T::zero(); MAX_DEGREE + 1];
+    basis[0] = T::one();
     for j in 1..=n {
         for k in (1..=j).rev() {
             basis[k] = t * basis[k] + s * basis[k - 1];

@@ -1,6 +1,7 @@
 //! A gait: the Bezier coefficients of the virtual constraints and the phase range of a step.
 
 use super::bezier::{BezierValues, evaluate};
+use crate::Real;
 use nalgebra::SVector;
 
 /// A gait of a robot with `M` outputs.
@@ -8,14 +9,17 @@ use nalgebra::SVector;
 /// Coefficient layout: `alpha[k]` is the `k`-th Bezier coefficient of every output (a column of
 /// the `M x (degree + 1)` matrix whose rows are outputs), so `alpha[0] = H0 q+ + y0` at the
 /// start of a step and `alpha[degree] = H0 q- + y0` at its end.
+///
+/// Generic over the scalar so that gait design can carry derivatives with respect to its
+/// decision variables through it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Gait<const M: usize> {
+pub struct Gait<const M: usize, T = f64> {
     /// Bezier coefficients, one column per coefficient.
-    pub alpha: Vec<SVector<f64, M>>,
+    pub alpha: Vec<SVector<T, M>>,
     /// Phase at the start of a step (just after impact).
-    pub theta_plus: f64,
+    pub theta_plus: T,
     /// Phase at the end of a step (just before impact).
-    pub theta_minus: f64,
+    pub theta_minus: T,
 }
 
 /// Why a gait is unusable.
@@ -77,6 +81,13 @@ impl<const M: usize> Gait<M> {
         Ok(gait)
     }
 
+    /// The coefficients as rows, one per output.
+    pub fn rows(&self) -> Vec<Vec<f64>> {
+        (0..M).map(|i| self.alpha.iter().map(|c| c[i]).collect()).collect()
+    }
+}
+
+impl<const M: usize, T: Real> Gait<M, T> {
     /// Checks degree, phase range and finiteness.
     pub fn validate(&self) -> Result<(), GaitError> {
         if self.alpha.len() < 2 {
@@ -85,18 +96,14 @@ impl<const M: usize> Gait<M> {
         if self.alpha.len() > super::bezier::MAX_DEGREE + 1 {
             return Err(GaitError::DegreeTooHigh { coefficients: self.alpha.len() });
         }
-        if !(self.theta_plus.is_finite() && self.theta_minus.is_finite()) || self.alpha.iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+        let (plus, minus) = (self.theta_plus.value(), self.theta_minus.value());
+        if !(plus.is_finite() && minus.is_finite()) || self.alpha.iter().any(|c| c.iter().any(|x| !x.value().is_finite())) {
             return Err(GaitError::NonFinite);
         }
-        if self.theta_plus == self.theta_minus {
-            return Err(GaitError::EmptyPhaseRange { theta: self.theta_plus });
+        if plus == minus {
+            return Err(GaitError::EmptyPhaseRange { theta: plus });
         }
         Ok(())
-    }
-
-    /// The coefficients as rows, one per output.
-    pub fn rows(&self) -> Vec<Vec<f64>> {
-        (0..M).map(|i| self.alpha.iter().map(|c| c[i]).collect()).collect()
     }
 
     /// The Bezier degree.
@@ -105,22 +112,27 @@ impl<const M: usize> Gait<M> {
     }
 
     /// `theta- - theta+`.
-    pub fn span(&self) -> f64 {
+    pub fn span(&self) -> T {
         self.theta_minus - self.theta_plus
     }
 
     /// `s = (theta - theta+) / (theta- - theta+)`, 0 at the start of a step and 1 at its end.
-    pub fn phase_fraction(&self, theta: f64) -> f64 {
+    pub fn phase_fraction(&self, theta: T) -> T {
         (theta - self.theta_plus) / self.span()
     }
 
+    /// The phase at fraction `s` of the step.
+    pub fn phase_at(&self, s: f64) -> T {
+        self.theta_plus + self.span() * s
+    }
+
     /// `b` alone at `s`.
-    pub fn bezier_value(&self, s: f64) -> SVector<f64, M> {
+    pub fn bezier_value(&self, s: T) -> SVector<T, M> {
         super::bezier::value(&self.alpha, s)
     }
 
     /// `b`, `b'` and `b''` at `s`.
-    pub fn bezier(&self, s: f64) -> BezierValues<M> {
+    pub fn bezier(&self, s: T) -> BezierValues<M, T> {
         evaluate(&self.alpha, s)
     }
 }
