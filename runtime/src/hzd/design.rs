@@ -2,23 +2,29 @@
 //! `theta-` and the pre-impact phase rate to minimize `J = (1/L) int ||u||^2 dt` subject to a
 //! periodic, physically realizable step, all through the zero dynamics (no time integration).
 //!
-//! Derivatives are central differences of the exact quadrature for now; exact derivatives
-//! (forward-mode AD or generated derivative code) are the open part of the design issue.
+//! Derivatives are exact: the whole chain (impact-invariant completion, surface, quadrature,
+//! torques, ground force, impact map, generated model code) is generic over the scalar and runs
+//! once more on forward-mode jets, [`LANES`] directions at a time. A constraint imposed as its
+//! minimum over an interval is differentiated at the minimizer the `f64` pass found (the
+//! envelope theorem), the passing phase by one Newton step from its root (the implicit
+//! function theorem).
 
 mod extrema;
+mod minimizers;
 mod problem;
 
 pub use problem::{Clearance, ConfigurationBound, GaitProblem};
 
+use super::chebyshev::points;
 use super::surface::Surface;
-use super::{Gait, VirtualConstraints, ZeroDynamicsNode, impact_invariant_gait, zero_dynamics_along};
+use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
+use crate::Real;
 use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, minimize_observed};
-use extrema::{CLEARANCE_PIECES, interval_minimum, passing_phase, piece};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use crate::scalar::{Jet, derivatives, seeded};
+use extrema::{CLEARANCE_PIECES, Passing, piece};
+use minimizers::Minimizers;
+use nalgebra::{DMatrix, DVector, SVector};
 use std::sync::Mutex;
-
-/// One column of the derivatives: of the cost, the equalities and the inequalities.
-type Column = (f64, Vec<f64>, Vec<f64>);
 
 /// Constraint values with their names.
 type Named = Vec<(String, f64)>;
@@ -27,15 +33,52 @@ type Named = Vec<(String, f64)>;
 /// N^2 m s), so that the objective's gradient is of the constraints' order.
 const COST_SCALE: f64 = 100.0;
 
+/// Directions per jet pass: the decision vector is differentiated in passes of this many
+/// variables, the passes shared among the cores.
+pub const LANES: usize = 4;
+
+/// Constraint values, named only when asked: formatting hundreds of names at every evaluation
+/// would cost more than many of the constraints do.
+struct Constraints<T> {
+    values: Vec<T>,
+    names: Option<Vec<String>>,
+}
+
+impl<T> Constraints<T> {
+    fn new(named: bool) -> Self {
+        Self { values: Vec::new(), names: named.then(Vec::new) }
+    }
+
+    fn push(&mut self, name: impl FnOnce() -> String, value: T) {
+        if let Some(names) = &mut self.names {
+            names.push(name());
+        }
+        self.values.push(value);
+    }
+}
+
+impl Constraints<f64> {
+    fn named(self) -> Named {
+        self.names.unwrap_or_default().into_iter().zip(self.values).collect()
+    }
+}
+
+/// The cost and constraints at one point.
+struct Values<T> {
+    cost: T,
+    equalities: Constraints<T>,
+    inequalities: Constraints<T>,
+}
+
 /// The NLP of one robot and problem; the decision vector is the Bezier columns `2..=degree`
 /// (output by output within a column), then `theta-`, then the phase rate `dtheta-`.
 pub struct GaitDesign<'a, R, const N: usize, const M: usize, const NE: usize> {
     robot: &'a R,
     problem: &'a GaitProblem,
     degree: usize,
-    /// Names of the equalities and inequalities, from the last evaluation (they depend only on
-    /// the problem's shape).
-    names: Mutex<(Vec<String>, Vec<String>)>,
+    /// Names of the equalities and inequalities, from the first evaluation (they depend only
+    /// on the problem's shape).
+    names: Mutex<Option<(Vec<String>, Vec<String>)>>,
 }
 
 /// Why a design did not produce a gait.
@@ -80,7 +123,7 @@ where
 {
     /// The design NLP for gaits of Bezier `degree`.
     pub fn new(robot: &'a R, problem: &'a GaitProblem, degree: usize) -> Self {
-        Self { robot, problem, degree, names: Mutex::new((Vec::new(), Vec::new())) }
+        Self { robot, problem, degree, names: Mutex::new(None) }
     }
 
     /// The decision vector of a gait with pre-impact phase rate `dtheta_minus`.
@@ -93,7 +136,11 @@ where
 
     /// The impact-invariant gait of a decision vector, and its phase rate.
     pub fn decode(&self, x: &DVector<f64>) -> Result<(Gait<M>, f64), String> {
-        let mut alpha = vec![SVector::<f64, M>::zeros(); self.degree + 1];
+        self.decode_any(x.as_slice())
+    }
+
+    fn decode_any<T: Real>(&self, x: &[T]) -> Result<(Gait<M, T>, T), String> {
+        let mut alpha = vec![SVector::<T, M>::zeros(); self.degree + 1];
         for (k, column) in alpha.iter_mut().enumerate().skip(2) {
             *column = SVector::from_fn(|i, _| x[(k - 2) * M + i]);
         }
@@ -106,86 +153,90 @@ where
     /// Every constraint's value at `x` by name (equalities first; an inequality's value is its
     /// margin, non-negative when it holds).
     pub fn constraint_report(&self, x: &DVector<f64>) -> Result<Named, String> {
-        let (_, eq, ineq) = self.values(x)?;
+        let (eq, ineq) = self.fine_grid_report(x, self.problem.intervals)?;
         Ok(eq.into_iter().chain(ineq).collect())
-    }
-
-    /// Cost, equalities and inequalities at `x`, with their names.
-    fn values(&self, x: &DVector<f64>) -> Result<(f64, Named, Named), String> {
-        self.values_on(x, self.problem.intervals)
     }
 
     /// The equalities' residuals and the inequalities' margins at `x`, with the path
     /// constraints checked on `intervals` Chebyshev intervals of the phase (a grid finer than
     /// the design's, for verification).
     pub fn fine_grid_report(&self, x: &DVector<f64>, intervals: usize) -> Result<(Named, Named), String> {
-        let (_, eq, ineq) = self.values_on(x, intervals)?;
-        Ok((eq, ineq))
+        let values = self.values_on(x.as_slice(), intervals, &mut Minimizers::search(), true)?;
+        Ok((values.equalities.named(), values.inequalities.named()))
     }
 
-    fn values_on(&self, x: &DVector<f64>, intervals: usize) -> Result<(f64, Named, Named), String> {
+    /// `J` at `x`.
+    fn cost(&self, x: &DVector<f64>) -> Result<f64, String> {
+        Ok(self.values_on(x.as_slice(), self.problem.intervals, &mut Minimizers::search(), false)?.cost * COST_SCALE)
+    }
+
+    /// Cost, equalities and inequalities at `x` (of any scalar), with the path constraints on
+    /// `intervals` Chebyshev intervals; `at` finds (or, for jets, replays) the interval minima.
+    fn values_on<T: Real>(&self, x: &[T], intervals: usize, at: &mut Minimizers, named: bool) -> Result<Values<T>, String> {
         let p = self.problem;
-        let (gait, dtheta_minus) = self.decode(x)?;
+        let (gait, dtheta_minus) = self.decode_any(x)?;
         let surface = Surface::new(self.robot, &gait).ok_or("singular outputs")?;
         let end = surface.at(gait.theta_minus);
-        let u_index = super::unactuated_coordinate(self.robot, &end.q).ok_or("no unactuated coordinate")?;
+        let u_index = super::unactuated_coordinate(self.robot, &end.q.map(T::value)).ok_or("no unactuated coordinate")?;
         let sigma_minus = (self.robot.mass_matrix(&end.q) * end.dq_dtheta)[u_index] * dtheta_minus;
-        let zeta_minus = 0.5 * sigma_minus * sigma_minus;
+        let zeta_minus = sigma_minus * sigma_minus * 0.5;
         let zd = zero_dynamics_along(self.robot, &gait, intervals, Some(zeta_minus)).map_err(|e| e.to_string())?;
         let period = zd.period.ok_or("no period")?;
         let cost = zd.cost.ok_or("no cost")?;
         let foot = self.robot.swing_foot(&end.q);
-        let eq = vec![
-            ("swing foot on the ground at theta-".to_owned(), foot[1]),
-            (
-                "periodic orbit (zeta- maps onto itself)".to_owned(),
-                (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (1.0 + zeta_minus),
-            ),
-            ("average speed".to_owned(), zd.step_length / period - p.speed),
-        ];
+        let mut eq = Constraints::new(named);
+        eq.push(|| "swing foot on the ground at theta-".to_owned(), foot[1]);
+        eq.push(
+            || "periodic orbit (zeta- maps onto itself)".to_owned(),
+            (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (zeta_minus + 1.0),
+        );
+        eq.push(|| "average speed".to_owned(), zd.step_length / period - p.speed);
         // Constraints are scaled to order one (torques by the limit, forces by the weight) so
         // that their multipliers, and the merit function's penalty, stay moderate.
         let weight = self.robot.total_mass() * self.robot.gravity();
-        let mut ineq = vec![("step length".to_owned(), foot[0] - p.min_step_length)];
-        ineq.push(("phase runs forward".to_owned(), dtheta_minus * (gait.theta_minus - gait.theta_plus).signum()));
+        let mut ineq = Constraints::new(named);
+        ineq.push(|| "step length".to_owned(), foot[0] - p.min_step_length);
+        let direction = (gait.theta_minus - gait.theta_plus).value().signum();
+        ineq.push(|| "phase runs forward".to_owned(), dtheta_minus * direction);
         // Each configuration bound is a scalar Bezier polynomial of s along the surface.
-        let bound_curves: Vec<Vec<SVector<f64, 1>>> = p.bounds.iter().map(|b| surface.linear_function(&b.row, b.offset)).collect();
+        let bound_curves: Vec<Vec<SVector<T, 1>>> = p.bounds.iter().map(|b| surface.linear_function(&b.row, b.offset)).collect();
+        let fractions = points(0.0, 1.0, intervals);
         for (k, node) in zd.nodes.iter().enumerate() {
-            ineq.push((format!("zeta > 0 at node {k}"), node.zeta / (1.0 + zeta_minus)));
+            ineq.push(|| format!("zeta > 0 at node {k}"), node.zeta / (zeta_minus + 1.0));
             for i in 0..M {
-                ineq.push((format!("torque {i} <= max at node {k}"), 1.0 - node.u[i] / p.max_torque));
-                ineq.push((format!("torque {i} >= -max at node {k}"), 1.0 + node.u[i] / p.max_torque));
+                ineq.push(|| format!("torque {i} <= max at node {k}"), -(node.u[i] / p.max_torque) + 1.0);
+                ineq.push(|| format!("torque {i} >= -max at node {k}"), node.u[i] / p.max_torque + 1.0);
             }
             let f = node.ground_force;
-            ineq.push((format!("normal force at node {k}"), (f[1] - p.min_normal_force) / weight));
-            ineq.push((format!("friction (+) at node {k}"), (p.friction * f[1] - f[0]) / weight));
-            ineq.push((format!("friction (-) at node {k}"), (p.friction * f[1] + f[0]) / weight));
+            ineq.push(|| format!("normal force at node {k}"), (f[1] - p.min_normal_force) / weight);
+            ineq.push(|| format!("friction (+) at node {k}"), (f[1] * p.friction - f[0]) / weight);
+            ineq.push(|| format!("friction (-) at node {k}"), (f[1] * p.friction + f[0]) / weight);
             // The kinematic constraints hold between the nodes too: each is imposed as its
             // extreme over the interval to the next node (the surface is cheap to evaluate).
-            let Some(next) = zd.nodes.get(k + 1) else { continue };
-            for (b, points) in p.bounds.iter().zip(&bound_curves) {
-                let value = |theta: f64| super::bezier::value(points, gait.phase_fraction(theta))[0];
-                let lowest = interval_minimum(|t| value(t) - b.lower, node.theta, next.theta);
-                let highest = interval_minimum(|t| b.upper - value(t), node.theta, next.theta);
-                ineq.push((format!("{} >= lower at node {k}", b.name), lowest));
-                ineq.push((format!("{} <= upper at node {k}", b.name), highest));
+            let Some(&next) = fractions.get(k + 1) else { continue };
+            for (b, curve) in p.bounds.iter().zip(&bound_curves) {
+                let value = |s: T| super::bezier::value(curve, s)[0];
+                let lowest = at.minimum(|s| value(s) - b.lower, fractions[k], next);
+                let highest = at.minimum(|s| -value(s) + b.upper, fractions[k], next);
+                ineq.push(|| format!("{} >= lower at node {k}", b.name), lowest);
+                ineq.push(|| format!("{} <= upper at node {k}", b.name), highest);
             }
         }
         match &p.clearance {
-            Clearance::Ahead => self.clearance_ahead(&surface, &gait, &zd.nodes, &mut ineq),
-            Clearance::Profile { peak, power } => self.clearance_profile(&surface, &gait, *peak, *power, &mut ineq),
+            Clearance::Ahead => self.clearance_ahead(&surface, &fractions, at, &mut ineq),
+            Clearance::Profile { peak, power } => self.clearance_profile(&surface, *peak, *power, at, &mut ineq),
         }
         let dq_minus = end.dq_dtheta * dtheta_minus;
         let impact = crate::impact::impact_map(self.robot, &end.q, &dq_minus, f64::INFINITY).map_err(|e| e.to_string())?;
-        let momentum = weight / self.robot.gravity();
-        ineq.push(("impact impulse upward".to_owned(), impact.impulse[1] / momentum));
-        ineq.push(("impact impulse in the friction cone (+)".to_owned(), (p.friction * impact.impulse[1] - impact.impulse[0]) / momentum));
-        ineq.push(("impact impulse in the friction cone (-)".to_owned(), (p.friction * impact.impulse[1] + impact.impulse[0]) / momentum));
-        let touchdown: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&end.q) * dq_minus;
-        let lift_off: SMatrix<f64, 2, 1> = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
-        ineq.push(("swing foot comes down at impact".to_owned(), -touchdown[1] - p.min_foot_speed));
-        ineq.push(("new swing foot lifts off".to_owned(), lift_off[1] - p.min_foot_speed));
-        Ok((cost / COST_SCALE, eq, ineq))
+        let (impulse, momentum) = (impact.impulse, weight / self.robot.gravity());
+        ineq.push(|| "impact impulse upward".to_owned(), impulse[1] / momentum);
+        ineq.push(|| "impact impulse in the friction cone (+)".to_owned(), (impulse[1] * p.friction - impulse[0]) / momentum);
+        ineq.push(|| "impact impulse in the friction cone (-)".to_owned(), (impulse[1] * p.friction + impulse[0]) / momentum);
+        let touchdown = self.robot.swing_foot_jacobian(&end.q) * dq_minus;
+        let lift_off = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
+        ineq.push(|| "swing foot comes down at impact".to_owned(), -touchdown[1] - p.min_foot_speed);
+        ineq.push(|| "new swing foot lifts off".to_owned(), lift_off[1] - p.min_foot_speed);
+        Ok(Values { cost: cost / COST_SCALE, equalities: eq, inequalities: ineq })
     }
 
     /// The swing foot is not below the ground while it is ahead of the stance foot. Straight
@@ -195,32 +246,45 @@ where
     /// theta_c (the slope of the foot's path). Each of CLEARANCE_PIECES equal pieces of the
     /// stretch contributes its minimum; the last stops 2 % short of theta-, where the foot
     /// lands by an equality.
-    fn clearance_ahead(&self, surface: &Surface<'_, R, N, M, NE>, gait: &Gait<M>, nodes: &[ZeroDynamicsNode<N, M>], ineq: &mut Named) {
-        let foot_x = |theta: f64| self.robot.swing_foot(&surface.configuration(theta))[0];
-        let passing = passing_phase(&foot_x, &nodes.iter().map(|n| n.theta).collect::<Vec<_>>());
+    fn clearance_ahead<T: Real>(&self, surface: &Surface<'_, R, N, M, NE, T>, fractions: &[f64], at: &mut Minimizers, ineq: &mut Constraints<T>) {
+        let gait = surface.gait;
+        let foot_x = |theta: T| self.robot.swing_foot(&surface.configuration(theta))[0];
+        let nodes: Vec<f64> = fractions.iter().map(|&s| gait.phase_at(s).value()).collect();
+        let passing = at.passing(|| extrema::passing_phase(&|theta: f64| foot_x(T::from(theta)).value(), &nodes));
+        let theta_c = passing.map(|passing| match passing {
+            // One Newton step from the root: its value again, and its derivatives.
+            Passing::At(theta) => {
+                let point = surface.at(T::from(theta));
+                let rate = (self.robot.swing_foot_jacobian(&point.q) * point.dq_dtheta)[0].value();
+                T::from(theta) - foot_x(T::from(theta)) / rate
+            }
+            Passing::FromStart => gait.theta_plus,
+        });
+        let Some(theta_c) = theta_c else {
+            // Never ahead of the stance foot before theta-: nothing to check.
+            for k in 0..CLEARANCE_PIECES {
+                ineq.push(|| format!("swing foot above the ground ahead, piece {k}"), T::one());
+            }
+            return;
+        };
+        let stretch = gait.theta_minus - theta_c;
+        let height = |tau: T| self.robot.swing_foot(&surface.configuration(theta_c + stretch * tau))[1];
+        let at_passing = height(T::zero());
+        // Where the feet meet, `y / tau` tends to the slope d y / d tau; below tau = 1e-4 it is
+        // blended towards that limit, as the quotient loses digits.
+        let start = surface.at(theta_c);
+        let slope = (self.robot.swing_foot_jacobian(&start.q) * start.dq_dtheta)[1] * stretch;
+        let meet = at_passing.value().abs() < 1e-9;
+        let quotient = |tau: T| (height(tau) - if meet { at_passing } else { T::zero() }) / tau;
+        let ratio = |tau: T| match (meet, tau.value() < 1e-4) {
+            (true, true) => slope + (quotient(T::from(1e-4)) - slope) * tau / 1e-4,
+            (false, true) => quotient(T::from(1e-4)),
+            _ => quotient(tau),
+        };
         for k in 0..CLEARANCE_PIECES {
-            let value = match passing {
-                Some(theta_c) => {
-                    let stretch = gait.theta_minus - theta_c;
-                    let height = |tau: f64| self.robot.swing_foot(&surface.configuration(theta_c + tau * stretch))[1];
-                    let at_passing = height(0.0);
-                    // Where the feet meet, `y / tau` tends to the slope d y / d tau; below
-                    // tau = 1e-4 it is blended towards that limit, as the quotient loses digits.
-                    let start = surface.at(theta_c);
-                    let slope = (self.robot.swing_foot_jacobian(&start.q) * start.dq_dtheta)[1] * stretch;
-                    let meet = at_passing.abs() < 1e-9;
-                    let quotient = |tau: f64| (height(tau) - if meet { at_passing } else { 0.0 }) / tau;
-                    let ratio = |tau: f64| match (meet, tau < 1e-4) {
-                        (true, true) => slope + (quotient(1e-4) - slope) * tau / 1e-4,
-                        (false, true) => quotient(1e-4),
-                        _ => quotient(tau),
-                    };
-                    let (a, b) = piece(k);
-                    interval_minimum(ratio, a, if k + 1 == CLEARANCE_PIECES { a + 0.98 * (b - a) } else { b })
-                }
-                None => 1.0, // never ahead of the stance foot before theta-: nothing to check
-            };
-            ineq.push((format!("swing foot above the ground ahead, piece {k}"), value));
+            let (a, b) = piece(k);
+            let value = at.minimum(ratio, a, if k + 1 == CLEARANCE_PIECES { a + 0.98 * (b - a) } else { b });
+            ineq.push(|| format!("swing foot above the ground ahead, piece {k}"), value);
         }
     }
 
@@ -228,16 +292,16 @@ where
     /// Both ends have the foot on the ground and `w = 0`, so the margin is divided by `w`:
     /// `(y - peak w^power) / w`, with finite limits there (the foot's vertical speed in `s`,
     /// over 4). Each of CLEARANCE_PIECES equal pieces of the step contributes its minimum.
-    fn clearance_profile(&self, surface: &Surface<'_, R, N, M, NE>, gait: &Gait<M>, peak: f64, power: f64, ineq: &mut Named) {
-        let margin = |s: f64| {
-            let s = s.clamp(1e-4, 1.0 - 1e-4);
+    fn clearance_profile<T: Real>(&self, surface: &Surface<'_, R, N, M, NE, T>, peak: f64, power: f64, at: &mut Minimizers, ineq: &mut Constraints<T>) {
+        let margin = |s: T| {
+            let s = s.value().clamp(1e-4, 1.0 - 1e-4);
             let bump = 4.0 * s * (1.0 - s);
-            let theta = gait.theta_plus + s * gait.span();
-            (self.robot.swing_foot(&surface.configuration(theta))[1] - peak * bump.powf(power)) / bump
+            let height = self.robot.swing_foot(&surface.configuration(surface.gait.phase_at(s)))[1];
+            (height - peak * bump.powf(power)) / bump
         };
         for k in 0..CLEARANCE_PIECES {
             let (a, b) = piece(k);
-            ineq.push((format!("swing foot clearance, piece {k}"), interval_minimum(margin, a, b)));
+            ineq.push(|| format!("swing foot clearance, piece {k}"), at.minimum(margin, a, b));
         }
     }
 }
@@ -251,54 +315,65 @@ where
     }
 
     fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
-        let (f, eq, ineq) = self.values(x)?;
-        if let Ok(mut names) = self.names.lock() {
-            *names = (eq.iter().map(|e| e.0.clone()).collect(), ineq.iter().map(|e| e.0.clone()).collect());
+        let intervals = self.problem.intervals;
+        let named = self.names.lock().is_ok_and(|names| names.is_none());
+        let mut minimizers = Minimizers::search();
+        let values = self.values_on(x.as_slice(), intervals, &mut minimizers, named)?;
+        if let (Some(eq), Some(ineq), Ok(mut names)) = (&values.equalities.names, &values.inequalities.names, self.names.lock()) {
+            *names = Some((eq.clone(), ineq.clone()));
         }
+        // The derivatives: the same evaluation on jets, LANES variables per pass, the passes
+        // shared among the cores.
         let n = x.len();
-        // Central differences, one column per variable, the columns shared among the cores.
-        let column = |j: usize| -> Result<Column, String> {
-            let h = 1e-6 * (1.0 + x[j].abs());
-            let (mut plus, mut minus) = (x.clone(), x.clone());
-            plus[j] += h;
-            minus[j] -= h;
-            let (fp, ep, ip) = self.values(&plus)?;
-            let (fm, em, im) = self.values(&minus)?;
-            let quotient = |a: &Named, b: &Named| a.iter().zip(b).map(|(p, m)| (p.1 - m.1) / (2.0 * h)).collect();
-            Ok(((fp - fm) / (2.0 * h), quotient(&ep, &em), quotient(&ip, &im)))
-        };
-        let columns = crate::parallel::map_indices(n, column);
+        let passes = crate::parallel::map_indices(n.div_ceil(LANES), |pass| {
+            let jets: Vec<Jet<LANES>> = x.iter().enumerate().map(|(j, &v)| seeded(v, (j / LANES == pass).then_some(j % LANES))).collect();
+            self.values_on(&jets, intervals, &mut minimizers.replay(), false)
+        });
+        let (eq, ineq) = (&values.equalities.values, &values.inequalities.values);
         let mut gradient = DVector::zeros(n);
         let mut jc = DMatrix::zeros(eq.len(), n);
         let mut jh = DMatrix::zeros(ineq.len(), n);
-        for (j, c) in columns.into_iter().enumerate() {
-            let (g, ce, ci) = c?;
-            gradient[j] = g;
-            jc.set_column(j, &DVector::from_vec(ce));
-            jh.set_column(j, &DVector::from_vec(ci));
+        for (pass, jets) in passes.into_iter().enumerate() {
+            let jets = jets?;
+            let lanes = (pass * LANES..n.min((pass + 1) * LANES)).enumerate();
+            for (lane, j) in lanes {
+                gradient[j] = derivatives(&jets.cost)[lane];
+                for (i, v) in jets.equalities.values.iter().enumerate() {
+                    jc[(i, j)] = derivatives(v)[lane];
+                }
+                for (i, v) in jets.inequalities.values.iter().enumerate() {
+                    jh[(i, j)] = derivatives(v)[lane];
+                }
+            }
         }
         // Where zeta nearly vanishes the step takes forever and the derivatives explode; such a
         // point is refused (the line search backs off) rather than handed to the QP.
         let huge = |v: f64| !v.is_finite() || v.abs() > 1e8;
-        if huge(f) || gradient.iter().chain(jc.iter()).chain(jh.iter()).any(|&v| huge(v)) {
+        if huge(values.cost) || gradient.iter().chain(jc.iter()).chain(jh.iter()).any(|&v| huge(v)) {
             return Err("the step is too slow to evaluate (zeta nearly vanishes)".to_owned());
         }
         Ok(Evaluation {
-            objective: f,
+            objective: values.cost,
             gradient,
-            equalities: DVector::from_iterator(eq.len(), eq.iter().map(|e| e.1)),
+            equalities: DVector::from_column_slice(eq),
             equality_jacobian: jc,
-            inequalities: DVector::from_iterator(ineq.len(), ineq.iter().map(|e| e.1)),
+            inequalities: DVector::from_column_slice(ineq),
             inequality_jacobian: jh,
         })
     }
 
     fn equality_name(&self, i: usize) -> String {
-        self.names.lock().ok().and_then(|n| n.0.get(i).cloned()).unwrap_or_else(|| format!("equality {i}"))
+        self.name(i, |names| &names.0).unwrap_or_else(|| format!("equality {i}"))
     }
 
     fn inequality_name(&self, i: usize) -> String {
-        self.names.lock().ok().and_then(|n| n.1.get(i).cloned()).unwrap_or_else(|| format!("inequality {i}"))
+        self.name(i, |names| &names.1).unwrap_or_else(|| format!("inequality {i}"))
+    }
+}
+
+impl<R, const N: usize, const M: usize, const NE: usize> GaitDesign<'_, R, N, M, NE> {
+    fn name(&self, i: usize, list: impl Fn(&(Vec<String>, Vec<String>)) -> &Vec<String>) -> Option<String> {
+        self.names.lock().ok()?.as_ref().and_then(|names| list(names).get(i).cloned())
     }
 }
 
@@ -400,7 +475,7 @@ where
     let not_converged = |reason, x: &DVector<f64>, stats: SqpStats| DesignError::NotConverged {
         reason,
         iterations: stats.iterations,
-        cost: design.values(x).map_or(f64::NAN, |v| v.0 * COST_SCALE),
+        cost: design.cost(x).unwrap_or(f64::NAN),
         stationarity: stats.stationarity,
         violation: stats.violation,
     };

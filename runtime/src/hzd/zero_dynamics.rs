@@ -11,7 +11,6 @@ use super::chebyshev::{cumulative, points};
 use super::surface::{Surface, SurfacePoint};
 use super::{Gait, VirtualConstraints, unactuated_coordinate};
 use crate::Real;
-use crate::controller::ControlError;
 use crate::impact::{ImpactError, impact_map};
 use crate::simulate::ground_force;
 use nalgebra::{SMatrix, SVector, Vector2};
@@ -128,9 +127,6 @@ pub enum ZeroDynamicsError {
     /// The impact map failed at `q(theta-)`.
     #[error(transparent)]
     Impact(#[from] ImpactError),
-    /// The controller failed on the surface.
-    #[error(transparent)]
-    Control(#[from] ControlError),
     /// No torque holds the robot on the surface: `[B, -D q']` is singular there.
     #[error("no torque keeps the robot on the surface at theta = {theta} (the motors cannot move the outputs)")]
     SingularDecoupling {

@@ -10,14 +10,23 @@ pub(super) fn piece(k: usize) -> (f64, f64) {
     (k as f64 / CLEARANCE_PIECES as f64, (k + 1) as f64 / CLEARANCE_PIECES as f64)
 }
 
+/// Where the swing foot gets ahead of the stance foot for the rest of the step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Passing {
+    /// It passes at this phase (`x` crosses zero upwards there).
+    At(f64),
+    /// It is ahead from the start of the step.
+    FromStart,
+}
+
 /// The phase at which the swing foot passes the stance foot (`x` turns positive, the last
-/// time it does before theta-), to full precision by bisection; theta+ if it is ahead from the
-/// start; `None` if it is never ahead before the last node.
-pub(super) fn passing_phase(x: &impl Fn(f64) -> f64, nodes: &[f64]) -> Option<f64> {
+/// time it does before theta-), to full precision by bisection; `None` if it is never ahead
+/// before the last node.
+pub(super) fn passing_phase(x: &impl Fn(f64) -> f64, nodes: &[f64]) -> Option<Passing> {
     let values: Vec<f64> = nodes.iter().map(|&t| x(t)).collect();
     let k = (0..nodes.len().saturating_sub(1)).rev().find(|&k| values[k] <= 0.0 && values[k + 1] > 0.0);
     let Some(k) = k else {
-        return values.first().is_some_and(|&v| v > 0.0).then(|| nodes[0]);
+        return values.first().is_some_and(|&v| v > 0.0).then_some(Passing::FromStart);
     };
     let (mut behind, mut ahead) = (nodes[k], nodes[k + 1]);
     for _ in 0..60 {
@@ -28,19 +37,19 @@ pub(super) fn passing_phase(x: &impl Fn(f64) -> f64, nodes: &[f64]) -> Option<f6
             behind = middle;
         }
     }
-    Some(0.5 * (behind + ahead))
+    Some(Passing::At(0.5 * (behind + ahead)))
 }
 
-/// The smallest value of `f` on `[a, b]`: five samples, then golden-section search between
-/// the smallest one's neighbours (within an interval between quadrature nodes the constraint
-/// functions are smooth and have at most one minimum).
-pub(super) fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+/// Where on `[a, b]` `f` is smallest, and its value there: five samples, then golden-section
+/// search between the smallest one's neighbours (within an interval between quadrature nodes
+/// the constraint functions are smooth and have at most one minimum).
+pub(super) fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
     // On the stack: this runs thousands of times per evaluation of the design problem.
     let samples: [(f64, f64); 5] = std::array::from_fn(|i| {
         let t = a + (b - a) * i as f64 / 4.0;
         (t, f(t))
     });
-    let (best, &(_, lowest)) = samples.iter().enumerate().min_by(|x, y| x.1.1.total_cmp(&y.1.1)).unwrap_or((0, &(a, f64::NAN)));
+    let (best, &lowest) = samples.iter().enumerate().min_by(|x, y| x.1.1.total_cmp(&y.1.1)).unwrap_or((0, &(a, f64::NAN)));
     // The minimum lies between the best sample's neighbours (an endpoint's only neighbour).
     let (mut lo, mut hi) = (samples[best.saturating_sub(1)].0, samples[(best + 1).min(4)].0);
     const GOLDEN: f64 = 0.618_033_988_749_894_8;
@@ -60,12 +69,12 @@ pub(super) fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
             fd = f(d);
         }
     }
-    lowest.min(fc).min(fd)
+    [lowest, (c, fc), (d, fd)].into_iter().min_by(|x, y| x.1.total_cmp(&y.1)).unwrap_or(lowest)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{interval_minimum, passing_phase};
+    use super::{Passing, interval_minimum, passing_phase};
 
     #[test]
     fn the_minimum_between_samples_and_at_the_ends_is_found() {
@@ -74,19 +83,20 @@ mod tests {
         // the value is within (0.5 / 2200)^2 f''/2 = 5e-8 of the true minimum, and never below it.
         let parabola = |c: f64| move |t: f64| (t - c) * (t - c) - 1.0;
         for c in [0.37, 0.1, 0.618] {
-            let found = interval_minimum(parabola(c), 0.0, 1.0);
+            let (at, found) = interval_minimum(parabola(c), 0.0, 1.0);
             assert!((-1.0..-1.0 + 5e-8).contains(&found), "minimum at {c}: {found}");
+            assert!((at - c).abs() < 2.5e-4 && found == parabola(c)(at), "minimizer {at} for {c}");
         }
-        assert!((interval_minimum(parabola(-0.5), 0.0, 1.0) - (0.25 - 1.0)).abs() < 1e-15);
+        assert_eq!(interval_minimum(parabola(-0.5), 0.0, 1.0), (0.0, 0.25 - 1.0));
     }
 
     #[test]
     fn the_passing_phase_is_the_last_upward_crossing_to_full_precision() {
         let nodes: Vec<f64> = (0..=20).map(|k| f64::from(k) / 20.0).collect();
         let x = |t: f64| (t - 0.4321).sin();
-        let theta = passing_phase(&x, &nodes).expect("it passes");
+        let Some(Passing::At(theta)) = passing_phase(&x, &nodes) else { panic!("it passes") };
         assert!((theta - 0.4321).abs() < 1e-15);
-        assert_eq!(passing_phase(&|t: f64| t + 1.0, &nodes), Some(0.0), "ahead from the start");
+        assert_eq!(passing_phase(&|t: f64| t + 1.0, &nodes), Some(Passing::FromStart), "ahead from the start");
         assert_eq!(passing_phase(&|t: f64| -1.0 - t, &nodes), None, "never ahead");
     }
 }
