@@ -107,3 +107,69 @@ fn the_design_reaches_the_same_optimum_from_at_least_18_of_21_starts() {
         assert!(failure.contains("iterations") || failure.contains("violated") || failure.contains("evaluated"), "{failure}");
     }
 }
+
+/// The largest disagreement between the design's exact (jet) derivatives and central
+/// differences of its values at `x`, over the cost and every constraint, separately for the
+/// constraints imposed as minima over intervals (bounds, clearance) and for the rest.
+fn derivative_errors<R, const N: usize, const M: usize, const NE: usize>(
+    design: &GaitDesign<'_, R, N, M, NE>,
+    x: &nalgebra::DVector<f64>,
+) -> (f64, f64)
+where
+    R: biped_runtime::hzd::VirtualConstraints<N, M, NE>,
+{
+    use biped_runtime::optimize::{Evaluation, Nlp};
+    let exact = design.evaluate(x).expect("evaluates");
+    let names: Vec<String> = design.constraint_report(x).expect("evaluates").into_iter().map(|(n, _)| n).collect();
+    let is_minimum = |name: &str| name.contains("piece") || name.contains("er at node");
+    let values = |e: &Evaluation| e.equalities.iter().chain(e.inequalities.iter()).copied().collect::<Vec<f64>>();
+    let rows = exact.equality_jacobian.nrows();
+    let jacobian = |i: usize, j: usize| if i < rows { exact.equality_jacobian[(i, j)] } else { exact.inequality_jacobian[(i - rows, j)] };
+    let error = |jet: f64, fd: f64| (jet - fd).abs() / (1.0 + jet.abs());
+    let (mut smooth, mut minima) = (0.0_f64, 0.0_f64);
+    for j in 0..x.len() {
+        let h = 1e-5 * (1.0 + x[j].abs());
+        let (mut plus, mut minus) = (x.clone(), x.clone());
+        plus[j] += h;
+        minus[j] -= h;
+        let (p, m) = (design.evaluate(&plus).expect("evaluates"), design.evaluate(&minus).expect("evaluates"));
+        smooth = smooth.max(error(exact.gradient[j], (p.objective - m.objective) / (2.0 * h)));
+        for (i, (vp, vm)) in values(&p).into_iter().zip(values(&m)).enumerate() {
+            let e = error(jacobian(i, j), (vp - vm) / (2.0 * h));
+            if is_minimum(&names[i]) { minima = minima.max(e) } else { smooth = smooth.max(e) }
+        }
+    }
+    (smooth, minima)
+}
+
+/// `x` with every entry moved by up to `scale` of itself (seeded).
+fn perturbed(x: &nalgebra::DVector<f64>, label: &str, scale: f64) -> nalgebra::DVector<f64> {
+    use rand::Rng;
+    let mut rng = biped_tests::seeded(label);
+    x.map(|v| v * (1.0 + scale * rng.random_range(-1.0..1.0)))
+}
+
+#[test]
+fn exact_design_derivatives_match_central_differences() {
+    // Three-link (clearance ahead of the stance foot, with the passing phase's derivative) and
+    // RABBIT (clearance profile, four motors, degree 5), each near its guess, moved 2 % so that
+    // no curve is flat (the guess holds RABBIT's stance knee constant, where the minimum over
+    // an interval has no derivative). Central differences with h = 1e-5 are accurate to about
+    // 1e-8 relative (RABBIT's cost there is of order 1e6, so a smaller h loses digits to
+    // rounding); a minimum over an interval is differenced through the golden search's
+    // minimizer, which moves between x + h and x - h, so those agree less closely.
+    let (initial, rate) = paper_guess();
+    let problem = biped_tests::three_link_problem(0.8);
+    let robot = ThreeLink::default();
+    let design = GaitDesign::new(&robot, &problem, initial.degree());
+    let (smooth, minima) = derivative_errors(&design, &perturbed(&design.encode(&initial, rate), "three-link derivatives", 0.02));
+    println!("three-link: largest relative disagreement {smooth:.1e} (smooth), {minima:.1e} (interval minima)");
+    assert!(smooth < 1e-6 && minima < 1e-4, "three-link: {smooth:e}, {minima:e}");
+    let p = biped_cli::Problem::for_built_in("rabbit").expect("the problem file");
+    let guess = biped_runtime::hzd::Gait::from_rows(&p.rows, 0.0, p.theta_minus).expect("the guess");
+    let robot = biped_model::rabbit::Rabbit::default();
+    let design = GaitDesign::new(&robot, &p.problem, guess.degree());
+    let (smooth, minima) = derivative_errors(&design, &perturbed(&design.encode(&guess, p.dtheta_minus), "RABBIT derivatives", 0.02));
+    println!("RABBIT: largest relative disagreement {smooth:.1e} (smooth), {minima:.1e} (interval minima)");
+    assert!(smooth < 1e-6 && minima < 1e-4, "RABBIT: {smooth:e}, {minima:e}");
+}

@@ -208,6 +208,6 @@ fn the_design_problem_is_feasible_for_periodicity_at_a_periodic_gait() {
     assert!(e.equalities[0].abs() < 1e-12, "foot height {}", e.equalities[0]);
     assert!(e.equalities[1].abs() < 1e-9, "periodicity residual {}", e.equalities[1]);
     assert!((e.equalities[2] - (zd.speed.expect("speed") - 0.5)).abs() < 1e-6, "speed residual {}", e.equalities[2]);
-    // The central-difference derivatives of the quadrature are defined everywhere here.
+    // The exact derivatives of the quadrature are finite everywhere here.
     assert!(e.gradient.iter().all(|g| g.is_finite()) && e.equality_jacobian.iter().all(|g| g.is_finite()));
 }
