@@ -331,9 +331,10 @@ pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: u
         "solver": {
             "iterations": stats.iterations,
             "evaluations": stats.evaluations,
+            "value_evaluations": stats.value_evaluations,
             "stationarity": stats.stationarity,
             "violation": stats.violation,
-            "derivatives": "central differences",
+            "derivatives": "exact (forward-mode dual numbers)",
             "phase_intervals": intervals,
             "margins_checked_on": format!("{} Chebyshev intervals of the phase", 16 * intervals),
         },

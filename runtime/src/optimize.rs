@@ -28,12 +28,27 @@ pub struct Evaluation {
     pub inequality_jacobian: DMatrix<f64>,
 }
 
+/// The objective and constraints at a point, without derivatives: what a line search needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Values {
+    /// The objective `f(x)`.
+    pub objective: f64,
+    /// Equality constraints `c(x) = 0`.
+    pub equalities: DVector<f64>,
+    /// Inequality constraints `g(x) >= 0`.
+    pub inequalities: DVector<f64>,
+}
+
 /// `min f(x)` subject to `c(x) = 0` and `g(x) >= 0`.
 pub trait Nlp {
     /// Number of variables.
     fn dimension(&self) -> usize;
     /// Evaluates everything at `x`; an `Err` is a point where the model cannot be evaluated.
     fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String>;
+    /// The values alone at `x` (a problem whose derivatives cost more overrides it).
+    fn values(&self, x: &DVector<f64>) -> Result<Values, String> {
+        self.evaluate(x).map(|e| Values { objective: e.objective, equalities: e.equalities, inequalities: e.inequalities })
+    }
     /// A name for equality constraint `i`, for reports.
     fn equality_name(&self, i: usize) -> String {
         format!("equality {i}")

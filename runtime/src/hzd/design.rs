@@ -19,7 +19,7 @@ use super::chebyshev::points;
 use super::surface::Surface;
 use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
 use crate::Real;
-use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, minimize_observed};
+use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, Values, minimize_observed};
 use crate::scalar::{Jet, derivatives, seeded};
 use extrema::{CLEARANCE_PIECES, Passing, piece};
 use minimizers::Minimizers;
@@ -64,7 +64,7 @@ impl Constraints<f64> {
 }
 
 /// The cost and constraints at one point.
-struct Values<T> {
+struct Point<T> {
     cost: T,
     equalities: Constraints<T>,
     inequalities: Constraints<T>,
@@ -172,7 +172,7 @@ where
 
     /// Cost, equalities and inequalities at `x` (of any scalar), with the path constraints on
     /// `intervals` Chebyshev intervals; `at` finds (or, for jets, replays) the interval minima.
-    fn values_on<T: Real>(&self, x: &[T], intervals: usize, at: &mut Minimizers, named: bool) -> Result<Values<T>, String> {
+    fn values_on<T: Real>(&self, x: &[T], intervals: usize, at: &mut Minimizers, named: bool) -> Result<Point<T>, String> {
         let p = self.problem;
         let (gait, dtheta_minus) = self.decode_any(x)?;
         let surface = Surface::new(self.robot, &gait).ok_or("singular outputs")?;
@@ -236,7 +236,7 @@ where
         let lift_off = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
         ineq.push(|| "swing foot comes down at impact".to_owned(), -touchdown[1] - p.min_foot_speed);
         ineq.push(|| "new swing foot lifts off".to_owned(), lift_off[1] - p.min_foot_speed);
-        Ok(Values { cost: cost / COST_SCALE, equalities: eq, inequalities: ineq })
+        Ok(Point { cost: cost / COST_SCALE, equalities: eq, inequalities: ineq })
     }
 
     /// The swing foot is not below the ground while it is ahead of the stance foot. Straight
@@ -359,6 +359,15 @@ where
             equality_jacobian: jc,
             inequalities: DVector::from_column_slice(ineq),
             inequality_jacobian: jh,
+        })
+    }
+
+    fn values(&self, x: &DVector<f64>) -> Result<Values, String> {
+        let point = self.values_on(x.as_slice(), self.problem.intervals, &mut Minimizers::search(), false)?;
+        Ok(Values {
+            objective: point.cost,
+            equalities: DVector::from_vec(point.equalities.values),
+            inequalities: DVector::from_vec(point.inequalities.values),
         })
     }
 

@@ -1,4 +1,5 @@
-//! The SQP subproblem, in elastic form, solved by clarabel.
+//! The SQP subproblem, solved by clarabel: plainly, or in elastic form when its
+//! linearized constraints are inconsistent.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -13,29 +14,48 @@ pub(crate) struct QpStep {
     pub(crate) inequality_multipliers: DVector<f64>,
 }
 
-/// Dense column-major matrix to clarabel's CSC (structural zeros skipped; `upper` keeps only
-/// the upper triangle, as clarabel wants for `P`).
-fn csc(m: &DMatrix<f64>, upper: bool) -> CscMatrix<f64> {
-    let (rows, cols) = m.shape();
-    let mut colptr = Vec::with_capacity(cols + 1);
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    colptr.push(0);
-    for j in 0..cols {
-        for i in 0..rows {
-            if (!upper || i <= j) && m[(i, j)] != 0.0 {
-                rowval.push(i);
-                nzval.push(m[(i, j)]);
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    CscMatrix::new(rows, cols, colptr, rowval, nzval)
+/// A sparse matrix assembled column by column, for clarabel's CSC.
+struct Columns {
+    rows: usize,
+    columns: Vec<Vec<(usize, f64)>>,
 }
 
-/// `min 1/2 d'Bd + g'd + rho (1'(p + n) + 1'v)` subject to `c + Jc d = p - n`,
-/// `h + Jh d + v >= 0`, `p, n, v >= 0`, and `|d_i| <= trust` (a box that keeps a poor
-/// Hessian from throwing the step far away). The elastic variables make it always feasible.
+impl Columns {
+    fn new(rows: usize, columns: usize) -> Self {
+        Self { rows, columns: vec![Vec::new(); columns] }
+    }
+
+    fn set(&mut self, row: usize, column: usize, value: f64) {
+        if value != 0.0 {
+            self.columns[column].push((row, value));
+        }
+    }
+
+    fn csc(mut self) -> CscMatrix<f64> {
+        let mut colptr = Vec::with_capacity(self.columns.len() + 1);
+        let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
+        colptr.push(0);
+        for column in &mut self.columns {
+            column.sort_by_key(|&(row, _)| row);
+            for &(row, value) in column.iter() {
+                rowval.push(row);
+                nzval.push(value);
+            }
+            colptr.push(rowval.len());
+        }
+        CscMatrix::new(self.rows, self.columns.len(), colptr, rowval, nzval)
+    }
+}
+
+/// The SQP step: `min 1/2 d'Bd + g'd` subject to `c + Jc d = 0`, `h + Jh d >= 0` and
+/// `|d_i| <= trust` (a box that keeps a poor Hessian from throwing the step far away). When
+/// those linearizations are inconsistent the QP is solved again in elastic form (as SNOPT
+/// does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
+/// which is always feasible.
+///
+/// An inequality that holds everywhere in the box (`h_i - trust |Jh_i|_1 > 0`) cannot be
+/// active: it is left out, with multiplier zero, which leaves the solution unchanged. Most of
+/// a gait design's hundreds of path constraints are such near the solution.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     hessian: &DMatrix<f64>,
@@ -47,59 +67,99 @@ pub(crate) fn solve(
     rho: f64,
     trust: f64,
 ) -> Result<QpStep, String> {
-    let n = gradient.len();
-    let (me, mi) = (c.len(), h.len());
-    let total = n + 2 * me + mi;
-    let mut p = DMatrix::zeros(total, total);
-    p.view_mut((0, 0), (n, n)).copy_from(hessian);
-    let mut q = DVector::zeros(total);
-    q.rows_mut(0, n).copy_from(gradient);
-    q.rows_mut(n, 2 * me + mi).fill(rho);
-    // Rows: me equalities (zero cone), then mi inequalities, 2me + mi elastic bounds and 2n
-    // trust-box rows (nonnegative cone), all as A x + s = b.
-    let rows = me + mi + 2 * me + mi + 2 * n;
-    let mut a = DMatrix::zeros(rows, total);
-    let mut b = DVector::zeros(rows);
-    for i in 0..me {
-        // c + Jc d - p + n = 0  ->  Jc d - p + n + s = -c with s = 0.
-        a.view_mut((i, 0), (1, n)).copy_from(&jc.row(i));
-        a[(i, n + i)] = -1.0;
-        a[(i, n + me + i)] = 1.0;
-        b[i] = -c[i];
+    let kept: Vec<usize> = (0..h.len()).filter(|&i| !(h[i] - trust * jh.row(i).abs().sum() > 0.0)).collect();
+    let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
+    match subproblem.solve(None) {
+        Ok(step) => Ok(step),
+        Err(_) => subproblem.solve(Some(rho)),
     }
-    for i in 0..mi {
-        // h + Jh d + v >= 0  ->  -Jh d - v + s = h with s >= 0.
-        let r = me + i;
-        a.view_mut((r, 0), (1, n)).copy_from(&(-jh.row(i)));
-        a[(r, n + 2 * me + i)] = -1.0;
-        b[r] = h[i];
+}
+
+/// One QP, with the inequalities `kept`.
+struct Subproblem<'a> {
+    hessian: &'a DMatrix<f64>,
+    gradient: &'a DVector<f64>,
+    c: &'a DVector<f64>,
+    jc: &'a DMatrix<f64>,
+    h: &'a DVector<f64>,
+    jh: &'a DMatrix<f64>,
+    kept: &'a [usize],
+    trust: f64,
+}
+
+impl Subproblem<'_> {
+    /// Solves it plainly, or in elastic form with penalty `rho`.
+    fn solve(&self, elastic: Option<f64>) -> Result<QpStep, String> {
+        let n = self.gradient.len();
+        let me = self.c.len();
+        let mi = self.kept.len();
+        // Variables: d, then (elastic form) p, n and v.
+        let elastics = if elastic.is_some() { 2 * me + mi } else { 0 };
+        let total = n + elastics;
+        let mut p = Columns::new(total, total);
+        for j in 0..n {
+            for i in 0..=j {
+                p.set(i, j, self.hessian[(i, j)]);
+            }
+        }
+        let mut q = vec![elastic.unwrap_or(0.0); total];
+        q[..n].copy_from_slice(self.gradient.as_slice());
+        // Rows: me equalities (zero cone), then mi inequalities, the elastic bounds and 2n
+        // trust-box rows (nonnegative cone), all as A x + s = b.
+        let rows = me + mi + elastics + 2 * n;
+        let mut a = Columns::new(rows, total);
+        let mut b = vec![0.0; rows];
+        for i in 0..me {
+            // c + Jc d (- p + n) = 0  ->  Jc d (- p + n) + s = -c with s = 0.
+            for j in 0..n {
+                a.set(i, j, self.jc[(i, j)]);
+            }
+            if elastic.is_some() {
+                a.set(i, n + i, -1.0);
+                a.set(i, n + me + i, 1.0);
+            }
+            b[i] = -self.c[i];
+        }
+        for (k, &i) in self.kept.iter().enumerate() {
+            // h + Jh d (+ v) >= 0  ->  -Jh d (- v) + s = h with s >= 0.
+            let r = me + k;
+            for j in 0..n {
+                a.set(r, j, -self.jh[(i, j)]);
+            }
+            if elastic.is_some() {
+                a.set(r, n + 2 * me + k, -1.0);
+            }
+            b[r] = self.h[i];
+        }
+        for k in 0..elastics {
+            // elastic variable >= 0  ->  -e + s = 0.
+            a.set(me + mi + k, n + k, -1.0);
+        }
+        for i in 0..n {
+            let r = me + mi + elastics + 2 * i;
+            a.set(r, i, 1.0);
+            b[r] = self.trust;
+            a.set(r + 1, i, -1.0);
+            b[r + 1] = self.trust;
+        }
+        let cones = [SupportedConeT::ZeroConeT(me), SupportedConeT::NonnegativeConeT(rows - me)];
+        let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(200).build().map_err(|e| format!("{e:?}"))?;
+        let mut solver = DefaultSolver::new(&p.csc(), &q, &a.csc(), &b, &cones, settings).map_err(|e| format!("{e:?}"))?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            status => return Err(format!("QP subproblem: {status:?}")),
+        }
+        let x = &solver.solution.x;
+        let z = &solver.solution.z;
+        let mut inequality_multipliers = DVector::zeros(self.h.len());
+        for (k, &i) in self.kept.iter().enumerate() {
+            inequality_multipliers[i] = z[me + k];
+        }
+        Ok(QpStep {
+            step: DVector::from_fn(n, |i, _| x[i]),
+            equality_multipliers: DVector::from_fn(me, |i, _| -z[i]),
+            inequality_multipliers,
+        })
     }
-    for k in 0..2 * me + mi {
-        // elastic variable >= 0  ->  -e + s = 0.
-        a[(me + mi + k, n + k)] = -1.0;
-    }
-    for i in 0..n {
-        let r = me + mi + 2 * me + mi + 2 * i;
-        a[(r, i)] = 1.0;
-        b[r] = trust;
-        a[(r + 1, i)] = -1.0;
-        b[r + 1] = trust;
-    }
-    let cones = [SupportedConeT::ZeroConeT(me), SupportedConeT::NonnegativeConeT(rows - me)];
-    let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(200).build().map_err(|e| format!("{e:?}"))?;
-    let b: Vec<f64> = b.iter().copied().collect();
-    let q: Vec<f64> = q.iter().copied().collect();
-    let mut solver = DefaultSolver::new(&csc(&p, true), &q, &csc(&a, false), &b, &cones, settings).map_err(|e| format!("{e:?}"))?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        status => return Err(format!("QP subproblem: {status:?}")),
-    }
-    let x = &solver.solution.x;
-    let z = &solver.solution.z;
-    Ok(QpStep {
-        step: DVector::from_fn(n, |i, _| x[i]),
-        equality_multipliers: DVector::from_fn(me, |i, _| -z[i]),
-        inequality_multipliers: DVector::from_fn(mi, |i, _| z[me + i]),
-    })
 }

@@ -1,7 +1,7 @@
 //! The SQP iteration (Nocedal and Wright, ch. 18): QP step, L1 merit line search, damped BFGS.
 
 use super::qp;
-use super::{Evaluation, Nlp};
+use super::{Evaluation, Nlp, Values};
 use nalgebra::{DMatrix, DVector};
 
 /// Tolerances and limits.
@@ -31,8 +31,10 @@ impl Default for SqpConfig {
 pub struct SqpStats {
     /// Iterations taken.
     pub iterations: usize,
-    /// Problem evaluations.
+    /// Evaluations with derivatives.
     pub evaluations: usize,
+    /// Evaluations of the values alone (line-search trials).
+    pub value_evaluations: usize,
     /// Final `|grad L|_inf / (1 + |grad f|_inf)`.
     pub stationarity: f64,
     /// Final largest constraint violation.
@@ -92,8 +94,8 @@ fn violation(e: &Evaluation) -> f64 {
     eq.max(ineq)
 }
 
-fn l1_violation(e: &Evaluation) -> f64 {
-    e.equalities.iter().map(|c| c.abs()).sum::<f64>() + e.inequalities.iter().map(|g| (-g).max(0.0)).sum::<f64>()
+fn l1_violation(equalities: &DVector<f64>, inequalities: &DVector<f64>) -> f64 {
+    equalities.iter().map(|c| c.abs()).sum::<f64>() + inequalities.iter().map(|g| (-g).max(0.0)).sum::<f64>()
 }
 
 fn lagrangian_gradient(e: &Evaluation, lambda: &DVector<f64>, mu: &DVector<f64>) -> DVector<f64> {
@@ -174,35 +176,34 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
         // along a curved constraint look bad and stalls the line search.
         let largest = lambda.amax().max(mu.amax());
         rho = if rho < 1.1 * largest { 1.5 * largest } else { (1.5 * largest).max(0.5 * (rho + 1.5 * largest)) };
-        let merit = |e: &Evaluation| e.objective + rho * l1_violation(e);
+        let merit = |v: &Values| v.objective + rho * l1_violation(&v.equalities, &v.inequalities);
         let d = step.step;
-        let slope = current.gradient.dot(&d) - rho * l1_violation(&current);
-        let phi0 = merit(&current);
+        let slope = current.gradient.dot(&d) - rho * l1_violation(&current.equalities, &current.inequalities);
+        let phi0 = current.objective + rho * l1_violation(&current.equalities, &current.inequalities);
+        // Trial points are judged by their values alone; derivatives are evaluated only at the
+        // point accepted.
+        let accept = |trial: DVector<f64>, stats: &mut SqpStats| {
+            stats.evaluations += 1;
+            problem.evaluate(&trial).ok().map(|e| (trial, e))
+        };
         let mut alpha = 1.0;
         let mut accepted = None;
-        while alpha > 1e-10 {
+        while alpha > 1e-10 && accepted.is_none() {
             let trial = &x + &d * alpha;
-            if let Ok(e) = problem.evaluate(&trial) {
-                stats.evaluations += 1;
-                if merit(&e) <= phi0 + 1e-4 * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
-                    accepted = Some((trial, e));
-                    break;
-                }
-                if alpha == 1.0 {
+            stats.value_evaluations += 1;
+            if let Ok(v) = problem.values(&trial) {
+                if merit(&v) <= phi0 + 1e-4 * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
+                    accepted = accept(trial, &mut stats);
+                } else if alpha == 1.0 {
                     // Second-order correction against the Maratos effect: pull the full step
                     // back onto the curved equality constraints by a least-norm correction.
-                    if let Some(corrected) = second_order_correction(&current.equality_jacobian, &e.equalities).map(|c| &trial + c) {
-                        if let Ok(ec) = problem.evaluate(&corrected) {
-                            stats.evaluations += 1;
-                            if merit(&ec) <= phi0 + 1e-4 * slope.min(0.0) {
-                                accepted = Some((corrected, ec));
-                                break;
-                            }
+                    if let Some(corrected) = second_order_correction(&current.equality_jacobian, &v.equalities).map(|c| &trial + c) {
+                        stats.value_evaluations += 1;
+                        if problem.values(&corrected).is_ok_and(|vc| merit(&vc) <= phi0 + 1e-4 * slope.min(0.0)) {
+                            accepted = accept(corrected, &mut stats);
                         }
                     }
                 }
-            } else {
-                stats.evaluations += 1;
             }
             alpha *= 0.5;
         }
