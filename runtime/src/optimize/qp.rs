@@ -53,9 +53,11 @@ impl Columns {
 /// does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
 /// which is always feasible.
 ///
-/// An inequality that holds everywhere in the box (`h_i - trust |Jh_i|_1 > 0`) cannot be
-/// active: it is left out, with multiplier zero, which leaves the solution unchanged. Most of
-/// a gait design's hundreds of path constraints are such near the solution.
+/// Most of a gait design's hundreds of path constraints are far from active, and clarabel's
+/// time grows with every row, so the QP is solved on a working set: an inequality that holds
+/// everywhere in the box (`h_i - trust |Jh_i|_1 > 0`) cannot be active and is left out; of the
+/// rest, those not active at `d = 0` join only once a step violates them. Each left-out
+/// constraint holds at the final step with multiplier zero, so the step is the full QP's.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     hessian: &DMatrix<f64>,
@@ -67,11 +69,33 @@ pub(crate) fn solve(
     rho: f64,
     trust: f64,
 ) -> Result<QpStep, String> {
-    let kept: Vec<usize> = (0..h.len()).filter(|&i| !(h[i] - trust * jh.row(i).abs().sum() > 0.0)).collect();
-    let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
-    match subproblem.solve(None) {
-        Ok(step) => Ok(step),
-        Err(_) => subproblem.solve(Some(rho)),
+    let candidates: Vec<usize> = (0..h.len()).filter(|&i| !(h[i] - trust * jh.row(i).abs().sum() > 0.0)).collect();
+    // Constraint generation: start from those active or violated now, add whichever the step
+    // violates, solve again; at the end every one left out holds with multiplier zero.
+    let mut kept: Vec<usize> = candidates.iter().copied().filter(|&i| !(h[i] > 0.0)).collect();
+    let mut elastic = None;
+    loop {
+        let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
+        let step = match elastic {
+            None => match subproblem.solve(None) {
+                Ok(step) => step,
+                Err(_) => {
+                    elastic = Some(rho);
+                    subproblem.solve(elastic)?
+                }
+            },
+            Some(_) => subproblem.solve(elastic)?,
+        };
+        let violated: Vec<usize> = candidates
+            .iter()
+            .copied()
+            .filter(|&i| kept.binary_search(&i).is_err() && h[i] + jh.row(i).dot(&step.step.transpose()) < 0.0)
+            .collect();
+        if violated.is_empty() {
+            return Ok(step);
+        }
+        kept.extend(violated);
+        kept.sort_unstable();
     }
 }
 
@@ -161,5 +185,42 @@ impl Subproblem<'_> {
             equality_multipliers: DVector::from_fn(me, |i, _| -z[i]),
             inequality_multipliers,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Subproblem, solve};
+    use nalgebra::{DMatrix, DVector};
+
+    /// A seeded QP in 4 variables with one equality and 150 inequalities, a few of them active.
+    fn problem() -> (DMatrix<f64>, DVector<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>, DMatrix<f64>) {
+        let mut state = 7_u64;
+        let mut next = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a = DMatrix::from_fn(4, 4, |_, _| next());
+        let hessian = &a * a.transpose() + DMatrix::identity(4, 4);
+        let gradient = DVector::from_fn(4, |_, _| 4.0 * next());
+        let (c, jc) = (DVector::from_element(1, 0.1), DMatrix::from_fn(1, 4, |_, _| next()));
+        let jh = DMatrix::from_fn(150, 4, |_, _| next());
+        let h = DVector::from_fn(150, |i, _| if i % 30 == 0 { 0.01 } else { 0.05 + next().abs() });
+        (hessian, gradient, c, jc, h, jh)
+    }
+
+    #[test]
+    fn the_working_set_gives_the_full_problems_step_and_multipliers() {
+        let (hessian, gradient, c, jc, h, jh) = problem();
+        let trust = 0.5;
+        let working = solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, trust).expect("solves");
+        let all: Vec<usize> = (0..h.len()).collect();
+        let full = Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust };
+        let full = full.solve(None).expect("solves");
+        assert!((&working.step - &full.step).amax() < 1e-7, "{} vs {}", working.step, full.step);
+        assert!((&working.equality_multipliers - &full.equality_multipliers).amax() < 1e-6);
+        assert!((&working.inequality_multipliers - &full.inequality_multipliers).amax() < 1e-6);
+        let active = full.inequality_multipliers.iter().filter(|&&m| m > 1e-6).count();
+        assert!(active > 0, "some inequality is active, so the test means something");
     }
 }
