@@ -215,9 +215,8 @@ where
             // extreme over the interval to the next node (the surface is cheap to evaluate).
             let Some(&next) = fractions.get(k + 1) else { continue };
             for (b, curve) in p.bounds.iter().zip(&bound_curves) {
-                let value = |s: T| super::bezier::value(curve, s)[0];
-                let lowest = at.minimum(|s| value(s) - b.lower, fractions[k], next);
-                let highest = at.minimum(|s| -value(s) + b.upper, fractions[k], next);
+                let lowest = at.polynomial_minimum(curve, 1.0, -b.lower, fractions[k], next);
+                let highest = at.polynomial_minimum(curve, -1.0, b.upper, fractions[k], next);
                 ineq.push(|| format!("{} >= lower at node {k}", b.name), lowest);
                 ineq.push(|| format!("{} <= upper at node {k}", b.name), highest);
             }

@@ -1,6 +1,8 @@
 //! Extremes of smooth functions of the phase over intervals: how the kinematic constraints
 //! (clearance, configuration bounds) hold between the quadrature nodes, not only at them.
 
+use crate::hzd::MAX_DEGREE;
+
 /// Pieces of the step (or of its stretch with the swing foot ahead) on which the clearance
 /// is imposed, each by its minimum.
 pub(super) const CLEARANCE_PIECES: usize = 16;
@@ -72,9 +74,90 @@ pub(super) fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> (f64, 
     [lowest, (c, fc), (d, fd)].into_iter().min_by(|x, y| x.1.total_cmp(&y.1)).unwrap_or(lowest)
 }
 
+/// Where on `[a, b]` the scalar Bezier polynomial with control points `points` (on `[0, 1]`) is
+/// smallest, and its value there. Its control points on `[a, b]` (two de Casteljau splits)
+/// bound it from below: when none lies below the smaller end value, that end is the minimum,
+/// which is the usual case between nearby nodes; otherwise golden-section search.
+pub(super) fn polynomial_minimum(points: &[f64], a: f64, b: f64) -> (f64, f64) {
+    let n = points.len() - 1;
+    let mut piece = [0.0_f64; MAX_DEGREE + 1];
+    piece[..=n].copy_from_slice(points);
+    restrict(&mut piece[..=n], a, b);
+    let ends = if piece[0] <= piece[n] { (a, piece[0]) } else { (b, piece[n]) };
+    if piece[..=n].iter().all(|&c| c >= ends.1) {
+        return ends;
+    }
+    interval_minimum(|s| bezier_value(points, s), a, b)
+}
+
+/// The control points of the part of a Bezier polynomial on `[a, b]`, in place.
+fn restrict(points: &mut [f64], a: f64, b: f64) {
+    let n = points.len() - 1;
+    // The part on [0, b] is the left half of a de Casteljau split at b ...
+    let mut work = [0.0_f64; MAX_DEGREE + 1];
+    work[..=n].copy_from_slice(points);
+    for r in 1..=n {
+        for i in 0..=n - r {
+            work[i] = (1.0 - b) * work[i] + b * work[i + 1];
+        }
+        points[r] = work[0];
+    }
+    // ... and the part on [a, b] the right half of that one split at a / b.
+    if a > 0.0 {
+        let t = a / b;
+        work[..=n].copy_from_slice(points);
+        for r in 1..=n {
+            for i in 0..=n - r {
+                work[i] = (1.0 - t) * work[i] + t * work[i + 1];
+            }
+            points[n - r] = work[n - r];
+        }
+    }
+}
+
+/// `p(s)` of a scalar Bezier polynomial.
+fn bezier_value(points: &[f64], s: f64) -> f64 {
+    let mut work = [0.0_f64; MAX_DEGREE + 1];
+    let n = points.len() - 1;
+    work[..=n].copy_from_slice(points);
+    for r in 1..=n {
+        for i in 0..=n - r {
+            work[i] = (1.0 - s) * work[i] + s * work[i + 1];
+        }
+    }
+    work[0]
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{Passing, interval_minimum, passing_phase};
+    use super::{Passing, bezier_value, interval_minimum, passing_phase, polynomial_minimum, restrict};
+
+    #[test]
+    fn a_restricted_bezier_polynomial_is_the_same_curve() {
+        let points = [0.3, -1.2, 2.0, 0.7, -0.4];
+        let (a, b) = (0.23, 0.61);
+        let mut piece = points;
+        restrict(&mut piece, a, b);
+        for k in 0..=10 {
+            let u = f64::from(k) / 10.0;
+            let direct = bezier_value(&points, a + u * (b - a));
+            assert!((bezier_value(&piece, u) - direct).abs() < 1e-14, "at {u}");
+        }
+    }
+
+    #[test]
+    fn polynomial_minima_at_an_end_and_inside_are_found() {
+        // Monotone on the interval: the end, exactly; a dip inside: the golden search's point.
+        let points = [0.3, -1.2, 2.0, 0.7, -0.4];
+        let (at, low) = polynomial_minimum(&points, 0.5, 0.6);
+        let ends = [(0.5, bezier_value(&points, 0.5)), (0.6, bezier_value(&points, 0.6))];
+        let lower = if ends[0].1 <= ends[1].1 { ends[0] } else { ends[1] };
+        assert_eq!((at, low), lower);
+        let (at, low) = polynomial_minimum(&points, 0.0, 0.6);
+        let samples = (0..=6000).map(|k| bezier_value(&points, f64::from(k) / 10_000.0)).fold(f64::INFINITY, f64::min);
+        assert!(at > 0.0 && at < 0.6 && low <= samples + 1e-9 && low >= samples - 1e-7, "{at}, {low} vs {samples}");
+    }
+
 
     #[test]
     fn the_minimum_between_samples_and_at_the_ends_is_found() {
