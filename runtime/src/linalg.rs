@@ -89,7 +89,8 @@ pub fn solve_general<T: Real, const N: usize>(a: &SMatrix<T, N, N>, b: &SVector<
     let scale = a.iter().map(|v| v.value().abs()).fold(0.0, f64::max);
     for col in 0..N {
         let pivot = (col..N).max_by(|&i, &j| a[(i, col)].value().abs().total_cmp(&a[(j, col)].value().abs()))?;
-        if !(a[(pivot, col)].value().abs() > f64::EPSILON * scale) {
+        let magnitude = a[(pivot, col)].value().abs();
+        if magnitude.is_nan() || magnitude <= f64::EPSILON * scale {
             return None;
         }
         a.swap_rows(col, pivot);

@@ -1,5 +1,5 @@
 //! `f(0), f(1), ..., f(n - 1)` shared among the machine's cores: the columns of a
-//! finite-difference Jacobian are independent, and each costs whole simulations or quadratures.
+//! finite-difference Jacobian and the jet passes of a gait design's derivatives are independent.
 
 /// The values of `f` at `0..n`, in order, computed on up to `available_parallelism` threads
 /// (each takes every k-th index, so the result does not depend on the thread count).

@@ -61,7 +61,7 @@ pub fn seeded<const K: usize>(value: f64, direction: Option<usize>) -> Jet<K> {
 
 /// The derivatives of `jet` in its `K` directions.
 pub fn derivatives<const K: usize>(jet: &Jet<K>) -> SVector<f64, K> {
-    jet.eps.clone().unwrap_generic(Const::<K>, U1)
+    jet.eps.unwrap_generic(Const::<K>, U1)
 }
 
 /// `sin x`.

@@ -69,10 +69,12 @@ pub(crate) fn solve(
     rho: f64,
     trust: f64,
 ) -> Result<QpStep, String> {
-    let candidates: Vec<usize> = (0..h.len()).filter(|&i| !(h[i] - trust * jh.row(i).abs().sum() > 0.0)).collect();
+    // (NaN counts as possibly active, so that the QP sees it and fails loudly.)
+    let not_positive = |x: f64| x.is_nan() || x <= 0.0;
+    let candidates: Vec<usize> = (0..h.len()).filter(|&i| not_positive(h[i] - trust * jh.row(i).abs().sum())).collect();
     // Constraint generation: start from those active or violated now, add whichever the step
     // violates, solve again; at the end every one left out holds with multiplier zero.
-    let mut kept: Vec<usize> = candidates.iter().copied().filter(|&i| !(h[i] > 0.0)).collect();
+    let mut kept: Vec<usize> = candidates.iter().copied().filter(|&i| not_positive(h[i])).collect();
     let mut elastic = None;
     loop {
         let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
@@ -193,8 +195,11 @@ mod tests {
     use super::{Subproblem, solve};
     use nalgebra::{DMatrix, DVector};
 
+    /// Hessian, gradient, equalities and their Jacobian, inequalities and theirs.
+    type Qp = (DMatrix<f64>, DVector<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>, DMatrix<f64>);
+
     /// A seeded QP in 4 variables with one equality and 150 inequalities, a few of them active.
-    fn problem() -> (DMatrix<f64>, DVector<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>, DMatrix<f64>) {
+    fn problem() -> Qp {
         let mut state = 7_u64;
         let mut next = || {
             state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
