@@ -7,7 +7,7 @@ use crate::progress::Progress;
 use anyhow::{Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::design::{DesignedGait, GaitProblem, design_gait_observed};
-use biped_runtime::hzd::{DEFAULT_NODES, Gait, VirtualConstraints, analyze_zero_dynamics};
+use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, VirtualConstraints, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
@@ -129,6 +129,7 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
             report["solver"]["iterations"],
             args.out.display()
         )?;
+        writeln!(out, "{}", report["verdict"].as_str().unwrap_or("no full-order verdict"))?;
     }
     Ok(())
 }
@@ -313,7 +314,9 @@ pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: u
         *entry = entry.min(value);
     }
     let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-    let report = json!({
+    // The full-order map decides exponential stability (the same analysis as `biped analyze`).
+    let (analysis, _) = crate::analyze::analysis(robot, &gait, Gains::default())?;
+    let mut report = json!({
         "model": robot.name(),
         "alpha": gait.rows(),
         "theta_plus": gait.theta_plus,
@@ -339,5 +342,8 @@ pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: u
             "margins_checked_on": format!("{} Chebyshev intervals of the phase", 16 * intervals),
         },
     });
+    for key in ["poincare_eigenvalues", "spectral_radius", "exponentially_stable", "verdict", "gains"] {
+        report[key] = analysis[key].clone();
+    }
     Ok((gait, report))
 }

@@ -19,6 +19,7 @@ struct RawProblem {
     min_normal_force: Option<f64>,
     min_foot_speed: Option<f64>,
     min_step_length: Option<f64>,
+    max_delta_zero_sq: Option<f64>,
     intervals: Option<usize>,
     clearance: RawClearance,
     #[serde(default)]
@@ -105,6 +106,10 @@ impl Problem {
         problem.min_normal_force = positive("min_normal_force", raw.min_normal_force.unwrap_or(problem.min_normal_force))?;
         problem.min_foot_speed = positive("min_foot_speed", raw.min_foot_speed.unwrap_or(problem.min_foot_speed))?;
         problem.min_step_length = positive("min_step_length", raw.min_step_length.unwrap_or(problem.min_step_length))?;
+        problem.max_delta_zero_sq = positive("max_delta_zero_sq", raw.max_delta_zero_sq.unwrap_or(problem.max_delta_zero_sq))?;
+        if problem.max_delta_zero_sq >= 1.0 {
+            bail!("{file}: max_delta_zero_sq must be below 1 (an exponentially stable gait), got {}", problem.max_delta_zero_sq);
+        }
         problem.intervals = raw.intervals.unwrap_or(problem.intervals);
         if !(4..=256).contains(&problem.intervals) {
             bail!("{file}: intervals must lie in 4..=256, got {}", problem.intervals);

@@ -198,6 +198,7 @@ where
         ineq.push(|| "step length".to_owned(), foot[0] - p.min_step_length);
         let direction = (gait.theta_minus - gait.theta_plus).value().signum();
         ineq.push(|| "phase runs forward".to_owned(), dtheta_minus * direction);
+        ineq.push(|| "exponential stability (delta_zero^2 <= max)".to_owned(), -zd.delta_zero_sq + p.max_delta_zero_sq);
         // Each configuration bound is a scalar Bezier polynomial of s along the surface.
         let bound_curves: Vec<Vec<SVector<T, 1>>> = p.bounds.iter().map(|b| surface.linear_function(&b.row, b.offset)).collect();
         let fractions = points(0.0, 1.0, intervals);

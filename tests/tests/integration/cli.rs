@@ -271,6 +271,9 @@ fn optimize_writes_a_gait_that_analyze_reads() {
     }
     let analyzed = json(&["analyze", "--gait", path, "--json"]);
     assert_eq!(analyzed["stable"], true);
+    // The gait file reports the full-order map as `analyze` does, and it is stable.
+    assert_eq!(v["poincare_eigenvalues"], analyzed["poincare_eigenvalues"]);
+    assert_eq!(v["exponentially_stable"], true);
     assert!((analyzed["speed"].as_f64().expect("speed") - 0.8).abs() < 1e-6);
     assert!(
         (analyzed["cost"].as_f64().expect("cost") - v["cost"].as_f64().expect("cost")).abs() < 1e-3 * v["cost"].as_f64().expect("cost")
@@ -366,4 +369,6 @@ fn a_design_problem_file_with_a_mistake_is_refused_with_where_and_why() {
     assert!(err.contains("2 rows"), "{err}");
     let err = refused("negative", text.replace("friction = 0.7", "friction = -0.7"));
     assert!(err.contains("friction must be positive"), "{err}");
+    let err = refused("unstable", text.replace("speed = 0.8", "speed = 0.8\nmax_delta_zero_sq = 1.2"));
+    assert!(err.contains("max_delta_zero_sq must be below 1"), "{err}");
 }

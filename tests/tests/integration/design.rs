@@ -108,6 +108,22 @@ fn the_design_reaches_the_same_optimum_from_at_least_18_of_21_starts() {
     }
 }
 
+#[test]
+fn a_stability_bound_below_the_optimum_s_delta_zero_squared_is_met_at_a_higher_cost() {
+    // Unconstrained, the 0.8 m/s optimum has delta_zero^2 = 0.850; asking for at most 0.8
+    // makes the bound active.
+    let robot = ThreeLink::default();
+    let mut problem = biped_tests::three_link_problem(0.8);
+    let (initial, rate) = paper_guess();
+    let free = design_gait(&robot, &problem, &initial, rate, &SqpConfig::default()).expect("the design converges");
+    problem.max_delta_zero_sq = 0.8;
+    let bounded = design_gait(&robot, &problem, &free.gait, free.dtheta_minus, &SqpConfig::default()).expect("the design converges");
+    let delta = |gait| analyze_zero_dynamics(&robot, gait, DEFAULT_NODES).expect("zero dynamics").delta_zero_sq;
+    assert!(delta(&free.gait) > 0.81, "the bound must cut: {}", delta(&free.gait));
+    assert!((delta(&bounded.gait) - 0.8).abs() < 1e-4, "active: delta_zero^2 = {}", delta(&bounded.gait));
+    assert!(bounded.cost > free.cost, "{} vs {}", bounded.cost, free.cost);
+}
+
 /// The largest disagreement between the design's exact (jet) derivatives and central
 /// differences of its values at `x`, over the cost and every constraint, separately for the
 /// constraints imposed as minima over intervals (bounds, clearance) and for the rest.

@@ -46,6 +46,8 @@ pub struct GaitProblem {
     pub min_foot_speed: f64,
     /// Smallest step length (m): the swing foot lands ahead of the stance foot.
     pub min_step_length: f64,
+    /// Largest `delta_zero^2` accepted: the gait must be exponentially stable (`< 1`).
+    pub max_delta_zero_sq: f64,
     /// The swing foot's clearance.
     pub clearance: Clearance,
     /// Configuration bounds along the step.
@@ -66,6 +68,7 @@ impl GaitProblem {
             min_normal_force: 1.0,
             min_foot_speed: 0.02,
             min_step_length: 0.01,
+            max_delta_zero_sq: 0.999,
             clearance: Clearance::Ahead,
             bounds: Vec::new(),
             intervals: 32,
