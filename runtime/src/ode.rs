@@ -3,8 +3,8 @@
 //!
 //! The state is a fixed-size matrix (the simulator uses `[q dq]` as an `N x 2` matrix), so
 //! nothing allocates. Events are located by the caller on the dense output of each accepted
-//! step ([`DormandPrince::dense`]) with [`locate_root`], which is what makes a guard crossing
-//! inside a long step exact rather than a step end.
+//! step ([`DormandPrince::interpolant`]) with [`locate_root`], which is what makes a guard
+//! crossing inside a long step exact rather than a step end.
 
 mod coefficients;
 
@@ -66,12 +66,62 @@ pub enum OdeError<E> {
     },
 }
 
-/// The continuous extension of the last accepted step, of order seven.
+/// The last accepted step: its ends, the stages its continuous extension is built from, and
+/// that extension once asked for (three more evaluations, so only when needed).
 #[derive(Debug, Clone, Copy)]
-struct Dense<const R: usize, const C: usize> {
+struct LastStep<const R: usize, const C: usize> {
     t0: f64,
     h: f64,
-    r: [SMatrix<f64, R, C>; 8],
+    x0: SMatrix<f64, R, C>,
+    x1: SMatrix<f64, R, C>,
+    /// Stages 1 and 6 to 13 (stage 13 is the derivative at the step's end).
+    stages: [SMatrix<f64, R, C>; 9],
+    dense: Option<[SMatrix<f64, R, C>; 8]>,
+}
+
+impl<const R: usize, const C: usize> LastStep<R, C> {
+    /// A step of length zero at `(t, x)` (the start, or just after a restart).
+    fn at(t: f64, x: SMatrix<f64, R, C>, f: SMatrix<f64, R, C>) -> Self {
+        Self { t0: t, h: 0.0, x0: x, x1: x, stages: [f; 9], dense: Some([x; 8]) }
+    }
+}
+
+/// The order-seven continuous extension of one step.
+#[derive(Debug, Clone, Copy)]
+pub struct Interpolant<'a, const R: usize, const C: usize> {
+    t0: f64,
+    h: f64,
+    r: &'a [SMatrix<f64, R, C>; 8],
+}
+
+impl<const R: usize, const C: usize> Interpolant<'_, R, C> {
+    /// The state at `t` inside the step.
+    pub fn at(&self, t: f64) -> SMatrix<f64, R, C> {
+        let r = self.r;
+        if self.h == 0.0 {
+            return r[0];
+        }
+        let s = (t - self.t0) / self.h;
+        let s1 = 1.0 - s;
+        r[0] + (r[1] + (r[2] + (r[3] + (r[4] + (r[5] + (r[6] + r[7] * s) * s1) * s) * s1) * s) * s1) * s
+    }
+}
+
+/// Both ends of the last accepted step: time, state and derivative.
+#[derive(Debug, Clone, Copy)]
+pub struct StepEnds<'a, const R: usize, const C: usize> {
+    /// Start time.
+    pub t0: f64,
+    /// End time.
+    pub t1: f64,
+    /// State at the start.
+    pub x0: &'a SMatrix<f64, R, C>,
+    /// Derivative at the start.
+    pub f0: &'a SMatrix<f64, R, C>,
+    /// State at the end.
+    pub x1: &'a SMatrix<f64, R, C>,
+    /// Derivative at the end.
+    pub f1: &'a SMatrix<f64, R, C>,
 }
 
 /// Counters of one integration.
@@ -93,7 +143,7 @@ pub struct DormandPrince<const R: usize, const C: usize> {
     x: SMatrix<f64, R, C>,
     f: SMatrix<f64, R, C>,
     h: f64,
-    dense: Dense<R, C>,
+    last: LastStep<R, C>,
     stats: Stats,
 }
 
@@ -107,7 +157,7 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
     ) -> Result<Self, OdeError<S::Error>> {
         let mut stats = Stats::default();
         let f = Self::eval(system, t0, &x0, &mut stats)?;
-        let mut me = Self { config, t: t0, x: x0, f, h: 0.0, dense: Dense { t0, h: 0.0, r: [x0; 8] }, stats };
+        let mut me = Self { config, t: t0, x: x0, f, h: 0.0, last: LastStep::at(t0, x0, f), stats };
         me.h = me.initial_step(system)?;
         Ok(me)
     }
@@ -117,7 +167,7 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         self.f = Self::eval(system, t, &x, &mut self.stats)?;
         self.t = t;
         self.x = x;
-        self.dense = Dense { t0: t, h: 0.0, r: [x; 8] };
+        self.last = LastStep::at(t, x, self.f);
         Ok(())
     }
 
@@ -143,7 +193,25 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
 
     /// Start of the last accepted step.
     pub fn step_start(&self) -> f64 {
-        self.dense.t0
+        self.last.t0
+    }
+
+    /// Both ends of the last accepted step (no evaluations: for cheap interpolation).
+    pub fn step_ends(&self) -> StepEnds<'_, R, C> {
+        let last = &self.last;
+        StepEnds { t0: last.t0, t1: last.t0 + last.h, x0: &last.x0, f0: &last.stages[0], x1: &last.x1, f1: &last.stages[8] }
+    }
+
+    /// The order-seven interpolant of the last accepted step, built on first use (three
+    /// evaluations per step).
+    pub fn interpolant<S: OdeSystem<R, C>>(&mut self, system: &mut S) -> Result<Interpolant<'_, R, C>, OdeError<S::Error>> {
+        if self.last.dense.is_none() {
+            let r = Self::continuous_extension(system, &self.last, &mut self.stats)?;
+            self.last.dense = Some(r);
+        }
+        let last = &self.last;
+        let r = last.dense.as_ref().expect("built above");
+        Ok(Interpolant { t0: last.t0, h: last.h, r })
     }
 
     fn eval<S: OdeSystem<R, C>>(
@@ -227,7 +295,8 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
             let factor = (0.9 * err.powf(-1.0 / 8.0)).clamp(0.333, if rejected_last { 1.0 } else { 6.0 });
             if err <= 1.0 {
                 let k13 = Self::eval(system, t + h, &x_new, &mut self.stats)?;
-                self.dense = self.continuous_extension(system, h, [k1, k6, k7, k8, k9, k10, k11, k12, k13], &x_new)?;
+                let stages = [k1, k6, k7, k8, k9, k10, k11, k12, k13];
+                self.last = LastStep { t0: t, h, x0: x, x1: x_new, stages, dense: None };
                 self.t = t + h;
                 self.x = x_new;
                 self.f = k13;
@@ -251,18 +320,14 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         sum
     }
 
-    /// The order-seven interpolant of the step just accepted, from its stages `k` (1, 6-13)
-    /// and three more evaluations.
+    /// The order-seven interpolant of a step, from its stages 1 and 6-13 and three more.
     fn continuous_extension<S: OdeSystem<R, C>>(
-        &mut self,
         system: &mut S,
-        h: f64,
-        k: [SMatrix<f64, R, C>; 9],
-        x_new: &SMatrix<f64, R, C>,
-    ) -> Result<Dense<R, C>, OdeError<S::Error>> {
-        let (t, x) = (self.t, self.x);
-        let [k1, k6, k7, k8, k9, k10, k11, k12, k13] = k;
-        let stats = &mut self.stats;
+        last: &LastStep<R, C>,
+        stats: &mut Stats,
+    ) -> Result<[SMatrix<f64, R, C>; 8], OdeError<S::Error>> {
+        let (t, h, x) = (last.t0, last.h, last.x0);
+        let [k1, k6, k7, k8, k9, k10, k11, k12, k13] = last.stages;
         let mut stage = |c: f64, increment: SMatrix<f64, R, C>| Self::eval(system, t + c * h, &(x + increment * h), stats);
         let k14 = stage(C14, k1 * A141 + k7 * A147 + k8 * A148 + k9 * A149 + k10 * A1410 + k11 * A1411 + k12 * A1412 + k13 * A1413)?;
         let k15 =
@@ -270,25 +335,13 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         let k16 =
             stage(C16, k1 * A161 + k6 * A166 + k7 * A167 + k8 * A168 + k9 * A169 + k13 * A1613 + k14 * A1614 + k15 * A1615)?;
         let stages = [k1, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16];
-        let difference = x_new - x;
+        let difference = last.x1 - x;
         let bspl = k1 * h - difference;
         let mut r = [x, difference, bspl, difference - k13 * h - bspl, x, x, x, x];
         for (row, weights) in DENSE.iter().enumerate() {
             r[4 + row] = stages.iter().zip(weights).fold(SMatrix::zeros(), |sum, (k, w)| sum + k * *w) * h;
         }
-        Ok(Dense { t0: t, h, r })
-    }
-
-    /// The state at `t` inside the last accepted step, from the order-seven interpolant.
-    pub fn dense(&self, t: f64) -> SMatrix<f64, R, C> {
-        let d = &self.dense;
-        if d.h == 0.0 {
-            return d.r[0];
-        }
-        let s = (t - d.t0) / d.h;
-        let s1 = 1.0 - s;
-        let r = &d.r;
-        r[0] + (r[1] + (r[2] + (r[3] + (r[4] + (r[5] + (r[6] + r[7] * s) * s1) * s) * s1) * s) * s1) * s
+        Ok(r)
     }
 }
 
@@ -431,8 +484,9 @@ mod tests {
                 ode.step(&mut Oscillator, 4.0).expect("steps");
                 let t = 0.5 * (t0 + ode.t());
                 // Measured against the step's own start, so that only the interpolation counts.
-                let local = ode.dense(t)[0] - (t0.cos() * (t - t0).cos() - t0.sin() * (t - t0).sin());
-                worst = worst.max((local - (ode.dense(t0)[0] - t0.cos())).abs());
+                let dense = ode.interpolant(&mut Oscillator).expect("interpolates");
+                let local = dense.at(t)[0] - (t0.cos() * (t - t0).cos() - t0.sin() * (t - t0).sin());
+                worst = worst.max((local - (dense.at(t0)[0] - t0.cos())).abs());
             }
             worst
         };
@@ -447,9 +501,11 @@ mod tests {
         while ode.t() < 10.0 {
             let t0 = ode.t();
             ode.step(&mut Oscillator, 10.0).expect("steps");
+            let t1 = ode.t();
+            let dense = ode.interpolant(&mut Oscillator).expect("interpolates");
             for k in 1..4 {
-                let t = t0 + (ode.t() - t0) * f64::from(k) / 4.0;
-                worst = worst.max((ode.dense(t)[0] - t.cos()).abs());
+                let t = t0 + (t1 - t0) * f64::from(k) / 4.0;
+                worst = worst.max((dense.at(t)[0] - t.cos()).abs());
             }
         }
         assert!(worst < 1e-9, "dense output error {worst:e}");
@@ -461,16 +517,18 @@ mod tests {
         let exact = (2.0 * height / G).sqrt();
         let mut ode = DormandPrince::new(&mut Ball, 0.0, Vector2::new(height, 0.0), tolerance(1e-10)).expect("starts");
         let hit = loop {
-            let t0 = ode.t();
-            let y0 = ode.dense(t0)[0];
+            let (t0, y0) = (ode.t(), ode.x()[0]);
             ode.step(&mut Ball, 10.0).expect("steps");
-            let y1 = ode.x()[0];
+            let (t1, y1) = (ode.t(), ode.x()[0]);
             if y0 > 0.0 && y1 <= 0.0 {
-                break locate_root(|t| ode.dense(t)[0], t0, ode.t(), y0, y1);
+                let dense = ode.interpolant(&mut Ball).expect("interpolates");
+                let hit = locate_root(|t| dense.at(t)[0], t0, t1, y0, y1);
+                break (hit, dense.at(hit)[0]);
             }
         };
+        let (hit, height) = hit;
         assert!((hit - exact).abs() < 1e-12, "impact at {hit}, exact {exact}");
-        assert!(ode.dense(hit)[0].abs() < 1e-12, "height at the event {}", ode.dense(hit)[0]);
+        assert!(height.abs() < 1e-12, "height at the event {height}");
     }
 
     #[test]

@@ -11,7 +11,7 @@ use crate::{Real, Robot};
 use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};
 use crate::impact::impact_map;
-use crate::ode::{DormandPrince, OdeError, OdeSystem, Stats, locate_root};
+use crate::ode::{DormandPrince, OdeError, OdeSystem, Stats, StepEnds, locate_root};
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// `[q dq]`, the state as an `N x 2` matrix.
@@ -126,6 +126,31 @@ where
     }
 }
 
+/// `[q dq]` at `t` from the quintic Hermite interpolant of `q` through `q`, `dq` and `ddq` at
+/// both ends of a step (`dq` is only carried along: the guard needs `q`).
+fn quintic_hermite<const N: usize>(ends: &StepEnds<'_, N, 2>, t: f64) -> State<N> {
+    let h = ends.t1 - ends.t0;
+    if h == 0.0 {
+        return *ends.x1;
+    }
+    let s = (t - ends.t0) / h;
+    let (s2, s3) = (s * s, s * s * s);
+    let (s4, s5) = (s3 * s, s3 * s2);
+    let end = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
+    let slope0 = (s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5) * h;
+    let slope1 = (-4.0 * s3 + 7.0 * s4 - 3.0 * s5) * h;
+    let curve0 = 0.5 * (s2 - 3.0 * s3 + 3.0 * s4 - s5) * h * h;
+    let curve1 = 0.5 * (s3 - 2.0 * s4 + s5) * h * h;
+    let q = ends.x0.column(0) * (1.0 - end)
+        + ends.x1.column(0) * end
+        + ends.f0.column(0) * slope0
+        + ends.f1.column(0) * slope1
+        + ends.f0.column(1) * curve0
+        + ends.f1.column(1) * curve1;
+    let dq = ends.x0.column(1) * (1.0 - s) + ends.x1.column(1) * s;
+    state(&q.into_owned(), &dq.into_owned())
+}
+
 /// Ground reaction force on the stance foot: `F = M (a_com + g e_y)`.
 pub fn ground_force<R, T: Real, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
@@ -206,6 +231,12 @@ where
         (p[1], p[0] > self.config.min_step_length)
     }
 
+    /// The flow's failure as the run's outcome, ending it.
+    fn fail(self, ode: &DormandPrince<N, 2>, t: f64, error: OdeError<FlowError>) -> Simulation<N, M> {
+        let (x, stats) = (*ode.x(), ode.stats());
+        self.finish(Self::flow_outcome(t, error), t, x, stats)
+    }
+
     fn run(mut self, x0: State<N>) -> Simulation<N, M> {
         let config = self.config;
         if !x0.iter().all(|v| v.is_finite()) {
@@ -217,21 +248,31 @@ where
         };
         let mut t_start = 0.0;
         let mut armed = self.guard(&x0).0 > config.rearm_height;
-        self.sample_up_to(&ode, 0.0, true);
+        if let Err(e) = self.sample_up_to(&mut ode, 0.0, true) {
+            return self.fail(&ode, 0.0, e);
+        }
         loop {
             if ode.t() >= config.duration {
                 return self.finish(Outcome::TimeLimit { t: ode.t() }, ode.t(), *ode.x(), ode.stats());
             }
             let t0 = ode.t();
             if let Err(e) = ode.step(&mut self.flow, config.duration) {
-                let stats = ode.stats();
-                return self.finish(Self::flow_outcome(t0, e), t0, *ode.x(), stats);
+                return self.fail(&ode, t0, e);
             }
             let t1 = ode.t();
             if config.impacts {
-                if let Some(t_hit) = self.crossing(&ode, t0, t1, armed) {
-                    self.sample_up_to(&ode, t_hit, true);
-                    let x_minus = ode.dense(t_hit);
+                let crossing = match self.crossing(&mut ode, armed) {
+                    Ok(crossing) => crossing,
+                    Err(e) => return self.fail(&ode, t0, e),
+                };
+                if let Some(t_hit) = crossing {
+                    if let Err(e) = self.sample_up_to(&mut ode, t_hit, true) {
+                        return self.fail(&ode, t0, e);
+                    }
+                    let x_minus = match ode.interpolant(&mut self.flow) {
+                        Ok(dense) => dense.at(t_hit),
+                        Err(e) => return self.fail(&ode, t0, e),
+                    };
                     if let Some(fall) = self.fall(&x_minus, None) {
                         return self.finish(Outcome::Fell { t: t_hit, reason: fall }, t_hit, x_minus, ode.stats());
                     }
@@ -265,41 +306,65 @@ where
                     }
                     t_start = t_hit;
                     armed = false;
-                    self.sample_up_to(&ode, t_hit, true);
+                    if let Err(e) = self.sample_up_to(&mut ode, t_hit, true) {
+                        return self.fail(&ode, t_hit, e);
+                    }
                     continue;
                 }
                 let (x, f) = (*ode.x(), *ode.derivative());
                 if let Some(fall) = self.fall(&x, Some(&f)) {
-                    self.sample_up_to(&ode, t1, false);
+                    // The samples up to the fall are kept as far as they can be computed.
+                    let _ = self.sample_up_to(&mut ode, t1, false);
                     return self.finish(Outcome::Fell { t: t1, reason: fall }, t1, *ode.x(), ode.stats());
                 }
                 armed |= self.guard(ode.x()).0 > config.rearm_height;
             }
-            self.sample_up_to(&ode, t1, false);
+            if let Err(e) = self.sample_up_to(&mut ode, t1, false) {
+                return self.fail(&ode, t1, e);
+            }
         }
     }
 
-    /// The first time in `(t0, t1]` at which the swing foot comes down through the ground
+    /// The first time in the last step at which the swing foot comes down through the ground
     /// ahead of the stance foot, located on the dense output. The step is also probed inside,
     /// so that a foot that dips through the ground and back within one step is not missed.
-    fn crossing(&self, ode: &DormandPrince<N, 2>, t0: f64, t1: f64, armed: bool) -> Option<f64> {
+    /// The probes first run on the quintic Hermite interpolant of `q` (from `q`, `dq`, `ddq` at
+    /// both ends: exact to `O(h^6)`, no evaluations); only a step where they see the foot come
+    /// down, or pass within `NEAR` of the ground, builds the dense output and probes again.
+    fn crossing(&mut self, ode: &mut DormandPrince<N, 2>, armed: bool) -> Result<Option<f64>, OdeError<FlowError>> {
         const PROBES: usize = 4;
+        const NEAR: f64 = 1e-6;
+        let ends = ode.step_ends();
+        let (t0, t1) = (ends.t0, ends.t1);
+        let at = |k: usize| if k == PROBES { t1 } else { t0 + (t1 - t0) * k as f64 / PROBES as f64 };
+        let rearm = self.config.rearm_height;
+        let cheap: [f64; PROBES + 1] = std::array::from_fn(|k| self.guard(&quintic_hermite(&ends, at(k))).0);
         let mut was_armed = armed;
-        let (mut ta, mut ga) = (t0, self.guard(&ode.dense(t0)).0);
+        let mut suspect = false;
         for k in 1..=PROBES {
-            let tb = if k == PROBES { t1 } else { t0 + (t1 - t0) * k as f64 / PROBES as f64 };
-            let (gb, _) = self.guard(&ode.dense(tb));
+            suspect |= (was_armed && cheap[k - 1] > 0.0 && cheap[k] <= 0.0) || cheap[k].abs() < NEAR;
+            was_armed |= cheap[k] > rearm;
+        }
+        if !suspect {
+            return Ok(None);
+        }
+        let dense = ode.interpolant(&mut self.flow)?;
+        let mut was_armed = armed;
+        let (mut ta, mut ga) = (t0, self.guard(&dense.at(t0)).0);
+        for k in 1..=PROBES {
+            let tb = at(k);
+            let (gb, _) = self.guard(&dense.at(tb));
             if was_armed && ga > 0.0 && gb <= 0.0 {
-                let height = |t: f64| self.guard(&ode.dense(t)).0;
+                let height = |t: f64| self.guard(&dense.at(t)).0;
                 let t_hit = locate_root(height, ta, tb, ga, gb);
-                if self.guard(&ode.dense(t_hit)).1 {
-                    return Some(t_hit);
+                if self.guard(&dense.at(t_hit)).1 {
+                    return Ok(Some(t_hit));
                 }
             }
-            was_armed |= gb > self.config.rearm_height;
+            was_armed |= gb > rearm;
             (ta, ga) = (tb, gb);
         }
-        None
+        Ok(None)
     }
 
     /// A fall at state `x`; `derivative` is the flow there when the integrator already has it
@@ -320,30 +385,57 @@ where
 
     /// Records the grid samples with `t <= until`, and with `at_boundary` one at exactly
     /// `until` too (both sides of an impact), unless that one is already there.
-    fn sample_up_to(&mut self, ode: &DormandPrince<N, 2>, until: f64, at_boundary: bool) {
-        let Some(interval) = self.config.sample_interval else { return };
+    fn sample_up_to(&mut self, ode: &mut DormandPrince<N, 2>, until: f64, at_boundary: bool) -> Result<(), OdeError<FlowError>> {
+        let Some(interval) = self.config.sample_interval else { return Ok(()) };
+        let (t_now, x_now, start) = (ode.t(), *ode.x(), ode.step_start());
+        let dense = ode.interpolant(&mut self.flow)?;
+        let state_at = |t: f64| if t >= t_now { x_now } else { dense.at(t.max(start)) };
         loop {
             let t = self.next_sample as f64 * interval;
             if self.samples.len() >= self.config.max_samples || t > until {
                 break;
             }
-            self.push_sample(ode, t);
+            self.push_sample(t, &state_at(t));
             self.next_sample += 1;
         }
         let step = self.steps.len();
         let present = self.samples.last().is_some_and(|s| s.t == until && s.step == step);
         if at_boundary && !present && self.samples.len() < self.config.max_samples {
-            self.push_sample(ode, until);
+            self.push_sample(until, &state_at(until));
         }
+        Ok(())
     }
 
-    fn push_sample(&mut self, ode: &DormandPrince<N, 2>, t: f64) {
-        let x = if t >= ode.t() { *ode.x() } else { ode.dense(t.max(ode.step_start())) };
-        let (q, dq) = split(&x);
+    fn push_sample(&mut self, t: f64, x: &State<N>) {
+        let (q, dq) = split(x);
         let u = self.flow.controller.torque(t, &q, &dq).unwrap_or_else(|_| SVector::repeat(f64::NAN));
         let ground = forward_dynamics(self.robot(), &q, &dq, &u)
             .map(|ddq| ground_force(self.robot(), &q, &dq, &ddq))
             .unwrap_or_else(|_| Vector2::repeat(f64::NAN));
         self.samples.push(Sample { t, q, dq, u, ground_force: ground, step: self.steps.len() });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::quintic_hermite;
+    use crate::ode::StepEnds;
+    use nalgebra::SMatrix;
+
+    #[test]
+    fn the_quintic_hermite_reproduces_a_quintic_exactly() {
+        // q(t) = t^5 - 2 t^3 + t on [0.3, 0.8]: values, velocities and accelerations at the ends
+        // determine it.
+        let q = |t: f64| t.powi(5) - 2.0 * t.powi(3) + t;
+        let dq = |t: f64| 5.0 * t.powi(4) - 6.0 * t * t + 1.0;
+        let ddq = |t: f64| 20.0 * t.powi(3) - 12.0 * t;
+        let x = |t: f64| SMatrix::<f64, 1, 2>::new(q(t), dq(t));
+        let f = |t: f64| SMatrix::<f64, 1, 2>::new(dq(t), ddq(t));
+        let (x0, f0, x1, f1) = (x(0.3), f(0.3), x(0.8), f(0.8));
+        let ends = StepEnds { t0: 0.3, t1: 0.8, x0: &x0, f0: &f0, x1: &x1, f1: &f1 };
+        for k in 0..=10 {
+            let t = 0.3 + 0.05 * f64::from(k);
+            assert!((quintic_hermite(&ends, t)[(0, 0)] - q(t)).abs() < 1e-14, "at {t}");
+        }
     }
 }
