@@ -22,6 +22,14 @@ pub trait Real:
     fn value(self) -> f64;
     /// `(sin x, cos x)`.
     fn sin_and_cos(self) -> (Self, Self);
+    /// `sin x` alone (cheaper than both for `f64`).
+    fn sine(self) -> Self {
+        self.sin_and_cos().0
+    }
+    /// `cos x` alone.
+    fn cosine(self) -> Self {
+        self.sin_and_cos().1
+    }
 }
 
 impl Real for f64 {
@@ -32,6 +40,14 @@ impl Real for f64 {
     #[inline(always)]
     fn sin_and_cos(self) -> (Self, Self) {
         libm::sincos(self)
+    }
+    #[inline(always)]
+    fn sine(self) -> Self {
+        libm::sin(self)
+    }
+    #[inline(always)]
+    fn cosine(self) -> Self {
+        libm::cos(self)
     }
 }
 
@@ -67,13 +83,13 @@ pub fn derivatives<const K: usize>(jet: &Jet<K>) -> SVector<f64, K> {
 /// `sin x`.
 #[inline(always)]
 pub fn sin<T: Real>(x: T) -> T {
-    x.sin_and_cos().0
+    x.sine()
 }
 
 /// `cos x`.
 #[inline(always)]
 pub fn cos<T: Real>(x: T) -> T {
-    x.sin_and_cos().1
+    x.cosine()
 }
 
 /// `(sin x, cos x)` with one argument reduction.
