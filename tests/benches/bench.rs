@@ -204,7 +204,7 @@ fn hzd_benches(runner: &mut Runner) {
     runner.bench_samples("three_link/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], 10, |_| {
         black_box(biped_runtime::hzd::design::design_gait(&robot, &problem, black_box(&paper), rate, &sqp).is_ok());
     });
-    // One NLP evaluation with its central-difference derivatives: most of an SQP iteration.
+    // One NLP evaluation with its exact (jet) derivatives: most of an SQP iteration.
     let design = biped_runtime::hzd::design::GaitDesign::new(&robot, &problem, 4);
     let x = design.encode(&designed.gait, designed.dtheta_minus);
     runner.bench("three_link/design_evaluation", None, |_| {
