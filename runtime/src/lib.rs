@@ -1,7 +1,7 @@
 //! `biped-runtime`: what a generated planar biped model is used for at run time.
 //!
 //! The [`Robot`] trait is what generated models implement. [`dynamics`] turns it into the
-//! swing-phase flow, [`impact`] into the impact map, and [`simulate`] runs the hybrid system
+//! swing-phase flow, [`impact`] into the impact map, and [`simulate()`] runs the hybrid system
 //! with the integrator of [`ode`] under any [`Controller`]. The runtime knows nothing of code
 //! generation or of any particular robot.
 

@@ -15,7 +15,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Regenerate model/src/<robot>/generated.rs for every model file in model/robots/.
+    /// Regenerate `model/src/<robot>/generated.rs` for every model file in `model/robots/`.
     Gen {
         /// Compare instead of writing; fail if any generated file is stale.
         #[arg(long)]

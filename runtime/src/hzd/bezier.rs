@@ -14,7 +14,7 @@ pub struct BezierValues<const M: usize, T = f64> {
     pub second: SVector<T, M>,
 }
 
-/// The largest Bezier degree [`evaluate`] handles (its work arrays live on the stack).
+/// The largest Bezier degree the evaluator handles (its work arrays live on the stack).
 pub const MAX_DEGREE: usize = 15;
 
 /// Evaluates the Bezier polynomial with control points `alpha` (column `k` is coefficient `k`
