@@ -79,6 +79,16 @@ pub struct GaitDesign<'a, R, const N: usize, const M: usize, const NE: usize> {
     /// Names of the equalities and inequalities, from the first evaluation (they depend only
     /// on the problem's shape).
     names: Mutex<Option<(Vec<String>, Vec<String>)>>,
+    /// The last point whose values alone were asked for (a line-search trial), with where its
+    /// minima fell: if it is accepted, its derivatives need only the jet passes.
+    last_values: Mutex<Option<Evaluated>>,
+}
+
+/// The values at a point and where its minima fell.
+struct Evaluated {
+    x: DVector<f64>,
+    minimizers: Minimizers,
+    point: Point<f64>,
 }
 
 /// Why a design did not produce a gait.
@@ -123,7 +133,7 @@ where
 {
     /// The design NLP for gaits of Bezier `degree`.
     pub fn new(robot: &'a R, problem: &'a GaitProblem, degree: usize) -> Self {
-        Self { robot, problem, degree, names: Mutex::new(None) }
+        Self { robot, problem, degree, names: Mutex::new(None), last_values: Mutex::new(None) }
     }
 
     /// The decision vector of a gait with pre-impact phase rate `dtheta_minus`.
@@ -317,8 +327,15 @@ where
     fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
         let intervals = self.problem.intervals;
         let named = self.names.lock().is_ok_and(|names| names.is_none());
-        let mut minimizers = Minimizers::search();
-        let values = self.values_on(x.as_slice(), intervals, &mut minimizers, named)?;
+        let cached = self.last_values.lock().ok().and_then(|mut last| last.take()).filter(|last| !named && last.x == *x);
+        let (minimizers, values) = match cached {
+            Some(Evaluated { minimizers, point, .. }) => (minimizers, point),
+            None => {
+                let mut minimizers = Minimizers::search();
+                let values = self.values_on(x.as_slice(), intervals, &mut minimizers, named)?;
+                (minimizers, values)
+            }
+        };
         if let (Some(eq), Some(ineq), Ok(mut names)) = (&values.equalities.names, &values.inequalities.names, self.names.lock()) {
             *names = Some((eq.clone(), ineq.clone()));
         }
@@ -363,12 +380,17 @@ where
     }
 
     fn values(&self, x: &DVector<f64>) -> Result<Values, String> {
-        let point = self.values_on(x.as_slice(), self.problem.intervals, &mut Minimizers::search(), false)?;
-        Ok(Values {
+        let mut minimizers = Minimizers::search();
+        let point = self.values_on(x.as_slice(), self.problem.intervals, &mut minimizers, false)?;
+        let values = Values {
             objective: point.cost,
-            equalities: DVector::from_vec(point.equalities.values),
-            inequalities: DVector::from_vec(point.inequalities.values),
-        })
+            equalities: DVector::from_column_slice(&point.equalities.values),
+            inequalities: DVector::from_column_slice(&point.inequalities.values),
+        };
+        if let Ok(mut last) = self.last_values.lock() {
+            *last = Some(Evaluated { x: x.clone(), minimizers, point });
+        }
+        Ok(values)
     }
 
     fn equality_name(&self, i: usize) -> String {

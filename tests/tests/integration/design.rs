@@ -136,9 +136,12 @@ where
 {
     use biped_runtime::optimize::{Evaluation, Nlp};
     let exact = design.evaluate(x).expect("evaluates");
-    // The line search's values are the evaluation's, to the bit.
+    // The line search's values are the evaluation's, to the bit, and an evaluation that reuses
+    // them (the accepted trial's) gives the same derivatives.
     let values = design.values(x).expect("evaluates");
     assert!(values.objective == exact.objective && values.equalities == exact.equalities && values.inequalities == exact.inequalities);
+    let reused = design.evaluate(x).expect("evaluates");
+    assert!(reused.gradient == exact.gradient && reused.inequality_jacobian == exact.inequality_jacobian);
     let names: Vec<String> = design.constraint_report(x).expect("evaluates").into_iter().map(|(n, _)| n).collect();
     let is_minimum = |name: &str| name.contains("piece") || name.contains("er at node");
     let values = |e: &Evaluation| e.equalities.iter().chain(e.inequalities.iter()).copied().collect::<Vec<f64>>();
