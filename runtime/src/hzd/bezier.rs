@@ -84,6 +84,48 @@ pub(crate) fn value<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> S
     alpha.iter().zip(&basis).fold(SVector::zeros(), |sum, (a, b)| sum + a * *b)
 }
 
+/// A Bezier polynomial rewritten in powers of `s`, for a controller that evaluates the same
+/// curve at every call: Horner's rule gives `b`, `b'` and `b''` in `3 n` multiply-adds per
+/// output, against the de Casteljau triangle's `n^2`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct PowerForm<const M: usize> {
+    /// `c_j` of `b(s) = sum_j c_j s^j`.
+    coefficients: Vec<SVector<f64, M>>,
+}
+
+impl<const M: usize> PowerForm<M> {
+    /// The power form of the curve with control points `alpha`:
+    /// `c_j = C(n, j) sum_{k <= j} C(j, k) (-1)^(j - k) alpha_k`.
+    pub(crate) fn new(alpha: &[SVector<f64, M>]) -> Self {
+        let n = alpha.len().saturating_sub(1);
+        let binomial = |n: usize, k: usize| (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64);
+        let coefficients = (0..=n)
+            .map(|j| {
+                let sum = (0..=j).fold(SVector::<f64, M>::zeros(), |sum, k| {
+                    let sign = if (j - k) % 2 == 0 { 1.0 } else { -1.0 };
+                    sum + alpha[k] * (sign * binomial(j, k))
+                });
+                sum * binomial(n, j)
+            })
+            .collect();
+        Self { coefficients }
+    }
+
+    /// `b`, `b'` and `b''` at `s`.
+    pub(crate) fn evaluate(&self, s: f64) -> BezierValues<M> {
+        let c = &self.coefficients;
+        let mut value = SVector::zeros();
+        let mut first = SVector::zeros();
+        let mut second = SVector::zeros();
+        for j in (0..c.len()).rev() {
+            second = second * s + first * 2.0;
+            first = first * s + value;
+            value = value * s + c[j];
+        }
+        BezierValues { value, first, second }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::evaluate;
@@ -129,6 +171,22 @@ mod tests {
             let direct: Vector2<f64> = (0..=n).map(|k| a[k] * (binomial(n, k) * s.powi(k as i32) * (1.0 - s).powi((n - k) as i32))).sum();
             assert!((evaluate(&a, s).value - direct).norm() < 1e-13, "degree {n}");
             assert!((super::value(&a, s) - direct).norm() < 1e-13, "value alone, degree {n}");
+        }
+    }
+
+    #[test]
+    fn the_power_form_agrees_with_de_casteljau_at_every_degree() {
+        for n in 1..=super::MAX_DEGREE {
+            let a: Vec<Vector2<f64>> = (0..=n).map(|k| Vector2::new((k as f64 * 1.7).sin(), (k as f64).powi(2) / 10.0)).collect();
+            let power = super::PowerForm::new(&a);
+            for s in [0.0, 0.21, 0.5, 0.93, 1.0] {
+                let (p, d) = (power.evaluate(s), evaluate(&a, s));
+                // Rewriting in powers of s costs up to 2^n of cancellation in the coefficients.
+                let scale = 2.0_f64.powi(n as i32) * 1e-15 * (1 + n * n) as f64;
+                assert!((p.value - d.value).norm() < scale, "b, degree {n} at {s}");
+                assert!((p.first - d.first).norm() < scale * n as f64, "b', degree {n} at {s}");
+                assert!((p.second - d.second).norm() < scale * (n * n) as f64, "b'', degree {n} at {s}");
+            }
         }
     }
 

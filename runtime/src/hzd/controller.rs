@@ -1,6 +1,7 @@
 //! The input-output linearizing controller that drives the outputs to zero (paper eqs.
 //! 46-48): `u = u* + v`, `u* = -(L_g L_f h)^-1 L_f^2 h`, `v = -(L_g L_f h)^-1 (KD L_f h + KP h)`.
 
+use super::bezier::PowerForm;
 use super::{Gait, VirtualConstraints};
 use crate::controller::{Actuation, ControlError, Controller};
 use crate::dynamics::DynamicsError;
@@ -62,6 +63,8 @@ pub struct HzdTerms<const N: usize, const M: usize> {
 pub struct HzdController<'a, R, const N: usize, const M: usize, const NE: usize> {
     robot: &'a R,
     gait: &'a Gait<M>,
+    /// The gait's curve in powers of `s`, evaluated at every call.
+    curve: PowerForm<M>,
     gains: Gains,
     max_condition: f64,
 }
@@ -73,7 +76,7 @@ where
     /// The controller of `gait` with `gains`. A decoupling matrix with a condition number
     /// above `1e10` is refused as singular.
     pub fn new(robot: &'a R, gait: &'a Gait<M>, gains: Gains) -> Self {
-        Self { robot, gait, gains, max_condition: 1e10 }
+        Self { robot, gait, curve: PowerForm::new(&gait.alpha), gains, max_condition: 1e10 }
     }
 
     /// The gait.
@@ -91,7 +94,7 @@ where
         let robot = self.robot;
         let gait = self.gait;
         let s = gait.phase_fraction(robot.phase(q));
-        let b = gait.bezier(s);
+        let b = self.curve.evaluate(s);
         let inv_span = 1.0 / gait.span();
         let h = robot.outputs(q) - b.value;
         let dh_dq = robot.output_jacobian(q, &b.first, inv_span);
