@@ -126,12 +126,12 @@ where
     }
 }
 
-/// `[q dq]` at `t` from the quintic Hermite interpolant of `q` through `q`, `dq` and `ddq` at
-/// both ends of a step (`dq` is only carried along: the guard needs `q`).
-fn quintic_hermite<const N: usize>(ends: &StepEnds<'_, N, 2>, t: f64) -> State<N> {
+/// `q` at `t` from the quintic Hermite interpolant through `q`, `dq` and `ddq` at both ends of
+/// a step.
+fn quintic_hermite<const N: usize>(ends: &StepEnds<'_, N, 2>, t: f64) -> SVector<f64, N> {
     let h = ends.t1 - ends.t0;
     if h == 0.0 {
-        return *ends.x1;
+        return ends.x1.column(0).into_owned();
     }
     let s = (t - ends.t0) / h;
     let (s2, s3) = (s * s, s * s * s);
@@ -147,8 +147,7 @@ fn quintic_hermite<const N: usize>(ends: &StepEnds<'_, N, 2>, t: f64) -> State<N
         + ends.f1.column(0) * slope1
         + ends.f0.column(1) * curve0
         + ends.f1.column(1) * curve1;
-    let dq = ends.x0.column(1) * (1.0 - s) + ends.x1.column(1) * s;
-    state(&q.into_owned(), &dq.into_owned())
+    q.into_owned()
 }
 
 /// Ground reaction force on the stance foot: `F = M (a_com + g e_y)`.
@@ -227,7 +226,12 @@ where
 
     /// Swing-foot height and whether the foot is far enough ahead of the stance foot.
     fn guard(&self, x: &State<N>) -> (f64, bool) {
-        let p = self.robot().swing_foot(&x.column(0).into_owned());
+        self.guard_at(&x.column(0).into_owned())
+    }
+
+    /// [`Self::guard`] at configuration `q`.
+    fn guard_at(&self, q: &SVector<f64, N>) -> (f64, bool) {
+        let p = self.robot().swing_foot(q);
         (p[1], p[0] > self.config.min_step_length)
     }
 
@@ -338,7 +342,7 @@ where
         let (t0, t1) = (ends.t0, ends.t1);
         let at = |k: usize| if k == PROBES { t1 } else { t0 + (t1 - t0) * k as f64 / PROBES as f64 };
         let rearm = self.config.rearm_height;
-        let cheap: [f64; PROBES + 1] = std::array::from_fn(|k| self.guard(&quintic_hermite(&ends, at(k))).0);
+        let cheap: [f64; PROBES + 1] = std::array::from_fn(|k| self.guard_at(&quintic_hermite(&ends, at(k))).0);
         let mut was_armed = armed;
         let mut suspect = false;
         for k in 1..=PROBES {
@@ -435,7 +439,7 @@ mod tests {
         let ends = StepEnds { t0: 0.3, t1: 0.8, x0: &x0, f0: &f0, x1: &x1, f1: &f1 };
         for k in 0..=10 {
             let t = 0.3 + 0.05 * f64::from(k);
-            assert!((quintic_hermite(&ends, t)[(0, 0)] - q(t)).abs() < 1e-14, "at {t}");
+            assert!((quintic_hermite(&ends, t)[0] - q(t)).abs() < 1e-14, "at {t}");
         }
     }
 }

@@ -78,15 +78,14 @@ pub(crate) fn solve(
     let mut elastic = None;
     loop {
         let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
-        let step = match elastic {
-            None => match subproblem.solve(None) {
-                Ok(step) => step,
-                Err(_) => {
-                    elastic = Some(rho);
-                    subproblem.solve(elastic)?
-                }
-            },
-            Some(_) => subproblem.solve(elastic)?,
+        let step = match subproblem.solve(elastic) {
+            Ok(step) => step,
+            // Inconsistent linearizations: from here on, the elastic form.
+            Err(_) if elastic.is_none() => {
+                elastic = Some(rho);
+                subproblem.solve(elastic)?
+            }
+            Err(e) => return Err(e),
         };
         let violated: Vec<usize> = candidates
             .iter()

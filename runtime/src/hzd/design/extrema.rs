@@ -80,68 +80,56 @@ pub(super) fn interval_minimum(f: impl Fn(f64) -> f64, a: f64, b: f64) -> (f64, 
 /// which is the usual case between nearby nodes; otherwise golden-section search.
 pub(super) fn polynomial_minimum(points: &[f64], a: f64, b: f64) -> (f64, f64) {
     let n = points.len() - 1;
-    let mut piece = [0.0_f64; MAX_DEGREE + 1];
-    piece[..=n].copy_from_slice(points);
-    restrict(&mut piece[..=n], a, b);
+    let piece = restrict(points, a, b);
     let ends = if piece[0] <= piece[n] { (a, piece[0]) } else { (b, piece[n]) };
     if piece[..=n].iter().all(|&c| c >= ends.1) {
         return ends;
     }
-    interval_minimum(|s| bezier_value(points, s), a, b)
+    interval_minimum(|s| split(points, s).0[n], a, b)
 }
 
-/// The control points of the part of a Bezier polynomial on `[a, b]`, in place.
-fn restrict(points: &mut [f64], a: f64, b: f64) {
+/// The control points of the part on `[a, b]` of a Bezier polynomial on `[0, 1]`: the left
+/// part of a split at `b`, then the right part of that one split at `a / b`.
+fn restrict(points: &[f64], a: f64, b: f64) -> [f64; MAX_DEGREE + 1] {
     let n = points.len() - 1;
-    // The part on [0, b] is the left half of a de Casteljau split at b ...
-    let mut work = [0.0_f64; MAX_DEGREE + 1];
-    work[..=n].copy_from_slice(points);
-    for r in 1..=n {
-        for i in 0..=n - r {
-            work[i] = (1.0 - b) * work[i] + b * work[i + 1];
-        }
-        points[r] = work[0];
-    }
-    // ... and the part on [a, b] the right half of that one split at a / b.
-    if a > 0.0 {
-        let t = a / b;
-        work[..=n].copy_from_slice(points);
-        for r in 1..=n {
-            for i in 0..=n - r {
-                work[i] = (1.0 - t) * work[i] + t * work[i + 1];
-            }
-            points[n - r] = work[n - r];
-        }
-    }
+    let (left, _) = split(points, b);
+    if a > 0.0 { split(&left[..=n], a / b).1 } else { left }
 }
 
-/// `p(s)` of a scalar Bezier polynomial.
-fn bezier_value(points: &[f64], s: f64) -> f64 {
-    let mut work = [0.0_f64; MAX_DEGREE + 1];
+/// De Casteljau's algorithm at `t`: the control points of the parts on `[0, t]` and `[t, 1]`
+/// (the last of the first, and the first of the second, is the value at `t`).
+fn split(points: &[f64], t: f64) -> ([f64; MAX_DEGREE + 1], [f64; MAX_DEGREE + 1]) {
     let n = points.len() - 1;
+    let mut work = [0.0_f64; MAX_DEGREE + 1];
     work[..=n].copy_from_slice(points);
+    let (mut left, mut right) = ([0.0_f64; MAX_DEGREE + 1], [0.0_f64; MAX_DEGREE + 1]);
+    (left[0], right[n]) = (work[0], work[n]);
     for r in 1..=n {
         for i in 0..=n - r {
-            work[i] = (1.0 - s) * work[i] + s * work[i + 1];
+            work[i] = (1.0 - t) * work[i] + t * work[i + 1];
         }
+        (left[r], right[n - r]) = (work[0], work[n - r]);
     }
-    work[0]
+    (left, right)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{Passing, bezier_value, interval_minimum, passing_phase, polynomial_minimum, restrict};
+    use super::{Passing, interval_minimum, passing_phase, polynomial_minimum, restrict, split};
+
+    fn bezier_value(points: &[f64], s: f64) -> f64 {
+        split(points, s).0[points.len() - 1]
+    }
 
     #[test]
     fn a_restricted_bezier_polynomial_is_the_same_curve() {
         let points = [0.3, -1.2, 2.0, 0.7, -0.4];
         let (a, b) = (0.23, 0.61);
-        let mut piece = points;
-        restrict(&mut piece, a, b);
+        let piece = restrict(&points, a, b);
         for k in 0..=10 {
             let u = f64::from(k) / 10.0;
             let direct = bezier_value(&points, a + u * (b - a));
-            assert!((bezier_value(&piece, u) - direct).abs() < 1e-14, "at {u}");
+            assert!((bezier_value(&piece[..points.len()], u) - direct).abs() < 1e-14, "at {u}");
         }
     }
 
