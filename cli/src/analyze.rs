@@ -25,6 +25,9 @@ pub(crate) struct AnalyzeArgs {
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     params: Vec<(String, f64)>,
+    /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5.
+    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    slope: Option<f64>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -36,7 +39,7 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
     let file = GaitFile::read(&args.gait)?;
     file.check_model(&model.spec.name)?;
     let parameters = model.parameters(&args.params)?;
-    let report = model.visit(&parameters, Analyze { file: &file, gains: args.gains.gains()? })??;
+    let report = model.visit(&parameters, file.slope_or(args.slope), Analyze { file: &file, gains: args.gains.gains()? })??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {

@@ -40,6 +40,9 @@ pub(crate) struct EvalArgs {
     theta_minus: Option<f64>,
     #[command(flatten)]
     gains: GainArgs,
+    /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5.
+    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    slope: Option<f64>,
     /// Friction coefficient for the impact's validity check.
     #[arg(long, default_value_t = 0.7)]
     mu: f64,
@@ -98,10 +101,11 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
                 alpha: rows.0.clone(),
                 theta_plus: args.theta_plus.unwrap_or(f64::NAN),
                 theta_minus: args.theta_minus.unwrap_or(f64::NAN),
+                slope: args.slope,
             })
         }
     };
-    let report = model.visit(&parameters, AtState { q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? })??;
+    let report = model.visit(&parameters, args.slope.unwrap_or(0.0), AtState { q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? })??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {

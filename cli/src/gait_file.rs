@@ -17,6 +17,9 @@ pub(crate) struct GaitFile {
     pub(crate) theta_plus: f64,
     /// Phase at the end of a step.
     pub(crate) theta_minus: f64,
+    /// The ground slope the gait was designed for (rad, positive downhill); 0 when absent.
+    #[serde(default)]
+    pub(crate) slope: Option<f64>,
 }
 
 impl GaitFile {
@@ -30,6 +33,11 @@ impl GaitFile {
     /// The gait for a robot with `M` outputs.
     pub(crate) fn gait<const M: usize>(&self) -> Result<Gait<M>> {
         Ok(Gait::from_rows(&self.alpha, self.theta_plus, self.theta_minus)?)
+    }
+
+    /// The slope to walk the gait on: `flag` when given, else the gait's own, else level.
+    pub(crate) fn slope_or(&self, flag: Option<f64>) -> f64 {
+        flag.or(self.slope).unwrap_or(0.0)
     }
 
     /// Checks the gait is meant for `model`.

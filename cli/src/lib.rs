@@ -7,6 +7,7 @@ mod gait_file;
 mod model_arg;
 mod numbers;
 mod optimize;
+mod passive;
 mod plot;
 mod problem;
 
@@ -15,6 +16,7 @@ mod progress;
 mod report;
 mod simulate;
 mod symbolic_robot;
+mod terrain_arg;
 mod walk;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +45,9 @@ enum Command {
     Walk(walk::WalkArgs),
     /// Redraw the figures from a gait file or a trajectory CSV.
     Plot(plot::PlotArgs),
+    /// The passive robot walking down a slope: its gait, continuation in the slope, period
+    /// doubling and the bifurcation diagram.
+    Passive(passive::PassiveArgs),
 }
 
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
@@ -60,5 +65,6 @@ where
         Command::Optimize(args) => optimize::run(&args, out),
         Command::Walk(args) => walk::run(&args, out),
         Command::Plot(args) => plot::run(&args, out),
+        Command::Passive(args) => passive::run(&args, out),
     }
 }

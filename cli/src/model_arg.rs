@@ -4,8 +4,31 @@ use anyhow::{Context, Result, bail};
 use biped_codegen::RobotSpec;
 use biped_codegen::symbolic::Evaluator;
 use biped_model::{MODEL_FILES, ModelFile, RobotVisitor};
+use biped_runtime::hzd::VirtualConstraints;
+use biped_runtime::{OnSlope, SlopeError};
 use nalgebra::DMatrix;
 use std::path::Path;
+
+/// A visitor that sees the robot on a slope.
+struct Sloped<V> {
+    slope: f64,
+    inner: V,
+}
+
+impl<V: RobotVisitor> RobotVisitor for Sloped<V> {
+    type Output = Result<V::Output, SlopeError>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
+        Ok(self.inner.visit(&OnSlope::new(robot, self.slope)?))
+    }
+}
+
+/// `--slope`: the ground's slope in rad, positive downhill; checked against
+/// [`biped_runtime::ground::MAX_SLOPE`].
+pub(crate) fn parse_slope(text: &str) -> Result<f64, String> {
+    let slope: f64 = text.trim().parse().map_err(|_| format!("`{text}` is not a number of radians"))?;
+    OnSlope::new(&(), slope).map(|_| slope).map_err(|e| e.to_string())
+}
 
 /// What `--model` named.
 pub(crate) enum ModelChoice {
@@ -52,16 +75,18 @@ impl Model {
         Ok(values)
     }
 
-    /// Runs `visitor` with this robot: generated code for a built-in one, the symbolic
-    /// expressions for a model file.
-    pub(crate) fn visit<V: RobotVisitor>(&self, parameters: &[f64], visitor: V) -> Result<V::Output> {
-        match &self.choice {
-            ModelChoice::BuiltIn(file) => Ok(biped_model::visit(file.name, parameters, visitor)?),
+    /// Runs `visitor` with this robot on ground of slope `slope` (rad, positive downhill):
+    /// generated code for a built-in one, the symbolic expressions for a model file.
+    pub(crate) fn visit<V: RobotVisitor>(&self, parameters: &[f64], slope: f64, visitor: V) -> Result<V::Output> {
+        let visitor = Sloped { slope, inner: visitor };
+        let output = match &self.choice {
+            ModelChoice::BuiltIn(file) => biped_model::visit(file.name, parameters, visitor)?,
             ModelChoice::File => {
                 let mech = biped_codegen::mechanics::derive(&self.spec)?;
-                crate::symbolic_robot::visit(mech, parameters, &self.spec.name, &self.spec.coordinates, visitor)
+                crate::symbolic_robot::visit(mech, parameters, &self.spec.name, &self.spec.coordinates, visitor)?
             }
-        }
+        };
+        Ok(output?)
     }
 
     /// Refuses, saying why, a model that cannot walk under HZD: no `[hzd]` section, more than

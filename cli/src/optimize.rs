@@ -48,6 +48,14 @@ pub(crate) struct OptimizeArgs {
     /// beginning at the speed nearest --speed.
     #[arg(long, value_parser = parse_sweep)]
     sweep: Option<Sweep>,
+    /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5; the
+    /// problem file's by default, else 0.
+    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    slope: Option<f64>,
+    /// Design at every slope of `START:END:STEP` (rad), each warm-started from its neighbour;
+    /// with --sweep, every speed at every slope: a gait library.
+    #[arg(long, value_parser = parse_slope_sweep, allow_hyphen_values = true)]
+    sweep_slope: Option<Sweep>,
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
@@ -105,11 +113,15 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
             Some((file, rate))
         }
     };
-    if let Some(sweep) = &args.sweep {
-        return run_sweep(&model, &parameters, &problem, init.as_ref(), sweep, &args.out, args.json, out);
+    let slope = args.slope.unwrap_or(problem.slope);
+    if args.sweep.is_some() || args.sweep_slope.is_some() {
+        let speeds = args.sweep.as_ref().map_or_else(|| vec![problem.problem.speed], |s| s.0.clone());
+        let slopes = args.sweep_slope.as_ref().map_or_else(|| vec![slope], |s| s.0.clone());
+        let grid = Grid { speeds, slopes, anchor_slope: slope };
+        return run_sweep(&model, &parameters, &problem, init.as_ref(), &grid, &args.out, args.json, out);
     }
     let speeds = vec![problem.problem.speed];
-    let report = model.visit(&parameters, Optimize { problem: &problem, init: init.as_ref(), speeds })??;
+    let report = model.visit(&parameters, slope, Optimize { problem: &problem, init: init.as_ref(), speeds, slope })??;
     let report = report.into_iter().next().unwrap_or(Value::Null);
     if let Some(error) = report.get("error").and_then(Value::as_str) {
         bail!("{error}");
@@ -120,7 +132,7 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     } else {
         writeln!(
             out,
-            "cost J = {:.4} N^2 m s at {:.3} m/s: step {:.4} m, period {:.4} s, delta_zero^2 {:.4}; {} SQP iterations; wrote {}",
+            "cost J = {:.4} N^2 m s at {:.3} m/s on slope {slope} rad: step {:.4} m, period {:.4} s, delta_zero^2 {:.4}; {} SQP iterations; wrote {}",
             report["cost"].as_f64().unwrap_or(f64::NAN),
             report["speed"].as_f64().unwrap_or(f64::NAN),
             report["step_length"].as_f64().unwrap_or(f64::NAN),
@@ -134,77 +146,153 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-/// Speeds `start, start + step, ..., end`.
+/// Values `start, start + step, ..., end` (speeds in m/s, or slopes in rad).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Sweep(Vec<f64>);
 
-fn parse_sweep(text: &str) -> Result<Sweep, String> {
+/// `START:END:STEP` with `END >= START` and `STEP > 0`, at most 1000 values.
+fn parse_range(text: &str) -> Result<Vec<f64>, String> {
     let parts: Vec<f64> = text
         .split(':')
         .map(|p| p.trim().parse::<f64>().map_err(|_| format!("`{p}` is not a number (expected START:END:STEP)")))
         .collect::<Result<_, _>>()?;
     let [start, end, step] = parts[..] else { return Err("expected START:END:STEP, as 0.2:1.2:0.1".into()) };
-    if !(start > 0.0 && end >= start && step > 0.0 && start.is_finite() && end.is_finite()) {
-        return Err("the sweep needs 0 < START <= END and STEP > 0".into());
+    if !(end >= start && step > 0.0 && start.is_finite() && end.is_finite()) {
+        return Err("the sweep needs START <= END and STEP > 0".into());
     }
     let count = ((end - start) / step + 1e-9).floor() as usize + 1;
     if count > 1000 {
-        return Err(format!("{count} speeds is too many"));
+        return Err(format!("{count} values is too many"));
     }
-    Ok(Sweep((0..count).map(|k| start + k as f64 * step).collect()))
+    Ok((0..count).map(|k| start + k as f64 * step).collect())
 }
 
-/// `--sweep`: every speed, a table, `sweep.json`, one gait file per speed and the plot.
+fn parse_sweep(text: &str) -> Result<Sweep, String> {
+    let speeds = parse_range(text)?;
+    if speeds[0] <= 0.0 {
+        return Err("the speed sweep needs 0 < START".into());
+    }
+    Ok(Sweep(speeds))
+}
+
+fn parse_slope_sweep(text: &str) -> Result<Sweep, String> {
+    let slopes = parse_range(text)?;
+    for s in &slopes {
+        crate::model_arg::parse_slope(&s.to_string())?;
+    }
+    Ok(Sweep(slopes))
+}
+
+/// The speeds and slopes of a sweep; designs march outwards from the slope nearest
+/// `anchor_slope` (and, at each slope, from the speed nearest the problem's).
+struct Grid {
+    speeds: Vec<f64>,
+    slopes: Vec<f64>,
+    anchor_slope: f64,
+}
+
+/// The order in which to visit `values`: the one nearest `anchor` first, then outwards, each
+/// with the index of the neighbour it starts from.
+fn marching_order(values: &[f64], anchor: f64) -> Vec<(usize, Option<usize>)> {
+    let first = (0..values.len()).min_by(|&a, &b| (values[a] - anchor).abs().total_cmp(&(values[b] - anchor).abs())).unwrap_or(0);
+    let mut order = vec![(first, None)];
+    order.extend((first + 1..values.len()).map(|k| (k, Some(k - 1))));
+    order.extend((0..first).rev().map(|k| (k, Some(k + 1))));
+    order
+}
+
+/// `--sweep` and/or `--sweep-slope`: every cell designed, a table, one gait file per cell,
+/// `sweep.json` (one axis) or `library.json` (both) and the figure.
 fn run_sweep(
     model: &Model,
     parameters: &[f64],
     problem: &Problem,
     init: Option<&(GaitFile, Option<f64>)>,
-    sweep: &Sweep,
+    grid: &Grid,
     dir: &std::path::Path,
     json_output: bool,
     out: &mut dyn Write,
 ) -> Result<()> {
     let clock = std::time::Instant::now();
-    let reports = model.visit(parameters, Optimize { problem, init, speeds: sweep.0.clone() })??;
+    let target = problem.problem.speed;
+    let anchor_speed = (0..grid.speeds.len()).min_by(|&a, &b| (grid.speeds[a] - target).abs().total_cmp(&(grid.speeds[b] - target).abs())).unwrap_or(0);
+    let mut reports: Vec<Vec<Value>> = vec![Vec::new(); grid.slopes.len()];
+    for (j, neighbour) in marching_order(&grid.slopes, grid.anchor_slope) {
+        // Each slope starts from its neighbour's gait at the anchor speed, when it has one.
+        let warm = neighbour.and_then(|n| {
+            let report = reports[n].get(anchor_speed)?;
+            let file: GaitFile = serde_json::from_value(report.clone()).ok()?;
+            Some((file, report["dtheta_minus"].as_f64()))
+        });
+        let start = warm.as_ref().or(init);
+        let slope = grid.slopes[j];
+        reports[j] = model.visit(parameters, slope, Optimize { problem, init: start, speeds: grid.speeds.clone(), slope })??;
+    }
     let seconds = clock.elapsed().as_secs_f64();
     std::fs::create_dir_all(dir)?;
+    let (by_speed, by_slope) = (grid.slopes.len() == 1, grid.speeds.len() == 1 && grid.slopes.len() > 1);
     let mut rows = Vec::new();
-    let mut text =
-        format!("{:>7} {:>12} {:>9} {:>9} {:>12} {:>12} {:>6}\n", "speed", "cost J", "step", "period", "peak torque", "delta0^2", "iters");
-    for (speed, report) in sweep.0.iter().zip(&reports) {
-        if let Some(error) = report.get("error").and_then(Value::as_str) {
-            text += &format!("{speed:>7.3}  no gait: {error}\n");
-            continue;
+    let mut cells = Vec::new();
+    let mut text = format!(
+        "{:>7} {:>8} {:>12} {:>9} {:>9} {:>12} {:>12} {:>6}\n",
+        "speed", "slope", "cost J", "step", "period", "peak torque", "delta0^2", "iters"
+    );
+    for (j, slope) in grid.slopes.iter().enumerate() {
+        for (i, speed) in grid.speeds.iter().enumerate() {
+            let report = &reports[j][i];
+            if let Some(error) = report.get("error").and_then(Value::as_str) {
+                text += &format!("{speed:>7.3} {slope:>8.4}  no gait: {error}\n");
+                cells.push(json!({ "speed": speed, "slope": slope, "error": error }));
+                continue;
+            }
+            let file = if by_speed {
+                format!("gait_{speed:.3}.json")
+            } else if by_slope {
+                format!("gait_slope_{slope:+.4}.json")
+            } else {
+                format!("gait_{speed:.3}_slope_{slope:+.4}.json")
+            };
+            std::fs::write(dir.join(&file), serde_json::to_string_pretty(report)? + "\n")?;
+            let number = |k: &str| report[k].as_f64().unwrap_or(f64::NAN);
+            let peak = report["peak_torque"].as_array().map_or(f64::NAN, |p| p.iter().filter_map(Value::as_f64).fold(0.0, f64::max));
+            text += &format!(
+                "{speed:>7.3} {slope:>8.4} {:>12.4} {:>9.4} {:>9.4} {peak:>12.2} {:>12.6} {:>6}\n",
+                number("cost"),
+                number("step_length"),
+                number("period"),
+                number("delta_zero_sq"),
+                report["solver"]["iterations"]
+            );
+            let x = if by_slope { *slope } else { *speed };
+            rows.push((x, number("cost"), number("delta_zero_sq")));
+            cells.push(json!({
+                "speed": speed, "slope": slope, "file": file, "cost": number("cost"), "delta_zero_sq": number("delta_zero_sq"),
+                "spectral_radius": report["spectral_radius"], "step_length": number("step_length"), "period": number("period"),
+            }));
         }
-        let file = format!("gait_{speed:.3}.json");
-        std::fs::write(dir.join(&file), serde_json::to_string_pretty(report)? + "\n")?;
-        let number = |k: &str| report[k].as_f64().unwrap_or(f64::NAN);
-        let peak = report["peak_torque"].as_array().map_or(f64::NAN, |p| p.iter().filter_map(Value::as_f64).fold(0.0, f64::max));
-        text += &format!(
-            "{speed:>7.3} {:>12.4} {:>9.4} {:>9.4} {peak:>12.2} {:>12.6} {:>6}\n",
-            number("cost"),
-            number("step_length"),
-            number("period"),
-            number("delta_zero_sq"),
-            report["solver"]["iterations"]
-        );
-        rows.push((*speed, number("cost"), number("delta_zero_sq")));
     }
-    std::fs::write(dir.join("cost_vs_speed.png"), crate::report::sweep_figure(&rows)?)?;
-    let summary = json!({ "speeds": sweep.0, "gaits": reports, "seconds": seconds });
-    std::fs::write(dir.join("sweep.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    let designed = rows.len();
+    let total = grid.speeds.len() * grid.slopes.len();
+    let (summary, index, figure) = if by_speed {
+        let gaits: Vec<Value> = reports.into_iter().flatten().collect();
+        std::fs::write(dir.join("cost_vs_speed.png"), crate::report::sweep_figure(&rows, "average speed (m/s)", "speed")?)?;
+        (json!({ "speeds": grid.speeds, "slope": grid.slopes[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_speed.png")
+    } else if by_slope {
+        let gaits: Vec<Value> = reports.into_iter().flatten().collect();
+        std::fs::write(dir.join("cost_vs_slope.png"), crate::report::sweep_figure(&rows, "ground slope (rad, downhill positive)", "slope")?)?;
+        (json!({ "slopes": grid.slopes, "speed": grid.speeds[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_slope.png")
+    } else {
+        let costs: Vec<Vec<f64>> =
+            reports.iter().map(|row| row.iter().map(|r| r["cost"].as_f64().unwrap_or(f64::NAN)).collect()).collect();
+        std::fs::write(dir.join("cost_map.png"), crate::report::cost_map_figure(&grid.speeds, &grid.slopes, &costs)?)?;
+        (json!({ "speeds": grid.speeds, "slopes": grid.slopes, "cells": cells, "seconds": seconds }), "library.json", "cost_map.png")
+    };
+    std::fs::write(dir.join(index), serde_json::to_string_pretty(&summary)? + "\n")?;
     if json_output {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
         write!(out, "{text}")?;
-        writeln!(
-            out,
-            "{} of {} speeds designed in {seconds:.2} s; wrote the gaits, sweep.json and cost_vs_speed.png into {}",
-            rows.len(),
-            sweep.0.len(),
-            dir.display()
-        )?;
+        writeln!(out, "{designed} of {total} gaits designed in {seconds:.2} s; wrote the gaits, {index} and {figure} into {}", dir.display())?;
     }
     Ok(())
 }
@@ -214,6 +302,8 @@ struct Optimize<'a> {
     init: Option<&'a (GaitFile, Option<f64>)>,
     /// One design per speed; the first solved from `init`, the others warm-started.
     speeds: Vec<f64>,
+    /// The slope the robot stands on (written into each gait file).
+    slope: f64,
 }
 
 impl RobotVisitor for Optimize<'_> {
@@ -228,13 +318,14 @@ impl RobotVisitor for Optimize<'_> {
         let mut solve = |k: usize, start: Start<'_, M>, progress: &mut Progress| {
             let problem = GaitProblem { speed: speeds[k], ..self.problem.problem.clone() };
             match design(robot, &problem, start, progress) {
-                Ok((gait, report)) => {
+                Ok((gait, mut report)) => {
                     let rate = report["dtheta_minus"].as_f64().unwrap_or(f64::NAN);
+                    report["slope"] = self.slope.into();
                     out[k] = report;
                     Some((gait, rate))
                 }
                 Err(e) => {
-                    out[k] = json!({ "speed": speeds[k], "error": format!("{e:#}") });
+                    out[k] = json!({ "speed": speeds[k], "slope": self.slope, "error": format!("{e:#}") });
                     None
                 }
             }

@@ -37,6 +37,10 @@ pub(crate) struct PlotArgs {
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     params: Vec<(String, f64)>,
+    /// Ground slope (rad, positive downhill): the gait's own by default; for --csv, the
+    /// slope the trajectory was simulated on (0 by default), for drawing the ground.
+    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    slope: Option<f64>,
     /// The folder to write into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -55,6 +59,8 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
                 gains: args.gains.clone(),
                 mu: Some(args.mu),
                 params: args.params.clone(),
+                slope: args.slope,
+                terrain: None,
                 out: args.out.clone(),
                 json: false,
             },
@@ -68,6 +74,7 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
             let mut record = Record::from_csv(&text, &model.spec.name, &model.spec.coordinates, &skeleton, args.mu)
                 .with_context(|| format!("reading {}", csv.display()))?;
             record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
+            record.slope = args.slope.unwrap_or(0.0);
             let (t0, t1) = (record.rows[0].t, record.rows[record.rows.len() - 1].t);
             let table = vec![
                 ("samples".to_owned(), record.rows.len().to_string()),

@@ -21,6 +21,7 @@ struct RawProblem {
     min_step_length: Option<f64>,
     max_delta_zero_sq: Option<f64>,
     intervals: Option<usize>,
+    slope: Option<f64>,
     clearance: RawClearance,
     #[serde(default)]
     bounds: Vec<RawBound>,
@@ -64,6 +65,8 @@ pub struct Problem {
     pub theta_minus: f64,
     /// Its pre-impact phase rate.
     pub dtheta_minus: f64,
+    /// The ground slope to design on (rad, positive downhill).
+    pub slope: f64,
 }
 
 impl Problem {
@@ -139,7 +142,9 @@ impl Problem {
             bail!("{file}: [initial] holds a non-finite number");
         }
         let rows = initial.columns.iter().map(|r| [0.0, 0.0].into_iter().chain(r.iter().copied()).collect()).collect();
-        Ok(Self { problem, rows, theta_minus: initial.theta_minus, dtheta_minus: initial.dtheta_minus })
+        let slope = raw.slope.unwrap_or(0.0);
+        crate::model_arg::parse_slope(&slope.to_string()).map_err(|e| anyhow!("{file}: slope: {e}"))?;
+        Ok(Self { problem, rows, theta_minus: initial.theta_minus, dtheta_minus: initial.dtheta_minus, slope })
     }
 }
 

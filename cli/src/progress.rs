@@ -31,6 +31,27 @@ impl Progress {
         }
     }
 
+    /// Shows a line of status.
+    pub(crate) fn status(&mut self, text: &str) {
+        if self.enabled {
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r{}: {text}   ", self.label);
+            let _ = err.flush();
+            self.shown = true;
+        }
+    }
+
+    /// Shows `done` of `total` units of work with the time left at the rate so far.
+    pub(crate) fn count(&mut self, what: &str, done: usize, total: usize, elapsed: f64) {
+        if self.enabled {
+            let left = if done > 0 { elapsed * (total - done.min(total)) as f64 / done as f64 } else { f64::NAN };
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r{}: {done}/{total} {what}, {elapsed:.1} s, about {left:.1} s left   ", self.label);
+            let _ = err.flush();
+            self.shown = true;
+        }
+    }
+
     /// Ends the line.
     pub(crate) fn finish(&mut self) {
         if self.shown {

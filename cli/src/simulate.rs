@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
-use biped_runtime::simulate::{Sample, energy, simulate};
+use biped_runtime::simulate::{Sample, energy, simulate_on};
 use biped_runtime::{Outcome, SimConfig, ZeroTorque, impact_map};
 use nalgebra::SVector;
 use serde::Serialize;
@@ -59,6 +59,13 @@ pub(crate) struct SimulateArgs {
     /// Write the dense trajectory (every 1 ms) to this CSV file, with a header row.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5; a
+    /// gait file's own slope by default, else 0.
+    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    pub(crate) slope: Option<f64>,
+    /// Step heights: a list `0.01,-0.02,...` (m, level after it) or `random:sigma=0.01,seed=7`.
+    #[arg(long, value_parser = crate::terrain_arg::parse_terrain, allow_hyphen_values = true)]
+    pub(crate) terrain: Option<crate::terrain_arg::TerrainArg>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -115,7 +122,14 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         let samples = (duration / 1e-3).ceil() as usize + 2;
         config = config.with_samples(1e-3, samples.min(10_000_000));
     }
-    let report = model.visit(&parameters, Run { start, control, config })??;
+    let slope = match &control {
+        Some(c) => c.file.slope_or(args.slope),
+        None => args.slope.unwrap_or(0.0),
+    };
+    let terrain = args.terrain.clone().unwrap_or_default();
+    let mut report = model.visit(&parameters, slope, Run { start, control, config, terrain: &terrain })??;
+    report.json["slope"] = slope.into();
+    report.json["terrain"] = terrain.describe().into();
     if let Some(path) = &args.csv {
         std::fs::write(path, &report.csv).with_context(|| format!("writing {}", path.display()))?;
     }
@@ -173,10 +187,11 @@ pub(crate) fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<V
     Ok(out)
 }
 
-struct Run {
+struct Run<'a> {
     start: Option<(Vec<f64>, Vec<f64>)>,
     control: Option<Control>,
     config: SimConfig,
+    terrain: &'a crate::terrain_arg::TerrainArg,
 }
 
 struct Report {
@@ -195,6 +210,7 @@ struct StepJson {
     x_plus: Vec<f64>,
     F2: Vec<f64>,
     step_length: f64,
+    step_height: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     distance_to_fixed_point: Option<f64>,
 }
@@ -206,6 +222,7 @@ fn concat<const N: usize>(a: &SVector<f64, N>, b: &SVector<f64, N>) -> Vec<f64> 
 pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
     let t = match outcome {
         Outcome::StepLimit { .. } => None,
+        Outcome::StartsInsideGround { .. } => Some(0.0),
         Outcome::TimeLimit { t }
         | Outcome::Fell { t, .. }
         | Outcome::InvalidImpact { t, .. }
@@ -218,7 +235,7 @@ pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
     json!({ "kind": outcome.kind(), "t": t, "message": outcome.to_string() })
 }
 
-impl RobotVisitor for Run {
+impl RobotVisitor for Run<'_> {
     type Output = Result<Report>;
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Report> {
@@ -226,7 +243,7 @@ impl RobotVisitor for Run {
         let (q0, dq0, sim, fixed_point) = match &self.control {
             None => {
                 let (q0, dq0) = given.expect("a passive run has a start state");
-                let sim = simulate(robot, &ZeroTorque, &q0, &dq0, &self.config);
+                let sim = simulate_on(robot, &ZeroTorque, &q0, &dq0, &self.config, self.terrain.terrain());
                 (q0, dq0, sim, None)
             }
             Some(control) => {
@@ -244,7 +261,7 @@ impl RobotVisitor for Run {
                 };
                 let (q0, dq0) = perturbed(&q0, &dq0, &control.perturbation);
                 let controller = HzdController::new(robot, &gait, control.gains);
-                let sim = simulate(robot, &controller, &q0, &dq0, &self.config);
+                let sim = simulate_on(robot, &controller, &q0, &dq0, &self.config, self.terrain.terrain());
                 (q0, dq0, sim, Some((zd.q_minus, zd.dq_minus)))
             }
         };
@@ -260,6 +277,7 @@ impl RobotVisitor for Run {
                 x_plus: concat(&s.q_plus, &s.dq_plus),
                 F2: s.impulse.iter().copied().collect(),
                 step_length: s.step_length,
+                step_height: s.step_height,
                 distance_to_fixed_point: fixed_point.map(|(q, dq)| {
                     (concat(&s.q_minus, &s.dq_minus).iter().zip(concat(&q, &dq)).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).sqrt()
                 }),

@@ -13,7 +13,7 @@ use crate::simulate::{Perturbation, outcome_json, parse_perturbation, perturbed,
 use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
-use biped_runtime::simulate::simulate;
+use biped_runtime::simulate::simulate_on;
 use biped_runtime::{SimConfig, impact_map};
 use serde_json::{Value, json};
 use std::io::Write;
@@ -50,6 +50,13 @@ pub(crate) struct WalkArgs {
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     pub(crate) params: Vec<(String, f64)>,
+    /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5; the
+    /// gait file's or the problem file's slope by default, else 0.
+    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    pub(crate) slope: Option<f64>,
+    /// Step heights: a list `0.01,-0.02,...` (m, level after it) or `random:sigma=0.01,seed=7`.
+    #[arg(long, value_parser = crate::terrain_arg::parse_terrain, allow_hyphen_values = true)]
+    pub(crate) terrain: Option<crate::terrain_arg::TerrainArg>,
     /// The folder to write into.
     #[arg(long, default_value = "out")]
     pub(crate) out: PathBuf,
@@ -69,7 +76,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         Some(text) => parse_perturbation(text, &model.spec.coordinates)?,
         None => parse_perturbation(&format!("d{}=+10%", model.spec.coordinates[0]), &model.spec.coordinates)?,
     };
-    let (gait, friction) = match &args.gait {
+    let (gait, friction, slope) = match &args.gait {
         Some(path) => {
             let file = GaitFile::read(path)?;
             file.check_model(&model.spec.name)?;
@@ -78,17 +85,21 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
             if !(friction > 0.0 && friction.is_finite()) {
                 bail!("--mu must be a positive friction coefficient");
             }
-            (Source::File(file, serde_json::from_str(&text)?), friction)
+            let slope = file.slope_or(args.slope);
+            (Source::File(file, serde_json::from_str(&text)?), friction, slope)
         }
         None => {
             let problem = load_problem(&model, args.problem.as_ref(), args.speed, None, args.mu)?;
             let friction = problem.problem.friction;
-            (Source::Design(Box::new(problem)), friction)
+            let slope = args.slope.unwrap_or(problem.slope);
+            (Source::Design(Box::new(problem)), friction, slope)
         }
     };
     let parameters = model.parameters(&args.params)?;
-    let visitor = Walk { gait, gains: args.gains.gains()?, perturbation, steps: args.steps, friction };
-    let mut run = model.visit(&parameters, visitor)??;
+    let terrain = args.terrain.clone().unwrap_or_default();
+    let visitor = Walk { gait, gains: args.gains.gains()?, perturbation, steps: args.steps, friction, slope, terrain: &terrain };
+    let mut run = model.visit(&parameters, slope, visitor)??;
+    run.record.slope = slope;
     let skeleton = Skeleton::new(&model.spec, &parameters)?;
     run.record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
     let mut summary = summary(&run, &skeleton);
@@ -155,12 +166,14 @@ enum Source {
     Design(Box<Problem>),
 }
 
-struct Walk {
+struct Walk<'a> {
     gait: Source,
     gains: Gains,
     perturbation: Vec<Perturbation>,
     steps: usize,
     friction: f64,
+    slope: f64,
+    terrain: &'a crate::terrain_arg::TerrainArg,
 }
 
 /// Seconds per stage.
@@ -181,7 +194,7 @@ struct WalkRun {
     timings: Timings,
 }
 
-impl RobotVisitor for Walk {
+impl RobotVisitor for Walk<'_> {
     type Output = Result<WalkRun>;
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<WalkRun> {
@@ -189,7 +202,11 @@ impl RobotVisitor for Walk {
         let clock = Instant::now();
         let (gait, gait_json) = match &self.gait {
             Source::File(file, json) => (file.gait::<M>()?, json.clone()),
-            Source::Design(problem) => design(robot, &problem.problem, Start::Guess(problem), &mut Progress::new("designing the gait"))?,
+            Source::Design(problem) => {
+                let (gait, mut json) = design(robot, &problem.problem, Start::Guess(problem), &mut Progress::new("designing the gait"))?;
+                json["slope"] = self.slope.into();
+                (gait, json)
+            }
         };
         timings.design = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
@@ -208,7 +225,7 @@ impl RobotVisitor for Walk {
         let config = SimConfig { duration, max_steps: self.steps, friction: self.friction, ..SimConfig::walking() }
             .with_samples(interval, (duration / interval) as usize + 2);
         let controller = HzdController::new(robot, &gait, self.gains);
-        let sim = simulate(robot, &controller, &q0, &dq0, &config);
+        let sim = simulate_on(robot, &controller, &q0, &dq0, &config, self.terrain.terrain());
         let record = Record::from_simulation(robot, &gait, &zd, &sim, self.friction);
         let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
         timings.simulation = clock.elapsed().as_secs_f64();
@@ -238,6 +255,7 @@ fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
         .collect();
     json!({
         "model": record.model,
+        "slope": record.slope,
         "speed": a["speed"],
         "step_length": a["step_length"],
         "period": a["period"],

@@ -7,18 +7,21 @@
 
 pub mod controller;
 pub mod dynamics;
+pub mod ground;
 pub mod hzd;
 pub mod impact;
 pub mod linalg;
 pub mod ode;
 pub mod optimize;
 mod parallel;
+pub mod passive;
 mod robot;
 pub mod scalar;
 pub mod simulate;
 
 pub use controller::{ControlError, Controller, ZeroTorque};
 pub use dynamics::{DynamicsError, forward_dynamics};
+pub use ground::{FlatGround, OnSlope, RoughGround, SlopeError, StepHeights, Terrain};
 pub use impact::{Impact, ImpactError, InvalidImpact, impact_map};
 pub use robot::{DynamicsTerms, Robot};
 pub use scalar::Real;

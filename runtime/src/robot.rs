@@ -77,8 +77,14 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     /// Total mass.
     fn total_mass(&self) -> f64;
 
-    /// Magnitude of gravity, acting along `-y`.
+    /// Magnitude of gravity.
     fn gravity(&self) -> f64;
+
+    /// Gravity's acceleration in the ground frame (`x` along the ground, `y` normal to it):
+    /// `[0, -g]` on level ground; [`crate::ground::OnSlope`] tilts it.
+    fn gravity_in_ground_frame(&self) -> Vector2<f64> {
+        Vector2::new(0.0, -self.gravity())
+    }
 
     /// The hip (the point whose height decides a fall) relative to the stance foot.
     fn hip_position<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T>;

@@ -7,6 +7,7 @@ mod outcome;
 pub use config::SimConfig;
 pub use outcome::{Fall, Outcome};
 
+use crate::ground::{FlatGround, Terrain};
 use crate::{Real, Robot};
 use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};
@@ -61,8 +62,10 @@ pub struct StepRecord<const N: usize> {
     pub dq_plus: SVector<f64, N>,
     /// Impulse of the ground on the swing foot `[tangential, normal]` (N s).
     pub impulse: Vector2<f64>,
-    /// Horizontal distance from the stance foot to the swing foot at impact (m).
+    /// Distance along the ground from the stance foot to the swing foot at impact (m).
     pub step_length: f64,
+    /// Height of the landing above the stance foot, the terrain's `h_k` (m).
+    pub step_height: f64,
 }
 
 /// What [`simulate`] returns.
@@ -150,7 +153,8 @@ fn quintic_hermite<const N: usize>(ends: &StepEnds<'_, N, 2>, t: f64) -> SVector
     q.into_owned()
 }
 
-/// Ground reaction force on the stance foot: `F = M (a_com + g e_y)`.
+/// Ground reaction force on the stance foot, `[tangential, normal]` to the ground:
+/// `F = M (a_com - g)` with `g` the gravity vector in the ground frame.
 pub fn ground_force<R, T: Real, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     q: &SVector<T, N>,
@@ -161,7 +165,7 @@ where
     R: Robot<N, M, NE> + ?Sized,
 {
     let acceleration = robot.center_of_mass_jacobian(q) * ddq + robot.center_of_mass_bias(q, dq);
-    (acceleration + Vector2::new(T::zero(), T::from(robot.gravity()))) * T::from(robot.total_mass())
+    (acceleration - robot.gravity_in_ground_frame().map(T::from)) * T::from(robot.total_mass())
 }
 
 /// Total energy `K + V`.
@@ -172,7 +176,8 @@ where
     robot.kinetic_energy(q, dq) + robot.potential_energy(q)
 }
 
-/// Runs the hybrid system from `(q0, dq0)` until one of the limits in `config` or a failure.
+/// Runs the hybrid system on level ground from `(q0, dq0)` until one of the limits in
+/// `config` or a failure.
 pub fn simulate<R, C, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     controller: &C,
@@ -184,12 +189,33 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M>,
 {
-    Simulator::<R, C, N, M, NE>::new(robot, controller, config).run(state(q0, dq0))
+    simulate_on(robot, controller, q0, dq0, config, &FlatGround)
+}
+
+/// [`simulate`] over `terrain`: step `k` ends when the swing foot comes down through the
+/// height `terrain.step_height(k)` above the stance foot (the slope is the robot's, see
+/// [`crate::ground::OnSlope`]).
+pub fn simulate_on<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    q0: &SVector<f64, N>,
+    dq0: &SVector<f64, N>,
+    config: &SimConfig,
+    terrain: &dyn Terrain,
+) -> Simulation<N, M>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M>,
+{
+    Simulator::<R, C, N, M, NE>::new(robot, controller, config, terrain).run(state(q0, dq0))
 }
 
 struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize> {
     flow: SwingPhase<'a, R, C, N, M, NE>,
     config: &'a SimConfig,
+    terrain: &'a dyn Terrain,
+    /// The current step's landing height above the stance foot (m).
+    landing_height: f64,
     samples: Vec<Sample<N, M>>,
     steps: Vec<StepRecord<N>>,
     /// Index of the next grid sample (its time is `index * interval`).
@@ -201,9 +227,17 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M>,
 {
-    fn new(robot: &'a R, controller: &'a C, config: &'a SimConfig) -> Self {
+    fn new(robot: &'a R, controller: &'a C, config: &'a SimConfig, terrain: &'a dyn Terrain) -> Self {
         let capacity = if config.sample_interval.is_some() { config.max_samples.min(1 << 20) } else { 0 };
-        Self { flow: SwingPhase::new(robot, controller), config, samples: Vec::with_capacity(capacity), steps: Vec::new(), next_sample: 0 }
+        Self {
+            flow: SwingPhase::new(robot, controller),
+            config,
+            terrain,
+            landing_height: terrain.step_height(0),
+            samples: Vec::with_capacity(capacity),
+            steps: Vec::new(),
+            next_sample: 0,
+        }
     }
 
     fn robot(&self) -> &'a R {
@@ -224,7 +258,8 @@ where
         }
     }
 
-    /// Swing-foot height and whether the foot is far enough ahead of the stance foot.
+    /// Swing-foot height above this step's landing height, and whether the foot is far enough
+    /// ahead of the stance foot.
     fn guard(&self, x: &State<N>) -> (f64, bool) {
         self.guard_at(&x.column(0).into_owned())
     }
@@ -232,7 +267,7 @@ where
     /// [`Self::guard`] at configuration `q`.
     fn guard_at(&self, q: &SVector<f64, N>) -> (f64, bool) {
         let p = self.robot().swing_foot(q);
-        (p[1], p[0] > self.config.min_step_length)
+        (p[1] - self.landing_height, p[0] > self.config.min_step_length)
     }
 
     /// The flow's failure as the run's outcome, ending it.
@@ -251,7 +286,11 @@ where
             Err(e) => return self.finish(Self::flow_outcome(0.0, e), 0.0, x0, Stats::default()),
         };
         let mut t_start = 0.0;
-        let mut armed = self.guard(&x0).0 > config.rearm_height;
+        let (height, ahead) = self.guard(&x0);
+        if config.impacts && ahead && height < -config.rearm_height {
+            return self.finish(Outcome::StartsInsideGround { depth: -height }, 0.0, x0, Stats::default());
+        }
+        let mut armed = height > config.rearm_height;
         if let Err(e) = self.sample_up_to(&mut ode, 0.0, true) {
             return self.fail(&ode, 0.0, e);
         }
@@ -295,7 +334,9 @@ where
                         dq_plus: impact.dq_plus,
                         impulse: impact.impulse,
                         step_length,
+                        step_height: self.landing_height,
                     });
+                    self.landing_height = self.terrain.step_height(self.steps.len());
                     let x_plus = state(&impact.q_plus, &impact.dq_plus);
                     if let Err(reason) = impact.validity {
                         return self.finish(Outcome::InvalidImpact { t: t_hit, reason }, t_hit, x_plus, ode.stats());

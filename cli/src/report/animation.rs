@@ -44,19 +44,15 @@ fn index(r: u8, g: u8, b: u8) -> u8 {
 }
 
 /// Draws one frame: the robot at `row`, the camera following its hip.
-fn frame(record: &Record, skeleton: &Skeleton, row: &Row, footprints: &[f64]) -> Result<Canvas> {
-    let x0 = record.stance_x(row.step);
+fn frame(record: &Record, skeleton: &Skeleton, row: &Row, footprints: &[(f64, f64)], ground: &[(f64, f64)]) -> Result<Canvas> {
     let pose = skeleton.pose(&row.q);
-    let centre = x0 + skeleton.hip(&row.q)[0];
-    let top = pose.iter().flat_map(|l| l.ends.iter().chain(&l.masses).map(|p| p[1])).fold(0.0_f64, f64::max);
+    let at = |p: &[f64; 2]| record.placed(row.step, p);
+    let (centre, foot_y) = (at(&skeleton.hip(&row.q)).0, at(&[0.0, 0.0]).1);
+    let top = pose.iter().flat_map(|l| l.ends.iter().chain(&l.masses).map(|p| at(p).1)).fold(foot_y, f64::max);
     Canvas::draw(WIDTH, HEIGHT, |area| {
-        let mut chart = world_view(area, "", (centre - 1.2)..(centre + 1.2), -0.15..(top + 0.2), false)?;
-        let (x_lo, x_hi) = (centre - 2.5, centre + 2.5);
-        let first = (x_lo / 0.25).floor() as i64;
-        let ticks = (first..=(x_hi / 0.25).ceil() as i64).map(|k| k as f64 * 0.25);
-        chart.draw_series(ticks.map(|x| PathElement::new(vec![(x, 0.0), (x, -0.04)], GROUND.stroke_width(1))))?;
-        chart.draw_series(footprints.iter().map(|&x| Circle::new((x, 0.0), 3, GROUND.filled())))?;
-        draw_pose(&mut chart, &pose, x0, 0.0, 4)?;
+        let mut chart = world_view(area, "", (centre - 1.2)..(centre + 1.2), (foot_y - 0.15)..(top + 0.2), false, ground)?;
+        chart.draw_series(footprints.iter().map(|&p| Circle::new(p, 3, GROUND.filled())))?;
+        draw_pose(&mut chart, &pose, &at, 0.0, 4)?;
         Ok(())
     })
     .and_then(|canvas| {
@@ -91,18 +87,19 @@ pub(crate) fn walking_gif(record: &Record, skeleton: &Skeleton) -> Result<Vec<u8
         }
         picks.push(&record.rows[cursor]);
     }
-    let footprints: Vec<f64> = (0..=record.steps.len()).map(|k| record.stance_x(k)).collect();
+    let footprints: Vec<(f64, f64)> = (0..=record.steps.len()).map(|k| record.placed(k, &[0.0, 0.0])).collect();
+    let ground = record.ground_line(-2.0..record.foothold(record.steps.len())[0] + 2.0);
     let threads = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, 8);
     let chunk = picks.len().div_ceil(threads).max(1);
     let frames: Vec<gif::Frame<'static>> = std::thread::scope(|scope| {
         let workers: Vec<_> = picks
             .chunks(chunk)
             .map(|rows| {
-                let footprints = &footprints;
+                let (footprints, ground) = (&footprints, &ground);
                 scope.spawn(move || -> Result<Vec<gif::Frame<'static>>> {
                     rows.iter()
                         .map(|row| {
-                            let canvas = frame(record, skeleton, row, footprints)?;
+                            let canvas = frame(record, skeleton, row, footprints, ground)?;
                             let indexed: Vec<u8> = canvas.pixels.chunks_exact(3).map(|p| index(p[0], p[1], p[2])).collect();
                             let mut frame = gif::Frame::from_indexed_pixels(WIDTH as u16, HEIGHT as u16, indexed, None);
                             frame.delay = DELAY_CS;

@@ -29,6 +29,11 @@ impl Line {
         Self { name: name.into(), color, width: 2, dashed: false, marks: false, pieces }
     }
 
+    /// A cloud of dots, no path.
+    pub(crate) fn dots(name: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
+        Self { width: 0, ..Self::solid(name, color, vec![points]) }
+    }
+
     /// A dashed reference line of width 2.
     pub(crate) fn dashed(name: impl Into<String>, color: RGBColor, pieces: Vec<Vec<(f64, f64)>>) -> Self {
         Self { dashed: true, ..Self::solid(name, color, pieces) }
@@ -61,6 +66,15 @@ where
     Y: Ranged<ValueType = f64>,
 {
     for line in lines {
+        if line.width == 0 {
+            // A cloud of points (a bifurcation diagram): dots, no path.
+            let dots = chart.draw_series(line.pieces.iter().flatten().map(|&p| Circle::new(p, 1, line.color.filled())))?;
+            if !line.name.is_empty() {
+                let color = line.color;
+                dots.label(line.name.clone()).legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+            }
+            continue;
+        }
         let style = line.color.stroke_width(line.width);
         for (k, piece) in line.pieces.iter().enumerate() {
             // Thick lines through sub-pixel segments render ragged: keep a point every 2 px.
@@ -171,13 +185,14 @@ pub(crate) fn draw_log_panel(area: &Area<'_>, panel: &Panel) -> Result<()> {
 }
 
 /// A world-coordinate view of `area` with equal scales on both axes, showing `x` and at least
-/// `y`, with the ground drawn.
+/// `y`, with the ground (the polyline `ground`, filled below) drawn.
 pub(crate) fn world_view<'a, 'b>(
     area: &'a Area<'b>,
     title: &str,
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     axes: bool,
+    ground: &[(f64, f64)],
 ) -> Result<Chart<'a, 'b, RangedCoordf64>> {
     let (label_x, label_y) = if axes { (40, 56) } else { (0, 0) };
     let (w, h) = area.dim_in_pixel();
@@ -213,8 +228,13 @@ pub(crate) fn world_view<'a, 'b>(
             .bold_line_style(BLACK.mix(0.06))
             .draw()?;
     }
-    chart.draw_series(std::iter::once(Rectangle::new([(x.start, y.start), (x.end, 0.0)], GROUND.mix(0.18).filled())))?;
-    chart.draw_series(std::iter::once(PathElement::new(vec![(x.start, 0.0), (x.end, 0.0)], GROUND.stroke_width(2))))?;
+    let below = y.start - (y.end - y.start);
+    let mut fill: Vec<(f64, f64)> = ground.to_vec();
+    if let (Some(&(x_first, _)), Some(&(x_last, _))) = (ground.first(), ground.last()) {
+        fill.extend([(x_last, below), (x_first, below)]);
+    }
+    chart.draw_series(std::iter::once(Polygon::new(fill, GROUND.mix(0.18).filled())))?;
+    chart.draw_series(std::iter::once(PathElement::new(ground.to_vec(), GROUND.stroke_width(2))))?;
     Ok(chart)
 }
 
@@ -227,9 +247,14 @@ fn role_color(role: LimbRole) -> RGBColor {
     }
 }
 
-/// Draws a stick figure whose stance foot is at `(x0, 0)`, faded towards white by `fade`.
-pub(crate) fn draw_pose(chart: &mut Chart<'_, '_, RangedCoordf64>, pose: &[LimbPose], x0: f64, fade: f64, width: u32) -> Result<()> {
-    let at = |p: &[f64; 2]| (p[0] + x0, p[1]);
+/// Draws a stick figure, each point placed in the world by `at`, faded towards white by `fade`.
+pub(crate) fn draw_pose(
+    chart: &mut Chart<'_, '_, RangedCoordf64>,
+    pose: &[LimbPose],
+    at: &dyn Fn(&[f64; 2]) -> (f64, f64),
+    fade: f64,
+    width: u32,
+) -> Result<()> {
     for limb in pose {
         let color = blend(role_color(limb.role), WHITE, fade);
         for end in &limb.ends {

@@ -3,7 +3,7 @@
 use super::chart::{Line, Panel, draw_log_panel, draw_panel, draw_pose, world_view};
 use super::record::{Orbit, Record, Row};
 use super::skeleton::Skeleton;
-use super::style::{Canvas, REFERENCE, STANCE, SWING, blend, series};
+use super::style::{font, Canvas, REFERENCE, STANCE, SWING, blend, series};
 use anyhow::Result;
 use plotters::prelude::*;
 
@@ -17,7 +17,7 @@ pub(crate) struct Figure {
     pub(crate) canvas: Canvas,
 }
 
-const WIDTH: u32 = 1100;
+pub(crate) const WIDTH: u32 = 1100;
 
 /// Every figure the record supports: the zero-dynamics ones only for a gait.
 pub(crate) fn all(record: &Record, skeleton: &Skeleton) -> Result<Vec<Figure>> {
@@ -274,24 +274,33 @@ fn convergence(record: &Record) -> Result<Figure> {
     })
 }
 
-/// A sample's stance-foot position in the world and its configuration.
-fn pose_at<'a>(record: &Record, row: &'a Row) -> (f64, &'a [f64]) {
-    (record.stance_x(row.step), &row.q)
+/// A pose to draw: its step (whose stance foot it stands on), a shift along the ground (m)
+/// and its configuration.
+type Placed<'a> = (usize, f64, &'a [f64]);
+
+/// Where point `p` of a placed pose lands in the world.
+fn place(record: &Record, (step, shift, _): &Placed<'_>, p: &[f64; 2]) -> (f64, f64) {
+    record.placed(*step, &[p[0] + shift, p[1]])
 }
 
-/// The extent of a set of poses: `x` range and top.
-fn extent(skeleton: &Skeleton, poses: &[(f64, &[f64])]) -> (std::ops::Range<f64>, f64) {
-    let (mut lo, mut hi, mut top) = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
-    for (x0, q) in poses {
-        for limb in skeleton.pose(q) {
-            for p in std::iter::once(&limb.joint).chain(&limb.ends).chain(&limb.masses) {
-                lo = lo.min(p[0] + x0);
-                hi = hi.max(p[0] + x0);
-                top = top.max(p[1]);
+/// The extent of a set of poses in the world: `x` range and `y` range.
+fn extent(record: &Record, skeleton: &Skeleton, poses: &[Placed<'_>]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (mut lo, mut hi, mut bottom, mut top) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for pose in poses {
+        for limb in skeleton.pose(pose.2) {
+            for p in std::iter::once(&limb.joint).chain(&limb.ends).chain(&limb.masses).chain([&[0.0, 0.0]]) {
+                let (x, y) = place(record, pose, p);
+                (lo, hi, bottom, top) = (lo.min(x), hi.max(x), bottom.min(y), top.max(y));
             }
         }
     }
-    ((lo - 0.25)..(hi + 0.25), top + 0.15)
+    ((lo - 0.25)..(hi + 0.25), (bottom - 0.1)..(top + 0.15))
+}
+
+/// The ground under a set of poses.
+fn ground_under(record: &Record, x: &std::ops::Range<f64>) -> Vec<(f64, f64)> {
+    let reach = (x.end - x.start) / record.slope.cos() + 1.0;
+    record.ground_line((x.start - reach)..(x.end + reach))
 }
 
 /// Paper Figs. 5 and 6: the robot at the start and at the end of the simulation.
@@ -305,10 +314,12 @@ fn snapshots(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
         canvas: Canvas::draw(WIDTH, 560, |area| {
             let halves = area.split_evenly((1, 2));
             for (half, row, title) in [(&halves[0], first, "Start"), (&halves[1], last, "End")] {
-                let pose = pose_at(record, row);
-                let (x, top) = extent(skeleton, &[pose]);
-                let mut chart = world_view(half, &format!("{title} of the simulation (t = {:.2} s)", row.t), x, -0.1..top, true)?;
-                draw_pose(&mut chart, &skeleton.pose(pose.1), pose.0, 0.0, 4)?;
+                let pose: Placed<'_> = (row.step, 0.0, &row.q);
+                let (x, y) = extent(record, skeleton, &[pose]);
+                let ground = ground_under(record, &x);
+                let title = format!("{title} of the simulation (t = {:.2} s)", row.t);
+                let mut chart = world_view(half, &title, x, y, true, &ground)?;
+                draw_pose(&mut chart, &skeleton.pose(pose.2), &|p| place(record, &pose, p), 0.0, 4)?;
             }
             Ok(())
         })?,
@@ -322,9 +333,9 @@ fn step_strip(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
     let picks: Vec<&Row> = if step.is_empty() { Vec::new() } else { (0..=8).map(|k| &step[k * (step.len() - 1) / 8]).collect() };
     // Spread apart for legibility: each figure sits SPREAD m further on than it really was.
     const SPREAD: f64 = 0.45;
-    let poses: Vec<(f64, &[f64])> =
-        picks.iter().enumerate().map(|(k, r)| (pose_at(record, r).0 + SPREAD * k as f64, r.q.as_slice())).collect();
-    let (x, top) = extent(skeleton, &poses);
+    let poses: Vec<Placed<'_>> = picks.iter().enumerate().map(|(k, r)| (r.step, SPREAD * k as f64, r.q.as_slice())).collect();
+    let (x, y) = extent(record, skeleton, &poses);
+    let ground = ground_under(record, &x);
     let title = match picks.first() {
         Some(r) => format!("One step, from t = {:.2} s to {:.2} s", r.t, picks[picks.len() - 1].t),
         None => "One step".into(),
@@ -335,9 +346,9 @@ fn step_strip(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
                   0.45 m further on than it really was so that they do not overlap."
             .into(),
         canvas: Canvas::draw(WIDTH, 420, |area| {
-            let mut chart = world_view(area, &title, x, -0.1..top, false)?;
-            for (k, (x0, q)) in poses.iter().enumerate() {
-                draw_pose(&mut chart, &skeleton.pose(q), *x0, 0.7 * (1.0 - k as f64 / 8.0), 3)?;
+            let mut chart = world_view(area, &title, x, y, false, &ground)?;
+            for (k, pose) in poses.iter().enumerate() {
+                draw_pose(&mut chart, &skeleton.pose(pose.2), &|p| place(record, pose, p), 0.7 * (1.0 - k as f64 / 8.0), 3)?;
             }
             Ok(())
         })?,
@@ -345,21 +356,22 @@ fn step_strip(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
 }
 
 /// `biped optimize --sweep`: the optimal cost and delta_zero^2 against speed, as a PNG.
-pub(crate) fn sweep_figure(rows: &[(f64, f64, f64)]) -> Result<Vec<u8>> {
+/// Cost and delta_zero^2 of a sweep's gaits against its axis (`x_label`, `axis` for titles).
+pub(crate) fn sweep_figure(rows: &[(f64, f64, f64)], x_label: &str, axis: &str) -> Result<Vec<u8>> {
     let line = |name: &str, color, f: fn(&(f64, f64, f64)) -> f64| Line {
         marks: true,
         ..Line::solid(name, color, vec![rows.iter().map(|r| (r.0, f(r))).collect()])
     };
     let cost = Panel {
-        title: "Energy-optimal cost against speed".into(),
-        x_label: "average speed (m/s)".into(),
+        title: format!("Energy-optimal cost against {axis}"),
+        x_label: x_label.into(),
         y_label: "cost J (N^2 m s)".into(),
         lines: vec![line("J = (1/L) int |u|^2 dt", series(0), |r| r.1)],
         legend: SeriesLabelPosition::UpperLeft,
     };
     let stability = Panel {
         title: "Stability of the optimal gaits".into(),
-        x_label: "average speed (m/s)".into(),
+        x_label: x_label.into(),
         y_label: "delta_zero^2".into(),
         lines: vec![line("delta_zero^2 (stable below 1)", series(1), |r| r.2)],
         legend: SeriesLabelPosition::UpperRight,
@@ -368,6 +380,59 @@ pub(crate) fn sweep_figure(rows: &[(f64, f64, f64)]) -> Result<Vec<u8>> {
         let halves = area.split_evenly((2, 1));
         draw_panel(&halves[0], &cost)?;
         draw_panel(&halves[1], &stability)
+    })?
+    .png()
+}
+
+/// The gait library's cost over speed and slope as a heat map (log colour scale, cells with no
+/// gait left grey), with a colour bar.
+pub(crate) fn cost_map_figure(speeds: &[f64], slopes: &[f64], costs: &[Vec<f64>]) -> Result<Vec<u8>> {
+    let finite: Vec<f64> = costs.iter().flatten().copied().filter(|c| c.is_finite() && *c > 0.0).collect();
+    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| (a.min(c), b.max(c)));
+    let (lo, hi) = if lo < hi { (lo.ln(), hi.ln()) } else { (lo.ln() - 1.0, lo.ln() + 1.0) };
+    let half = |v: &[f64]| if v.len() > 1 { 0.5 * (v[1] - v[0]).abs() } else { 0.05 };
+    let (dv, ds) = (half(speeds), half(slopes));
+    let colour = |c: f64| {
+        let t = ((c.ln() - lo) / (hi - lo)).clamp(0.0, 1.0);
+        HSLColor(0.66 * (1.0 - t), 0.75, 0.5)
+    };
+    Canvas::draw(WIDTH, 700, |area| {
+        let (map, bar) = area.split_horizontally(WIDTH - 130);
+        let x = (speeds[0] - dv)..(speeds[speeds.len() - 1] + dv);
+        let y = (slopes[0] - ds)..(slopes[slopes.len() - 1] + ds);
+        let mut chart = ChartBuilder::on(&map)
+            .caption("Energy-optimal cost J (N^2 m s) over speed and slope", font(22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x, y)?;
+        chart
+            .configure_mesh()
+            .x_desc("average speed (m/s)")
+            .y_desc("slope (rad, downhill positive)")
+            .label_style(font(14))
+            .axis_desc_style(font(16))
+            .disable_mesh()
+            .draw()?;
+        for (j, &slope) in slopes.iter().enumerate() {
+            for (i, &speed) in speeds.iter().enumerate() {
+                let c = costs[j][i];
+                let corners = [(speed - dv, slope - ds), (speed + dv, slope + ds)];
+                if c.is_finite() && c > 0.0 {
+                    chart.draw_series(std::iter::once(Rectangle::new(corners, colour(c).filled())))?;
+                } else {
+                    chart.draw_series(std::iter::once(Rectangle::new(corners, RGBColor(200, 200, 200).filled())))?;
+                }
+            }
+        }
+        let mut scale = ChartBuilder::on(&bar).margin_top(60).margin_bottom(60).margin_right(50).y_label_area_size(60).build_cartesian_2d(0.0..1.0, lo.exp()..hi.exp())?;
+        scale.configure_mesh().disable_x_axis().disable_mesh().y_desc("J").label_style(font(13)).draw()?;
+        let levels = 64;
+        scale.draw_series((0..levels).map(|k| {
+            let (a, b) = (lo + (hi - lo) * k as f64 / levels as f64, lo + (hi - lo) * (k + 1) as f64 / levels as f64);
+            Rectangle::new([(0.0, a.exp()), (1.0, b.exp())], colour(0.5 * (a + b)).filled())
+        }))?;
+        Ok(())
     })?
     .png()
 }

@@ -28,8 +28,10 @@ pub(crate) struct Row {
 pub(crate) struct StepRow {
     /// Impact time (s).
     pub(crate) t_impact: f64,
-    /// Horizontal distance from the stance foot to the swing foot at impact (m).
+    /// Distance along the ground from the stance foot to the swing foot at impact (m).
     pub(crate) step_length: f64,
+    /// Height of the landing above the stance foot (m).
+    pub(crate) step_height: f64,
     /// `|x- - x*|` at this impact, when the gait's fixed point is known.
     pub(crate) distance: Option<f64>,
 }
@@ -85,6 +87,8 @@ pub(crate) struct Record {
     pub(crate) friction: f64,
     /// Phase, outputs and orbit, for a gait.
     pub(crate) hzd: Option<HzdRecord>,
+    /// The ground's slope (rad, positive downhill): figures turn the ground frame by it.
+    pub(crate) slope: f64,
 }
 
 impl Record {
@@ -118,7 +122,7 @@ impl Record {
             .map(|s| {
                 let x: Vec<f64> = s.q_minus.iter().chain(s.dq_minus.iter()).copied().collect();
                 let distance = x.iter().zip(&fixed).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-                StepRow { t_impact: s.t_impact, step_length: s.step_length, distance: Some(distance) }
+                StepRow { t_impact: s.t_impact, step_length: s.step_length, step_height: s.step_height, distance: Some(distance) }
             })
             .collect();
         let (phase, outputs) = sim
@@ -149,6 +153,7 @@ impl Record {
             steps,
             friction,
             hzd: Some(HzdRecord { phase, outputs, orbit }),
+            slope: 0.0,
         }
     }
 
@@ -193,7 +198,10 @@ impl Record {
         let steps = rows
             .windows(2)
             .filter(|w| w[1].step > w[0].step)
-            .map(|w| StepRow { t_impact: w[0].t, step_length: skeleton.swing_foot(&w[0].q)[0], distance: None })
+            .map(|w| {
+                let foot = skeleton.swing_foot(&w[0].q);
+                StepRow { t_impact: w[0].t, step_length: foot[0], step_height: foot[1], distance: None }
+            })
             .collect();
         Ok(Self {
             model: model.to_owned(),
@@ -204,12 +212,43 @@ impl Record {
             steps,
             friction,
             hzd: None,
+            slope: 0.0,
         })
     }
 
-    /// The stance foot's horizontal position in the world during step `k` (m).
-    pub(crate) fn stance_x(&self, k: usize) -> f64 {
-        self.steps.iter().take(k).map(|s| s.step_length).sum()
+    /// The stance foot of step `k` in the ground frame of the first step (m): the steps'
+    /// lengths along the ground and their heights added up.
+    pub(crate) fn foothold(&self, k: usize) -> [f64; 2] {
+        self.steps.iter().take(k).fold([0.0, 0.0], |[x, y], s| [x + s.step_length, y + s.step_height])
+    }
+
+    /// A point of the ground frame in the world (x horizontal, y up): turned by the slope, so
+    /// that the ground descends to the right when the slope is positive.
+    pub(crate) fn world(&self, p: [f64; 2]) -> (f64, f64) {
+        let (s, c) = self.slope.sin_cos();
+        (p[0] * c + p[1] * s, -p[0] * s + p[1] * c)
+    }
+
+    /// A point `p` of step `k`'s stance frame in the world.
+    pub(crate) fn placed(&self, k: usize, p: &[f64; 2]) -> (f64, f64) {
+        let foot = self.foothold(k);
+        self.world([foot[0] + p[0], foot[1] + p[1]])
+    }
+
+    /// The ground's surface in the world over (at least) ground-frame `x` in `range`: level
+    /// between footholds, each foothold's height from the middle of the step before it to the
+    /// middle of the step after it.
+    pub(crate) fn ground_line(&self, range: std::ops::Range<f64>) -> Vec<(f64, f64)> {
+        let n = self.steps.len();
+        let holds: Vec<[f64; 2]> = (0..=n).map(|k| self.foothold(k)).collect();
+        let mut line = vec![self.world([range.start.min(holds[0][0] - 1.0), holds[0][1]])];
+        for k in 0..n {
+            let middle = 0.5 * (holds[k][0] + holds[k + 1][0]);
+            line.push(self.world([middle, holds[k][1]]));
+            line.push(self.world([middle, holds[k + 1][1]]));
+        }
+        line.push(self.world([range.end.max(holds[n][0] + 1.0), holds[n][1]]));
+        line
     }
 
     /// The samples of each step, in order.

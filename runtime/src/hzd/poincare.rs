@@ -137,10 +137,7 @@ where
     if iterations > 0 {
         jacobian = self::jacobian(&map, &x, config.difference_step)?;
     }
-    let matrix = faer::Mat::<f64>::from_fn(2 * N, 2 * N, |i, j| jacobian[(i, j)]);
-    let mut eigenvalues: Vec<(f64, f64)> =
-        matrix.eigenvalues().map_err(|_| PoincareError::Eigenvalues)?.iter().map(|z| (z.re, z.im)).collect();
-    eigenvalues.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)));
+    let eigenvalues = eigenvalues(&jacobian).ok_or(PoincareError::Eigenvalues)?;
     Ok(FullOrderPoincare {
         q_minus: SVector::from_fn(|i, _| x[i]),
         dq_minus: SVector::from_fn(|i, _| x[N + i]),
@@ -151,14 +148,25 @@ where
     })
 }
 
-/// Central differences of the map, one column per state component.
-fn jacobian(
-    map: &(impl Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), PoincareError> + Sync),
+/// The eigenvalues of a square matrix as `(re, im)`, largest modulus first (faer's dense
+/// eigensolver); `None` when it fails.
+pub(crate) fn eigenvalues(matrix: &DMatrix<f64>) -> Option<Vec<(f64, f64)>> {
+    let n = matrix.nrows();
+    let dense = faer::Mat::<f64>::from_fn(n, n, |i, j| matrix[(i, j)]);
+    let mut eigenvalues: Vec<(f64, f64)> = dense.eigenvalues().ok()?.iter().map(|z| (z.re, z.im)).collect();
+    eigenvalues.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)));
+    Some(eigenvalues)
+}
+
+/// Central differences of the map, one column per state component, the columns shared among
+/// the cores; `step` is relative to `1 + |x_j|`.
+pub(crate) fn jacobian<E: Send>(
+    map: &(impl Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), E> + Sync),
     x: &DVector<f64>,
     step: f64,
-) -> Result<DMatrix<f64>, PoincareError> {
+) -> Result<DMatrix<f64>, E> {
     let n = x.len();
-    let column = |j: usize| -> Result<DVector<f64>, PoincareError> {
+    let column = |j: usize| -> Result<DVector<f64>, E> {
         let h = step * (1.0 + x[j].abs());
         let mut plus = x.clone();
         plus[j] += h;

@@ -36,6 +36,12 @@ pub enum Outcome {
         /// Time reached.
         t: f64,
     },
+    /// The start has the swing foot ahead of the stance foot and below the ground.
+    #[error("the swing foot starts {depth} m inside the ground ahead of the stance foot")]
+    StartsInsideGround {
+        /// How far below the landing height (m).
+        depth: f64,
+    },
     /// The robot fell.
     #[error("fell at t = {t} s: {reason}")]
     Fell {
@@ -98,6 +104,7 @@ impl Outcome {
         match self {
             Outcome::StepLimit { .. } => "step_limit",
             Outcome::TimeLimit { .. } => "time_limit",
+            Outcome::StartsInsideGround { .. } => "starts_inside_ground",
             Outcome::Fell { .. } => "fell",
             Outcome::InvalidImpact { .. } => "invalid_impact",
             Outcome::ImpactFailed { .. } => "impact_failed",

@@ -9,4 +9,5 @@ mod impact;
 mod mechanics;
 mod model_files;
 mod other_robots;
+mod passive;
 mod walk;
