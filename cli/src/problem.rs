@@ -44,6 +44,8 @@ struct RawBound {
     expression: Spanned<String>,
     lower: f64,
     upper: f64,
+    #[serde(default)]
+    from_vertical: bool,
 }
 
 #[derive(Deserialize)]
@@ -131,7 +133,7 @@ impl Problem {
             if b.lower.is_nan() || b.upper.is_nan() || b.lower >= b.upper {
                 bail!("{file}: bound `{}` has lower {} not below upper {}", b.name, b.lower, b.upper);
             }
-            problem.bounds.push(ConfigurationBound { name: b.name, row, offset, lower: b.lower, upper: b.upper });
+            problem.bounds.push(ConfigurationBound { name: b.name, row, offset, lower: b.lower, upper: b.upper, from_vertical: b.from_vertical });
         }
         let outputs = spec.hzd.as_ref().map_or(0, |h| h.outputs.len());
         let initial = raw.initial;

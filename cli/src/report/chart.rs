@@ -229,13 +229,37 @@ pub(crate) fn world_view<'a, 'b>(
             .draw()?;
     }
     let below = y.start - (y.end - y.start);
-    let mut fill: Vec<(f64, f64)> = ground.to_vec();
+    // Plotters clamps what lies outside the chart onto its edge: cut the ground to the view.
+    let ground = clip_to(ground, &x);
+    let mut fill: Vec<(f64, f64)> = ground.clone();
     if let (Some(&(x_first, _)), Some(&(x_last, _))) = (ground.first(), ground.last()) {
         fill.extend([(x_last, below), (x_first, below)]);
     }
     chart.draw_series(std::iter::once(Polygon::new(fill, GROUND.mix(0.18).filled())))?;
-    chart.draw_series(std::iter::once(PathElement::new(ground.to_vec(), GROUND.stroke_width(2))))?;
+    chart.draw_series(std::iter::once(PathElement::new(ground, GROUND.stroke_width(2))))?;
     Ok(chart)
+}
+
+/// The part of a polyline (with increasing `x`) inside `range`, cut where it crosses the ends.
+fn clip_to(line: &[(f64, f64)], range: &std::ops::Range<f64>) -> Vec<(f64, f64)> {
+    let at = |a: (f64, f64), b: (f64, f64), x: f64| {
+        let t = if b.0 == a.0 { 0.0 } else { (x - a.0) / (b.0 - a.0) };
+        (x, a.1 + t * (b.1 - a.1))
+    };
+    let mut out = Vec::new();
+    for w in line.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b.0 < range.start || a.0 > range.end {
+            continue;
+        }
+        let start = if a.0 < range.start { at(a, b, range.start) } else { a };
+        let end = if b.0 > range.end { at(a, b, range.end) } else { b };
+        if out.last() != Some(&start) {
+            out.push(start);
+        }
+        out.push(end);
+    }
+    out
 }
 
 /// The colour of a body's role.

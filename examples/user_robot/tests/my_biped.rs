@@ -65,6 +65,7 @@ fn the_runtime_designs_an_energy_optimal_gait_for_it() {
         offset: -std::f64::consts::PI,
         lower: -0.4,
         upper: 0.4,
+        from_vertical: true,
     });
     let start = Gait {
         alpha: vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 2.64), Vector2::new(0.70, 2.90), Vector2::new(0.785, 2.99)],

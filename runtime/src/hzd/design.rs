@@ -210,7 +210,13 @@ where
         ineq.push(|| "phase runs forward".to_owned(), dtheta_minus * direction);
         ineq.push(|| "exponential stability (delta_zero^2 <= max)".to_owned(), -zd.delta_zero_sq + p.max_delta_zero_sq);
         // Each configuration bound is a scalar Bezier polynomial of s along the surface.
-        let bound_curves: Vec<Vec<SVector<T, 1>>> = p.bounds.iter().map(|b| surface.linear_function(&b.row, b.offset)).collect();
+        let gravity = self.robot.gravity_in_ground_frame();
+        let slope = gravity[0].atan2(-gravity[1]);
+        let bound_curves: Vec<Vec<SVector<T, 1>>> = p
+            .bounds
+            .iter()
+            .map(|b| surface.linear_function(&b.row, if b.from_vertical { b.offset - slope } else { b.offset }))
+            .collect();
         let fractions = points(0.0, 1.0, intervals);
         for (k, node) in zd.nodes.iter().enumerate() {
             ineq.push(|| format!("zeta > 0 at node {k}"), node.zeta / (zeta_minus + 1.0));

@@ -13,6 +13,11 @@ pub struct ConfigurationBound {
     pub lower: f64,
     /// Upper bound.
     pub upper: f64,
+    /// The expression is an absolute angle (measured, like every angle, from the ground's
+    /// normal) and the bound is on it measured from the true vertical: on a slope `gamma` that
+    /// is `row q + offset - gamma`. A torso's lean is bounded this way, since it balances
+    /// against gravity, not against the ground.
+    pub from_vertical: bool,
 }
 
 /// How high the swing foot must stay.
