@@ -39,7 +39,9 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
     let file = GaitFile::read(&args.gait)?;
     file.check_model(&model.spec.name)?;
     let parameters = model.parameters(&args.params)?;
-    let report = model.visit(&parameters, file.slope_or(args.slope), Analyze { file: &file, gains: args.gains.gains()? })??;
+    let slope = file.slope_or(args.slope);
+    let mut report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains()? })??;
+    report["slope"] = slope.into();
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {

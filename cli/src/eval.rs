@@ -67,6 +67,7 @@ pub(crate) struct ImpactReport {
 #[allow(non_snake_case)]
 pub(crate) struct EvalReport {
     model: String,
+    slope: f64,
     q: Vec<f64>,
     dq: Vec<f64>,
     D: Vec<Vec<f64>>,
@@ -105,7 +106,8 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
             })
         }
     };
-    let report = model.visit(&parameters, args.slope.unwrap_or(0.0), AtState { q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? })??;
+    let slope = args.slope.unwrap_or(0.0);
+    let report = model.visit(&parameters, slope, AtState { slope, q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? })??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
@@ -115,6 +117,7 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
 }
 
 struct AtState<'a> {
+    slope: f64,
     q: &'a [f64],
     dq: &'a [f64],
     mu: f64,
@@ -152,6 +155,7 @@ impl RobotVisitor for AtState<'_> {
         };
         Ok(EvalReport {
             model: robot.name().to_owned(),
+            slope: self.slope,
             q: self.q.to_vec(),
             dq: self.dq.to_vec(),
             D: rows(&terms.mass_matrix),

@@ -164,7 +164,8 @@ fn parse_range(text: &str) -> Result<Vec<f64>, String> {
     if count > 1000 {
         return Err(format!("{count} values is too many"));
     }
-    Ok((0..count).map(|k| start + k as f64 * step).collect())
+    // Rounded to 12 decimals, so that 0.7 + 0.1 is the 0.8 a user typed.
+    Ok((0..count).map(|k| ((start + k as f64 * step) * 1e12).round() / 1e12).collect())
 }
 
 fn parse_sweep(text: &str) -> Result<Sweep, String> {

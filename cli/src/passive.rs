@@ -77,7 +77,7 @@ fn parse_slopes(text: &str) -> Result<SlopeSweep, String> {
         return Err(format!("{count} slopes is too many"));
     }
     let direction = if end >= start { 1.0 } else { -1.0 };
-    let slopes: Vec<f64> = (0..count).map(|k| start + direction * step * k as f64).collect();
+    let slopes: Vec<f64> = (0..count).map(|k| ((start + direction * step * k as f64) * 1e12).round() / 1e12).collect();
     for s in &slopes {
         crate::model_arg::parse_slope(&s.to_string())?;
     }
@@ -203,7 +203,7 @@ impl RobotVisitor for Passive<'_> {
         let first = OnSlope::new(robot, self.slopes[0])?;
         let guess = match &self.guess {
             Some(x) => DVector::from_column_slice(x),
-            None => find_start(&first, &StartSearch::default(), &config)?,
+            None => find_start(robot, self.slopes[0], &StartSearch::default(), &config)?,
         };
         if self.slopes.len() == 1 {
             let gait = passive_gait(&first, &guess, 1, &config)?;

@@ -1,7 +1,8 @@
 //! A start for the passive gait search when the user gives none: a robot in mid-stride,
 //! rotating forward about its stance foot, simulated until its steps repeat.
 
-use super::{PassiveConfig, PassiveError, passive_step, state_vector};
+use super::{ContinuationConfig, PassiveConfig, PassiveError, continue_in_slope, passive_step, state_vector};
+use crate::ground::OnSlope;
 use crate::Robot;
 use crate::impact::impact_map;
 use crate::linalg::solve_general;
@@ -21,18 +22,57 @@ pub struct StartSearch {
 }
 
 impl Default for StartSearch {
-    /// Steps of 0.4, 0.3 and 0.5 hip heights at 0.35, 0.25 and 0.45 `sqrt(g h)`: around the
-    /// passive gaits of the compass-gait literature (0.4 m steps at about 1 m/s for a 1 m leg).
+    /// Steps of 0.2 to 0.6 hip heights at 0.15 to 0.55 `sqrt(g h)`, nearest the passive gaits
+    /// of the compass-gait literature first (0.4 m steps at about 1 m/s for a 1 m leg).
     fn default() -> Self {
-        Self { step_fractions: vec![0.4, 0.3, 0.5], speed_fractions: vec![0.35, 0.25, 0.45], max_steps: 200, settled: 1e-4 }
+        Self {
+            step_fractions: vec![0.4, 0.5, 0.3, 0.6, 0.2],
+            speed_fractions: vec![0.35, 0.25, 0.45, 0.55, 0.15],
+            max_steps: 200,
+            settled: 1e-4,
+        }
     }
 }
 
-/// A post-impact state `[q; dq]` from which the passive robot walks with nearly repeating
-/// steps: for each step length and speed of `search`, the configuration nearest zero with the
-/// swing foot on the ground that far ahead, the whole robot rotating rigidly about the stance
-/// foot at that hip speed, through the impact map, then simulated until it settles.
+/// A post-impact state `[q; dq]` near the passive gait of `robot` (level; the slope is applied
+/// here) on `slope`. For each step length and speed of `search`: the configuration nearest zero
+/// with the swing foot on the ground that far ahead, the whole robot rotating rigidly about the
+/// stance foot at that hip speed, through the impact map, then walked until its steps repeat.
+/// Where no such walk settles (steeper slopes have smaller basins), the search is made on a
+/// gentler slope (a half, a quarter, an eighth of it) and the gait found there is followed up
+/// to `slope` by continuation.
 pub fn find_start<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    slope: f64,
+    search: &StartSearch,
+    config: &PassiveConfig,
+) -> Result<DVector<f64>, PassiveError>
+where
+    R: Robot<N, M, NE>,
+{
+    let direct = walk_until_settled(&OnSlope::new(robot, slope)?, search, config);
+    let Err(first_error) = direct else { return direct };
+    if slope <= 0.0 {
+        return Err(first_error);
+    }
+    for fraction in [0.5, 0.25, 0.125] {
+        let gentle = slope * fraction;
+        let Ok(x) = walk_until_settled(&OnSlope::new(robot, gentle)?, search, config) else { continue };
+        let grid: Vec<f64> = (0..=CONTINUATION_STEPS).map(|k| gentle + (slope - gentle) * k as f64 / CONTINUATION_STEPS as f64).collect();
+        let continuation = ContinuationConfig { passive: *config, max_period: 1, ..ContinuationConfig::default() };
+        let Ok(result) = continue_in_slope(robot, &grid, &x, &continuation, &mut |_, _| {}) else { continue };
+        if let Some(last) = result.branches.first().and_then(|b| b.points.last()).filter(|p| p.slope == slope) {
+            return Ok(last.gait.fixed_point_vector());
+        }
+    }
+    Err(first_error)
+}
+
+/// Steps of the continuation from a gentler slope.
+const CONTINUATION_STEPS: usize = 16;
+
+/// The start search on one slope.
+fn walk_until_settled<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     search: &StartSearch,
     config: &PassiveConfig,

@@ -3,6 +3,8 @@
 mod cli;
 mod design;
 mod generated_code;
+mod ground;
+mod ground_cli;
 mod hybrid;
 mod hzd;
 mod impact;
