@@ -42,6 +42,9 @@ pub struct Mechanics {
     pub coriolis_times_dq: Vec<Poly>,
     /// `G(q) = dV/dq`.
     pub gravity_vector: Vec<Poly>,
+    /// `g d(sum m x)/dq = g M (d x_com / dq)^T`: on a slope `gamma` (positive downhill) gravity
+    /// is `cos(gamma) G - sin(gamma)` times this, in the ground frame.
+    pub along_ground_gravity: Vec<Poly>,
     /// `B(q)`, one column per actuator (paper eq. 21).
     pub input_matrix: Matrix,
     /// Swing-foot position `[x, y]`.

@@ -216,6 +216,16 @@ macro_rules! generated_robot {
             }
 
             #[inline]
+            fn dynamics_terms_for_slope<T: $crate::__private::Real>(
+                &self,
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> ($crate::__private::DynamicsTerms<{ $generated::DOF }, T>, $crate::__private::SVector<T, { $generated::DOF }>) {
+                let (mass_matrix, coriolis_times_dq, gravity_vector, along) = $generated::dynamics_terms_for_slope(&self.constants, q, dq);
+                ($crate::__private::DynamicsTerms { mass_matrix, coriolis_times_dq, gravity_vector }, along)
+            }
+
+            #[inline]
             fn kinetic_energy<T: $crate::__private::Real>(
                 &self,
                 q: &$crate::__private::SVector<T, { $generated::DOF }>,

@@ -50,6 +50,14 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
         }
     }
 
+    /// `(D, C dq, G)` and `g M (d x_com / dq)^T`, the gradient of gravity's potential along the
+    /// ground: what [`crate::ground::OnSlope`] combines into the flow's terms on a slope.
+    /// Generated models compute both from one set of `sin`/`cos`.
+    fn dynamics_terms_for_slope<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> (DynamicsTerms<N, T>, SVector<T, N>) {
+        let along = self.center_of_mass_jacobian(q).row(0).transpose() * T::from(self.gravity() * self.total_mass());
+        (self.dynamics_terms(q, dq), along)
+    }
+
     /// Kinetic energy `K(q, dq)`.
     fn kinetic_energy<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> T;
 

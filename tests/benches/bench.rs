@@ -176,6 +176,65 @@ fn passive_walking_step(runner: &mut Runner) {
     });
 }
 
+/// The passive compass gait down a slope: one step at rtol 1e-10, the fixed point from a
+/// guess 1e-2 away, the period-1 branch over 100 slopes, the whole cascade of period
+/// doublings, and the brute-force bifurcation diagram (200 slopes x 300 steps, every core).
+fn passive_gait_benches(runner: &mut Runner) {
+    use biped_runtime::OnSlope;
+    use biped_runtime::passive::{
+        ContinuationConfig, DiagramConfig, PassiveConfig, StartSearch, bifurcation_diagram, continue_in_slope, find_start, passive_gait,
+        passive_step,
+    };
+    if runner.filter.as_deref().is_some_and(|f| !"compass_gait/passive_ compass_gait/bifurcation_diagram".contains(f) && !f.contains("passive")) {
+        return;
+    }
+    let robot = biped_model::compass_gait::CompassGait::default();
+    let slope = 0.0525;
+    let sloped = OnSlope::new(&robot, slope).expect("slope");
+    let config = PassiveConfig::default();
+    let start = find_start(&robot, slope, &StartSearch::default(), &config).expect("a start");
+    let gait = passive_gait(&sloped, &start, 1, &config).expect("the passive gait");
+    let x = gait.fixed_point_vector();
+    let step_config = PassiveConfig { simulation: SimConfig { max_steps: 1, ..SimConfig::walking() }, ..config };
+    let starts: Vec<nalgebra::DVector<f64>> = (0..RING).map(|k| &x * (1.0 + 1e-3 * k as f64 / RING as f64)).collect();
+    runner.bench("compass_gait/passive_step", None, |i| {
+        black_box(passive_step(&sloped, black_box(&starts[i % RING]), &step_config).is_ok());
+    });
+    let direction = nalgebra::DVector::from_vec(vec![0.5, -0.5, 0.5, 0.5]);
+    let guess = &x + direction * 1e-2;
+    let solved = passive_gait(&sloped, &guess, 1, &config).expect("converges from 1e-2 away");
+    runner.bench_samples("compass_gait/passive_fixed_point", None, vec![("newton_iterations", solved.iterations as f64)], 10, |_| {
+        black_box(passive_gait(&sloped, black_box(&guess), 1, &config).is_ok());
+    });
+    let slopes: Vec<f64> = (0..100).map(|k| 0.01 + 0.0006 * f64::from(k)).collect();
+    let start = find_start(&robot, slopes[0], &StartSearch::default(), &config).expect("a start");
+    let period_one = ContinuationConfig { max_period: 1, ..ContinuationConfig::default() };
+    runner.bench_samples("compass_gait/passive_continuation", None, vec![("slopes", 100.0)], 5, |_| {
+        black_box(continue_in_slope(&robot, black_box(&slopes), &start, &period_one, &mut |_, _| {}).is_ok());
+    });
+    let cascade: Vec<f64> = (0..=100).map(|k| 0.07 + 0.0002 * f64::from(k)).collect();
+    let start = find_start(&robot, cascade[0], &StartSearch::default(), &config).expect("a start");
+    let result = continue_in_slope(&robot, &cascade, &start, &ContinuationConfig::default(), &mut |_, _| {}).expect("cascade");
+    runner.bench_samples("compass_gait/passive_cascade", None, vec![("branches", result.branches.len() as f64)], 3, |_| {
+        black_box(continue_in_slope(&robot, black_box(&cascade), &start, &ContinuationConfig::default(), &mut |_, _| {}).is_ok());
+    });
+    let diagram_slopes: Vec<f64> = (0..200).map(|k| 0.01 + 0.08 * f64::from(k) / 199.0).collect();
+    // Each walk starts from the period-1 gait at its slope, as `biped passive --diagram` does.
+    let start = find_start(&robot, diagram_slopes[0], &StartSearch::default(), &config).expect("a start");
+    let branch = continue_in_slope(&robot, &diagram_slopes, &start, &period_one, &mut |_, _| {}).expect("the period-1 branch");
+    let points = &branch.branches[0].points;
+    assert_eq!(points.len(), diagram_slopes.len(), "the branch spans the diagram");
+    let start_at = |slope: f64| {
+        let p = points.iter().min_by(|a, b| (a.slope - slope).abs().total_cmp(&(b.slope - slope).abs())).expect("points");
+        let (q, dq) = p.gait.fixed_point();
+        (q, dq * (1.0 + 1e-6))
+    };
+    let diagram = DiagramConfig::default();
+    runner.bench_samples("compass_gait/bifurcation_diagram", None, vec![("steps", 60_000.0)], 3, |_| {
+        black_box(bifurcation_diagram(&robot, black_box(&diagram_slopes), &start_at, &diagram, &|_, _| {}).is_ok());
+    });
+}
+
 /// The three-link robot walking the test gait: closed-loop field, one walking step from the
 /// orbit's post-impact state, and the two Poincare analyses.
 fn hzd_benches(runner: &mut Runner) {
@@ -300,6 +359,7 @@ fn main() {
         biped_model::visit(file.name, &spec.default_parameters(), RobotBenches { runner: &mut runner, ops: &ops }).expect("built-in robot");
     }
     passive_walking_step(&mut runner);
+    passive_gait_benches(&mut runner);
     hzd_benches(&mut runner);
     rabbit_benches(&mut runner);
     runner.finish();

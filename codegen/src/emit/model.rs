@@ -76,6 +76,22 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
                 .chain(mech.gravity_vector.iter().cloned())
                 .collect(),
         ),
+        f(
+            "dynamics_terms_for_slope",
+            &[
+                "`(D, C dq, G, g M (d x_com / dq)^T)` together: the flow's terms with the level",
+                "gravity vector and its along-ground counterpart, from which gravity on a slope",
+                "`gamma` is `cos(gamma) G - sin(gamma) g M (d x_com / dq)^T` at no extra `sin`/`cos`.",
+            ],
+            &[K, Q, DQ],
+            Shape::Tuple(vec![Shape::Matrix(n, n), Shape::Vector(n), Shape::Vector(n), Shape::Vector(n)]),
+            rows(&mech.mass_matrix)
+                .into_iter()
+                .chain(mech.coriolis_times_dq.iter().cloned())
+                .chain(mech.gravity_vector.iter().cloned())
+                .chain(mech.along_ground_gravity.iter().cloned())
+                .collect(),
+        ),
         f("kinetic_energy", &["Kinetic energy `K(q, dq)` (paper eq. 16)."], &[K, Q, DQ], Shape::Scalar, vec![mech.kinetic_energy.clone()]),
         f("potential_energy", &["Potential energy `V(q)` (paper eq. 16)."], &[K, Q], Shape::Scalar, vec![mech.potential_energy.clone()]),
         f("swing_foot", &["Swing-foot position `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.swing_foot.clone()),

@@ -150,6 +150,8 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     let kinetic_energy = Poly::sum(&kinetic);
     let potential_energy = Poly::sum(&potential);
     let gravity_vector: Vec<Poly> = q.iter().map(|&s| pool.diff(&potential_energy, s)).collect();
+    let along_potential = pool.mul(&gravity, &moment[0]);
+    let along_ground_gravity: Vec<Poly> = q.iter().map(|&s| pool.diff(&along_potential, s)).collect();
 
     // Christoffel symbols: C_kj = sum_i 1/2 (dD_kj/dq_i + dD_ki/dq_j - dD_ij/dq_k) dq_i.
     let d_mass: Vec<Matrix> = q
@@ -248,6 +250,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         coriolis_matrix,
         coriolis_times_dq,
         gravity_vector,
+        along_ground_gravity,
         input_matrix,
         swing_foot,
         swing_foot_jacobian,

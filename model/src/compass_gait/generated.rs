@@ -254,6 +254,57 @@ pub fn dynamics_terms<T: biped_runtime::Real>(
         SVector::from_data(ArrayStorage([[t23, t24]])),
     )
 }
+/// `(D, C dq, G, g M (d x_com / dq)^T)` together: the flow's terms with the level
+/// gravity vector and its along-ground counterpart, from which gravity on a slope
+/// `gamma` is `cos(gamma) G - sin(gamma) g M (d x_com / dq)^T` at no extra `sin`/`cos`.
+///
+/// Total ops: 33 (29 arithmetic, 4 calls).
+pub fn dynamics_terms_for_slope<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> (SMatrix<T, 2, 2>, SVector<T, 2>, SVector<T, 2>, SVector<T, 2>) {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let (t0, t1) = biped_runtime::scalar::sincos(q[1]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let t4 = t1 * k[3];
+    let t5 = -t4 + k[2];
+    let t6 = dq[0] * k[1];
+    let t7 = dq[1] * k[3];
+    let t8 = t6 + t7;
+    let t9 = t8 * t0;
+    let t10 = dq[1] * t9;
+    let t11 = dq[0] * dq[0];
+    let t12 = t0 * t11;
+    let t13 = t12 * k[3];
+    let t14 = -t13;
+    let (t15, t16) = biped_runtime::scalar::sincos(q[0]);
+    let t17 = t15 * k[4];
+    let t18 = t1 * t15;
+    let t19 = t0 * t16;
+    let t20 = t18 + t19;
+    let t21 = t20 * k[5];
+    let t22 = t17 + t21;
+    let t23 = -t22;
+    let t24 = -t21;
+    let t25 = t16 * k[4];
+    let t26 = t1 * t16;
+    let t27 = t0 * t15;
+    let t28 = t26 - t27;
+    let t29 = t28 * k[5];
+    let t30 = t25 + t29;
+    let t31 = -t30;
+    let t32 = -t29;
+    (
+        SMatrix::from_data(ArrayStorage([[t3, t5], [t5, T::from(k[2])]])),
+        SVector::from_data(ArrayStorage([[t10, t14]])),
+        SVector::from_data(ArrayStorage([[t23, t24]])),
+        SVector::from_data(ArrayStorage([[t31, t32]])),
+    )
+}
 /// Kinetic energy `K(q, dq)` (paper eq. 16).
 ///
 /// Total ops: 11 (10 arithmetic, 1 calls).

@@ -986,6 +986,321 @@ pub fn dynamics_terms<T: biped_runtime::Real>(
         SVector::from_data(ArrayStorage([[t252, t265, t247, t266, t270]])),
     )
 }
+/// `(D, C dq, G, g M (d x_com / dq)^T)` together: the flow's terms with the level
+/// gravity vector and its along-ground counterpart, from which gravity on a slope
+/// `gamma` is `cos(gamma) G - sin(gamma) g M (d x_com / dq)^T` at no extra `sin`/`cos`.
+///
+/// Total ops: 292 (282 arithmetic, 10 calls).
+pub fn dynamics_terms_for_slope<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> (SMatrix<T, 5, 5>, SVector<T, 5>, SVector<T, 5>, SVector<T, 5>) {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let (t0, t1) = biped_runtime::scalar::sincos(q[2]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[0]);
+    let (t6, t7) = biped_runtime::scalar::sincos(q[1]);
+    let t8 = t4 * t7;
+    let t9 = t5 * t6;
+    let t10 = t8 - t9;
+    let t11 = t5 * t7;
+    let t12 = t4 * t6;
+    let t13 = t11 + t12;
+    let t14 = t1 * t13;
+    let t15 = t10 * t0;
+    let t16 = t14 - t15;
+    let t17 = t16 * k[2];
+    let t18 = t13 * k[3];
+    let t19 = t17 + t18;
+    let t20 = t1 * t10;
+    let t21 = t13 * t0;
+    let t22 = t20 + t21;
+    let (t23, t24) = biped_runtime::scalar::sincos(q[3]);
+    let t25 = t16 * t24;
+    let t26 = t22 * t23;
+    let t27 = t25 + t26;
+    let t28 = t27 * k[4];
+    let t29 = t19 + t28;
+    let t30 = t13 * t24;
+    let t31 = t10 * t23;
+    let t32 = t30 + t31;
+    let t33 = t32 * k[5];
+    let t34 = t29 + t33;
+    let t35 = -t34;
+    let t36 = t1 * k[7];
+    let t37 = -t36 + k[6];
+    let t38 = t28 + t33;
+    let t39 = -t38;
+    let t40 = t1 * t5;
+    let t41 = t4 * t0;
+    let t42 = t40 - t41;
+    let t43 = t42 * k[8];
+    let t44 = t3 - t43;
+    let t45 = t5 * k[9];
+    let t46 = t44 - t45;
+    let t47 = t46 - t17;
+    let t48 = t47 - t18;
+    let t49 = t48 - t28;
+    let t50 = t49 - t33;
+    let t51 = t24 * k[11];
+    let t52 = t51 + k[10];
+    let t53 = t17 + t28;
+    let t54 = -t53;
+    let t55 = t24 * k[5];
+    let t56 = t55 + k[12];
+    let t57 = -t17 + k[10];
+    let t58 = t57 - t18;
+    let t59 = t58 - t28;
+    let t60 = t59 - t33;
+    let t61 = t51 + t60;
+    let t62 = -t28;
+    let t63 = t37 - t43;
+    let t64 = t63 - t17;
+    let t65 = t64 - t28;
+    let t66 = t24 - t32;
+    let t67 = t66 * k[5];
+    let t68 = -t28 + k[12];
+    let t69 = t67 + t68;
+    let t70 = t66 * k[11];
+    let t71 = -t2 + k[13];
+    let t72 = t42 * k[14];
+    let t73 = t71 - t72;
+    let t74 = t5 * k[15];
+    let t75 = t73 - t74;
+    let t76 = t16 * k[16];
+    let t77 = t75 - t76;
+    let t78 = t13 * k[17];
+    let t79 = t77 - t78;
+    let t80 = t27 * k[18];
+    let t81 = t79 - t80;
+    let t82 = t70 + t81;
+    let t83 = t22 * k[2];
+    let t84 = t10 * k[3];
+    let t85 = t83 + t84;
+    let t86 = t22 * t24;
+    let t87 = t16 * t23;
+    let t88 = t86 - t87;
+    let t89 = t88 * k[4];
+    let t90 = t85 + t89;
+    let t91 = t10 * t24;
+    let t92 = t13 * t23;
+    let t93 = t91 - t92;
+    let t94 = t93 * k[5];
+    let t95 = t90 + t94;
+    let t96 = t1 * t4;
+    let t97 = t5 * t0;
+    let t98 = t96 + t97;
+    let t99 = t98 * k[8];
+    let t100 = t95 + t99;
+    let t101 = t4 * k[9];
+    let t102 = t100 + t101;
+    let t103 = t102 * dq[4];
+    let t104 = t22 * k[16];
+    let t105 = t10 * k[17];
+    let t106 = t104 + t105;
+    let t107 = t88 * k[18];
+    let t108 = t106 + t107;
+    let t109 = t93 * k[11];
+    let t110 = t108 + t109;
+    let t111 = t110 * dq[1];
+    let t112 = t107 + t109;
+    let t113 = t112 * dq[3];
+    let t114 = t0 * dq[2];
+    let t115 = t114 * k[1];
+    let t116 = t115 - t113;
+    let t117 = t116 - t111;
+    let t118 = t117 - t103;
+    let t119 = dq[4] * t118;
+    let t120 = t95 * dq[1];
+    let t121 = t113 + t120;
+    let t122 = dq[1] * t121;
+    let t123 = dq[0] * k[1];
+    let t124 = dq[2] * k[7];
+    let t125 = t123 + t124;
+    let t126 = t0 * t125;
+    let t127 = dq[2] * t126;
+    let t128 = t89 + t94;
+    let t129 = dq[3] * t128;
+    let t130 = dq[3] * t129;
+    let t131 = t127 - t130;
+    let t132 = t131 - t122;
+    let t133 = t119 + t132;
+    let t134 = t110 * dq[0];
+    let t135 = t95 * dq[4];
+    let t136 = t104 + t107;
+    let t137 = dq[2] * t136;
+    let t138 = t23 * dq[3];
+    let t139 = t138 * k[11];
+    let t140 = t137 - t139;
+    let t141 = t135 + t140;
+    let t142 = t134 + t141;
+    let t143 = dq[4] * t142;
+    let t144 = t95 * dq[0];
+    let t145 = t137 + t144;
+    let t146 = dq[0] * t145;
+    let t147 = t83 + t89;
+    let t148 = dq[2] * t147;
+    let t149 = dq[2] * t148;
+    let t150 = dq[1] * k[11];
+    let t151 = dq[3] * k[5];
+    let t152 = t150 + t151;
+    let t153 = t23 * t152;
+    let t154 = dq[3] * t153;
+    let t155 = t149 - t154;
+    let t156 = t146 + t155;
+    let t157 = t143 + t156;
+    let t158 = t99 + t147;
+    let t159 = t0 * k[7];
+    let t160 = t158 + t159;
+    let t161 = dq[4] * t160;
+    let t162 = dq[1] * t136;
+    let t163 = t88 * dq[3];
+    let t164 = t163 * k[18];
+    let t165 = t0 * dq[0];
+    let t166 = t165 * k[1];
+    let t167 = t164 + t166;
+    let t168 = t162 + t167;
+    let t169 = t161 + t168;
+    let t170 = dq[4] * t169;
+    let t171 = dq[1] * t147;
+    let t172 = t164 + t171;
+    let t173 = dq[1] * t172;
+    let t174 = dq[3] * dq[3];
+    let t175 = t88 * t174;
+    let t176 = t175 * k[4];
+    let t177 = dq[0] * dq[0];
+    let t178 = t0 * t177;
+    let t179 = t178 * k[7];
+    let t180 = t176 + t179;
+    let t181 = t173 + t180;
+    let t182 = t170 + t181;
+    let t183 = -t182;
+    let t184 = t23 + t93;
+    let t185 = t184 * k[5];
+    let t186 = t89 + t185;
+    let t187 = dq[4] * t186;
+    let t188 = t112 * dq[0];
+    let t189 = t88 * dq[2];
+    let t190 = t189 * k[18];
+    let t191 = t23 * dq[1];
+    let t192 = t191 * k[11];
+    let t193 = t190 + t192;
+    let t194 = t188 + t193;
+    let t195 = t187 + t194;
+    let t196 = dq[4] * t195;
+    let t197 = dq[0] * t128;
+    let t198 = t190 + t197;
+    let t199 = dq[0] * t198;
+    let t200 = dq[2] * dq[2];
+    let t201 = t88 * t200;
+    let t202 = t201 * k[4];
+    let t203 = dq[1] * dq[1];
+    let t204 = t23 * t203;
+    let t205 = t204 * k[5];
+    let t206 = t202 + t205;
+    let t207 = t199 + t206;
+    let t208 = t196 + t207;
+    let t209 = t98 * k[14];
+    let t210 = t110 + t209;
+    let t211 = t4 * k[15];
+    let t212 = t210 + t211;
+    let t213 = dq[0] * t212;
+    let t214 = t0 * k[1];
+    let t215 = t104 + t214;
+    let t216 = t107 + t215;
+    let t217 = t209 + t216;
+    let t218 = dq[2] * t217;
+    let t219 = t184 * k[11];
+    let t220 = t107 + t219;
+    let t221 = dq[3] * t220;
+    let t222 = t218 - t221;
+    let t223 = t222 - t111;
+    let t224 = t213 + t223;
+    let t225 = dq[4] * t224;
+    let t226 = t102 * dq[0];
+    let t227 = t218 + t226;
+    let t228 = dq[0] * t227;
+    let t229 = t120 + t221;
+    let t230 = dq[1] * t229;
+    let t231 = t83 + t159;
+    let t232 = t89 + t231;
+    let t233 = t99 + t232;
+    let t234 = dq[2] * t233;
+    let t235 = dq[2] * t234;
+    let t236 = dq[3] * t186;
+    let t237 = dq[3] * t236;
+    let t238 = t235 - t237;
+    let t239 = t238 - t230;
+    let t240 = t228 + t239;
+    let t241 = t225 + t240;
+    let (t242, t243) = biped_runtime::scalar::sincos(q[4]);
+    let t244 = t98 * t243;
+    let t245 = t42 * t242;
+    let t246 = t244 + t245;
+    let t247 = t246 * k[19];
+    let t248 = t4 * t243;
+    let t249 = t5 * t242;
+    let t250 = t248 + t249;
+    let t251 = t250 * k[20];
+    let t252 = t247 + t251;
+    let t253 = t6 * t243;
+    let t254 = t7 * t242;
+    let t255 = t253 + t254;
+    let t256 = t255 * k[21];
+    let t257 = t7 * t243;
+    let t258 = t6 * t242;
+    let t259 = t257 - t258;
+    let t260 = t24 * t255;
+    let t261 = t23 * t259;
+    let t262 = t260 + t261;
+    let t263 = t262 * k[22];
+    let t264 = t256 + t263;
+    let t265 = -t264;
+    let t266 = -t263;
+    let t267 = t252 - t256;
+    let t268 = t267 - t263;
+    let t269 = t242 * k[23];
+    let t270 = t268 - t269;
+    let t271 = t42 * t243;
+    let t272 = t98 * t242;
+    let t273 = t271 - t272;
+    let t274 = t273 * k[19];
+    let t275 = t5 * t243;
+    let t276 = t4 * t242;
+    let t277 = t275 - t276;
+    let t278 = t277 * k[20];
+    let t279 = t274 + t278;
+    let t280 = t259 * k[21];
+    let t281 = t24 * t259;
+    let t282 = t23 * t255;
+    let t283 = t281 - t282;
+    let t284 = t283 * k[22];
+    let t285 = t280 + t284;
+    let t286 = -t285;
+    let t287 = -t284;
+    let t288 = t243 * k[23];
+    let t289 = t279 - t288;
+    let t290 = t289 - t280;
+    let t291 = t290 - t284;
+    (
+        SMatrix::from_data(
+            ArrayStorage([
+                [t3, t35, t37, t39, t50],
+                [t35, t52, t54, t56, t61],
+                [t37, t54, T::from(k[6]), t62, t65],
+                [t39, t56, t62, T::from(k[12]), t69],
+                [t50, t61, t65, t69, t82],
+            ]),
+        ),
+        SVector::from_data(ArrayStorage([[t133, t157, t183, t208, t241]])),
+        SVector::from_data(ArrayStorage([[t252, t265, t247, t266, t270]])),
+        SVector::from_data(ArrayStorage([[t279, t286, t274, t287, t291]])),
+    )
+}
 /// Kinetic energy `K(q, dq)` (paper eq. 16).
 ///
 /// Total ops: 108 (100 arithmetic, 8 calls).

@@ -319,6 +319,86 @@ pub fn dynamics_terms<T: biped_runtime::Real>(
         SVector::from_data(ArrayStorage([[t45, t39, t44]])),
     )
 }
+/// `(D, C dq, G, g M (d x_com / dq)^T)` together: the flow's terms with the level
+/// gravity vector and its along-ground counterpart, from which gravity on a slope
+/// `gamma` is `cos(gamma) G - sin(gamma) g M (d x_com / dq)^T` at no extra `sin`/`cos`.
+///
+/// Total ops: 57 (51 arithmetic, 6 calls).
+pub fn dynamics_terms_for_slope<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> (SMatrix<T, 3, 3>, SVector<T, 3>, SVector<T, 3>, SVector<T, 3>) {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let (t0, t1) = biped_runtime::scalar::sincos(q[1]);
+    let t2 = t1 * k[1];
+    let t3 = -t2 + k[0];
+    let (t4, t5) = biped_runtime::scalar::sincos(q[2]);
+    let t6 = t5 * k[2];
+    let t7 = t3 - t6;
+    let t8 = t1 * k[4];
+    let t9 = -t8 + k[3];
+    let t10 = t5 * k[5];
+    let t11 = -t10 + k[6];
+    let t12 = dq[1] * t0;
+    let t13 = t12 * k[1];
+    let t14 = dq[2] * t4;
+    let t15 = t14 * k[2];
+    let t16 = t13 + t15;
+    let t17 = t16 * dq[0];
+    let t18 = dq[1] * dq[1];
+    let t19 = t0 * t18;
+    let t20 = t19 * k[4];
+    let t21 = dq[2] * dq[2];
+    let t22 = t4 * t21;
+    let t23 = t22 * k[5];
+    let t24 = t20 + t23;
+    let t25 = t17 + t24;
+    let t26 = dq[0] * dq[0];
+    let t27 = t0 * t26;
+    let t28 = t27 * k[4];
+    let t29 = -t28;
+    let t30 = t4 * t26;
+    let t31 = t30 * k[5];
+    let t32 = -t31;
+    let (t33, t34) = biped_runtime::scalar::sincos(q[0]);
+    let t35 = t33 * k[7];
+    let t36 = t1 * t33;
+    let t37 = t0 * t34;
+    let t38 = t36 + t37;
+    let t39 = t38 * k[8];
+    let t40 = t39 - t35;
+    let t41 = t5 * t33;
+    let t42 = t4 * t34;
+    let t43 = t41 + t42;
+    let t44 = t43 * k[9];
+    let t45 = t40 + t44;
+    let t46 = t34 * k[7];
+    let t47 = t1 * t34;
+    let t48 = t0 * t33;
+    let t49 = t47 - t48;
+    let t50 = t49 * k[8];
+    let t51 = t50 - t46;
+    let t52 = t5 * t34;
+    let t53 = t4 * t33;
+    let t54 = t52 - t53;
+    let t55 = t54 * k[9];
+    let t56 = t51 + t55;
+    (
+        SMatrix::from_data(
+            ArrayStorage([
+                [t7, t9, t11],
+                [t9, T::from(k[3]), T::from(0.0)],
+                [t11, T::from(0.0), T::from(k[6])],
+            ]),
+        ),
+        SVector::from_data(ArrayStorage([[t25, t29, t32]])),
+        SVector::from_data(ArrayStorage([[t45, t39, t44]])),
+        SVector::from_data(ArrayStorage([[t56, t50, t55]])),
+    )
+}
 /// Kinetic energy `K(q, dq)` (paper eq. 16).
 ///
 /// Total ops: 20 (18 arithmetic, 2 calls).

@@ -60,16 +60,17 @@ impl<'a, R: ?Sized> OnSlope<'a, R> {
 }
 
 impl<R: ?Sized> OnSlope<'_, R> {
-    /// `cos(gamma) G0 - sin(gamma) g M (d x_com / dq)^T`.
-    fn tilt<T: Real, const N: usize, const M: usize, const NE: usize>(&self, level: SVector<T, N>, q: &SVector<T, N>) -> SVector<T, N>
+    /// The flow's terms on the slope: `G = cos(gamma) G0 - sin(gamma) g M (d x_com / dq)^T`.
+    #[inline]
+    fn terms<T: Real, const N: usize, const M: usize, const NE: usize>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> DynamicsTerms<N, T>
     where
         R: Robot<N, M, NE>,
     {
         if self.sin == 0.0 {
-            return level;
+            return self.robot.dynamics_terms(q, dq);
         }
-        let along = self.robot.center_of_mass_jacobian(q).row(0).transpose();
-        level * T::from(self.cos) - along * T::from(self.sin * self.robot.gravity() * self.robot.total_mass())
+        let (terms, along) = self.robot.dynamics_terms_for_slope(q, dq);
+        DynamicsTerms { gravity_vector: terms.gravity_vector * T::from(self.cos) - along * T::from(self.sin), ..terms }
     }
 }
 
@@ -93,7 +94,11 @@ where
     }
     #[inline]
     fn gravity_vector<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, N> {
-        self.tilt::<T, N, M, NE>(self.robot.gravity_vector(q), q)
+        if self.sin == 0.0 {
+            return self.robot.gravity_vector(q);
+        }
+        // The same arithmetic as the flow's terms, so that the two agree to the last bit.
+        self.terms::<T, N, M, NE>(q, &SVector::zeros()).gravity_vector
     }
     #[inline]
     fn input_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, M> {
@@ -101,8 +106,7 @@ where
     }
     #[inline]
     fn dynamics_terms<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> DynamicsTerms<N, T> {
-        let terms = self.robot.dynamics_terms(q, dq);
-        DynamicsTerms { gravity_vector: self.tilt::<T, N, M, NE>(terms.gravity_vector, q), ..terms }
+        self.terms::<T, N, M, NE>(q, dq)
     }
     fn kinetic_energy<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> T {
         self.robot.kinetic_energy(q, dq)

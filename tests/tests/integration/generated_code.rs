@@ -57,6 +57,12 @@ impl RobotVisitor for MatchesSymbolic<'_> {
                 &values(&mut ev, &column(&mech.coriolis_times_dq)),
             );
             assert_close(&format!("{name} dynamics_terms G"), &terms.gravity_vector, &values(&mut ev, &column(&mech.gravity_vector)));
+            let (sloped, along) = robot.dynamics_terms_for_slope(&q, &dq);
+            assert_eq!(sloped, terms, "{name}: dynamics_terms_for_slope shares dynamics_terms");
+            assert_close(&format!("{name} along-ground gravity"), &along, &values(&mut ev, &column(&mech.along_ground_gravity)));
+            // It is g M (d x_com / dq)^T.
+            let jacobian = robot.center_of_mass_jacobian(&q).row(0).transpose() * (robot.gravity() * robot.total_mass());
+            assert!((along - jacobian).abs().max() < 1e-12 * (1.0 + jacobian.abs().max()), "{name}: along-ground gravity");
             let energy = SMatrix::<f64, 2, 1>::new(robot.kinetic_energy(&q, &dq), robot.potential_energy(&q));
             let symbolic_energy = values(&mut ev, &column(&[mech.kinetic_energy.clone(), mech.potential_energy.clone()]));
             assert_close(&format!("{name} K, V"), &energy, &symbolic_energy);
