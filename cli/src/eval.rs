@@ -107,7 +107,11 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
         }
     };
     let slope = args.slope.unwrap_or(0.0);
-    let report = model.visit(&parameters, slope, AtState { slope, q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? })??;
+    let report = model.visit(
+        &parameters,
+        slope,
+        AtState { slope, q: &q, dq: &dq, mu: args.mu, gait: gait.as_ref(), gains: args.gains.gains()? },
+    )??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {

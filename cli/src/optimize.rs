@@ -216,7 +216,8 @@ fn run_sweep(
 ) -> Result<()> {
     let clock = std::time::Instant::now();
     let target = problem.problem.speed;
-    let anchor_speed = (0..grid.speeds.len()).min_by(|&a, &b| (grid.speeds[a] - target).abs().total_cmp(&(grid.speeds[b] - target).abs())).unwrap_or(0);
+    let anchor_speed =
+        (0..grid.speeds.len()).min_by(|&a, &b| (grid.speeds[a] - target).abs().total_cmp(&(grid.speeds[b] - target).abs())).unwrap_or(0);
     let mut reports: Vec<Vec<Value>> = vec![Vec::new(); grid.slopes.len()];
     for (j, neighbour) in marching_order(&grid.slopes, grid.anchor_slope) {
         // Each slope starts from its neighbour's gait at the anchor speed, when it has one.
@@ -280,11 +281,13 @@ fn run_sweep(
         (json!({ "speeds": grid.speeds, "slope": grid.slopes[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_speed.png")
     } else if by_slope {
         let gaits: Vec<Value> = reports.into_iter().flatten().collect();
-        std::fs::write(dir.join("cost_vs_slope.png"), crate::report::sweep_figure(&rows, "ground slope (rad, downhill positive)", "slope")?)?;
+        std::fs::write(
+            dir.join("cost_vs_slope.png"),
+            crate::report::sweep_figure(&rows, "ground slope (rad, downhill positive)", "slope")?,
+        )?;
         (json!({ "slopes": grid.slopes, "speed": grid.speeds[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_slope.png")
     } else {
-        let costs: Vec<Vec<f64>> =
-            reports.iter().map(|row| row.iter().map(|r| r["cost"].as_f64().unwrap_or(f64::NAN)).collect()).collect();
+        let costs: Vec<Vec<f64>> = reports.iter().map(|row| row.iter().map(|r| r["cost"].as_f64().unwrap_or(f64::NAN)).collect()).collect();
         std::fs::write(dir.join("cost_map.png"), crate::report::cost_map_figure(&grid.speeds, &grid.slopes, &costs)?)?;
         (json!({ "speeds": grid.speeds, "slopes": grid.slopes, "cells": cells, "seconds": seconds }), "library.json", "cost_map.png")
     };
@@ -293,7 +296,11 @@ fn run_sweep(
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
         write!(out, "{text}")?;
-        writeln!(out, "{designed} of {total} gaits designed in {seconds:.2} s; wrote the gaits, {index} and {figure} into {}", dir.display())?;
+        writeln!(
+            out,
+            "{designed} of {total} gaits designed in {seconds:.2} s; wrote the gaits, {index} and {figure} into {}",
+            dir.display()
+        )?;
     }
     Ok(())
 }

@@ -66,8 +66,10 @@ pub(crate) struct SlopeSweep(Vec<f64>);
 
 /// `START:END:STEP` of slopes, increasing or decreasing, every one a valid slope.
 fn parse_slopes(text: &str) -> Result<SlopeSweep, String> {
-    let parts: Vec<f64> =
-        text.split(':').map(|p| p.trim().parse::<f64>().map_err(|_| format!("`{p}` is not a number (expected START:END:STEP)"))).collect::<Result<_, _>>()?;
+    let parts: Vec<f64> = text
+        .split(':')
+        .map(|p| p.trim().parse::<f64>().map_err(|_| format!("`{p}` is not a number (expected START:END:STEP)")))
+        .collect::<Result<_, _>>()?;
     let [start, end, step] = parts[..] else { return Err("expected START:END:STEP, as 0.01:0.09:0.001".into()) };
     if !(step > 0.0 && start.is_finite() && end.is_finite()) {
         return Err("the sweep needs a positive STEP".into());
@@ -92,7 +94,9 @@ pub(crate) fn run(args: &PassiveArgs, out: &mut dyn Write) -> Result<()> {
         (None, None) => bail!("give --slope GAMMA (rad, positive downhill) or --sweep START:END:STEP"),
     };
     if slopes.iter().any(|s| *s <= 0.0) {
-        bail!("a passive walker needs a downhill slope (gamma > 0): on level or uphill ground it loses energy at every impact and gains none");
+        bail!(
+            "a passive walker needs a downhill slope (gamma > 0): on level or uphill ground it loses energy at every impact and gains none"
+        );
     }
     if args.diagram.is_some() && args.sweep.is_none() {
         bail!("--diagram draws over the range of --sweep: give --sweep START:END:STEP too");
@@ -210,12 +214,17 @@ impl RobotVisitor for Passive<'_> {
             let mut json = gait_json(&gait);
             json["model"] = robot.name().into();
             json["slope"] = self.slopes[0].into();
-            json["mass_g_sin_slope_step_length"] = (robot.total_mass() * robot.gravity() * self.slopes[0].sin() * gait.step_length()).into();
+            json["mass_g_sin_slope_step_length"] =
+                (robot.total_mass() * robot.gravity() * self.slopes[0].sin() * gait.step_length()).into();
             let text = format!(
                 "passive gait of {} on slope {} rad: {}\nperiod {:.6} s, step {:.6} m, speed {:.6} m/s\nenergy lost per impact {:.6} J = potential released per step {:.6} J (M g L sin gamma = {:.6} J)\nfixed point q+ = {:?}, dq+ = {:?}\nPoincare eigenvalues (trivial zero included): {}\n",
                 robot.name(),
                 self.slopes[0],
-                if gait.stable() { format!("stable (largest |eigenvalue| {:.6})", gait.spectral_radius()) } else { format!("unstable (largest |eigenvalue| {:.6})", gait.spectral_radius()) },
+                if gait.stable() {
+                    format!("stable (largest |eigenvalue| {:.6})", gait.spectral_radius())
+                } else {
+                    format!("unstable (largest |eigenvalue| {:.6})", gait.spectral_radius())
+                },
                 gait.period(),
                 gait.step_length(),
                 gait.speed(),
@@ -236,7 +245,10 @@ impl RobotVisitor for Passive<'_> {
         })?;
         progress.finish();
         let continuation_s = clock.elapsed().as_secs_f64();
-        let mut text = format!("{:>9} {:>7} {:>10} {:>9} {:>9} {:>12} {:>7}\n", "slope", "period", "step time", "step", "speed", "max |eig|", "stable");
+        let mut text = format!(
+            "{:>9} {:>7} {:>10} {:>9} {:>9} {:>12} {:>7}\n",
+            "slope", "period", "step time", "step", "speed", "max |eig|", "stable"
+        );
         for branch in &result.branches {
             for p in &branch.points {
                 text += &format!(
@@ -337,7 +349,8 @@ impl Passive<'_> {
             p.finish();
         }
         let seconds = clock.elapsed().as_secs_f64();
-        let steps_walked: usize = columns.iter().map(|c| c.step_periods.len()).sum::<usize>() + columns.len() * diagram_config.transient_steps;
+        let steps_walked: usize =
+            columns.iter().map(|c| c.step_periods.len()).sum::<usize>() + columns.len() * diagram_config.transient_steps;
         let points: Vec<(f64, f64, f64)> =
             columns.iter().flat_map(|c| c.step_periods.iter().zip(&c.inter_leg_angles).map(|(&t, &a)| (c.slope, t, a))).collect();
         let curves: Vec<BranchCurve> = branches
@@ -391,7 +404,8 @@ impl Passive<'_> {
         if let Some(c) = chaotic {
             let (q, dq) = start(c.slope);
             let pieces = portrait(robot, c.slope, &q, &dq, diagram_config.transient_steps, 40)?;
-            let title = format!("A chaotic passive gait at slope {:.4} rad ({} distinct step periods in 64 steps)", c.slope, c.distinct_periods());
+            let title =
+                format!("A chaotic passive gait at slope {:.4} rad ({} distinct step periods in 64 steps)", c.slope, c.distinct_periods());
             std::fs::write(self.dir.join("chaos_phase.png"), phase_portrait_figure(&title, &names, &pieces)?)?;
             files.push("chaos_phase.png".into());
             text += &format!("chaotic phase portrait at slope {:.5} rad ({} distinct step periods)\n", c.slope, c.distinct_periods());
@@ -399,6 +413,9 @@ impl Passive<'_> {
         Ok((diagram, text, files))
     }
 }
+
+/// Per coordinate, its `(q, dq)` path, one piece per step.
+type Portrait = Vec<Vec<Vec<(f64, f64)>>>;
 
 /// Each coordinate's `(q, dq)` over `steps` steps after `skip` steps, one piece per step.
 fn portrait<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
@@ -408,7 +425,7 @@ fn portrait<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>
     dq: &SVector<f64, N>,
     skip: usize,
     steps: usize,
-) -> Result<Vec<Vec<Vec<(f64, f64)>>>> {
+) -> Result<Portrait> {
     let sloped = OnSlope::new(robot, slope)?;
     let config = SimConfig { max_steps: skip + steps, duration: 1e4, ..SimConfig::walking() }.with_samples(2e-3, 2_000_000);
     let sim = simulate(&sloped, &ZeroTorque, q, dq, &config);

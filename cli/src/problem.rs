@@ -133,7 +133,14 @@ impl Problem {
             if b.lower.is_nan() || b.upper.is_nan() || b.lower >= b.upper {
                 bail!("{file}: bound `{}` has lower {} not below upper {}", b.name, b.lower, b.upper);
             }
-            problem.bounds.push(ConfigurationBound { name: b.name, row, offset, lower: b.lower, upper: b.upper, from_vertical: b.from_vertical });
+            problem.bounds.push(ConfigurationBound {
+                name: b.name,
+                row,
+                offset,
+                lower: b.lower,
+                upper: b.upper,
+                from_vertical: b.from_vertical,
+            });
         }
         let outputs = spec.hzd.as_ref().map_or(0, |h| h.outputs.len());
         let initial = raw.initial;

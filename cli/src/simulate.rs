@@ -129,7 +129,7 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
     let terrain = args.terrain.clone().unwrap_or_default();
     let mut report = model.visit(&parameters, slope, Run { start, control, config, terrain: &terrain })??;
     report.json["slope"] = slope.into();
-    report.json["terrain"] = terrain.describe().into();
+    report.json["terrain"] = terrain.describe();
     if let Some(path) = &args.csv {
         std::fs::write(path, &report.csv).with_context(|| format!("writing {}", path.display()))?;
     }

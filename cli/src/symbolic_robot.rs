@@ -5,8 +5,8 @@ use anyhow::{Result, bail};
 use biped_codegen::mechanics::{Matrix, Mechanics};
 use biped_codegen::symbolic::{Evaluator, Poly};
 use biped_model::RobotVisitor;
-use biped_runtime::{Real, Robot};
 use biped_runtime::hzd::VirtualConstraints;
+use biped_runtime::{Real, Robot};
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// A derived model with parameter values; every call evaluates the polynomials directly.

@@ -210,7 +210,8 @@ impl RobotVisitor for Walk<'_> {
         };
         timings.design = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
-        let (analysis, zd) = analysis(robot, &gait, self.gains)?;
+        let (mut analysis, zd) = analysis(robot, &gait, self.gains)?;
+        analysis["slope"] = self.slope.into();
         timings.analysis = clock.elapsed().as_secs_f64();
         if !zd.exists {
             bail!("the gait cannot walk: {}", analysis["verdict"].as_str().unwrap_or("it has no periodic orbit"));

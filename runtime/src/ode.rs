@@ -267,12 +267,9 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
             let k8 = stage(C8, k1 * A81 + k4 * A84 + k5 * A85 + k6 * A86 + k7 * A87)?;
             let k9 = stage(C9, k1 * A91 + k4 * A94 + k5 * A95 + k6 * A96 + k7 * A97 + k8 * A98)?;
             let k10 = stage(C10, k1 * A101 + k4 * A104 + k5 * A105 + k6 * A106 + k7 * A107 + k8 * A108 + k9 * A109)?;
-            let k11 =
-                stage(C11, k1 * A111 + k4 * A114 + k5 * A115 + k6 * A116 + k7 * A117 + k8 * A118 + k9 * A119 + k10 * A1110)?;
-            let k12 = stage(
-                1.0,
-                k1 * A121 + k4 * A124 + k5 * A125 + k6 * A126 + k7 * A127 + k8 * A128 + k9 * A129 + k10 * A1210 + k11 * A1211,
-            )?;
+            let k11 = stage(C11, k1 * A111 + k4 * A114 + k5 * A115 + k6 * A116 + k7 * A117 + k8 * A118 + k9 * A119 + k10 * A1110)?;
+            let k12 =
+                stage(1.0, k1 * A121 + k4 * A124 + k5 * A125 + k6 * A126 + k7 * A127 + k8 * A128 + k9 * A129 + k10 * A1210 + k11 * A1211)?;
             let slope = k1 * B1 + k6 * B6 + k7 * B7 + k8 * B8 + k9 * B9 + k10 * B10 + k11 * B11 + k12 * B12;
             let x_new = x + slope * h;
             // The fifth-order estimate, damped by the third-order one where that is smaller
@@ -330,10 +327,8 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         let [k1, k6, k7, k8, k9, k10, k11, k12, k13] = last.stages;
         let mut stage = |c: f64, increment: SMatrix<f64, R, C>| Self::eval(system, t + c * h, &(x + increment * h), stats);
         let k14 = stage(C14, k1 * A141 + k7 * A147 + k8 * A148 + k9 * A149 + k10 * A1410 + k11 * A1411 + k12 * A1412 + k13 * A1413)?;
-        let k15 =
-            stage(C15, k1 * A151 + k6 * A156 + k7 * A157 + k8 * A158 + k11 * A1511 + k12 * A1512 + k13 * A1513 + k14 * A1514)?;
-        let k16 =
-            stage(C16, k1 * A161 + k6 * A166 + k7 * A167 + k8 * A168 + k9 * A169 + k13 * A1613 + k14 * A1614 + k15 * A1615)?;
+        let k15 = stage(C15, k1 * A151 + k6 * A156 + k7 * A157 + k8 * A158 + k11 * A1511 + k12 * A1512 + k13 * A1513 + k14 * A1514)?;
+        let k16 = stage(C16, k1 * A161 + k6 * A166 + k7 * A167 + k8 * A168 + k9 * A169 + k13 * A1613 + k14 * A1614 + k15 * A1615)?;
         let stages = [k1, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16];
         let difference = last.x1 - x;
         let bspl = k1 * h - difference;

@@ -164,7 +164,9 @@ pub enum PassiveError {
         outcome: Outcome,
     },
     /// Newton's method did not converge (the guess is too far, or no gait is near it).
-    #[error("Newton's method stopped at residual {residual:e} after {iterations} iterations: the guess is too far from a passive gait, or there is none")]
+    #[error(
+        "Newton's method stopped at residual {residual:e} after {iterations} iterations: the guess is too far from a passive gait, or there is none"
+    )]
     NotConverged {
         /// The last residual.
         residual: f64,

@@ -10,13 +10,7 @@ use std::ops::{Add, Div, Mul, Sub};
 
 /// A real number, or a real number with its derivatives in `K` directions.
 pub trait Real:
-    RealField
-    + Copy
-    + From<f64>
-    + Add<f64, Output = Self>
-    + Sub<f64, Output = Self>
-    + Mul<f64, Output = Self>
-    + Div<f64, Output = Self>
+    RealField + Copy + From<f64> + Add<f64, Output = Self> + Sub<f64, Output = Self> + Mul<f64, Output = Self> + Div<f64, Output = Self>
 {
     /// The value (a jet's real part).
     fn value(self) -> f64;

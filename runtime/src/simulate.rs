@@ -7,12 +7,12 @@ mod outcome;
 pub use config::SimConfig;
 pub use outcome::{Fall, Outcome};
 
-use crate::ground::{FlatGround, Terrain};
-use crate::{Real, Robot};
 use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};
+use crate::ground::{FlatGround, Terrain};
 use crate::impact::impact_map;
 use crate::ode::{DormandPrince, OdeError, OdeSystem, Stats, StepEnds, locate_root};
+use crate::{Real, Robot};
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// `[q dq]`, the state as an `N x 2` matrix.

@@ -185,7 +185,11 @@ fn passive_gait_benches(runner: &mut Runner) {
         ContinuationConfig, DiagramConfig, PassiveConfig, StartSearch, bifurcation_diagram, continue_in_slope, find_start, passive_gait,
         passive_step,
     };
-    if runner.filter.as_deref().is_some_and(|f| !"compass_gait/passive_ compass_gait/bifurcation_diagram".contains(f) && !f.contains("passive")) {
+    if runner
+        .filter
+        .as_deref()
+        .is_some_and(|f| !"compass_gait/passive_ compass_gait/bifurcation_diagram".contains(f) && !f.contains("passive"))
+    {
         return;
     }
     let robot = biped_model::compass_gait::CompassGait::default();

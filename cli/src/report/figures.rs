@@ -3,7 +3,7 @@
 use super::chart::{Line, Panel, draw_log_panel, draw_panel, draw_pose, world_view};
 use super::record::{Orbit, Record, Row};
 use super::skeleton::Skeleton;
-use super::style::{font, Canvas, REFERENCE, STANCE, SWING, blend, series};
+use super::style::{Canvas, REFERENCE, STANCE, SWING, blend, font, series};
 use anyhow::Result;
 use plotters::prelude::*;
 
@@ -425,7 +425,12 @@ pub(crate) fn cost_map_figure(speeds: &[f64], slopes: &[f64], costs: &[Vec<f64>]
                 }
             }
         }
-        let mut scale = ChartBuilder::on(&bar).margin_top(60).margin_bottom(60).margin_right(50).y_label_area_size(60).build_cartesian_2d(0.0..1.0, lo.exp()..hi.exp())?;
+        let mut scale = ChartBuilder::on(&bar)
+            .margin_top(60)
+            .margin_bottom(60)
+            .margin_right(50)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..1.0, lo.exp()..hi.exp())?;
         scale.configure_mesh().disable_x_axis().disable_mesh().y_desc("J").label_style(font(13)).draw()?;
         let levels = 64;
         scale.draw_series((0..levels).map(|k| {

@@ -7,13 +7,16 @@ use super::style::{Canvas, series};
 use anyhow::Result;
 use plotters::prelude::*;
 
+/// One gait of a branch: `(slope, sorted step periods, sorted inter-leg angles, stable)`.
+pub(crate) type BranchPoint = (f64, Vec<f64>, Vec<f64>, bool);
+
 /// One continued branch, as the figures need it: per slope, the orbit's step periods and
 /// inter-leg angles (sorted, one per step of the period) and whether it is stable there.
 pub(crate) struct BranchCurve {
     /// The period in steps.
     pub(crate) period_steps: usize,
-    /// `(slope, sorted step periods, sorted inter-leg angles, stable)`.
-    pub(crate) points: Vec<(f64, Vec<f64>, Vec<f64>, bool)>,
+    /// Its gaits.
+    pub(crate) points: Vec<BranchPoint>,
 }
 
 /// The brute-force diagram's points: `(slope, step period, inter-leg angle)`.
@@ -22,8 +25,9 @@ pub(crate) type DiagramPoint = (f64, f64, f64);
 /// Goswami et al.'s diagram: each slope's attractor (its recorded steps' periods and inter-leg
 /// angles) as dots, the continued branches over it, solid where stable and dashed where not.
 pub(crate) fn bifurcation_figure(points: &[DiagramPoint], branches: &[BranchCurve]) -> Result<Vec<u8>> {
-    let panel = |title: &str, y_label: &str, value: fn(&DiagramPoint) -> f64, pick: fn(&(f64, Vec<f64>, Vec<f64>, bool)) -> &Vec<f64>| {
-        let mut lines = vec![Line::dots("attractor (64 steps per slope)", RGBColor(40, 40, 40), points.iter().map(|p| (p.0, value(p))).collect())];
+    let panel = |title: &str, y_label: &str, value: fn(&DiagramPoint) -> f64, pick: fn(&BranchPoint) -> &Vec<f64>| {
+        let mut lines =
+            vec![Line::dots("attractor (64 steps per slope)", RGBColor(40, 40, 40), points.iter().map(|p| (p.0, value(p))).collect())];
         for (b, branch) in branches.iter().enumerate() {
             let color = series(b + 1);
             for sheet in 0..branch.period_steps {

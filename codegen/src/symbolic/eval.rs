@@ -35,7 +35,8 @@ impl<'a, T: RealField + Copy> Evaluator<'a, T> {
         if let Some(v) = self.atoms[id.index()] {
             return v;
         }
-        let angle = |a| self.pool.angle(a).terms().fold(T::zero(), |sum, (s, c)| sum + self.values[s.index()] * nalgebra::convert::<f64, T>(c));
+        let angle =
+            |a| self.pool.angle(a).terms().fold(T::zero(), |sum, (s, c)| sum + self.values[s.index()] * nalgebra::convert::<f64, T>(c));
         let v = match *self.pool.atom(id) {
             Atom::Symbol(s) => self.values[s.index()],
             Atom::Cos(a) => angle(a).cos(),

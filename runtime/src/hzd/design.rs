@@ -212,11 +212,8 @@ where
         // Each configuration bound is a scalar Bezier polynomial of s along the surface.
         let gravity = self.robot.gravity_in_ground_frame();
         let slope = gravity[0].atan2(-gravity[1]);
-        let bound_curves: Vec<Vec<SVector<T, 1>>> = p
-            .bounds
-            .iter()
-            .map(|b| surface.linear_function(&b.row, if b.from_vertical { b.offset - slope } else { b.offset }))
-            .collect();
+        let bound_curves: Vec<Vec<SVector<T, 1>>> =
+            p.bounds.iter().map(|b| surface.linear_function(&b.row, if b.from_vertical { b.offset - slope } else { b.offset })).collect();
         let fractions = points(0.0, 1.0, intervals);
         for (k, node) in zd.nodes.iter().enumerate() {
             ineq.push(|| format!("zeta > 0 at node {k}"), node.zeta / (zeta_minus + 1.0));
@@ -262,7 +259,13 @@ where
     /// theta_c (the slope of the foot's path). Each of CLEARANCE_PIECES equal pieces of the
     /// stretch contributes its minimum; the last stops 2 % short of theta-, where the foot
     /// lands by an equality.
-    fn clearance_ahead<T: Real>(&self, surface: &Surface<'_, R, N, M, NE, T>, fractions: &[f64], at: &mut Minimizers, ineq: &mut Constraints<T>) {
+    fn clearance_ahead<T: Real>(
+        &self,
+        surface: &Surface<'_, R, N, M, NE, T>,
+        fractions: &[f64],
+        at: &mut Minimizers,
+        ineq: &mut Constraints<T>,
+    ) {
         let gait = surface.gait;
         let foot_x = |theta: T| self.robot.swing_foot(&surface.configuration(theta))[0];
         let nodes: Vec<f64> = fractions.iter().map(|&s| gait.phase_at(s).value()).collect();
@@ -308,7 +311,14 @@ where
     /// Both ends have the foot on the ground and `w = 0`, so the margin is divided by `w`:
     /// `(y - peak w^power) / w`, with finite limits there (the foot's vertical speed in `s`,
     /// over 4). Each of CLEARANCE_PIECES equal pieces of the step contributes its minimum.
-    fn clearance_profile<T: Real>(&self, surface: &Surface<'_, R, N, M, NE, T>, peak: f64, power: f64, at: &mut Minimizers, ineq: &mut Constraints<T>) {
+    fn clearance_profile<T: Real>(
+        &self,
+        surface: &Surface<'_, R, N, M, NE, T>,
+        peak: f64,
+        power: f64,
+        at: &mut Minimizers,
+        ineq: &mut Constraints<T>,
+    ) {
         let margin = |s: T| {
             let s = s.value().clamp(1e-4, 1.0 - 1e-4);
             let bump = 4.0 * s * (1.0 - s);

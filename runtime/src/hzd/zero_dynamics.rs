@@ -168,8 +168,7 @@ where
     let (theta_plus, theta_minus) = (gait.theta_plus, gait.theta_minus);
     let surface_points: Vec<_> = points(0.0, 1.0, intervals).into_iter().map(|s| surface.at(gait.phase_at(s))).collect();
     let start = &surface_points[0];
-    let u_index =
-        unactuated_coordinate(robot, &start.q.map(T::value)).ok_or(ZeroDynamicsError::NotOneUnactuatedCoordinate)?;
+    let u_index = unactuated_coordinate(robot, &start.q.map(T::value)).ok_or(ZeroDynamicsError::NotOneUnactuatedCoordinate)?;
     // I(theta) and the integrand I G_u.
     let inertia: Vec<T> = surface_points.iter().map(|p| (robot.mass_matrix(&p.q) * p.dq_dtheta)[u_index]).collect();
     let integrand: Vec<T> = surface_points.iter().zip(&inertia).map(|(p, i)| *i * robot.gravity_vector(&p.q)[u_index]).collect();

@@ -1,9 +1,9 @@
 //! The brute-force bifurcation diagram (Goswami, Thuilot and Espiau 1998, Fig. 7): at each
 //! slope, walk long enough to forget the start, then record the steps on the attractor.
 
+use crate::ground::{OnSlope, SlopeError};
 use crate::simulate::{Outcome, SimConfig, simulate};
 use crate::{Robot, ZeroTorque};
-use crate::ground::{OnSlope, SlopeError};
 use nalgebra::SVector;
 use std::sync::atomic::{AtomicUsize, Ordering};
 

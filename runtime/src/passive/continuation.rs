@@ -26,7 +26,13 @@ pub struct ContinuationConfig {
 
 impl Default for ContinuationConfig {
     fn default() -> Self {
-        Self { passive: PassiveConfig::default(), max_period: 8, locate_tolerance: 1e-5, min_step_fraction: 1.0 / 64.0, max_correction: 0.5 }
+        Self {
+            passive: PassiveConfig::default(),
+            max_period: 8,
+            locate_tolerance: 1e-5,
+            min_step_fraction: 1.0 / 64.0,
+            max_correction: 0.5,
+        }
     }
 }
 

@@ -2,8 +2,8 @@
 //! rotating forward about its stance foot, simulated until its steps repeat.
 
 use super::{ContinuationConfig, PassiveConfig, PassiveError, continue_in_slope, passive_step, state_vector};
-use crate::ground::OnSlope;
 use crate::Robot;
+use crate::ground::OnSlope;
 use crate::impact::impact_map;
 use crate::linalg::solve_general;
 use nalgebra::{DVector, SMatrix, SVector, Vector2};

@@ -6,10 +6,8 @@ use biped_model::three_link::ThreeLink;
 use biped_runtime::hzd::design::design_gait;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, VirtualConstraints, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
-use biped_runtime::simulate::{energy, ground_force, simulate_on};
-use biped_runtime::{
-    FlatGround, OnSlope, Outcome, Robot, SimConfig, StepHeights, ZeroTorque, forward_dynamics, impact_map, simulate,
-};
+use biped_runtime::simulate::{energy, ground_force, simulate_on, split};
+use biped_runtime::{FlatGround, OnSlope, Outcome, Robot, SimConfig, StepHeights, ZeroTorque, forward_dynamics, impact_map, simulate};
 use biped_tests::{for_each_robot, random_vector, seeded};
 use nalgebra::SVector;
 
@@ -29,7 +27,7 @@ impl RobotVisitor for SlopedEnergy {
             config.integrator.atol = 1e-12;
             let sim = simulate(&sloped, &ZeroTorque, &q, &dq, &config);
             assert!(matches!(sim.outcome, Outcome::TimeLimit { .. }), "{}: {}", robot.name(), sim.outcome);
-            let (q1, dq1) = biped_runtime::simulate::split(&sim.final_state);
+            let (q1, dq1) = split(&sim.final_state);
             let (e0, e1) = (energy(&sloped, &q, &dq), energy(&sloped, &q1, &dq1));
             assert!((e1 - e0).abs() < 1e-8 * (1.0 + e0.abs()), "{} on {slope}: energy {e0} -> {e1}", robot.name());
             // The level potential alone is not conserved on a slope: the check has teeth.
@@ -184,7 +182,8 @@ fn a_step_down_makes_the_next_impact_happen_that_much_lower() {
     let controller = HzdController::new(&robot, &gait, Gains::default());
     let config = SimConfig { max_steps: 4, ..SimConfig::walking() };
     let heights = [0.0, -0.012, 0.004];
-    let walk = simulate_on(&robot, &controller, &start.q_plus, &start.dq_plus, &config, &StepHeights::new(heights.to_vec()).expect("finite"));
+    let walk =
+        simulate_on(&robot, &controller, &start.q_plus, &start.dq_plus, &config, &StepHeights::new(heights.to_vec()).expect("finite"));
     assert_eq!(walk.steps.len(), 4, "{}", walk.outcome);
     for (k, step) in walk.steps.iter().enumerate() {
         let expected = heights.get(k).copied().unwrap_or(0.0);

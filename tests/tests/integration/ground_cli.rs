@@ -75,7 +75,9 @@ fn passive_sweep_writes_the_branches_the_doubling_and_the_diagram() {
 #[test]
 fn eval_on_a_slope_prints_gravity_as_the_gradient_of_its_potential() {
     let q = [0.21, -0.37];
-    let at = |q0: f64, q1: f64, slope: &str| json(&["eval", "--model", "compass_gait", &format!("--q={q0},{q1}"), &format!("--slope={slope}"), "--json"]);
+    let at = |q0: f64, q1: f64, slope: &str| {
+        json(&["eval", "--model", "compass_gait", &format!("--q={q0},{q1}"), &format!("--slope={slope}"), "--json"])
+    };
     let level = json(&["eval", "--model", "compass_gait", &format!("--q={},{}", q[0], q[1]), "--json"]);
     assert_eq!(at(q[0], q[1], "0")["G"], level["G"]);
     let sloped = at(q[0], q[1], "0.1");
@@ -114,7 +116,10 @@ fn optimize_designs_a_gait_library_over_speed_and_slope() {
     // The gait file carries its slope: analyze uses it unless told otherwise.
     let path = dir.join(file);
     let analysis = json(&["analyze", "--gait", path.to_str().expect("UTF-8"), "--json"]);
-    assert!((analysis["cost"].as_f64().expect("cost") - gait["cost"].as_f64().expect("cost")).abs() < 1e-6 * gait["cost"].as_f64().expect("cost"));
+    assert!(
+        (analysis["cost"].as_f64().expect("cost") - gait["cost"].as_f64().expect("cost")).abs()
+            < 1e-6 * gait["cost"].as_f64().expect("cost")
+    );
 }
 
 #[test]

@@ -97,7 +97,8 @@ fn continuation_agrees_with_direct_solves_and_finds_the_period_doubling_and_the_
         assert!((direct.fixed_point_vector() - point.gait.fixed_point_vector()).norm() < 1e-9, "at {}", point.slope);
     }
     // One period doubling, located to 1e-5 rad, where an eigenvalue crosses -1.
-    let doubling = result.bifurcations.iter().find(|b| b.kind == BifurcationKind::PeriodDoubling && b.period_steps == 1).expect("a doubling");
+    let doubling =
+        result.bifurcations.iter().find(|b| b.kind == BifurcationKind::PeriodDoubling && b.period_steps == 1).expect("a doubling");
     assert!((doubling.bracket.1 - doubling.bracket.0).abs() <= 1e-5);
     assert!((doubling.eigenvalue.0 + 1.0).abs() < 0.01 && doubling.eigenvalue.1 == 0.0, "{doubling:?}");
     assert!(slopes[0] < doubling.slope && doubling.slope < slopes[slopes.len() - 1]);

@@ -146,7 +146,6 @@ mod tests {
         assert!(at > 0.0 && at < 0.6 && low <= samples + 1e-9 && low >= samples - 1e-7, "{at}, {low} vs {samples}");
     }
 
-
     #[test]
     fn the_minimum_between_samples_and_at_the_ends_is_found() {
         // Interior, off every sample; near an end (between the first two samples); at an end.
