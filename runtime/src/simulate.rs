@@ -216,6 +216,9 @@ struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize> {
     terrain: &'a dyn Terrain,
     /// The current step's landing height above the stance foot (m).
     landing_height: f64,
+    /// The guard's height at the end of the last accepted step, when no impact or restart came
+    /// after it: the next step's first probe (the Hermite interpolant is exact at its ends).
+    probe_start: Option<f64>,
     samples: Vec<Sample<N, M>>,
     steps: Vec<StepRecord<N>>,
     /// Index of the next grid sample (its time is `index * interval`).
@@ -234,6 +237,7 @@ where
             config,
             terrain,
             landing_height: terrain.step_height(0),
+            probe_start: None,
             samples: Vec::with_capacity(capacity),
             steps: Vec::new(),
             next_sample: 0,
@@ -362,7 +366,7 @@ where
                     let _ = self.sample_up_to(&mut ode, t1, false);
                     return self.finish(Outcome::Fell { t: t1, reason: fall }, t1, *ode.x(), ode.stats());
                 }
-                armed |= self.guard(ode.x()).0 > config.rearm_height;
+                armed |= self.probe_start.is_some_and(|height| height > config.rearm_height);
             }
             if let Err(e) = self.sample_up_to(&mut ode, t1, false) {
                 return self.fail(&ode, t1, e);
@@ -383,7 +387,13 @@ where
         let (t0, t1) = (ends.t0, ends.t1);
         let at = |k: usize| if k == PROBES { t1 } else { t0 + (t1 - t0) * k as f64 / PROBES as f64 };
         let rearm = self.config.rearm_height;
-        let cheap: [f64; PROBES + 1] = std::array::from_fn(|k| self.guard_at(&quintic_hermite(&ends, at(k))).0);
+        let start = self.probe_start.take();
+        let cheap: [f64; PROBES + 1] = std::array::from_fn(|k| match (k, start) {
+            (0, Some(height)) => height,
+            _ => self.guard_at(&quintic_hermite(&ends, at(k))).0,
+        });
+        // The exact guard at the step's end: kept for the next step unless an impact comes first.
+        let end = cheap[PROBES];
         let mut was_armed = armed;
         let mut suspect = false;
         for k in 1..=PROBES {
@@ -391,6 +401,7 @@ where
             was_armed |= cheap[k] > rearm;
         }
         if !suspect {
+            self.probe_start = Some(end);
             return Ok(None);
         }
         let dense = ode.interpolant(&mut self.flow)?;
@@ -409,6 +420,7 @@ where
             was_armed |= gb > rearm;
             (ta, ga) = (tb, gb);
         }
+        self.probe_start = Some(end);
         Ok(None)
     }
 
