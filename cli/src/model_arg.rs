@@ -89,6 +89,17 @@ impl Model {
         Ok(output?)
     }
 
+    /// Runs a passive `visitor` with this robot on level ground (it applies slopes itself).
+    pub(crate) fn visit_passive<V: crate::symbolic_robot::PassiveVisitor>(&self, parameters: &[f64], visitor: V) -> Result<V::Output> {
+        match &self.choice {
+            ModelChoice::BuiltIn(file) => Ok(biped_model::visit(file.name, parameters, crate::symbolic_robot::Passively(visitor))?),
+            ModelChoice::File => {
+                let mech = biped_codegen::mechanics::derive(&self.spec)?;
+                crate::symbolic_robot::visit_passive(mech, parameters, &self.spec.name, &self.spec.coordinates, visitor)
+            }
+        }
+    }
+
     /// Refuses, saying why, a model that cannot walk under HZD: no `[hzd]` section, more than
     /// one unactuated degree of freedom, motors that do not act independently, or outputs
     /// whose decoupling matrix `H0 D^-1 B` is singular at every configuration tried.

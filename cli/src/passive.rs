@@ -5,9 +5,8 @@ use crate::model_arg::Model;
 use crate::numbers::{parse_assignment, parse_list};
 use crate::progress::Progress;
 use crate::report::{BranchCurve, bifurcation_figure, phase_portrait_figure};
+use crate::symbolic_robot::PassiveVisitor;
 use anyhow::{Context, Result, bail};
-use biped_model::RobotVisitor;
-use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::passive::{
     Branch, ContinuationConfig, DiagramColumn, DiagramConfig, PassiveConfig, PassiveGait, StartSearch, bifurcation_diagram,
     continue_in_slope, find_start, passive_gait,
@@ -119,7 +118,7 @@ pub(crate) fn run(args: &PassiveArgs, out: &mut dyn Write) -> Result<()> {
     };
     let parameters = model.parameters(&args.params)?;
     let visitor = Passive { slopes, guess, diagram: args.diagram, max_period: args.max_period, mu: args.mu, dir: &args.out };
-    let report = model.visit(&parameters, 0.0, visitor)??;
+    let report = model.visit_passive(&parameters, visitor)??;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let name = if args.sweep.is_some() { "continuation.json" } else { "passive.json" };
     std::fs::write(args.out.join(name), serde_json::to_string_pretty(&report.json)? + "\n")?;
@@ -198,10 +197,10 @@ fn gait_json<const N: usize>(gait: &PassiveGait<N>) -> Value {
     })
 }
 
-impl RobotVisitor for Passive<'_> {
+impl PassiveVisitor for Passive<'_> {
     type Output = Result<PassiveReport>;
 
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<PassiveReport> {
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<PassiveReport> {
         let mut config = PassiveConfig::default();
         config.simulation.friction = self.mu;
         let first = OnSlope::new(robot, self.slopes[0])?;

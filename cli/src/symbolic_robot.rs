@@ -192,3 +192,41 @@ pub(crate) fn visit<V: RobotVisitor>(
     }
     shapes!((2, 1, 4), (3, 2, 5), (4, 3, 6), (5, 4, 7), (6, 5, 8), (7, 6, 9))
 }
+
+/// Code generic over a robot that needs no virtual constraints (passive walking): robots
+/// without motors qualify too.
+pub(crate) trait PassiveVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Runs with a concrete robot.
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
+}
+
+/// A [`PassiveVisitor`] seen as a [`RobotVisitor`], for the built-in robots.
+pub(crate) struct Passively<V>(pub(crate) V);
+
+impl<V: PassiveVisitor> RobotVisitor for Passively<V> {
+    type Output = V::Output;
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> V::Output {
+        self.0.visit(robot)
+    }
+}
+
+/// [`visit`] for a [`PassiveVisitor`]: also robots of two to five coordinates with no motor.
+pub(crate) fn visit_passive<V: PassiveVisitor>(
+    mech: Mechanics,
+    parameters: &[f64],
+    name: &str,
+    coordinates: &[String],
+    visitor: V,
+) -> Result<V::Output> {
+    macro_rules! shapes {
+        ($(($n:literal, $m:literal, $ne:literal)),*) => {
+            match (mech.dof(), mech.actuators()) {
+                $(($n, $m) => Ok(visitor.visit(&build::<$n, $m, $ne>(mech, parameters, name, coordinates))),)*
+                (n, m) => bail!("model files given by path walk passively with 2 to 7 coordinates and one fewer actuator, or 2 to 5 and none; this one has {n} coordinates and {m} actuators: generate its code with `cargo xtask gen --model`"),
+            }
+        };
+    }
+    shapes!((2, 1, 4), (3, 2, 5), (4, 3, 6), (5, 4, 7), (6, 5, 8), (7, 6, 9), (2, 0, 4), (3, 0, 5), (4, 0, 6), (5, 0, 7))
+}

@@ -100,6 +100,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let visitor = Walk { gait, gains: args.gains.gains()?, perturbation, steps: args.steps, friction, slope, terrain: &terrain };
     let mut run = model.visit(&parameters, slope, visitor)??;
     run.record.slope = slope;
+    run.terrain = terrain.describe();
     let skeleton = Skeleton::new(&model.spec, &parameters)?;
     run.record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
     let mut summary = summary(&run, &skeleton);
@@ -192,6 +193,8 @@ struct WalkRun {
     csv: String,
     outcome: Value,
     timings: Timings,
+    /// The terrain walked, as `--terrain` described it.
+    terrain: Value,
 }
 
 impl RobotVisitor for Walk<'_> {
@@ -230,7 +233,7 @@ impl RobotVisitor for Walk<'_> {
         let record = Record::from_simulation(robot, &gait, &zd, &sim, self.friction);
         let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
         timings.simulation = clock.elapsed().as_secs_f64();
-        Ok(WalkRun { gait_json, analysis, record, csv, outcome: outcome_json(&sim.outcome), timings })
+        Ok(WalkRun { gait_json, analysis, record, csv, outcome: outcome_json(&sim.outcome), timings, terrain: Value::Null })
     }
 }
 
@@ -257,6 +260,7 @@ fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
     json!({
         "model": record.model,
         "slope": record.slope,
+        "terrain": run.terrain,
         "speed": a["speed"],
         "step_length": a["step_length"],
         "period": a["period"],

@@ -139,3 +139,23 @@ fn simulate_walks_a_terrain_and_refuses_a_malformed_one() {
     let again = json(&["simulate", "--gait", gait, "--steps", "5", "--terrain=random:sigma=0.001,seed=7", "--json"]);
     assert_eq!(rough["steps"], again["steps"], "seeded terrain is reproducible");
 }
+
+#[test]
+fn a_model_file_without_motors_or_hzd_walks_passively_like_the_built_in_one() {
+    let dir = scratch("motorless");
+    let text = biped_model::compass_gait::MODEL_FILE.source;
+    // The compass gait with its hip motor and its [hzd] section removed.
+    let (actuators, impact, hzd) = (text.find("[[actuators]]"), text.find("[impact]"), text.find("[hzd]"));
+    let (Some(actuators), Some(impact), Some(hzd)) = (actuators, impact, hzd) else { panic!("the compass model's sections moved") };
+    let motorless = format!("{}{}", &text[..actuators], &text[impact..hzd]);
+    let path = dir.join("passive_compass.toml");
+    std::fs::write(&path, motorless.replace("name = \"compass_gait\"", "name = \"passive_compass\"")).expect("write");
+    let out = dir.to_str().expect("UTF-8");
+    let file = json(&["passive", "--model", path.to_str().expect("UTF-8"), "--slope", "0.0525", "--out", out, "--json"]);
+    let built_in = json(&["passive", "--model", "compass_gait", "--slope", "0.0525", "--out", out, "--json"]);
+    for key in ["q", "dq"] {
+        let (a, b) = (numbers(&file["fixed_point"][key]), numbers(&built_in["fixed_point"][key]));
+        assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9), "{key}: {a:?} vs {b:?}");
+    }
+    assert_eq!(file["model"], "passive_compass");
+}
