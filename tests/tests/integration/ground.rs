@@ -171,6 +171,19 @@ fn a_gait_designed_downhill_walks_periodically_there_and_converges_to_the_predic
     assert!(initial > 1e-3, "the orbits differ: {initial}");
     assert!(distance < 1e-6 * (1.0 + initial), "converged to the predicted orbit: {distance} (from {initial})");
     assert!((last.step_length - predicted.step_length).abs() < 1e-6);
+    // On level ground the analysis finds no orbit (the robot does not carry itself over
+    // mid-stance: zeta does not stay positive); the walk ends without completing its steps.
+    let level = OnSlope::new(&robot, 0.0).expect("slope");
+    let predicted = analyze_zero_dynamics(&level, &gait, DEFAULT_NODES).expect("zero dynamics");
+    assert!(!predicted.exists);
+    let controller = HzdController::new(&level, &gait, Gains::default());
+    let walk = simulate(&level, &controller, &start.q_plus, &start.dq_plus, &SimConfig { max_steps: 60, ..SimConfig::walking() });
+    assert!(
+        walk.steps.len() < 3 && !matches!(walk.outcome, Outcome::StepLimit { .. }),
+        "{} after {} steps",
+        walk.outcome,
+        walk.steps.len()
+    );
 }
 
 #[test]
