@@ -397,7 +397,7 @@ pub(crate) fn cost_map_figure(speeds: &[f64], slopes: &[f64], costs: &[Vec<f64>]
         HSLColor(0.66 * (1.0 - t), 0.75, 0.5)
     };
     Canvas::draw(WIDTH, 700, |area| {
-        let (map, bar) = area.split_horizontally(WIDTH - 130);
+        let (map, bar) = area.split_horizontally(WIDTH - 150);
         let x = (speeds[0] - dv)..(speeds[speeds.len() - 1] + dv);
         let y = (slopes[0] - ds)..(slopes[slopes.len() - 1] + ds);
         let mut chart = ChartBuilder::on(&map)
@@ -425,17 +425,25 @@ pub(crate) fn cost_map_figure(speeds: &[f64], slopes: &[f64], costs: &[Vec<f64>]
                 }
             }
         }
+        // The colour bar, on the same logarithmic scale as the cells.
         let mut scale = ChartBuilder::on(&bar)
             .margin_top(60)
             .margin_bottom(60)
-            .margin_right(50)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..1.0, lo.exp()..hi.exp())?;
-        scale.configure_mesh().disable_x_axis().disable_mesh().y_desc("J").label_style(font(13)).draw()?;
+            .margin_right(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..1.0, (lo.exp()..hi.exp()).log_scale())?;
+        scale
+            .configure_mesh()
+            .disable_x_axis()
+            .disable_mesh()
+            .y_desc("J")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .label_style(font(13))
+            .draw()?;
         let levels = 64;
         scale.draw_series((0..levels).map(|k| {
             let (a, b) = (lo + (hi - lo) * k as f64 / levels as f64, lo + (hi - lo) * (k + 1) as f64 / levels as f64);
-            Rectangle::new([(0.0, a.exp()), (1.0, b.exp())], colour(0.5 * (a + b)).filled())
+            Rectangle::new([(0.0, a.exp()), (1.0, b.exp())], colour((0.5 * (a + b)).exp()).filled())
         }))?;
         Ok(())
     })?
