@@ -172,9 +172,22 @@ fn build<const N: usize, const M: usize, const NE: usize>(
     SymbolicRobot { mech, parameters: parameters.to_vec(), name: name.to_owned(), coordinates: coordinates.to_vec() }
 }
 
-/// Visits the model of `mech` as a [`SymbolicRobot`]. The dimensions must be known at compile
-/// time, so this covers robots of two to seven coordinates with one unactuated degree of
-/// freedom (what HZD walking needs); generate code for other shapes.
+/// Calls `$visitor.visit` with the [`SymbolicRobot`] of `$mech` at the first of the listed
+/// `(N, M, NE)` shapes that fits it; the dimensions must be known at compile time.
+macro_rules! visit_shapes {
+    ($mech:ident, $parameters:ident, $name:ident, $coordinates:ident, $visitor:ident, $what:literal, $(($n:literal, $m:literal, $ne:literal)),*) => {
+        match ($mech.dof(), $mech.actuators()) {
+            $(($n, $m) => Ok($visitor.visit(&build::<$n, $m, $ne>($mech, $parameters, $name, $coordinates))),)*
+            (n, m) => bail!(
+                "model files given by path are evaluated for {}; this one has {n} coordinates and {m} actuators: generate its code with `cargo xtask gen --model`",
+                $what
+            ),
+        }
+    };
+}
+
+/// Visits the model of `mech` as a [`SymbolicRobot`]: robots of two to seven coordinates with
+/// one unactuated degree of freedom (what HZD walking needs); generate code for other shapes.
 pub(crate) fn visit<V: RobotVisitor>(
     mech: Mechanics,
     parameters: &[f64],
@@ -182,15 +195,20 @@ pub(crate) fn visit<V: RobotVisitor>(
     coordinates: &[String],
     visitor: V,
 ) -> Result<V::Output> {
-    macro_rules! shapes {
-        ($(($n:literal, $m:literal, $ne:literal)),*) => {
-            match (mech.dof(), mech.actuators()) {
-                $(($n, $m) => Ok(visitor.visit(&build::<$n, $m, $ne>(mech, parameters, name, coordinates))),)*
-                (n, m) => bail!("model files given by path are evaluated for 2 to 7 coordinates with one fewer actuator; this one has {n} coordinates and {m} actuators: generate its code with `cargo xtask gen --model`"),
-            }
-        };
-    }
-    shapes!((2, 1, 4), (3, 2, 5), (4, 3, 6), (5, 4, 7), (6, 5, 8), (7, 6, 9))
+    visit_shapes!(
+        mech,
+        parameters,
+        name,
+        coordinates,
+        visitor,
+        "2 to 7 coordinates with one fewer actuator",
+        (2, 1, 4),
+        (3, 2, 5),
+        (4, 3, 6),
+        (5, 4, 7),
+        (6, 5, 8),
+        (7, 6, 9)
+    )
 }
 
 /// Code generic over a robot that needs no virtual constraints (passive walking): robots
@@ -220,13 +238,22 @@ pub(crate) fn visit_passive<V: PassiveVisitor>(
     coordinates: &[String],
     visitor: V,
 ) -> Result<V::Output> {
-    macro_rules! shapes {
-        ($(($n:literal, $m:literal, $ne:literal)),*) => {
-            match (mech.dof(), mech.actuators()) {
-                $(($n, $m) => Ok(visitor.visit(&build::<$n, $m, $ne>(mech, parameters, name, coordinates))),)*
-                (n, m) => bail!("model files given by path walk passively with 2 to 7 coordinates and one fewer actuator, or 2 to 5 and none; this one has {n} coordinates and {m} actuators: generate its code with `cargo xtask gen --model`"),
-            }
-        };
-    }
-    shapes!((2, 1, 4), (3, 2, 5), (4, 3, 6), (5, 4, 7), (6, 5, 8), (7, 6, 9), (2, 0, 4), (3, 0, 5), (4, 0, 6), (5, 0, 7))
+    visit_shapes!(
+        mech,
+        parameters,
+        name,
+        coordinates,
+        visitor,
+        "passive walking with 2 to 7 coordinates and one fewer actuator, or 2 to 5 and none",
+        (2, 1, 4),
+        (3, 2, 5),
+        (4, 3, 6),
+        (5, 4, 7),
+        (6, 5, 8),
+        (7, 6, 9),
+        (2, 0, 4),
+        (3, 0, 5),
+        (4, 0, 6),
+        (5, 0, 7)
+    )
 }
