@@ -288,8 +288,9 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
                 rejected_last = true;
                 continue;
             }
-            // Step-size factor with the usual safety factor and Hairer's limits.
-            let factor = (0.9 * err.powf(-1.0 / 8.0)).clamp(0.333, if rejected_last { 1.0 } else { 6.0 });
+            // Step-size factor `0.9 err^(-1/8)` with Hairer's limits; the eighth root as three
+            // square roots, a third of the cost of `powf` on every step.
+            let factor = (0.9 / err.sqrt().sqrt().sqrt()).clamp(0.333, if rejected_last { 1.0 } else { 6.0 });
             if err <= 1.0 {
                 let k13 = Self::eval(system, t + h, &x_new, &mut self.stats)?;
                 let stages = [k1, k6, k7, k8, k9, k10, k11, k12, k13];
