@@ -1,8 +1,9 @@
 //! `biped eval`: the equations of motion at one state, from generated code or, for a model
 //! file given by path, from its symbolic expressions directly.
 
-use crate::gait_file::{Alpha, GainArgs, GaitFile, parse_alpha};
-use crate::model_arg::Model;
+use crate::gains_arg::{Alpha, GainArgs, parse_alpha};
+use biped::GaitFile;
+use biped::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list, rows};
 use anyhow::Result;
 use biped_model::RobotVisitor;
@@ -41,10 +42,10 @@ pub(crate) struct EvalArgs {
     #[command(flatten)]
     gains: GainArgs,
     /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5.
-    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::numbers::parse_slope, allow_hyphen_values = true)]
     slope: Option<f64>,
     /// Friction coefficient for the impact's validity check.
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION)]
     mu: f64,
     /// Print one JSON object with full round-trip precision.
     #[arg(long)]
@@ -90,20 +91,15 @@ pub(crate) fn run(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
     let model = Model::resolve(&args.model)?;
     let q = args.q.0.clone();
     let dq = args.dq.as_ref().map_or_else(|| vec![0.0; q.len()], |d| d.0.clone());
-    model.check_len("--q", &q)?;
-    model.check_len("--dq", &dq)?;
+    model.check_state("--q", &q)?;
+    model.check_state("--dq", &dq)?;
     let parameters = model.parameters(&args.params)?;
     let gait = match &args.alpha {
         None => None,
         Some(rows) => {
             model.require_hzd()?;
-            Some(GaitFile {
-                model: model.spec.name.clone(),
-                alpha: rows.0.clone(),
-                theta_plus: args.theta_plus.unwrap_or(f64::NAN),
-                theta_minus: args.theta_minus.unwrap_or(f64::NAN),
-                slope: args.slope,
-            })
+            let (theta_plus, theta_minus) = (args.theta_plus.unwrap_or(f64::NAN), args.theta_minus.unwrap_or(f64::NAN));
+            Some(GaitFile { slope: args.slope, ..GaitFile::from_rows(model.name(), rows.0.clone(), theta_plus, theta_minus) })
         }
     };
     let slope = args.slope.unwrap_or(0.0);

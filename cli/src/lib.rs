@@ -3,19 +3,14 @@
 
 mod analyze;
 mod eval;
-mod gait_file;
-mod model_arg;
+mod gains_arg;
 mod numbers;
 mod optimize;
 mod passive;
 mod plot;
-mod problem;
-
-pub use problem::Problem;
 mod progress;
 mod report;
 mod simulate;
-mod symbolic_robot;
 mod terrain_arg;
 mod walk;
 

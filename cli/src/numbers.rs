@@ -22,3 +22,10 @@ pub(crate) fn parse_assignment(text: &str) -> Result<(String, f64), String> {
 pub(crate) fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
     (0..R).map(|i| (0..C).map(|j| m[(i, j)]).collect()).collect()
 }
+
+/// `--slope`: the ground's slope in rad, positive downhill, within
+/// [`biped_runtime::ground::MAX_SLOPE`].
+pub(crate) fn parse_slope(text: &str) -> Result<f64, String> {
+    let slope: f64 = text.trim().parse().map_err(|_| format!("`{text}` is not a number of radians"))?;
+    biped_runtime::ground::check_slope(slope).map_err(|e| e.to_string())
+}

@@ -1,16 +1,15 @@
 //! `biped optimize`: the energy-optimal gait at a speed, from the paper's initial guess.
 
-use crate::gait_file::GaitFile;
-use crate::model_arg::Model;
-use crate::problem::Problem;
+use biped::GaitFile;
+use biped::Model;
+use biped::Problem;
 use crate::progress::Progress;
 use anyhow::{Result, bail};
+use biped::design::{DesignFailure, design_speeds, marching_order, nearest};
 use biped_model::RobotVisitor;
-use biped_runtime::hzd::design::{DesignedGait, GaitProblem, design_gait_observed};
+use biped_runtime::hzd::design::DesignStart;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, VirtualConstraints, analyze_zero_dynamics};
-use biped_runtime::optimize::SqpConfig;
 use serde_json::{Value, json};
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -50,7 +49,7 @@ pub(crate) struct OptimizeArgs {
     sweep: Option<Sweep>,
     /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5; the
     /// problem file's by default, else 0.
-    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::numbers::parse_slope, allow_hyphen_values = true)]
     slope: Option<f64>,
     /// Design at every slope of `START:END:STEP` (rad), each warm-started from its neighbour;
     /// with --sweep, every speed at every slope: a gait library.
@@ -72,8 +71,8 @@ pub(crate) fn load_problem(
 ) -> Result<Problem> {
     model.require_hzd()?;
     let mut problem = match file {
-        Some(path) => Problem::read(&model.spec, path)?,
-        None => Problem::built_in(&model.spec)?,
+        Some(path) => Problem::read(model.spec(), path)?,
+        None => Problem::built_in(model.spec())?,
     };
     let check =
         |flag: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(v) } else { Err(anyhow::anyhow!("{flag} must be positive, got {v}")) };
@@ -97,7 +96,7 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
             bail!("--torso-lean must be positive, got {lean}");
         }
         let Some(bound) = problem.problem.bounds.iter_mut().find(|b| b.name == "torso lean") else {
-            bail!("the design problem of `{}` has no bound named \"torso lean\"", model.spec.name);
+            bail!("the design problem of `{}` has no bound named \"torso lean\"", model.name());
         };
         bound.lower = -lean;
         bound.upper = lean;
@@ -107,10 +106,8 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
         None => None,
         Some(path) => {
             let file = GaitFile::read(path)?;
-            file.check_model(&model.spec.name)?;
-            let text = std::fs::read_to_string(path)?;
-            let rate = serde_json::from_str::<Value>(&text)?.get("dtheta_minus").and_then(Value::as_f64);
-            Some((file, rate))
+            file.check_model(model.name())?;
+            Some(file)
         }
     };
     let slope = args.slope.unwrap_or(problem.slope);
@@ -121,27 +118,29 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
         return run_sweep(&model, &parameters, &problem, init.as_ref(), &grid, &args.out, args.json, out);
     }
     let speeds = vec![problem.problem.speed];
-    let report = model.visit(&parameters, slope, Optimize { problem: &problem, init: init.as_ref(), speeds, slope })??;
-    let report = report.into_iter().next().unwrap_or(Value::Null);
-    if let Some(error) = report.get("error").and_then(Value::as_str) {
-        bail!("{error}");
-    }
-    std::fs::write(&args.out, serde_json::to_string_pretty(&report)? + "\n")?;
+    let cells = model.visit(&parameters, slope, Optimize { problem: &problem, init: init.as_ref(), speeds, slope })??;
+    let report = match cells.into_iter().next() {
+        Some(Ok(file)) => file,
+        Some(Err(e)) => return Err(e.into()),
+        None => bail!("no speed to design at"),
+    };
+    report.write(&args.out)?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
+        let number = |v: Option<f64>| v.unwrap_or(f64::NAN);
         writeln!(
             out,
             "cost J = {:.4} N^2 m s at {:.3} m/s on slope {slope} rad: step {:.4} m, period {:.4} s, delta_zero^2 {:.4}; {} SQP iterations; wrote {}",
-            report["cost"].as_f64().unwrap_or(f64::NAN),
-            report["speed"].as_f64().unwrap_or(f64::NAN),
-            report["step_length"].as_f64().unwrap_or(f64::NAN),
-            report["period"].as_f64().unwrap_or(f64::NAN),
-            report["delta_zero_sq"].as_f64().unwrap_or(f64::NAN),
-            report["solver"]["iterations"],
+            number(report.cost),
+            number(report.speed),
+            number(report.step_length),
+            number(report.period),
+            number(report.delta_zero_sq),
+            report.solver.as_ref().map_or(0, |s| s.iterations),
             args.out.display()
         )?;
-        writeln!(out, "{}", report["verdict"].as_str().unwrap_or("no full-order verdict"))?;
+        writeln!(out, "{}", report.verdict.as_deref().unwrap_or("no full-order verdict"))?;
     }
     Ok(())
 }
@@ -179,7 +178,7 @@ fn parse_sweep(text: &str) -> Result<Sweep, String> {
 fn parse_slope_sweep(text: &str) -> Result<Sweep, String> {
     let slopes = parse_range(text)?;
     for s in &slopes {
-        crate::model_arg::parse_slope(&s.to_string())?;
+        crate::numbers::parse_slope(&s.to_string())?;
     }
     Ok(Sweep(slopes))
 }
@@ -192,15 +191,8 @@ struct Grid {
     anchor_slope: f64,
 }
 
-/// The order in which to visit `values`: the one nearest `anchor` first, then outwards, each
-/// with the index of the neighbour it starts from.
-fn marching_order(values: &[f64], anchor: f64) -> Vec<(usize, Option<usize>)> {
-    let first = (0..values.len()).min_by(|&a, &b| (values[a] - anchor).abs().total_cmp(&(values[b] - anchor).abs())).unwrap_or(0);
-    let mut order = vec![(first, None)];
-    order.extend((first + 1..values.len()).map(|k| (k, Some(k - 1))));
-    order.extend((0..first).rev().map(|k| (k, Some(k + 1))));
-    order
-}
+/// One cell of a sweep: the gait file, or why there is none.
+type Cell = Result<GaitFile, DesignFailure>;
 
 /// `--sweep` and/or `--sweep-slope`: every cell designed, a table, one gait file per cell,
 /// `sweep.json` (one axis) or `library.json` (both) and the figure.
@@ -208,24 +200,18 @@ fn run_sweep(
     model: &Model,
     parameters: &[f64],
     problem: &Problem,
-    init: Option<&(GaitFile, Option<f64>)>,
+    init: Option<&GaitFile>,
     grid: &Grid,
     dir: &std::path::Path,
     json_output: bool,
     out: &mut dyn Write,
 ) -> Result<()> {
     let clock = std::time::Instant::now();
-    let target = problem.problem.speed;
-    let anchor_speed =
-        (0..grid.speeds.len()).min_by(|&a, &b| (grid.speeds[a] - target).abs().total_cmp(&(grid.speeds[b] - target).abs())).unwrap_or(0);
-    let mut reports: Vec<Vec<Value>> = vec![Vec::new(); grid.slopes.len()];
+    let anchor_speed = nearest(&grid.speeds, problem.problem.speed);
+    let mut reports: Vec<Vec<Cell>> = (0..grid.slopes.len()).map(|_| Vec::new()).collect();
     for (j, neighbour) in marching_order(&grid.slopes, grid.anchor_slope) {
         // Each slope starts from its neighbour's gait at the anchor speed, when it has one.
-        let warm = neighbour.and_then(|n| {
-            let report = reports[n].get(anchor_speed)?;
-            let file: GaitFile = serde_json::from_value(report.clone()).ok()?;
-            Some((file, report["dtheta_minus"].as_f64()))
-        });
+        let warm = neighbour.and_then(|n| reports[n].get(anchor_speed)?.as_ref().ok().cloned());
         let start = warm.as_ref().or(init);
         let slope = grid.slopes[j];
         reports[j] = model.visit(parameters, slope, Optimize { problem, init: start, speeds: grid.speeds.clone(), slope })??;
@@ -241,12 +227,14 @@ fn run_sweep(
     );
     for (j, slope) in grid.slopes.iter().enumerate() {
         for (i, speed) in grid.speeds.iter().enumerate() {
-            let report = &reports[j][i];
-            if let Some(error) = report.get("error").and_then(Value::as_str) {
-                text += &format!("{speed:>7.3} {slope:>8.4}  no gait: {error}\n");
-                cells.push(json!({ "speed": speed, "slope": slope, "error": error }));
-                continue;
-            }
+            let report = match &reports[j][i] {
+                Ok(report) => report,
+                Err(error) => {
+                    text += &format!("{speed:>7.3} {slope:>8.4}  no gait: {error}\n");
+                    cells.push(json!({ "speed": speed, "slope": slope, "error": error.to_string() }));
+                    continue;
+                }
+            };
             let file = if by_speed {
                 format!("gait_{speed:.3}.json")
             } else if by_slope {
@@ -254,40 +242,54 @@ fn run_sweep(
             } else {
                 format!("gait_{speed:.3}_slope_{slope:+.4}.json")
             };
-            std::fs::write(dir.join(&file), serde_json::to_string_pretty(report)? + "\n")?;
-            let number = |k: &str| report[k].as_f64().unwrap_or(f64::NAN);
-            let peak = report["peak_torque"].as_array().map_or(f64::NAN, |p| p.iter().filter_map(Value::as_f64).fold(0.0, f64::max));
+            report.write(dir.join(&file))?;
+            let number = |v: Option<f64>| v.unwrap_or(f64::NAN);
+            let peak = report.peak_torque.as_ref().map_or(f64::NAN, |p| p.iter().copied().fold(0.0, f64::max));
             text += &format!(
                 "{speed:>7.3} {slope:>8.4} {:>12.4} {:>9.4} {:>9.4} {peak:>12.2} {:>12.6} {:>6}\n",
-                number("cost"),
-                number("step_length"),
-                number("period"),
-                number("delta_zero_sq"),
-                report["solver"]["iterations"]
+                number(report.cost),
+                number(report.step_length),
+                number(report.period),
+                number(report.delta_zero_sq),
+                report.solver.as_ref().map_or(0, |s| s.iterations)
             );
             let x = if by_slope { *slope } else { *speed };
-            rows.push((x, number("cost"), number("delta_zero_sq")));
+            rows.push((x, number(report.cost), number(report.delta_zero_sq)));
             cells.push(json!({
-                "speed": speed, "slope": slope, "file": file, "cost": number("cost"), "delta_zero_sq": number("delta_zero_sq"),
-                "spectral_radius": report["spectral_radius"], "step_length": number("step_length"), "period": number("period"),
+                "speed": speed, "slope": slope, "file": file, "cost": number(report.cost), "delta_zero_sq": number(report.delta_zero_sq),
+                "spectral_radius": report.spectral_radius, "step_length": number(report.step_length), "period": number(report.period),
             }));
         }
     }
     let designed = rows.len();
     let total = grid.speeds.len() * grid.slopes.len();
+    // The gaits of a one-axis sweep, each its gait file or the speed, slope and error.
+    let gaits = |reports: &[Vec<Cell>]| -> Result<Vec<Value>> {
+        let mut gaits = Vec::new();
+        for (j, row) in reports.iter().enumerate() {
+            for (i, cell) in row.iter().enumerate() {
+                gaits.push(match cell {
+                    Ok(file) => serde_json::to_value(file)?,
+                    Err(e) => json!({ "speed": grid.speeds[i], "slope": grid.slopes[j], "error": e.to_string() }),
+                });
+            }
+        }
+        Ok(gaits)
+    };
     let (summary, index, figure) = if by_speed {
-        let gaits: Vec<Value> = reports.into_iter().flatten().collect();
         std::fs::write(dir.join("cost_vs_speed.png"), crate::report::sweep_figure(&rows, "average speed (m/s)", "speed")?)?;
+        let gaits = gaits(&reports)?;
         (json!({ "speeds": grid.speeds, "slope": grid.slopes[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_speed.png")
     } else if by_slope {
-        let gaits: Vec<Value> = reports.into_iter().flatten().collect();
         std::fs::write(
             dir.join("cost_vs_slope.png"),
             crate::report::sweep_figure(&rows, "ground slope (rad, downhill positive)", "slope")?,
         )?;
+        let gaits = gaits(&reports)?;
         (json!({ "slopes": grid.slopes, "speed": grid.speeds[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_slope.png")
     } else {
-        let costs: Vec<Vec<f64>> = reports.iter().map(|row| row.iter().map(|r| r["cost"].as_f64().unwrap_or(f64::NAN)).collect()).collect();
+        let costs: Vec<Vec<f64>> =
+            reports.iter().map(|row| row.iter().map(|r| r.as_ref().ok().and_then(|f| f.cost).unwrap_or(f64::NAN)).collect()).collect();
         std::fs::write(dir.join("cost_map.png"), crate::report::cost_map_figure(&grid.speeds, &grid.slopes, &costs)?)?;
         (json!({ "speeds": grid.speeds, "slopes": grid.slopes, "cells": cells, "seconds": seconds }), "library.json", "cost_map.png")
     };
@@ -307,142 +309,39 @@ fn run_sweep(
 
 struct Optimize<'a> {
     problem: &'a Problem,
-    init: Option<&'a (GaitFile, Option<f64>)>,
-    /// One design per speed; the first solved from `init`, the others warm-started.
+    init: Option<&'a GaitFile>,
+    /// One design per speed; the one nearest the problem's from `init`, the others warm-started.
     speeds: Vec<f64>,
     /// The slope the robot stands on (written into each gait file).
     slope: f64,
 }
 
 impl RobotVisitor for Optimize<'_> {
-    type Output = Result<Vec<Value>>;
+    type Output = Result<Vec<Cell>>;
 
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Vec<Value>> {
-        let speeds = &self.speeds;
-        let target = self.problem.problem.speed;
-        let anchor = (0..speeds.len()).min_by(|&a, &b| (speeds[a] - target).abs().total_cmp(&(speeds[b] - target).abs())).unwrap_or(0);
-        let mut out: Vec<Value> = vec![Value::Null; speeds.len()];
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
+        let start = design_start(robot, self.problem, self.init)?;
         let mut progress = Progress::new("designing the gait");
-        let mut solve = |k: usize, start: Start<'_, M>, progress: &mut Progress| {
-            let problem = GaitProblem { speed: speeds[k], ..self.problem.problem.clone() };
-            match design(robot, &problem, start, progress) {
-                Ok((gait, mut report)) => {
-                    let rate = report["dtheta_minus"].as_f64().unwrap_or(f64::NAN);
-                    report["slope"] = self.slope.into();
-                    out[k] = report;
-                    Some((gait, rate))
-                }
-                Err(e) => {
-                    out[k] = json!({ "speed": speeds[k], "slope": self.slope, "error": format!("{e:#}") });
-                    None
-                }
-            }
-        };
-        let first = match self.init {
-            Some(file) => Start::File(file),
-            None => Start::Guess(self.problem),
-        };
-        let solved = solve(anchor, first, &mut progress);
-        // March outwards from the anchor, each speed from its neighbour's gait (or the
-        // anchor's start when the neighbour failed).
-        for range in [(anchor + 1..speeds.len()).collect::<Vec<_>>(), (0..anchor).rev().collect()] {
-            let mut previous = solved.clone();
-            for k in range {
-                let start = match &previous {
-                    Some((gait, rate)) => Start::Warm(gait.clone(), *rate),
-                    None => match self.init {
-                        Some(file) => Start::File(file),
-                        None => Start::Guess(self.problem),
-                    },
-                };
-                previous = solve(k, start, &mut progress).or(previous);
-            }
-        }
-        Ok(out)
+        let designs =
+            design_speeds(robot, &self.problem.problem, &start, &self.speeds, self.slope, Gains::default(), &mut |stats, cost| {
+                progress.iteration(stats, cost)
+            });
+        progress.finish();
+        Ok(designs.into_iter().map(|d| d.map(|d| d.file)).collect())
     }
 }
 
-/// Where a design starts.
-pub(crate) enum Start<'a, const M: usize> {
-    /// The problem file's initial guess.
-    Guess(&'a Problem),
-    /// A gait file, with its `dtheta_minus` if it has one.
-    File(&'a (GaitFile, Option<f64>)),
-    /// A gait and its pre-impact phase rate (a warm start).
-    Warm(Gait<M>, f64),
-}
-
-/// Designs the gait of `problem` from `start`: the gait and the gait file's JSON (the keys
-/// `biped optimize` writes).
-pub(crate) fn design<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+/// Where a design starts: the gait file's columns 2 and up, `theta-` and `dtheta_minus` (its
+/// orbit's when it has none), else the problem file's guess.
+pub(crate) fn design_start<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
-    problem: &GaitProblem,
-    start: Start<'_, M>,
-    progress: &mut Progress,
-) -> Result<(Gait<M>, Value)> {
-    let (initial, rate) = match start {
-        Start::Guess(p) => {
-            let theta_plus = if p.theta_minus == 0.0 { 1.0 } else { 0.0 }; // impact invariance sets it
-            (Gait::from_rows(&p.rows, theta_plus, p.theta_minus)?, p.dtheta_minus)
-        }
-        Start::Warm(gait, rate) => (gait, rate),
-        Start::File((file, rate)) => {
-            let gait = file.gait::<M>()?;
-            let rate = match rate {
-                Some(r) => *r,
-                None => {
-                    let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-                    if !zd.exists {
-                        bail!("the initial gait has no periodic orbit and gives no dtheta_minus");
-                    }
-                    (robot.phase_row() * zd.dq_minus)[0]
-                }
-            };
-            (gait, rate)
-        }
+    problem: &Problem,
+    init: Option<&GaitFile>,
+) -> Result<DesignStart<M>> {
+    let Some(file) = init else { return Ok(problem.initial.start::<M>()?) };
+    let orbit_rate = |gait: &Gait<M>| {
+        let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES).ok()?;
+        zd.exists.then(|| (robot.phase_row() * zd.dq_minus)[0])
     };
-    let designed =
-        design_gait_observed(robot, problem, &initial, rate, &SqpConfig::default(), &mut |stats, cost| progress.iteration(stats, cost));
-    progress.finish();
-    let DesignedGait { gait, dtheta_minus, cost, stats, margins: all_margins, intervals } = designed?;
-    // The smallest margin of each family (over its nodes or pieces), from the fine grid.
-    let mut margins: BTreeMap<String, f64> = BTreeMap::new();
-    for (name, value) in all_margins {
-        let family = name.split(" at node").next().and_then(|n| n.split(", piece").next()).unwrap_or(&name).to_owned();
-        let entry = margins.entry(family).or_insert(f64::INFINITY);
-        *entry = entry.min(value);
-    }
-    let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-    // The full-order map decides exponential stability (the same analysis as `biped analyze`).
-    let (analysis, _) = crate::analyze::analysis(robot, &gait, Gains::default())?;
-    let mut report = json!({
-        "model": robot.name(),
-        "alpha": gait.rows(),
-        "theta_plus": gait.theta_plus,
-        "theta_minus": gait.theta_minus,
-        "dtheta_minus": dtheta_minus,
-        "cost": cost,
-        "speed": zd.speed,
-        "step_length": zd.step_length,
-        "period": zd.period,
-        "delta_zero_sq": zd.delta_zero_sq,
-        "stable": zd.stable,
-        "peak_torque": zd.metrics(robot).map(|m| m.peak_torque.iter().copied().collect::<Vec<f64>>()),
-        "fixed_point": { "q_minus": zd.q_minus.iter().collect::<Vec<_>>(), "dq_minus": zd.dq_minus.iter().collect::<Vec<_>>() },
-        "constraint_margins": margins,
-        "solver": {
-            "iterations": stats.iterations,
-            "evaluations": stats.evaluations,
-            "value_evaluations": stats.value_evaluations,
-            "stationarity": stats.stationarity,
-            "violation": stats.violation,
-            "derivatives": "exact (forward-mode dual numbers)",
-            "phase_intervals": intervals,
-            "margins_checked_on": format!("{} Chebyshev intervals of the phase", 16 * intervals),
-        },
-    });
-    for key in ["poincare_eigenvalues", "spectral_radius", "exponentially_stable", "verdict", "gains"] {
-        report[key] = analysis[key].clone();
-    }
-    Ok((gait, report))
+    file.start::<M>(orbit_rate)?.ok_or_else(|| anyhow::anyhow!("the initial gait has no periodic orbit and gives no dtheta_minus"))
 }

@@ -1,11 +1,11 @@
 //! `biped passive`: the robot with its motors off walking down a slope: its passive gait, the
 //! gait followed in the slope through its period doublings, and the bifurcation diagram.
 
-use crate::model_arg::Model;
+use biped::Model;
 use crate::numbers::{parse_assignment, parse_list};
 use crate::progress::Progress;
 use crate::report::{BranchCurve, bifurcation_figure, phase_portrait_figure};
-use crate::symbolic_robot::PassiveVisitor;
+use biped_model::PassiveVisitor;
 use anyhow::{Context, Result, bail};
 use biped_runtime::passive::{
     Branch, ContinuationConfig, DiagramColumn, DiagramConfig, PassiveConfig, PassiveGait, StartSearch, bifurcation_diagram,
@@ -27,7 +27,7 @@ pub(crate) struct PassiveArgs {
     #[arg(long, default_value = "compass_gait")]
     model: String,
     /// Ground slope (rad, positive downhill), within (0, 0.5]; the first slope of --sweep.
-    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::numbers::parse_slope, allow_hyphen_values = true)]
     slope: Option<f64>,
     /// A start for Newton's method: a post-impact state `q..,dq..` (2N numbers) or a JSON file
     /// with `fixed_point: {q, dq}` (what this command writes). Without it, a start is found by
@@ -46,7 +46,7 @@ pub(crate) struct PassiveArgs {
     #[arg(long, default_value_t = 8)]
     max_period: usize,
     /// Friction coefficient of the impacts' validity check.
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION)]
     mu: f64,
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
@@ -80,7 +80,7 @@ fn parse_slopes(text: &str) -> Result<SlopeSweep, String> {
     let direction = if end >= start { 1.0 } else { -1.0 };
     let slopes: Vec<f64> = (0..count).map(|k| ((start + direction * step * k as f64) * 1e12).round() / 1e12).collect();
     for s in &slopes {
-        crate::model_arg::parse_slope(&s.to_string())?;
+        crate::numbers::parse_slope(&s.to_string())?;
     }
     Ok(SlopeSweep(slopes))
 }
@@ -111,10 +111,10 @@ pub(crate) fn run(args: &PassiveArgs, out: &mut dyn Write) -> Result<()> {
     if args.mu.is_nan() || args.mu <= 0.0 {
         bail!("--mu must be a positive friction coefficient");
     }
-    let n = model.spec.coordinates.len();
+    let n = model.spec().coordinates.len();
     let guess = match &args.guess {
         None => None,
-        Some(text) => Some(read_guess(text, n, &model.spec.coordinates)?),
+        Some(text) => Some(read_guess(text, n, &model.spec().coordinates)?),
     };
     let parameters = model.parameters(&args.params)?;
     let visitor = Passive { slopes, guess, diagram: args.diagram, max_period: args.max_period, mu: args.mu, dir: &args.out };

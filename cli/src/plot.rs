@@ -1,8 +1,8 @@
 //! `biped plot`: redraw the figures from saved results, a gait file (re-analyzed and
 //! re-simulated) or a trajectory CSV (drawn as it is).
 
-use crate::gait_file::GainArgs;
-use crate::model_arg::Model;
+use crate::gains_arg::GainArgs;
+use biped::Model;
 use crate::numbers::parse_assignment;
 use crate::report::{Record, Skeleton, write_figures};
 use crate::walk::{WalkArgs, run as walk};
@@ -32,14 +32,14 @@ pub(crate) struct PlotArgs {
     #[command(flatten)]
     gains: GainArgs,
     /// Friction coefficient (drawn as the limit of the friction ratio).
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION)]
     mu: f64,
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     params: Vec<(String, f64)>,
     /// Ground slope (rad, positive downhill): the gait's own by default; for --csv, the
     /// slope the trajectory was simulated on (0 by default), for drawing the ground.
-    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::numbers::parse_slope, allow_hyphen_values = true)]
     slope: Option<f64>,
     /// The folder to write into.
     #[arg(long, default_value = "out")]
@@ -69,11 +69,11 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
         (None, Some(csv)) => {
             let model = Model::resolve(&args.model)?;
             let parameters = model.parameters(&args.params)?;
-            let skeleton = Skeleton::new(&model.spec, &parameters)?;
+            let skeleton = Skeleton::new(&model, &parameters)?;
             let text = std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
-            let mut record = Record::from_csv(&text, &model.spec.name, &model.spec.coordinates, &skeleton, args.mu)
+            let mut record = Record::from_csv(&text, model.name(), &model.spec().coordinates, &skeleton, model.unactuated_coordinate()?.unwrap_or(0), args.mu)
                 .with_context(|| format!("reading {}", csv.display()))?;
-            record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
+            record.actuators = model.spec().actuators.iter().map(|a| a.name.clone()).collect();
             record.slope = args.slope.unwrap_or(0.0);
             let (t0, t1) = (record.rows[0].t, record.rows[record.rows.len() - 1].t);
             let table = vec![

@@ -7,13 +7,12 @@ mod figures;
 mod page;
 mod passive_figures;
 mod record;
-mod skeleton;
 mod style;
 
 pub(crate) use figures::{cost_map_figure, sweep_figure};
 pub(crate) use passive_figures::{BranchCurve, bifurcation_figure, phase_portrait_figure};
 pub(crate) use record::Record;
-pub(crate) use skeleton::Skeleton;
+pub(crate) use biped::Skeleton;
 
 use anyhow::{Context, Result};
 use std::path::Path;

@@ -1,13 +1,14 @@
 //! `biped simulate`: the hybrid system from a state, with per-step records and energies.
 
-use crate::gait_file::{GainArgs, GaitFile};
-use crate::model_arg::Model;
+use crate::gains_arg::GainArgs;
+use biped::GaitFile;
+use biped::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list};
 use anyhow::{Context, Result, bail};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
-use biped_runtime::simulate::{Sample, energy, simulate_on};
+use biped_runtime::simulate::{Change, Perturbation, Sample, distance_to_fixed_point, energy, perturb, simulate_on};
 use biped_runtime::{Outcome, SimConfig, ZeroTorque, impact_map};
 use nalgebra::SVector;
 use serde::Serialize;
@@ -51,7 +52,7 @@ pub(crate) struct SimulateArgs {
     #[arg(long, default_value_t = 1e-10, allow_hyphen_values = true)]
     rtol: f64,
     /// Friction coefficient for the impact validity check.
-    #[arg(long, default_value_t = 0.7, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION, allow_hyphen_values = true)]
     mu: f64,
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
@@ -61,7 +62,7 @@ pub(crate) struct SimulateArgs {
     csv: Option<PathBuf>,
     /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5; a
     /// gait file's own slope by default, else 0.
-    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::numbers::parse_slope, allow_hyphen_values = true)]
     pub(crate) slope: Option<f64>,
     /// Step heights: a list `0.01,-0.02,...` (m, level after it) or `random:sigma=0.01,seed=7`.
     #[arg(long, value_parser = crate::terrain_arg::parse_terrain, allow_hyphen_values = true)]
@@ -89,8 +90,8 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
     let start = match &args.q {
         Some(q) => {
             let dq = args.dq.as_ref().map_or_else(|| vec![0.0; q.0.len()], |d| d.0.clone());
-            model.check_len("--q", &q.0)?;
-            model.check_len("--dq", &dq)?;
+            model.check_state("--q", &q.0)?;
+            model.check_state("--dq", &dq)?;
             Some((q.0.clone(), dq))
         }
         None if args.passive => bail!("--passive needs a start state: --q (and --dq)"),
@@ -101,10 +102,10 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         Some(path) => {
             model.require_hzd()?;
             let file = GaitFile::read(path)?;
-            file.check_model(&model.spec.name)?;
+            file.check_model(&model.spec().name)?;
             let perturbation = match &args.perturb {
                 None => Vec::new(),
-                Some(text) => parse_perturbation(text, &model.spec.coordinates)?,
+                Some(text) => parse_perturbation(text, &model.spec().coordinates)?,
             };
             Some(Control { file, gains: args.gains.gains()?, perturbation })
         }
@@ -146,21 +147,6 @@ struct Control {
     file: GaitFile,
     gains: Gains,
     perturbation: Vec<Perturbation>,
-}
-
-/// One `name=value` of `--perturb`.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Perturbation {
-    /// Index in `[q; dq]`.
-    index: usize,
-    /// An offset, or a relative change.
-    change: Change,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Change {
-    Offset(f64),
-    Relative(f64),
 }
 
 /// Parses `dq1=+10%,q3=-0.02`: coordinate names for `q`, `d` + name for `dq`.
@@ -259,7 +245,7 @@ impl RobotVisitor for Run<'_> {
                         (impact.q_plus, impact.dq_plus)
                     }
                 };
-                let (q0, dq0) = perturbed(&q0, &dq0, &control.perturbation);
+                let (q0, dq0) = perturb(&q0, &dq0, &control.perturbation);
                 let controller = HzdController::new(robot, &gait, control.gains);
                 let sim = simulate_on(robot, &controller, &q0, &dq0, &self.config, self.terrain.terrain());
                 (q0, dq0, sim, Some((zd.q_minus, zd.dq_minus)))
@@ -278,9 +264,7 @@ impl RobotVisitor for Run<'_> {
                 F2: s.impulse.iter().copied().collect(),
                 step_length: s.step_length,
                 step_height: s.step_height,
-                distance_to_fixed_point: fixed_point.map(|(q, dq)| {
-                    (concat(&s.q_minus, &s.dq_minus).iter().zip(concat(&q, &dq)).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).sqrt()
-                }),
+                distance_to_fixed_point: fixed_point.map(|(q, dq)| distance_to_fixed_point(&s.q_minus, &s.dq_minus, &q, &dq)),
             })
             .collect();
         let json = json!({
@@ -311,22 +295,6 @@ impl RobotVisitor for Run<'_> {
         let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
         Ok(Report { json, text, csv })
     }
-}
-
-/// `[q; dq]` with the perturbations applied.
-pub(crate) fn perturbed<const N: usize>(
-    q: &SVector<f64, N>,
-    dq: &SVector<f64, N>,
-    perturbation: &[Perturbation],
-) -> (SVector<f64, N>, SVector<f64, N>) {
-    let mut x = [q.as_slice(), dq.as_slice()].concat();
-    for p in perturbation {
-        x[p.index] = match p.change {
-            Change::Offset(d) => x[p.index] + d,
-            Change::Relative(r) => x[p.index] * (1.0 + r),
-        };
-    }
-    (SVector::from_column_slice(&x[..N]), SVector::from_column_slice(&x[N..]))
 }
 
 /// The samples as CSV with a header row: `t, q..., dq..., u..., F_t, F_n, step`.

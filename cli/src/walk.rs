@@ -1,19 +1,18 @@
 //! `biped walk`: design the optimal gait, prove it stable, simulate it from a perturbed start,
 //! print a summary and write the figures, the animation and a page that shows them.
 
-use crate::analyze::analysis;
-use crate::gait_file::{GainArgs, GaitFile};
-use crate::model_arg::Model;
+use crate::gains_arg::GainArgs;
 use crate::numbers::parse_assignment;
-use crate::optimize::{Start, design, load_problem};
-use crate::problem::Problem;
+use crate::optimize::{design_start, load_problem};
 use crate::progress::Progress;
 use crate::report::{Record, Skeleton, write_figures};
-use crate::simulate::{Perturbation, outcome_json, parse_perturbation, perturbed, trajectory_csv};
+use crate::simulate::{outcome_json, parse_perturbation, trajectory_csv};
 use anyhow::{Context, Result, bail};
+use biped::gait_file::AnalysisRecord;
+use biped::{GaitFile, Model, Problem};
 use biped_model::RobotVisitor;
-use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
-use biped_runtime::simulate::simulate_on;
+use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints, analyze_gait};
+use biped_runtime::simulate::{Perturbation, observed_contraction, perturb, simulate_on};
 use biped_runtime::{SimConfig, impact_map};
 use serde_json::{Value, json};
 use std::io::Write;
@@ -52,7 +51,7 @@ pub(crate) struct WalkArgs {
     pub(crate) params: Vec<(String, f64)>,
     /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5; the
     /// gait file's or the problem file's slope by default, else 0.
-    #[arg(long, value_parser = crate::model_arg::parse_slope, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::numbers::parse_slope, allow_hyphen_values = true)]
     pub(crate) slope: Option<f64>,
     /// Step heights: a list `0.01,-0.02,...` (m, level after it) or `random:sigma=0.01,seed=7`.
     #[arg(long, value_parser = crate::terrain_arg::parse_terrain, allow_hyphen_values = true)]
@@ -73,20 +72,19 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         bail!("--steps must lie in 1..={MAX_STEPS}, got {}", args.steps);
     }
     let perturbation = match &args.perturb {
-        Some(text) => parse_perturbation(text, &model.spec.coordinates)?,
-        None => parse_perturbation(&format!("d{}=+10%", model.spec.coordinates[0]), &model.spec.coordinates)?,
+        Some(text) => parse_perturbation(text, &model.spec().coordinates)?,
+        None => parse_perturbation(&format!("d{}=+10%", model.spec().coordinates[0]), &model.spec().coordinates)?,
     };
     let (gait, friction, slope) = match &args.gait {
         Some(path) => {
             let file = GaitFile::read(path)?;
-            file.check_model(&model.spec.name)?;
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            let friction = args.mu.unwrap_or(0.7);
+            file.check_model(model.name())?;
+            let friction = args.mu.unwrap_or(biped_runtime::DEFAULT_FRICTION);
             if !(friction > 0.0 && friction.is_finite()) {
                 bail!("--mu must be a positive friction coefficient");
             }
             let slope = file.slope_or(args.slope);
-            (Source::File(file, serde_json::from_str(&text)?), friction, slope)
+            (Source::File(Box::new(file)), friction, slope)
         }
         None => {
             let problem = load_problem(&model, args.problem.as_ref(), args.speed, None, args.mu)?;
@@ -101,28 +99,23 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let mut run = model.visit(&parameters, slope, visitor)??;
     run.record.slope = slope;
     run.terrain = terrain.describe();
-    let skeleton = Skeleton::new(&model.spec, &parameters)?;
-    run.record.actuators = model.spec.actuators.iter().map(|a| a.name.clone()).collect();
+    let skeleton = Skeleton::new(&model, &parameters)?;
+    run.record.actuators = model.spec().actuators.iter().map(|a| a.name.clone()).collect();
     let mut summary = summary(&run, &skeleton);
     // The gait's verdict, and whether the perturbed run bore it out.
-    let mut verdict = summary["verdict"].as_str().unwrap_or_default().to_owned();
+    let mut verdict = run.analysis.verdict.clone();
     if run.record.steps.len() < args.steps {
-        verdict += &format!(
-            "; but the perturbed run stopped after {} of {} steps: {}",
-            run.record.steps.len(),
-            args.steps,
-            run.outcome["message"].as_str().unwrap_or("it did not finish")
-        );
+        verdict += &format!("; but the perturbed run stopped after {} of {} steps: {}", run.record.steps.len(), args.steps, run.outcome_message);
     }
     summary["walk_verdict"] = verdict.clone().into();
     let table = table(&summary);
-    let title = format!("biped walk: {} at {:.3} m/s", run.record.model, summary["speed"].as_f64().unwrap_or(f64::NAN));
+    let title = format!("biped walk: {} at {:.3} m/s", run.record.model, run.analysis.speed.unwrap_or(f64::NAN));
 
     let dir = &args.out;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let write =
         |name: &str, text: &str| std::fs::write(dir.join(name), text).with_context(|| format!("writing {}", dir.join(name).display()));
-    write("gait.json", &(serde_json::to_string_pretty(&run.gait_json)? + "\n"))?;
+    write("gait.json", &(run.gait_file.to_json() + "\n"))?;
     write("trajectory.csv", &run.csv)?;
     let written = write_figures(dir, &run.record, &skeleton, &title, &verdict, &table)?;
     let mut files = vec!["gait.json".to_owned(), "trajectory.csv".to_owned(), "summary.json".to_owned()];
@@ -161,8 +154,8 @@ const MAX_SAMPLES: usize = 2_000_000;
 
 /// Where the gait comes from.
 enum Source {
-    /// A gait file and its JSON.
-    File(GaitFile, Value),
+    /// A gait file.
+    File(Box<GaitFile>),
     /// The design problem to solve, from its initial guess.
     Design(Box<Problem>),
 }
@@ -187,11 +180,12 @@ struct Timings {
 
 /// The robot-independent results of the run.
 struct WalkRun {
-    gait_json: Value,
-    analysis: Value,
+    gait_file: GaitFile,
+    analysis: AnalysisRecord,
     record: Record,
     csv: String,
     outcome: Value,
+    outcome_message: String,
     timings: Timings,
     /// The terrain walked, as `--terrain` described it.
     terrain: Value,
@@ -203,25 +197,31 @@ impl RobotVisitor for Walk<'_> {
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<WalkRun> {
         let mut timings = Timings::default();
         let clock = Instant::now();
-        let (gait, gait_json) = match &self.gait {
-            Source::File(file, json) => (file.gait::<M>()?, json.clone()),
+        let (gait, gait_file) = match &self.gait {
+            Source::File(file) => (file.gait::<M>()?, (**file).clone()),
             Source::Design(problem) => {
-                let (gait, mut json) = design(robot, &problem.problem, Start::Guess(problem), &mut Progress::new("designing the gait"))?;
-                json["slope"] = self.slope.into();
-                (gait, json)
+                let start = design_start(robot, problem, None)?;
+                let mut progress = Progress::new("designing the gait");
+                let design = biped::design::design(robot, &problem.problem, &start, self.slope, Gains::default(), &mut |stats, cost| {
+                    progress.iteration(stats, cost)
+                });
+                progress.finish();
+                let design = design?;
+                (design.designed.gait, design.file)
             }
         };
         timings.design = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
-        let (mut analysis, zd) = analysis(robot, &gait, self.gains)?;
-        analysis["slope"] = self.slope.into();
+        let analyzed = analyze_gait(robot, &gait, self.gains)?;
+        let analysis = AnalysisRecord::new(robot, &analyzed, self.slope);
         timings.analysis = clock.elapsed().as_secs_f64();
+        let zd = &analyzed.zero_dynamics;
         if !zd.exists {
-            bail!("the gait cannot walk: {}", analysis["verdict"].as_str().unwrap_or("it has no periodic orbit"));
+            bail!("the gait cannot walk: {}", analysis.verdict);
         }
         let clock = Instant::now();
         let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY)?;
-        let (q0, dq0) = perturbed(&impact.q_plus, &impact.dq_plus, &self.perturbation);
+        let (q0, dq0) = perturb(&impact.q_plus, &impact.dq_plus, &self.perturbation);
         let period = zd.period.unwrap_or(1.0);
         let duration = 3.0 * period * self.steps as f64 + 1.0;
         // Samples every millisecond, fewer for very long runs (they are for drawing).
@@ -230,10 +230,19 @@ impl RobotVisitor for Walk<'_> {
             .with_samples(interval, (duration / interval) as usize + 2);
         let controller = HzdController::new(robot, &gait, self.gains);
         let sim = simulate_on(robot, &controller, &q0, &dq0, &config, self.terrain.terrain());
-        let record = Record::from_simulation(robot, &gait, &zd, &sim, self.friction);
+        let record = Record::from_simulation(robot, &gait, zd, &sim, self.friction);
         let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
         timings.simulation = clock.elapsed().as_secs_f64();
-        Ok(WalkRun { gait_json, analysis, record, csv, outcome: outcome_json(&sim.outcome), timings, terrain: Value::Null })
+        Ok(WalkRun {
+            gait_file,
+            analysis,
+            record,
+            csv,
+            outcome: outcome_json(&sim.outcome),
+            outcome_message: sim.outcome.to_string(),
+            timings,
+            terrain: Value::Null,
+        })
     }
 }
 
@@ -248,11 +257,7 @@ fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
         vec![lo, hi]
     });
     let distances: Vec<f64> = record.steps.iter().filter_map(|s| s.distance).collect();
-    // The observed contraction per step over the second half of the run.
-    let observed_rate = (distances.len() >= 4).then(|| {
-        let (mid, last) = (distances.len() / 2, distances.len() - 1);
-        (distances[last] / distances[mid]).powf(1.0 / (last - mid) as f64)
-    });
+    let observed_rate = observed_contraction(&distances);
     let sim_peak_friction = record.rows.iter().map(|r| r.force[0].abs() / r.force[1]).fold(0.0_f64, f64::max);
     let sim_peak_torque: Vec<f64> = (0..record.rows.first().map_or(0, |r| r.u.len()))
         .map(|i| record.rows.iter().map(|r| r.u[i].abs()).fold(0.0_f64, f64::max))
@@ -261,23 +266,23 @@ fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
         "model": record.model,
         "slope": record.slope,
         "terrain": run.terrain,
-        "speed": a["speed"],
-        "step_length": a["step_length"],
-        "period": a["period"],
-        "cost": a["cost"],
-        "peak_torque": a["peak_torque"],
+        "speed": a.speed,
+        "step_length": a.step_length,
+        "period": a.period,
+        "cost": a.cost,
+        "peak_torque": a.peak_torque,
         "actuators": record.actuators,
         "torso_lean_range": lean_range,
-        "peak_friction_ratio": a["max_friction_ratio"],
-        "min_normal_force": a["min_normal_force"],
-        "impact_impulse": a["impact_impulse"],
-        "delta_zero_sq": a["delta_zero_sq"],
-        "poincare_eigenvalues": a["poincare_eigenvalues"],
-        "spectral_radius": a["spectral_radius"],
-        "stable": a["exponentially_stable"].as_bool() == Some(true),
-        "verdict": a["verdict"],
+        "peak_friction_ratio": a.max_friction_ratio,
+        "min_normal_force": a.min_normal_force,
+        "impact_impulse": a.impact_impulse,
+        "delta_zero_sq": a.delta_zero_sq,
+        "poincare_eigenvalues": a.poincare_eigenvalues,
+        "spectral_radius": a.spectral_radius,
+        "stable": a.exponentially_stable == Some(true),
+        "verdict": a.verdict,
         "analysis": a,
-        "gait": run.gait_json,
+        "gait": run.gait_file,
         "simulation": {
             "steps": record.steps.len(),
             "t_end": record.rows.last().map(|r| r.t),

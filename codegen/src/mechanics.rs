@@ -134,11 +134,35 @@ impl Mechanics {
 /// Derives the model of `spec`.
 pub fn derive(spec: &RobotSpec) -> Result<Mechanics, SpecError> {
     let mut pool = Pool::new();
-    let parameters = spec.parameters.iter().map(|p| pool.symbol(&p.name, SymbolKind::Parameter)).collect();
-    let q = spec.coordinates.iter().map(|c| pool.symbol(c, SymbolKind::Coordinate)).collect();
-    let dq = spec.coordinates.iter().map(|c| pool.symbol(format!("d{c}"), SymbolKind::Velocity)).collect();
-    let symbols = Symbols { parameters, q, dq };
+    let symbols = Symbols::new(&mut pool, spec);
     lagrange::derive(spec, pool, symbols)
+}
+
+impl Symbols {
+    /// The parameters, coordinates and velocities of `spec`, interned in `pool` in that order.
+    fn new(pool: &mut Pool, spec: &RobotSpec) -> Self {
+        let parameters = spec.parameters.iter().map(|p| pool.symbol(&p.name, SymbolKind::Parameter)).collect();
+        let q = spec.coordinates.iter().map(|c| pool.symbol(c, SymbolKind::Coordinate)).collect();
+        let dq = spec.coordinates.iter().map(|c| pool.symbol(format!("d{c}"), SymbolKind::Velocity)).collect();
+        Self { parameters, q, dq }
+    }
+}
+
+/// `row . q + offset` when the expression `e` (in the parameters and coordinates of `spec`) is
+/// linear in the coordinates with numeric coefficients, decided exactly on its canonical form;
+/// `offset` is its coordinate-free part at `parameters`. `None` when it is not linear.
+pub fn linear_in_coordinates(spec: &RobotSpec, e: &Expr, parameters: &[f64]) -> Option<(Vec<f64>, f64)> {
+    let mut pool = Pool::new();
+    let symbols = Symbols::new(&mut pool, spec);
+    let p = lower(&mut pool, &symbols, e)?;
+    let row = relabel::linear_coefficients(&pool, &p, &symbols.q)?;
+    let mut point = vec![0.0; pool.symbol_count()];
+    for (s, v) in symbols.parameters.iter().zip(parameters) {
+        point[s.index()] = *v;
+    }
+    // At q = 0 only the coordinate-free part is left.
+    let offset = crate::symbolic::Evaluator::new(&pool, &point).eval(&p);
+    Some((row, offset))
 }
 
 /// The role of every body: ancestors of the hip are the stance leg, the other ancestors of

@@ -1,6 +1,7 @@
 //! Calls code that is generic over the robot type with a built-in robot chosen by name.
 
 use crate::{compass_gait, rabbit, three_link};
+use biped_runtime::Robot;
 use biped_runtime::hzd::VirtualConstraints;
 
 /// Code generic over the robot type; [`visit`] calls it with the robot a name selects. Every
@@ -10,6 +11,25 @@ pub trait RobotVisitor {
     type Output;
     /// Runs with a concrete robot.
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
+}
+
+/// Code generic over a robot that needs no virtual constraints (passive walking, say): robots
+/// without motors qualify too.
+pub trait PassiveVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Runs with a concrete robot.
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
+}
+
+/// A [`PassiveVisitor`] seen as a [`RobotVisitor`], to visit a built-in robot with it.
+pub struct Passively<V>(pub V);
+
+impl<V: PassiveVisitor> RobotVisitor for Passively<V> {
+    type Output = V::Output;
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> V::Output {
+        self.0.visit(robot)
+    }
 }
 
 /// Why [`visit`] could not build a robot.

@@ -11,5 +11,5 @@
 mod slope;
 mod terrain;
 
-pub use slope::{MAX_SLOPE, OnSlope, SlopeError};
+pub use slope::{MAX_SLOPE, OnSlope, SlopeError, check_slope};
 pub use terrain::{FlatGround, RoughGround, StepHeights, Terrain, TerrainError};

@@ -3,6 +3,8 @@
 //! controller that enforces them, the two-dimensional zero dynamics they leave, and the
 //! Poincare maps that prove a gait stable.
 
+mod admissibility;
+mod analysis;
 mod bezier;
 mod chebyshev;
 mod controller;
@@ -12,9 +14,11 @@ pub mod poincare;
 mod surface;
 mod zero_dynamics;
 
+pub use admissibility::{AdmissibilityError, check_admissible};
+pub use analysis::{AnalysisError, GaitAnalysis, analyze_gait};
 pub use bezier::{BezierValues, MAX_DEGREE};
 pub use controller::{Gains, HzdController, HzdTerms};
-pub use gait::{Gait, GaitError};
+pub use gait::{Gait, GaitError, check_rows};
 pub use surface::{SurfacePoint, impact_invariant_gait};
 pub use zero_dynamics::{
     DEFAULT_NODES, OrbitMetrics, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics, zero_dynamics_along,

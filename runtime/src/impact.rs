@@ -5,6 +5,10 @@ use crate::linalg::solve_spd;
 use crate::{Real, Robot};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
+/// The friction coefficient biped assumes when none is given: rubber on a dry hard floor is
+/// 0.6 to 0.9; the paper's friction checks use 0.7.
+pub const DEFAULT_FRICTION: f64 = 0.7;
+
 /// What makes an impact physically impossible.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum InvalidImpact {

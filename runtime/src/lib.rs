@@ -22,7 +22,7 @@ pub mod simulate;
 pub use controller::{ControlError, Controller, ZeroTorque};
 pub use dynamics::{DynamicsError, forward_dynamics};
 pub use ground::{FlatGround, OnSlope, RoughGround, SlopeError, StepHeights, Terrain};
-pub use impact::{Impact, ImpactError, InvalidImpact, impact_map};
+pub use impact::{DEFAULT_FRICTION, Impact, ImpactError, InvalidImpact, impact_map};
 pub use robot::{DynamicsTerms, Robot};
 pub use scalar::Real;
 pub use simulate::{Fall, Outcome, SimConfig, Simulation, StepRecord, simulate};

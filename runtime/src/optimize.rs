@@ -1,12 +1,13 @@
 //! A constrained NLP solver for small dense problems: SQP with a damped BFGS Hessian, an L1
-//! merit function with backtracking, and each QP subproblem solved by clarabel in elastic form
-//! (always feasible, so an inconsistent linearization does not stop the iteration).
+//! merit function with backtracking, and each QP subproblem solved by clarabel, again in
+//! elastic form (always feasible) when clarabel finds its linearization inconsistent.
 //!
 //! The problem supplies values and exact derivatives ([`Nlp`]); gait design builds one.
 
 mod qp;
 mod sqp;
 
+pub use qp::QpError;
 pub use sqp::{SqpConfig, SqpOutcome, SqpStats, minimize, minimize_observed};
 
 use nalgebra::{DMatrix, DVector};
@@ -41,20 +42,30 @@ pub struct Values {
 
 /// `min f(x)` subject to `c(x) = 0` and `g(x) >= 0`.
 pub trait Nlp {
+    /// Why the problem cannot be evaluated at a point.
+    type Error: std::error::Error + Clone;
     /// Number of variables.
     fn dimension(&self) -> usize;
     /// Evaluates everything at `x`; an `Err` is a point where the model cannot be evaluated.
-    fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String>;
+    fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, Self::Error>;
     /// The values alone at `x` (a problem whose derivatives cost more overrides it).
-    fn values(&self, x: &DVector<f64>) -> Result<Values, String> {
+    fn values(&self, x: &DVector<f64>) -> Result<Values, Self::Error> {
         self.evaluate(x).map(|e| Values { objective: e.objective, equalities: e.equalities, inequalities: e.inequalities })
     }
-    /// A name for equality constraint `i`, for reports.
-    fn equality_name(&self, i: usize) -> String {
-        format!("equality {i}")
-    }
-    /// A name for inequality constraint `i`, for reports.
-    fn inequality_name(&self, i: usize) -> String {
-        format!("inequality {i}")
-    }
+}
+
+/// A constraint of an [`Nlp`] by its row: what the solver reports, and the problem names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ConstraintIndex {
+    /// Row `i` of `c(x) = 0`.
+    Equality(usize),
+    /// Row `i` of `g(x) >= 0`.
+    Inequality(usize),
+}
+
+/// Every constraint violated by more than `tolerance` at `values`, with its violation.
+pub fn violations(values: &Values, tolerance: f64) -> Vec<(ConstraintIndex, f64)> {
+    let eq = values.equalities.iter().enumerate().map(|(i, c)| (ConstraintIndex::Equality(i), c.abs()));
+    let ineq = values.inequalities.iter().enumerate().map(|(i, g)| (ConstraintIndex::Inequality(i), -g));
+    eq.chain(ineq).filter(|(_, v)| *v > tolerance).collect()
 }

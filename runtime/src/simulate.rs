@@ -3,9 +3,11 @@
 
 mod config;
 mod outcome;
+mod perturb;
 
 pub use config::SimConfig;
 pub use outcome::{Fall, Outcome};
+pub use perturb::{Change, Perturbation, distance_to_fixed_point, observed_contraction, perturb};
 
 use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};

@@ -261,15 +261,15 @@ fn hzd_benches(runner: &mut Runner) {
         black_box(analyze_zero_dynamics(&robot, black_box(&gait), DEFAULT_NODES).ok());
     });
     let problem = biped_tests::three_link_problem(0.8);
-    let (paper, rate) = biped_tests::paper_guess();
+    let paper = biped_tests::paper_guess();
     let sqp = biped_runtime::optimize::SqpConfig::default();
-    let designed = biped_runtime::hzd::design::design_gait(&robot, &problem, &paper, rate, &sqp).expect("the design converges");
+    let designed = biped_runtime::hzd::design::design_gait(&robot, &problem, &paper, &sqp).expect("the design converges");
     runner.bench_samples("three_link/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], 10, |_| {
-        black_box(biped_runtime::hzd::design::design_gait(&robot, &problem, black_box(&paper), rate, &sqp).is_ok());
+        black_box(biped_runtime::hzd::design::design_gait(&robot, &problem, black_box(&paper), &sqp).is_ok());
     });
     // One NLP evaluation with its exact (jet) derivatives: most of an SQP iteration.
     let design = biped_runtime::hzd::design::GaitDesign::new(&robot, &problem, 4);
-    let x = design.encode(&designed.gait, designed.dtheta_minus);
+    let x = design.encode(&biped_runtime::hzd::design::DesignStart::from_gait(&designed.gait, designed.dtheta_minus));
     runner.bench("three_link/design_evaluation", None, |_| {
         black_box(biped_runtime::optimize::Nlp::evaluate(&design, black_box(&x)).is_ok());
     });
@@ -316,20 +316,20 @@ fn walking_step<R, C, const N: usize, const M: usize, const NE: usize>(
 /// whole `biped walk --model rabbit`.
 fn rabbit_benches(runner: &mut Runner) {
     use biped_runtime::hzd::design::design_gait;
-    use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, analyze_zero_dynamics};
+    use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
     if runner.filter.as_deref().is_some_and(|f| !"rabbit/walking_step rabbit/gait_optimization rabbit/walk".contains(f)) {
         return;
     }
     let robot = biped_model::rabbit::Rabbit::default();
-    let p = biped_cli::Problem::for_built_in("rabbit").expect("the problem file");
-    let initial = Gait::<4>::from_rows(&p.rows, 0.0, p.theta_minus).expect("four outputs");
+    let p = biped::Problem::for_built_in("rabbit").expect("the problem file");
+    let initial = p.initial.start::<4>().expect("four outputs");
     let sqp = biped_runtime::optimize::SqpConfig::default();
-    let designed = design_gait(&robot, &p.problem, &initial, p.dtheta_minus, &sqp).expect("the design converges");
+    let designed = design_gait(&robot, &p.problem, &initial, &sqp).expect("the design converges");
     let zd = analyze_zero_dynamics(&robot, &designed.gait, DEFAULT_NODES).expect("zero dynamics");
     let controller = HzdController::new(&robot, &designed.gait, Gains::from_epsilon(0.1));
     walking_step(runner, "rabbit/walking_step", &robot, &controller, &zd.q_minus, &zd.dq_minus);
     runner.bench_samples("rabbit/gait_optimization", None, vec![("iterations", designed.stats.iterations as f64)], 5, |_| {
-        black_box(design_gait(&robot, &p.problem, black_box(&initial), p.dtheta_minus, &sqp).is_ok());
+        black_box(design_gait(&robot, &p.problem, black_box(&initial), &sqp).is_ok());
     });
     let dir = std::env::temp_dir().join(format!("biped-bench-rabbit-{}", std::process::id()));
     let dir = dir.to_str().expect("UTF-8 path").to_owned();

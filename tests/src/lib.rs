@@ -90,34 +90,34 @@ pub fn walking_gait() -> biped_runtime::hzd::Gait<2> {
 /// The paper's initial guess (section VIII.B.4), as `model/problems/three_link.toml` gives
 /// it: coefficients 2-4 of the q2 and q3 rows, `q1- = -20 deg` and the phase rate
 /// `dq1- = -210 deg/s`.
-pub fn paper_guess() -> (biped_runtime::hzd::Gait<2>, f64) {
-    let p = biped_cli::Problem::for_built_in("three_link").expect("the three-link problem file");
-    (biped_runtime::hzd::Gait::from_rows(&p.rows, 0.0, p.theta_minus).expect("two outputs"), p.dtheta_minus)
+pub fn paper_guess() -> biped_runtime::hzd::design::DesignStart<2> {
+    let p = biped::Problem::for_built_in("three_link").expect("the three-link problem file");
+    p.initial.start().expect("two outputs")
 }
 
 /// The three-link design problem of `model/problems/three_link.toml` at `speed`.
 pub fn three_link_problem(speed: f64) -> biped_runtime::hzd::design::GaitProblem {
-    let p = biped_cli::Problem::for_built_in("three_link").expect("the three-link problem file");
+    let p = biped::Problem::for_built_in("three_link").expect("the three-link problem file");
     biped_runtime::hzd::design::GaitProblem { speed, ..p.problem }
 }
 
 /// The paper's guess and `count - 1` seeded perturbations of it: every free Bezier
 /// coefficient, `theta-` and the phase rate scaled by `1 + u`, `u` uniform in `[-scale, scale]`.
-pub fn perturbed_paper_guesses(count: usize, scale: f64) -> Vec<(biped_runtime::hzd::Gait<2>, f64)> {
+pub fn perturbed_paper_guesses(count: usize, scale: f64) -> Vec<biped_runtime::hzd::design::DesignStart<2>> {
     let mut rng = seeded("design robustness");
     (0..count)
         .map(|k| {
-            let (mut gait, mut rate) = paper_guess();
+            let mut start = paper_guess();
             if k > 0 {
-                for column in gait.alpha.iter_mut().skip(2) {
+                for column in &mut start.columns {
                     for v in column.iter_mut() {
                         *v *= 1.0 + rng.random_range(-scale..=scale);
                     }
                 }
-                gait.theta_minus *= 1.0 + rng.random_range(-scale..=scale);
-                rate *= 1.0 + rng.random_range(-scale..=scale);
+                start.theta_minus *= 1.0 + rng.random_range(-scale..=scale);
+                start.dtheta_minus *= 1.0 + rng.random_range(-scale..=scale);
             }
-            (gait, rate)
+            start
         })
         .collect()
 }

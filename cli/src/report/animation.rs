@@ -3,7 +3,7 @@
 
 use super::chart::{draw_pose, world_view};
 use super::record::{Record, Row};
-use super::skeleton::Skeleton;
+use biped::Skeleton;
 use super::style::{Canvas, GROUND, font};
 use anyhow::{Result, bail};
 use plotters::prelude::*;

@@ -1,6 +1,6 @@
 //! Chart building blocks: a panel of line series, a log-scale panel, and the stick figure.
 
-use super::skeleton::LimbPose;
+use biped::LimbPose;
 use super::style::{Area, GROUND, STANCE, SWING, UPPER, blend, font, padded_range, range_with_margin};
 use anyhow::Result;
 use biped_codegen::mechanics::LimbRole;

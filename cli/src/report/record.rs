@@ -1,7 +1,7 @@
 //! What the figures draw, independent of the robot's dimensions: the simulated samples, the
 //! steps, and the zero dynamics of the gait when there is one.
 
-use super::skeleton::Skeleton;
+use biped::Skeleton;
 use anyhow::{Result, bail};
 use biped_runtime::hzd::{Gait, VirtualConstraints, ZeroDynamics};
 use biped_runtime::simulate::Simulation;
@@ -159,7 +159,14 @@ impl Record {
 
     /// A record read back from `trajectory.csv` (`t, q..., dq..., u..., F_t, F_n, step`); step
     /// lengths come from the swing foot at the last sample of each step.
-    pub(crate) fn from_csv(text: &str, model: &str, coordinates: &[String], skeleton: &Skeleton, friction: f64) -> Result<Self> {
+    pub(crate) fn from_csv(
+        text: &str,
+        model: &str,
+        coordinates: &[String],
+        skeleton: &Skeleton,
+        unactuated: usize,
+        friction: f64,
+    ) -> Result<Self> {
         let n = coordinates.len();
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
@@ -207,7 +214,7 @@ impl Record {
             model: model.to_owned(),
             coordinates: coordinates.to_vec(),
             actuators: Vec::new(),
-            unactuated: skeleton.unactuated().unwrap_or(0),
+            unactuated,
             rows,
             steps,
             friction,

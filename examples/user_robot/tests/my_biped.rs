@@ -53,28 +53,20 @@ fn a_gait_designed_by_hand_walks_stably() {
 }
 
 #[test]
-fn the_runtime_designs_an_energy_optimal_gait_for_it() {
-    use biped_runtime::hzd::design::{ConfigurationBound, GaitProblem, design_gait};
+fn the_runtime_designs_an_energy_optimal_gait_for_it_from_its_problem_file() {
+    use biped::Problem;
+    use biped_runtime::hzd::design::design_gait;
     use biped_runtime::optimize::SqpConfig;
-    // The problem as a library user writes it: the defaults at 0.6 m/s and a torso bound.
+    // The problem file `biped walk --problem my_problem.toml` reads, loaded by the library.
+    let model = biped::Model::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/my_biped.toml")).expect("the model file");
+    let problem = Problem::read(model.spec(), concat!(env!("CARGO_MANIFEST_DIR"), "/my_problem.toml")).expect("the problem file");
+    assert_eq!(problem.problem.bounds[0].upper, 0.35, "the file's torso bound");
     let robot = MyBiped::default();
-    let mut problem = GaitProblem::new(0.6);
-    problem.bounds.push(ConfigurationBound {
-        name: "torso lean".into(),
-        row: vec![1.0, 0.0, 1.0],
-        offset: -std::f64::consts::PI,
-        lower: -0.4,
-        upper: 0.4,
-        from_vertical: true,
-    });
-    let start = Gait {
-        alpha: vec![Vector2::zeros(), Vector2::zeros(), Vector2::new(0.436, 2.64), Vector2::new(0.70, 2.90), Vector2::new(0.785, 2.99)],
-        theta_plus: 0.0,
-        theta_minus: -0.3925,
-    };
-    let designed = design_gait(&robot, &problem, &start, -1.2, &SqpConfig::default()).expect("the design converges");
+    let start = problem.initial.start().expect("two outputs");
+    let designed = design_gait(&robot, &problem.problem, &start, &SqpConfig::default()).expect("the design converges");
     let zd = analyze_zero_dynamics(&robot, &designed.gait, DEFAULT_NODES).expect("zero dynamics");
-    assert!(zd.stable && (zd.speed.expect("a speed") - 0.6).abs() < 1e-6, "delta^2 = {}", zd.delta_zero_sq);
+    let speed = problem.problem.speed;
+    assert!(zd.stable && (zd.speed.expect("a speed") - speed).abs() < 1e-6, "delta^2 = {}", zd.delta_zero_sq);
     assert!(designed.stats.violation < 1e-9, "every constraint holds: {}", designed.stats.violation);
     let controller = HzdController::new(&robot, &designed.gait, Gains::from_epsilon(0.1));
     let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, 0.7).expect("impact");

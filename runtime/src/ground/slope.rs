@@ -35,15 +35,21 @@ pub struct OnSlope<'a, R: ?Sized> {
     cos: f64,
 }
 
+/// `gamma` if it is a slope biped accepts: finite, and `|gamma| <= MAX_SLOPE`.
+pub fn check_slope(gamma: f64) -> Result<f64, SlopeError> {
+    if !gamma.is_finite() {
+        return Err(SlopeError::NonFinite(gamma));
+    }
+    if gamma.abs() > MAX_SLOPE {
+        return Err(SlopeError::TooSteep(gamma));
+    }
+    Ok(gamma)
+}
+
 impl<'a, R: ?Sized> OnSlope<'a, R> {
     /// `robot` on a slope of `gamma` rad (positive downhill), `|gamma| <= MAX_SLOPE`.
     pub fn new(robot: &'a R, gamma: f64) -> Result<Self, SlopeError> {
-        if !gamma.is_finite() {
-            return Err(SlopeError::NonFinite(gamma));
-        }
-        if gamma.abs() > MAX_SLOPE {
-            return Err(SlopeError::TooSteep(gamma));
-        }
+        let gamma = check_slope(gamma)?;
         let (sin, cos) = if gamma == 0.0 { (0.0, 1.0) } else { gamma.sin_cos() };
         Ok(Self { robot, slope: gamma, sin, cos })
     }

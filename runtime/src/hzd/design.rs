@@ -9,25 +9,29 @@
 //! envelope theorem), the passing phase by one Newton step from its root (the implicit
 //! function theorem).
 
+mod constraint;
 mod extrema;
 mod minimizers;
 mod problem;
+mod start;
 
+pub use constraint::{Constraint, Margin, Place};
 pub use problem::{Clearance, ConfigurationBound, GaitProblem};
+pub use start::DesignStart;
 
 use super::chebyshev::points;
 use super::surface::Surface;
 use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
 use crate::Real;
-use crate::optimize::{Evaluation, Nlp, SqpConfig, SqpOutcome, SqpStats, Values, minimize_observed};
+use crate::optimize::{ConstraintIndex, Evaluation, Nlp, QpError, SqpConfig, SqpOutcome, SqpStats, Values, minimize_observed};
 use crate::scalar::{Jet, derivatives, seeded};
 use extrema::{CLEARANCE_PIECES, Passing, piece};
 use minimizers::Minimizers;
 use nalgebra::{DMatrix, DVector, SVector};
 use std::sync::Mutex;
 
-/// Constraint values with their names.
-type Named = Vec<(String, f64)>;
+/// Constraint values with which constraint each is.
+type Valued = Vec<(Constraint, f64)>;
 
 /// The cost is divided by this inside the NLP (`J` of walking gaits is of order 100-1000
 /// N^2 m s), so that the objective's gradient is of the constraints' order.
@@ -37,29 +41,26 @@ const COST_SCALE: f64 = 100.0;
 /// variables, the passes shared among the cores.
 pub const LANES: usize = 4;
 
-/// Constraint values, named only when asked: formatting hundreds of names at every evaluation
-/// would cost more than many of the constraints do.
+/// Constraint values with which constraint each is (a small `Copy` tag, cheap to keep).
 struct Constraints<T> {
     values: Vec<T>,
-    names: Option<Vec<String>>,
+    ids: Vec<Constraint>,
 }
 
 impl<T> Constraints<T> {
-    fn new(named: bool) -> Self {
-        Self { values: Vec::new(), names: named.then(Vec::new) }
+    fn new() -> Self {
+        Self { values: Vec::new(), ids: Vec::new() }
     }
 
-    fn push(&mut self, name: impl FnOnce() -> String, value: T) {
-        if let Some(names) = &mut self.names {
-            names.push(name());
-        }
+    fn push(&mut self, id: Constraint, value: T) {
+        self.ids.push(id);
         self.values.push(value);
     }
 }
 
 impl Constraints<f64> {
-    fn named(self) -> Named {
-        self.names.unwrap_or_default().into_iter().zip(self.values).collect()
+    fn valued(self) -> Valued {
+        self.ids.into_iter().zip(self.values).collect()
     }
 }
 
@@ -76,9 +77,9 @@ pub struct GaitDesign<'a, R, const N: usize, const M: usize, const NE: usize> {
     robot: &'a R,
     problem: &'a GaitProblem,
     degree: usize,
-    /// Names of the equalities and inequalities, from the first evaluation (they depend only
-    /// on the problem's shape).
-    names: Mutex<Option<(Vec<String>, Vec<String>)>>,
+    /// Which constraint each equality and inequality is, from the first evaluation (they
+    /// depend only on the problem's shape).
+    ids: Mutex<Option<(Vec<Constraint>, Vec<Constraint>)>>,
     /// The last point whose values alone were asked for (a line-search trial), with where its
     /// minima fell: if it is accepted, its derivatives need only the jet passes.
     last_values: Mutex<Option<Evaluated>>,
@@ -91,21 +92,57 @@ struct Evaluated {
     point: Point<f64>,
 }
 
+/// Why the design problem could not be evaluated at a point.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EvaluationError {
+    /// The impact-invariant completion of the decision vector failed.
+    #[error(transparent)]
+    Gait(#[from] super::GaitError),
+    /// The zero dynamics could not be computed.
+    #[error(transparent)]
+    ZeroDynamics(#[from] super::ZeroDynamicsError),
+    /// The impact map failed at `theta-`.
+    #[error(transparent)]
+    Impact(#[from] crate::ImpactError),
+    /// `[H0; c]` is singular: the outputs and the phase do not determine `q`.
+    #[error("the outputs and the phase do not determine the configuration")]
+    SurfaceUndefined,
+    /// No one coordinate is unactuated.
+    #[error("the robot has no single unactuated coordinate")]
+    NoUnactuatedCoordinate,
+    /// `zeta` does not stay positive: the step never ends, so it has no period or cost.
+    #[error("the step has no period (zeta does not stay positive)")]
+    NoPeriod,
+    /// Where `zeta` nearly vanishes the step takes forever and the derivatives explode.
+    #[error("the step is too slow to evaluate (zeta nearly vanishes; largest value or derivative {largest:e})")]
+    TooSlow {
+        /// The largest magnitude among the cost and the derivatives.
+        largest: f64,
+    },
+}
+
 /// Why a design did not produce a gait.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DesignError {
     /// The problem could not be evaluated at the start or along every step tried.
     #[error("the design problem cannot be evaluated: {0}")]
-    Evaluation(String),
+    Evaluation(#[from] EvaluationError),
+    /// The QP subproblem failed in a way restarting the Hessian did not mend.
+    #[error("the SQP's QP subproblem failed: {0}")]
+    Qp(#[from] QpError),
+    /// The start has the wrong shape.
+    #[error("the design start: {0}")]
+    Start(super::GaitError),
     /// The iteration settled where constraints stay violated.
     #[error("no feasible gait found; still violated: {}", list(.violated))]
     Infeasible {
-        /// The violated constraints by name, with their violations (largest first).
-        violated: Vec<(String, f64)>,
+        /// The violated constraints, largest violation first (values are violations, positive).
+        violated: Vec<Margin>,
     },
     /// The solver stopped short of the tolerances.
     #[error(
-        "the optimizer {reason} after {iterations} iterations (cost {cost:.4}, stationarity {stationarity:.1e}, violation {violation:.1e})"
+        "the optimizer {reason} after {iterations} iterations (cost {cost:.4}, stationarity {stationarity:.1e}, violation {violation:.1e}{})",
+        most_violated(.worst)
     )]
     NotConverged {
         /// "stalled" or "hit the iteration limit".
@@ -118,13 +155,20 @@ pub enum DesignError {
         stationarity: f64,
         /// Its largest constraint violation.
         violation: f64,
+        /// The most violated constraints at the last iterate, largest first (at most five).
+        worst: Vec<Margin>,
     },
 }
 
-fn list(violated: &[(String, f64)]) -> String {
-    let shown: Vec<String> = violated.iter().take(5).map(|(name, v)| format!("{name} (by {v:.2e})")).collect();
+fn list(violated: &[Margin]) -> String {
+    let shown: Vec<String> =
+        violated.iter().take(5).map(|m| format!("{} (by {:.2e} {})", m.name, m.value, m.constraint.scale())).collect();
     let more = violated.len().saturating_sub(5);
     if more > 0 { format!("{} and {more} more", shown.join(", ")) } else { shown.join(", ") }
+}
+
+fn most_violated(worst: &[Margin]) -> String {
+    if worst.is_empty() { String::new() } else { format!("; most violated: {}", list(worst)) }
 }
 
 impl<'a, R, const N: usize, const M: usize, const NE: usize> GaitDesign<'a, R, N, M, NE>
@@ -133,82 +177,85 @@ where
 {
     /// The design NLP for gaits of Bezier `degree`.
     pub fn new(robot: &'a R, problem: &'a GaitProblem, degree: usize) -> Self {
-        Self { robot, problem, degree, names: Mutex::new(None), last_values: Mutex::new(None) }
+        Self { robot, problem, degree, ids: Mutex::new(None), last_values: Mutex::new(None) }
     }
 
-    /// The decision vector of a gait with pre-impact phase rate `dtheta_minus`.
-    pub fn encode(&self, gait: &Gait<M>, dtheta_minus: f64) -> DVector<f64> {
-        let mut x: Vec<f64> = gait.alpha[2..].iter().flat_map(|c| c.iter().copied()).collect();
-        x.push(gait.theta_minus);
-        x.push(dtheta_minus);
+    /// The decision vector of a design start.
+    pub fn encode(&self, start: &DesignStart<M>) -> DVector<f64> {
+        let mut x: Vec<f64> = start.columns.iter().flat_map(|c| c.iter().copied()).collect();
+        x.push(start.theta_minus);
+        x.push(start.dtheta_minus);
         DVector::from_vec(x)
     }
 
     /// The impact-invariant gait of a decision vector, and its phase rate.
-    pub fn decode(&self, x: &DVector<f64>) -> Result<(Gait<M>, f64), String> {
+    pub fn decode(&self, x: &DVector<f64>) -> Result<(Gait<M>, f64), EvaluationError> {
         self.decode_any(x.as_slice())
     }
 
-    fn decode_any<T: Real>(&self, x: &[T]) -> Result<(Gait<M, T>, T), String> {
+    fn decode_any<T: Real>(&self, x: &[T]) -> Result<(Gait<M, T>, T), EvaluationError> {
         let mut alpha = vec![SVector::<T, M>::zeros(); self.degree + 1];
         for (k, column) in alpha.iter_mut().enumerate().skip(2) {
             *column = SVector::from_fn(|i, _| x[(k - 2) * M + i]);
         }
         let theta_minus = x[(self.degree - 1) * M];
         let draft = Gait { alpha, theta_plus: theta_minus + 1.0, theta_minus };
-        let gait = impact_invariant_gait(self.robot, &draft).map_err(|e| e.to_string())?;
+        let gait = impact_invariant_gait(self.robot, &draft)?;
         Ok((gait, x[(self.degree - 1) * M + 1]))
     }
 
-    /// Every constraint's value at `x` by name (equalities first; an inequality's value is its
+    /// Every constraint's value at `x` (equalities first; an inequality's value is its
     /// margin, non-negative when it holds).
-    pub fn constraint_report(&self, x: &DVector<f64>) -> Result<Named, String> {
+    pub fn constraint_report(&self, x: &DVector<f64>) -> Result<Vec<Margin>, EvaluationError> {
         let (eq, ineq) = self.fine_grid_report(x, self.problem.intervals)?;
-        Ok(eq.into_iter().chain(ineq).collect())
+        Ok(eq.into_iter().chain(ineq).map(|(constraint, value)| self.margin(constraint, value)).collect())
     }
 
     /// The equalities' residuals and the inequalities' margins at `x`, with the path
     /// constraints checked on `intervals` Chebyshev intervals of the phase (a grid finer than
     /// the design's, for verification).
-    pub fn fine_grid_report(&self, x: &DVector<f64>, intervals: usize) -> Result<(Named, Named), String> {
-        let values = self.values_on(x.as_slice(), intervals, &mut Minimizers::search(), true)?;
-        Ok((values.equalities.named(), values.inequalities.named()))
+    pub fn fine_grid_report(&self, x: &DVector<f64>, intervals: usize) -> Result<(Valued, Valued), EvaluationError> {
+        let values = self.values_on(x.as_slice(), intervals, &mut Minimizers::search())?;
+        Ok((values.equalities.valued(), values.inequalities.valued()))
+    }
+
+    fn margin(&self, constraint: Constraint, value: f64) -> Margin {
+        Margin { constraint, name: constraint.name(self.problem), family: constraint.family(self.problem), value }
     }
 
     /// `J` at `x`.
-    fn cost(&self, x: &DVector<f64>) -> Result<f64, String> {
-        Ok(self.values_on(x.as_slice(), self.problem.intervals, &mut Minimizers::search(), false)?.cost * COST_SCALE)
+    fn cost(&self, x: &DVector<f64>) -> Result<f64, EvaluationError> {
+        Ok(self.values_on(x.as_slice(), self.problem.intervals, &mut Minimizers::search())?.cost * COST_SCALE)
     }
 
     /// Cost, equalities and inequalities at `x` (of any scalar), with the path constraints on
     /// `intervals` Chebyshev intervals; `at` finds (or, for jets, replays) the interval minima.
-    fn values_on<T: Real>(&self, x: &[T], intervals: usize, at: &mut Minimizers, named: bool) -> Result<Point<T>, String> {
+    fn values_on<T: Real>(&self, x: &[T], intervals: usize, at: &mut Minimizers) -> Result<Point<T>, EvaluationError> {
         let p = self.problem;
         let (gait, dtheta_minus) = self.decode_any(x)?;
-        let surface = Surface::new(self.robot, &gait).ok_or("singular outputs")?;
+        let surface = Surface::new(self.robot, &gait).ok_or(EvaluationError::SurfaceUndefined)?;
         let end = surface.at(gait.theta_minus);
-        let u_index = super::unactuated_coordinate(self.robot, &end.q.map(T::value)).ok_or("no unactuated coordinate")?;
+        let u_index = super::unactuated_coordinate(self.robot, &end.q.map(T::value)).ok_or(EvaluationError::NoUnactuatedCoordinate)?;
         let sigma_minus = (self.robot.mass_matrix(&end.q) * end.dq_dtheta)[u_index] * dtheta_minus;
         let zeta_minus = sigma_minus * sigma_minus * 0.5;
-        let zd = zero_dynamics_along(self.robot, &gait, intervals, Some(zeta_minus)).map_err(|e| e.to_string())?;
-        let period = zd.period.ok_or("no period")?;
-        let cost = zd.cost.ok_or("no cost")?;
+        let zd = zero_dynamics_along(self.robot, &gait, intervals, Some(zeta_minus))?;
+        let (Some(period), Some(cost)) = (zd.period, zd.cost) else { return Err(EvaluationError::NoPeriod) };
         let foot = self.robot.swing_foot(&end.q);
-        let mut eq = Constraints::new(named);
-        eq.push(|| "swing foot on the ground at theta-".to_owned(), foot[1]);
+        let mut eq = Constraints::new();
+        eq.push(Constraint::FootOnGround, foot[1]);
         eq.push(
-            || "periodic orbit (zeta- maps onto itself)".to_owned(),
+            Constraint::PeriodicOrbit,
             (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (zeta_minus + 1.0),
         );
-        eq.push(|| "average speed".to_owned(), zd.step_length / period - p.speed);
+        eq.push(Constraint::AverageSpeed, zd.step_length / period - p.speed);
         // Constraints are scaled to order one (torques by the limit, forces by the weight) so
         // that their multipliers, and the merit function's penalty, stay moderate.
         let weight = self.robot.total_mass() * self.robot.gravity();
-        let mut ineq = Constraints::new(named);
-        ineq.push(|| "step length".to_owned(), foot[0] - p.min_step_length);
+        let mut ineq = Constraints::new();
+        ineq.push(Constraint::StepLength, foot[0] - p.min_step_length);
         let direction = (gait.theta_minus - gait.theta_plus).value().signum();
-        ineq.push(|| "phase runs forward".to_owned(), dtheta_minus * direction);
-        ineq.push(|| "exponential stability (delta_zero^2 <= max)".to_owned(), -zd.delta_zero_sq + p.max_delta_zero_sq);
+        ineq.push(Constraint::PhaseRunsForward, dtheta_minus * direction);
+        ineq.push(Constraint::ExponentialStability, -zd.delta_zero_sq + p.max_delta_zero_sq);
         // Each configuration bound is a scalar Bezier polynomial of s along the surface.
         let gravity = self.robot.gravity_in_ground_frame();
         let slope = gravity[0].atan2(-gravity[1]);
@@ -216,23 +263,23 @@ where
             p.bounds.iter().map(|b| surface.linear_function(&b.row, if b.from_vertical { b.offset - slope } else { b.offset })).collect();
         let fractions = points(0.0, 1.0, intervals);
         for (k, node) in zd.nodes.iter().enumerate() {
-            ineq.push(|| format!("zeta > 0 at node {k}"), node.zeta / (zeta_minus + 1.0));
+            ineq.push(Constraint::ZetaPositive { node: k }, node.zeta / (zeta_minus + 1.0));
             for i in 0..M {
-                ineq.push(|| format!("torque {i} <= max at node {k}"), -(node.u[i] / p.max_torque) + 1.0);
-                ineq.push(|| format!("torque {i} >= -max at node {k}"), node.u[i] / p.max_torque + 1.0);
+                ineq.push(Constraint::TorqueUpper { actuator: i, node: k }, -(node.u[i] / p.max_torque) + 1.0);
+                ineq.push(Constraint::TorqueLower { actuator: i, node: k }, node.u[i] / p.max_torque + 1.0);
             }
             let f = node.ground_force;
-            ineq.push(|| format!("normal force at node {k}"), (f[1] - p.min_normal_force) / weight);
-            ineq.push(|| format!("friction (+) at node {k}"), (f[1] * p.friction - f[0]) / weight);
-            ineq.push(|| format!("friction (-) at node {k}"), (f[1] * p.friction + f[0]) / weight);
+            ineq.push(Constraint::NormalForce { node: k }, (f[1] - p.min_normal_force) / weight);
+            ineq.push(Constraint::FrictionForward { node: k }, (f[1] * p.friction - f[0]) / weight);
+            ineq.push(Constraint::FrictionBackward { node: k }, (f[1] * p.friction + f[0]) / weight);
             // The kinematic constraints hold between the nodes too: each is imposed as its
             // extreme over the interval to the next node (the surface is cheap to evaluate).
             let Some(&next) = fractions.get(k + 1) else { continue };
-            for (b, curve) in p.bounds.iter().zip(&bound_curves) {
-                let lowest = at.polynomial_minimum(curve, 1.0, -b.lower, fractions[k], next);
-                let highest = at.polynomial_minimum(curve, -1.0, b.upper, fractions[k], next);
-                ineq.push(|| format!("{} >= lower at node {k}", b.name), lowest);
-                ineq.push(|| format!("{} <= upper at node {k}", b.name), highest);
+            for (b, (bound, curve)) in p.bounds.iter().zip(&bound_curves).enumerate() {
+                let lowest = at.polynomial_minimum(curve, 1.0, -bound.lower, fractions[k], next);
+                let highest = at.polynomial_minimum(curve, -1.0, bound.upper, fractions[k], next);
+                ineq.push(Constraint::BoundLower { bound: b, node: k }, lowest);
+                ineq.push(Constraint::BoundUpper { bound: b, node: k }, highest);
             }
         }
         match &p.clearance {
@@ -240,15 +287,15 @@ where
             Clearance::Profile { peak, power } => self.clearance_profile(&surface, *peak, *power, at, &mut ineq),
         }
         let dq_minus = end.dq_dtheta * dtheta_minus;
-        let impact = crate::impact::impact_map(self.robot, &end.q, &dq_minus, f64::INFINITY).map_err(|e| e.to_string())?;
+        let impact = crate::impact::impact_map(self.robot, &end.q, &dq_minus, f64::INFINITY)?;
         let (impulse, momentum) = (impact.impulse, weight / self.robot.gravity());
-        ineq.push(|| "impact impulse upward".to_owned(), impulse[1] / momentum);
-        ineq.push(|| "impact impulse in the friction cone (+)".to_owned(), (impulse[1] * p.friction - impulse[0]) / momentum);
-        ineq.push(|| "impact impulse in the friction cone (-)".to_owned(), (impulse[1] * p.friction + impulse[0]) / momentum);
+        ineq.push(Constraint::ImpulseUpward, impulse[1] / momentum);
+        ineq.push(Constraint::ImpulseFrictionForward, (impulse[1] * p.friction - impulse[0]) / momentum);
+        ineq.push(Constraint::ImpulseFrictionBackward, (impulse[1] * p.friction + impulse[0]) / momentum);
         let touchdown = self.robot.swing_foot_jacobian(&end.q) * dq_minus;
         let lift_off = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
-        ineq.push(|| "swing foot comes down at impact".to_owned(), -touchdown[1] - p.min_foot_speed);
-        ineq.push(|| "new swing foot lifts off".to_owned(), lift_off[1] - p.min_foot_speed);
+        ineq.push(Constraint::SwingFootComesDown, -touchdown[1] - p.min_foot_speed);
+        ineq.push(Constraint::SwingFootLiftsOff, lift_off[1] - p.min_foot_speed);
         Ok(Point { cost: cost / COST_SCALE, equalities: eq, inequalities: ineq })
     }
 
@@ -282,7 +329,7 @@ where
         let Some(theta_c) = theta_c else {
             // Never ahead of the stance foot before theta-: nothing to check.
             for k in 0..CLEARANCE_PIECES {
-                ineq.push(|| format!("swing foot above the ground ahead, piece {k}"), T::one());
+                ineq.push(Constraint::ClearanceAhead { piece: k }, T::one());
             }
             return;
         };
@@ -303,7 +350,7 @@ where
         for k in 0..CLEARANCE_PIECES {
             let (a, b) = piece(k);
             let value = at.minimum(ratio, a, if k + 1 == CLEARANCE_PIECES { a + 0.98 * (b - a) } else { b });
-            ineq.push(|| format!("swing foot above the ground ahead, piece {k}"), value);
+            ineq.push(Constraint::ClearanceAhead { piece: k }, value);
         }
     }
 
@@ -327,7 +374,7 @@ where
         };
         for k in 0..CLEARANCE_PIECES {
             let (a, b) = piece(k);
-            ineq.push(|| format!("swing foot clearance, piece {k}"), at.minimum(margin, a, b));
+            ineq.push(Constraint::ClearanceProfile { piece: k }, at.minimum(margin, a, b));
         }
     }
 }
@@ -340,27 +387,28 @@ where
         (self.degree - 1) * M + 2
     }
 
-    fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+    type Error = EvaluationError;
+
+    fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, EvaluationError> {
         let intervals = self.problem.intervals;
-        let named = self.names.lock().is_ok_and(|names| names.is_none());
-        let cached = self.last_values.lock().ok().and_then(|mut last| last.take()).filter(|last| !named && last.x == *x);
+        let cached = self.last_values.lock().ok().and_then(|mut last| last.take()).filter(|last| last.x == *x);
         let (minimizers, values) = match cached {
             Some(Evaluated { minimizers, point, .. }) => (minimizers, point),
             None => {
                 let mut minimizers = Minimizers::search();
-                let values = self.values_on(x.as_slice(), intervals, &mut minimizers, named)?;
+                let values = self.values_on(x.as_slice(), intervals, &mut minimizers)?;
                 (minimizers, values)
             }
         };
-        if let (Some(eq), Some(ineq), Ok(mut names)) = (&values.equalities.names, &values.inequalities.names, self.names.lock()) {
-            *names = Some((eq.clone(), ineq.clone()));
+        if let Ok(mut ids) = self.ids.lock() {
+            ids.get_or_insert_with(|| (values.equalities.ids.clone(), values.inequalities.ids.clone()));
         }
         // The derivatives: the same evaluation on jets, LANES variables per pass, the passes
         // shared among the cores.
         let n = x.len();
         let passes = crate::parallel::map_indices(n.div_ceil(LANES), |pass| {
             let jets: Vec<Jet<LANES>> = x.iter().enumerate().map(|(j, &v)| seeded(v, (j / LANES == pass).then_some(j % LANES))).collect();
-            self.values_on(&jets, intervals, &mut minimizers.replay(), false)
+            self.values_on(&jets, intervals, &mut minimizers.replay())
         });
         let (eq, ineq) = (&values.equalities.values, &values.inequalities.values);
         let mut gradient = DVector::zeros(n);
@@ -381,9 +429,10 @@ where
         }
         // Where zeta nearly vanishes the step takes forever and the derivatives explode; such a
         // point is refused (the line search backs off) rather than handed to the QP.
-        let huge = |v: f64| !v.is_finite() || v.abs() > 1e8;
-        if huge(values.cost) || gradient.iter().chain(jc.iter()).chain(jh.iter()).any(|&v| huge(v)) {
-            return Err("the step is too slow to evaluate (zeta nearly vanishes)".to_owned());
+        let huge = |v: f64| !v.is_finite() || v.abs() > MAX_DERIVATIVE;
+        let all = || std::iter::once(&values.cost).chain(gradient.iter()).chain(jc.iter()).chain(jh.iter());
+        if all().any(|&v| huge(v)) {
+            return Err(EvaluationError::TooSlow { largest: all().fold(0.0, |m, v| if v.is_nan() { f64::NAN } else { m.max(v.abs()) }) });
         }
         Ok(Evaluation {
             objective: values.cost,
@@ -395,9 +444,9 @@ where
         })
     }
 
-    fn values(&self, x: &DVector<f64>) -> Result<Values, String> {
+    fn values(&self, x: &DVector<f64>) -> Result<Values, EvaluationError> {
         let mut minimizers = Minimizers::search();
-        let point = self.values_on(x.as_slice(), self.problem.intervals, &mut minimizers, false)?;
+        let point = self.values_on(x.as_slice(), self.problem.intervals, &mut minimizers)?;
         let values = Values {
             objective: point.cost,
             equalities: DVector::from_column_slice(&point.equalities.values),
@@ -409,20 +458,23 @@ where
         Ok(values)
     }
 
-    fn equality_name(&self, i: usize) -> String {
-        self.name(i, |names| &names.0).unwrap_or_else(|| format!("equality {i}"))
-    }
-
-    fn inequality_name(&self, i: usize) -> String {
-        self.name(i, |names| &names.1).unwrap_or_else(|| format!("inequality {i}"))
-    }
 }
 
 impl<R, const N: usize, const M: usize, const NE: usize> GaitDesign<'_, R, N, M, NE> {
-    fn name(&self, i: usize, list: impl Fn(&(Vec<String>, Vec<String>)) -> &Vec<String>) -> Option<String> {
-        self.names.lock().ok()?.as_ref().and_then(|names| list(names).get(i).cloned())
+    /// Which constraint an NLP row is (known after the first evaluation).
+    fn constraint(&self, index: ConstraintIndex) -> Option<Constraint> {
+        let ids = self.ids.lock().ok()?;
+        let (eq, ineq) = ids.as_ref()?;
+        match index {
+            ConstraintIndex::Equality(i) => eq.get(i).copied(),
+            ConstraintIndex::Inequality(i) => ineq.get(i).copied(),
+        }
     }
 }
+
+/// A cost or derivative above this (the cost is scaled to order one) means `zeta` nearly
+/// vanishes somewhere in the step; such a point is refused and the line search backs off.
+const MAX_DERIVATIVE: f64 = 1e8;
 
 /// The designed gait and how the solve went.
 #[derive(Debug, Clone, PartialEq)]
@@ -435,73 +487,74 @@ pub struct DesignedGait<const M: usize> {
     pub cost: f64,
     /// Solver counters (iterations summed over grid refinements).
     pub stats: SqpStats,
-    /// Every constraint's margin, checked on a grid `FINE_GRID` (16) times finer than the
+    /// Every constraint's margin, checked on a grid [`FINE_GRID`] times finer than the
     /// design's (equalities first; scaled as in the NLP; non-negative when it holds).
-    pub margins: Vec<(String, f64)>,
+    pub margins: Vec<Margin>,
     /// Chebyshev intervals of the design grid it converged on.
     pub intervals: usize,
 }
 
-/// Designs a gait from `initial` (its columns 2 and up, `theta-`) and `dtheta_minus`.
+/// Designs the gait of `problem` from `start`.
 pub fn design_gait<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     problem: &GaitProblem,
-    initial: &Gait<M>,
-    dtheta_minus: f64,
+    start: &DesignStart<M>,
     config: &SqpConfig,
 ) -> Result<DesignedGait<M>, DesignError>
 where
     R: VirtualConstraints<N, M, NE>,
 {
-    design_gait_observed(robot, problem, initial, dtheta_minus, config, &mut |_, _| {})
+    design_gait_observed(robot, problem, start, config, &mut |_, _| {})
 }
 
 /// [`design_gait`], calling `observe(stats, cost)` at every SQP iteration.
 pub fn design_gait_observed<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     problem: &GaitProblem,
-    initial: &Gait<M>,
-    dtheta_minus: f64,
+    start: &DesignStart<M>,
     config: &SqpConfig,
     observe: &mut dyn FnMut(&SqpStats, f64),
 ) -> Result<DesignedGait<M>, DesignError>
 where
     R: VirtualConstraints<N, M, NE>,
 {
+    start.validate().map_err(DesignError::Start)?;
     let mut problem = problem.clone();
-    let mut x = GaitDesign::new(robot, &problem, initial.degree()).encode(initial, dtheta_minus);
+    let degree = start.degree();
+    let mut x = GaitDesign::new(robot, &problem, degree).encode(start);
     let mut iterations = 0;
     // Solve, then check every constraint on a grid FINE_GRID times finer; a gait that breaks
     // one between the nodes is solved again, warm, on a grid twice as fine.
-    for _ in 0..=MAX_REFINEMENTS {
-        let design = GaitDesign::new(robot, &problem, initial.degree());
+    let mut refinement = 0;
+    loop {
+        let design = GaitDesign::new(robot, &problem, degree);
         let (solution, objective, mut stats) = solve(&design, &x, config, observe)?;
         iterations += stats.iterations;
         stats.iterations = iterations;
-        let (equalities, inequalities) =
-            design.fine_grid_report(&solution, FINE_GRID * problem.intervals).map_err(DesignError::Evaluation)?;
-        let violated: Vec<(String, f64)> = equalities
+        let (equalities, inequalities) = design.fine_grid_report(&solution, FINE_GRID * problem.intervals)?;
+        let mut violated: Vec<Margin> = equalities
             .iter()
             .filter(|(_, v)| v.abs() > FINE_GRID_TOLERANCE)
-            .map(|(n, v)| (n.clone(), v.abs()))
-            .chain(inequalities.iter().filter(|(_, v)| *v < -FINE_GRID_TOLERANCE).map(|(n, v)| (n.clone(), -v)))
+            .map(|&(c, v)| design.margin(c, v.abs()))
+            .chain(inequalities.iter().filter(|(_, v)| *v < -FINE_GRID_TOLERANCE).map(|&(c, v)| design.margin(c, -v)))
             .collect();
         if violated.is_empty() {
-            let (gait, dtheta_minus) = design.decode(&solution).map_err(DesignError::Evaluation)?;
-            let margins = equalities.into_iter().chain(inequalities).collect();
+            let (gait, dtheta_minus) = design.decode(&solution)?;
+            let margins = equalities.into_iter().chain(inequalities).map(|(c, v)| design.margin(c, v)).collect();
             return Ok(DesignedGait { gait, dtheta_minus, cost: objective * COST_SCALE, stats, margins, intervals: problem.intervals });
         }
-        if problem.intervals * 2 > MAX_INTERVALS {
+        if refinement == MAX_REFINEMENTS || problem.intervals * 2 > MAX_INTERVALS {
+            violated.sort_by(|a, b| b.value.total_cmp(&a.value));
             return Err(DesignError::Infeasible { violated });
         }
         problem.intervals *= 2;
+        refinement += 1;
         x = solution;
     }
-    Err(DesignError::Evaluation("the grid refinement did not settle".into()))
 }
 
 /// How much finer than the design's the verification grid is.
-const FINE_GRID: usize = 16;
+pub const FINE_GRID: usize = 16;
 /// A scaled margin below minus this on the verification grid counts as violated.
 const FINE_GRID_TOLERANCE: f64 = 1e-7;
 /// Refinements of the design grid before giving up.
@@ -519,21 +572,29 @@ fn solve<R, const N: usize, const M: usize, const NE: usize>(
 where
     R: VirtualConstraints<N, M, NE>,
 {
-    let not_converged = |reason, x: &DVector<f64>, stats: SqpStats| DesignError::NotConverged {
-        reason,
-        iterations: stats.iterations,
-        cost: design.cost(x).unwrap_or(f64::NAN),
-        stationarity: stats.stationarity,
-        violation: stats.violation,
+    let named = |violated: Vec<(ConstraintIndex, f64)>| -> Vec<Margin> {
+        let mut named: Vec<Margin> =
+            violated.into_iter().filter_map(|(i, v)| design.constraint(i).map(|c| design.margin(c, v))).collect();
+        named.sort_by(|a, b| b.value.total_cmp(&a.value));
+        named
+    };
+    let not_converged = |reason, x: &DVector<f64>, stats: SqpStats| {
+        let worst = design.values(x).map(|v| named(crate::optimize::violations(&v, 0.0))).unwrap_or_default();
+        DesignError::NotConverged {
+            reason,
+            iterations: stats.iterations,
+            cost: design.cost(x).unwrap_or(f64::NAN),
+            stationarity: stats.stationarity,
+            violation: stats.violation,
+            worst: worst.into_iter().take(5).collect(),
+        }
     };
     match minimize_observed(design, x0, config, &mut |stats, objective| observe(stats, objective * COST_SCALE)) {
         SqpOutcome::Converged { x, objective, stats } => Ok((x, objective, stats)),
-        SqpOutcome::Infeasible { mut violated, .. } => {
-            violated.sort_by(|a, b| b.1.total_cmp(&a.1));
-            Err(DesignError::Infeasible { violated })
-        }
+        SqpOutcome::Infeasible { violated, .. } => Err(DesignError::Infeasible { violated: named(violated) }),
         SqpOutcome::Stalled { x, stats } => Err(not_converged("stalled", &x, stats)),
         SqpOutcome::IterationLimit { x, stats } => Err(not_converged("hit the iteration limit", &x, stats)),
-        SqpOutcome::EvaluationFailed { message, .. } => Err(DesignError::Evaluation(message)),
+        SqpOutcome::EvaluationFailed { error, .. } => Err(DesignError::Evaluation(error)),
+        SqpOutcome::QpFailed { error, .. } => Err(DesignError::Qp(error)),
     }
 }

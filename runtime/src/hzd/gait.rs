@@ -25,11 +25,23 @@ pub struct Gait<const M: usize, T = f64> {
 /// Why a gait is unusable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GaitError {
-    /// Fewer than two coefficients per output.
-    #[error("a gait needs a Bezier polynomial of degree at least 1 (got {coefficients} coefficients)")]
+    /// Too few coefficients per output for what is asked of the gait.
+    #[error("a gait needs a Bezier polynomial of degree at least {minimum_degree} (got {coefficients} coefficients per output)")]
     DegreeTooLow {
         /// Coefficients per output.
         coefficients: usize,
+        /// The lowest degree that works here (1 for a gait, 2 for an impact-invariant one).
+        minimum_degree: usize,
+    },
+    /// Rows of different lengths.
+    #[error("row {row} of alpha has {len} coefficients but row 0 has {expected}")]
+    UnequalRows {
+        /// The first row that differs.
+        row: usize,
+        /// Its length.
+        len: usize,
+        /// Row 0's length.
+        expected: usize,
     },
     /// More coefficients than the evaluator supports.
     #[error("Bezier degree above {} is not supported (got {coefficients} coefficients)", super::bezier::MAX_DEGREE)]
@@ -51,7 +63,7 @@ pub enum GaitError {
     SurfaceUndefined,
     /// The impact map failed at the end of the step.
     #[error("the impact map failed at the gait's pre-impact state: {0}")]
-    ImpactMap(String),
+    ImpactMap(#[from] crate::ImpactError),
     /// The phase does not advance after the impact.
     #[error("the phase variable does not advance after the impact")]
     PhaseStalls,
@@ -65,16 +77,29 @@ pub enum GaitError {
     },
 }
 
+/// Checks coefficient rows (one per output, all of one length, at least `minimum` long, every
+/// number finite) and returns their length.
+pub fn check_rows(rows: &[Vec<f64>], outputs: usize, minimum: usize, minimum_degree: usize) -> Result<usize, GaitError> {
+    if rows.len() != outputs {
+        return Err(GaitError::WrongOutputCount { rows: rows.len(), outputs });
+    }
+    let columns = rows.first().map_or(0, Vec::len);
+    if let Some(row) = rows.iter().position(|r| r.len() != columns) {
+        return Err(GaitError::UnequalRows { row, len: rows[row].len(), expected: columns });
+    }
+    if columns < minimum {
+        return Err(GaitError::DegreeTooLow { coefficients: columns, minimum_degree });
+    }
+    if rows.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(GaitError::NonFinite);
+    }
+    Ok(columns)
+}
+
 impl<const M: usize> Gait<M> {
     /// A gait from rows (one per output, `degree + 1` coefficients each).
     pub fn from_rows(rows: &[Vec<f64>], theta_plus: f64, theta_minus: f64) -> Result<Self, GaitError> {
-        if rows.len() != M {
-            return Err(GaitError::WrongOutputCount { rows: rows.len(), outputs: M });
-        }
-        let columns = rows.first().map_or(0, Vec::len);
-        if rows.iter().any(|r| r.len() != columns) || columns < 2 {
-            return Err(GaitError::DegreeTooLow { coefficients: rows.iter().map(Vec::len).min().unwrap_or(0) });
-        }
+        let columns = check_rows(rows, M, 2, 1)?;
         let alpha = (0..columns).map(|k| SVector::from_fn(|i, _| rows[i][k])).collect();
         let gait = Self { alpha, theta_plus, theta_minus };
         gait.validate()?;
@@ -91,7 +116,7 @@ impl<const M: usize, T: Real> Gait<M, T> {
     /// Checks degree, phase range and finiteness.
     pub fn validate(&self) -> Result<(), GaitError> {
         if self.alpha.len() < 2 {
-            return Err(GaitError::DegreeTooLow { coefficients: self.alpha.len() });
+            return Err(GaitError::DegreeTooLow { coefficients: self.alpha.len(), minimum_degree: 1 });
         }
         if self.alpha.len() > super::bezier::MAX_DEGREE + 1 {
             return Err(GaitError::DegreeTooHigh { coefficients: self.alpha.len() });

@@ -62,7 +62,16 @@ pub enum PoincareError {
     Step(Outcome),
     /// The impact map failed.
     #[error("impact map failed: {0}")]
-    Impact(String),
+    Impact(#[from] crate::ImpactError),
+    /// The impact at the end of a step is not physically possible (with the simulation's
+    /// friction coefficient): the map has no valid image there.
+    #[error("the impact at the end of a step is not physically possible at t = {t} s: {reason}")]
+    InvalidImpact {
+        /// When, from the start of the step.
+        t: f64,
+        /// Why.
+        reason: crate::InvalidImpact,
+    },
     /// Newton's method did not converge.
     #[error("Newton's method stopped at residual {residual:e} after {iterations} iterations")]
     NotConverged {
@@ -90,14 +99,15 @@ where
 {
     let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
     let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
-    let impact = impact_map(robot, &q, &dq, f64::INFINITY).map_err(|e| PoincareError::Impact(e.to_string()))?;
+    let impact = impact_map(robot, &q, &dq, f64::INFINITY)?;
     let config = SimConfig { max_steps: 1, ..*config };
     let sim = simulate(robot, controller, &impact.q_plus, &impact.dq_plus, &config);
     match (sim.steps.first(), &sim.outcome) {
-        (Some(step), Outcome::StepLimit { .. } | Outcome::InvalidImpact { .. }) => {
+        (Some(step), Outcome::StepLimit { .. }) => {
             let next = DVector::from_iterator(2 * N, step.q_minus.iter().chain(step.dq_minus.iter()).copied());
             Ok((next, step.t_impact - step.t_start))
         }
+        (_, &Outcome::InvalidImpact { t, reason }) => Err(PoincareError::InvalidImpact { t, reason }),
         _ => Err(PoincareError::Step(sim.outcome)),
     }
 }

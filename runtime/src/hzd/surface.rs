@@ -101,7 +101,7 @@ where
 {
     let degree = gait.degree();
     if degree < 2 {
-        return Err(GaitError::DegreeTooLow { coefficients: degree + 1 });
+        return Err(GaitError::DegreeTooLow { coefficients: degree + 1, minimum_degree: 2 });
     }
     let inverse = stacked(robot).try_inverse().ok_or(GaitError::SurfaceUndefined)?.map(T::from);
     let last = gait.alpha[degree];
@@ -115,7 +115,7 @@ where
     // q'(theta-) with b'(1) = degree (alpha_M - alpha_{M-1}), then its image under the impact.
     let slope = (last - gait.alpha[degree - 1]) * (T::from(degree as f64) / span);
     let dq_minus = solve_stacked(&inverse, &slope, T::one());
-    let impact = impact_map(robot, &q_minus, &dq_minus, f64::INFINITY).map_err(|e| GaitError::ImpactMap(e.to_string()))?;
+    let impact = impact_map(robot, &q_minus, &dq_minus, f64::INFINITY).map_err(GaitError::ImpactMap)?;
     let w = impact.dq_plus;
     let phase_rate = (robot.phase_row().map(T::from) * w)[0];
     if phase_rate.value().abs() < 1e-12 {

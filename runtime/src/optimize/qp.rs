@@ -5,6 +5,31 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
 
+/// Why a QP subproblem has no step.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum QpError {
+    /// clarabel found the linearized constraints inconsistent (primal infeasible); the SQP then
+    /// solves the elastic form, so this reaches a caller only if that fails too.
+    #[error("the linearized constraints are inconsistent")]
+    Inconsistent,
+    /// clarabel stopped for another reason (iteration limit, numerical trouble, dual
+    /// infeasibility), named by its status.
+    #[error("clarabel stopped with status {status}")]
+    Solver {
+        /// clarabel's status.
+        status: String,
+    },
+    /// clarabel refused the problem's data or settings.
+    #[error("clarabel refused the subproblem: {message}")]
+    Setup {
+        /// clarabel's message.
+        message: String,
+    },
+}
+
+/// clarabel's interior-point iterations per subproblem (clarabel's own default).
+const QP_MAX_ITERATIONS: u32 = 200;
+
 /// The step and the multipliers of the linearized constraints.
 pub(crate) struct QpStep {
     pub(crate) step: DVector<f64>,
@@ -49,8 +74,8 @@ impl Columns {
 
 /// The SQP step: `min 1/2 d'Bd + g'd` subject to `c + Jc d = 0`, `h + Jh d >= 0` and
 /// `|d_i| <= trust` (a box that keeps a poor Hessian from throwing the step far away). When
-/// those linearizations are inconsistent the QP is solved again in elastic form (as SNOPT
-/// does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
+/// clarabel finds those linearizations inconsistent the QP is solved again in elastic form
+/// (as SNOPT does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
 /// which is always feasible.
 ///
 /// Most of a gait design's hundreds of path constraints are far from active, and clarabel's
@@ -68,7 +93,7 @@ pub(crate) fn solve(
     jh: &DMatrix<f64>,
     rho: f64,
     trust: f64,
-) -> Result<QpStep, String> {
+) -> Result<QpStep, QpError> {
     // (NaN counts as possibly active, so that the QP sees it and fails loudly.)
     let not_positive = |x: f64| x.is_nan() || x <= 0.0;
     let candidates: Vec<usize> = (0..h.len()).filter(|&i| not_positive(h[i] - trust * jh.row(i).abs().sum())).collect();
@@ -81,7 +106,7 @@ pub(crate) fn solve(
         let step = match subproblem.solve(elastic) {
             Ok(step) => step,
             // Inconsistent linearizations: from here on, the elastic form.
-            Err(_) if elastic.is_none() => {
+            Err(QpError::Inconsistent) if elastic.is_none() => {
                 elastic = Some(rho);
                 subproblem.solve(elastic)?
             }
@@ -114,7 +139,7 @@ struct Subproblem<'a> {
 
 impl Subproblem<'_> {
     /// Solves it plainly, or in elastic form with penalty `rho`.
-    fn solve(&self, elastic: Option<f64>) -> Result<QpStep, String> {
+    fn solve(&self, elastic: Option<f64>) -> Result<QpStep, QpError> {
         let n = self.gradient.len();
         let me = self.c.len();
         let mi = self.kept.len();
@@ -168,12 +193,14 @@ impl Subproblem<'_> {
             b[r + 1] = self.trust;
         }
         let cones = [SupportedConeT::ZeroConeT(me), SupportedConeT::NonnegativeConeT(rows - me)];
-        let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(200).build().map_err(|e| format!("{e:?}"))?;
-        let mut solver = DefaultSolver::new(&p.csc(), &q, &a.csc(), &b, &cones, settings).map_err(|e| format!("{e:?}"))?;
+        let setup = |e: &dyn std::fmt::Debug| QpError::Setup { message: format!("{e:?}") };
+        let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(QP_MAX_ITERATIONS).build().map_err(|e| setup(&e))?;
+        let mut solver = DefaultSolver::new(&p.csc(), &q, &a.csc(), &b, &cones, settings).map_err(|e| setup(&e))?;
         solver.solve();
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-            status => return Err(format!("QP subproblem: {status:?}")),
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => return Err(QpError::Inconsistent),
+            status => return Err(QpError::Solver { status: format!("{status:?}") }),
         }
         let x = &solver.solution.x;
         let z = &solver.solution.z;

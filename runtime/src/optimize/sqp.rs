@@ -1,7 +1,7 @@
 //! The SQP iteration (Nocedal and Wright, ch. 18): QP step, L1 merit line search, damped BFGS.
 
-use super::qp;
-use super::{Evaluation, Nlp, Values};
+use super::qp::{self, QpError};
+use super::{ConstraintIndex, Evaluation, Nlp, Values, violations};
 use nalgebra::{DMatrix, DVector};
 
 /// Tolerances and limits.
@@ -43,9 +43,9 @@ pub struct SqpStats {
     pub complementarity: f64,
 }
 
-/// How the solve ended.
+/// How the solve ended; `E` is the problem's evaluation error.
 #[derive(Debug, Clone, PartialEq)]
-pub enum SqpOutcome {
+pub enum SqpOutcome<E> {
     /// A KKT point within the tolerances.
     Converged {
         /// The solution.
@@ -59,8 +59,8 @@ pub enum SqpOutcome {
     Infeasible {
         /// Where it stopped.
         x: DVector<f64>,
-        /// The violated constraints by name, with their violations.
-        violated: Vec<(String, f64)>,
+        /// The violated constraints, with their violations.
+        violated: Vec<(ConstraintIndex, f64)>,
         /// Counters and residuals.
         stats: SqpStats,
     },
@@ -84,7 +84,14 @@ pub enum SqpOutcome {
         /// Where.
         x: DVector<f64>,
         /// Why.
-        message: String,
+        error: E,
+    },
+    /// The QP subproblem failed, even after restarting the Hessian.
+    QpFailed {
+        /// Where.
+        x: DVector<f64>,
+        /// Why.
+        error: QpError,
     },
 }
 
@@ -113,18 +120,23 @@ fn second_order_correction(jacobian: &DMatrix<f64>, c: &DVector<f64>) -> Option<
 }
 
 /// Minimizes `problem` from `x0` (a warm start may pass a previous solution).
-pub fn minimize(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig) -> SqpOutcome {
+pub fn minimize<P: Nlp + ?Sized>(problem: &P, x0: &DVector<f64>, config: &SqpConfig) -> SqpOutcome<P::Error> {
     minimize_observed(problem, x0, config, &mut |_, _| {})
 }
 
 /// [`minimize`], calling `observe(stats, objective)` at every iteration (for a progress display).
-pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfig, observe: &mut dyn FnMut(&SqpStats, f64)) -> SqpOutcome {
+pub fn minimize_observed<P: Nlp + ?Sized>(
+    problem: &P,
+    x0: &DVector<f64>,
+    config: &SqpConfig,
+    observe: &mut dyn FnMut(&SqpStats, f64),
+) -> SqpOutcome<P::Error> {
     let n = problem.dimension();
     let mut x = x0.clone();
     let mut stats = SqpStats::default();
     let mut current = match problem.evaluate(&x) {
         Ok(e) => e,
-        Err(message) => return SqpOutcome::EvaluationFailed { x, message },
+        Err(error) => return SqpOutcome::EvaluationFailed { x, error },
     };
     stats.evaluations += 1;
     let mut hessian = DMatrix::<f64>::identity(n, n);
@@ -155,7 +167,7 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
                 hessian = DMatrix::identity(n, n) * hessian.diagonal().abs().mean().max(1.0);
                 match subproblem(&hessian, trust).or_else(|_| subproblem(&DMatrix::identity(n, n), 0.1 * trust)) {
                     Ok(step) => step,
-                    Err(message) => return SqpOutcome::EvaluationFailed { x, message },
+                    Err(error) => return SqpOutcome::QpFailed { x, error },
                 }
             }
         };
@@ -250,18 +262,8 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
     }
     stats.violation = violation(&current);
     if stats.violation > config.feasibility_tolerance.max(1e-6) && stalled > 3 {
-        let mut violated: Vec<(String, f64)> = Vec::new();
-        for (i, c) in current.equalities.iter().enumerate() {
-            if c.abs() > config.feasibility_tolerance {
-                violated.push((problem.equality_name(i), c.abs()));
-            }
-        }
-        for (i, g) in current.inequalities.iter().enumerate() {
-            if -g > config.feasibility_tolerance {
-                violated.push((problem.inequality_name(i), -g));
-            }
-        }
-        return SqpOutcome::Infeasible { x, violated, stats };
+        let values = Values { objective: current.objective, equalities: current.equalities, inequalities: current.inequalities };
+        return SqpOutcome::Infeasible { x, violated: violations(&values, config.feasibility_tolerance), stats };
     }
     if stalled > 3 {
         return SqpOutcome::Stalled { x, stats };
@@ -273,7 +275,8 @@ pub fn minimize_observed(problem: &dyn Nlp, x0: &DVector<f64>, config: &SqpConfi
 #[cfg(test)]
 mod tests {
     use super::{SqpConfig, SqpOutcome, minimize};
-    use crate::optimize::{Evaluation, Nlp};
+    use crate::optimize::{ConstraintIndex, Evaluation, Nlp};
+    use std::convert::Infallible;
     use nalgebra::{DMatrix, DVector, dmatrix, dvector};
 
     /// Hock and Schittkowski problem 71: `min x1 x4 (x1 + x2 + x3) + x3` with
@@ -281,10 +284,11 @@ mod tests {
     struct Hs071;
 
     impl Nlp for Hs071 {
+        type Error = Infallible;
         fn dimension(&self) -> usize {
             4
         }
-        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, Infallible> {
             let (a, b, c, d) = (x[0], x[1], x[2], x[3]);
             let mut inequalities = vec![a * b * c * d - 25.0];
             let mut rows = vec![vec![b * c * d, a * c * d, a * b * d, a * b * c]];
@@ -325,10 +329,11 @@ mod tests {
     struct DiscRosenbrock;
 
     impl Nlp for DiscRosenbrock {
+        type Error = Infallible;
         fn dimension(&self) -> usize {
             2
         }
-        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, Infallible> {
             let (a, b) = (x[0], x[1]);
             Ok(Evaluation {
                 objective: (1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2),
@@ -357,10 +362,11 @@ mod tests {
     struct Contradiction;
 
     impl Nlp for Contradiction {
+        type Error = Infallible;
         fn dimension(&self) -> usize {
             1
         }
-        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, String> {
+        fn evaluate(&self, x: &DVector<f64>) -> Result<Evaluation, Infallible> {
             Ok(Evaluation {
                 objective: x[0] * x[0],
                 gradient: dvector![2.0 * x[0]],
@@ -370,9 +376,6 @@ mod tests {
                 inequality_jacobian: dmatrix![1.0; -1.0],
             })
         }
-        fn inequality_name(&self, i: usize) -> String {
-            ["x >= 1", "x <= 0"][i].to_owned()
-        }
     }
 
     #[test]
@@ -380,7 +383,7 @@ mod tests {
         match minimize(&Contradiction, &dvector![3.0], &SqpConfig { max_iterations: 50, ..SqpConfig::default() }) {
             SqpOutcome::Infeasible { violated, .. } => {
                 assert!(!violated.is_empty());
-                assert!(violated.iter().all(|(name, v)| (name == "x >= 1" || name == "x <= 0") && *v > 0.0), "{violated:?}");
+                assert!(violated.iter().all(|(i, v)| matches!(i, ConstraintIndex::Inequality(0 | 1)) && *v > 0.0), "{violated:?}");
             }
             other => panic!("expected an infeasible outcome, got {other:?}"),
         }

@@ -41,7 +41,7 @@ impl SimConfig {
             duration: 60.0,
             max_steps: 100,
             impacts: true,
-            friction: 0.7,
+            friction: crate::DEFAULT_FRICTION,
             // Half of a one-metre leg: far below any walking posture.
             min_hip_height: 0.5,
             min_normal_force: 0.0,

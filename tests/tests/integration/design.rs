@@ -1,7 +1,7 @@
 //! Gait design: the optimizer from the paper's guess, checked in closed-loop simulation.
 
 use biped_model::three_link::ThreeLink;
-use biped_runtime::hzd::design::{GaitDesign, design_gait};
+use biped_runtime::hzd::design::{DesignStart, GaitDesign, design_gait};
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
 use biped_runtime::optimize::SqpConfig;
 use biped_runtime::{SimConfig, impact_map, simulate};
@@ -11,16 +11,16 @@ use biped_tests::paper_guess;
 fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
     let robot = ThreeLink::default();
     let problem = biped_tests::three_link_problem(0.8);
-    let (initial, rate) = paper_guess();
+    let initial = paper_guess();
     let config = SqpConfig::default();
-    let designed = design_gait(&robot, &problem, &initial, rate, &config).expect("the design converges");
+    let designed = design_gait(&robot, &problem, &initial, &config).expect("the design converges");
     assert!(designed.stats.stationarity < config.optimality_tolerance && designed.stats.violation < config.feasibility_tolerance);
     let gait = &designed.gait;
 
     // Every constraint holds at the solution.
     let design = GaitDesign::new(&robot, &problem, gait.degree());
-    for (name, value) in design.constraint_report(&design.encode(gait, designed.dtheta_minus)).expect("evaluates") {
-        assert!(value > -1e-8, "{name} is violated by {value}");
+    for margin in design.constraint_report(&design.encode(&DesignStart::from_gait(gait, designed.dtheta_minus))).expect("evaluates") {
+        assert!(margin.value > -1e-8, "{} is violated by {}", margin.name, margin.value);
     }
 
     // The zero dynamics agree: speed, a stable orbit, the same cost.
@@ -89,9 +89,7 @@ fn the_design_reaches_the_same_optimum_from_at_least_18_of_21_starts() {
                 scope.spawn(move || {
                     chunk
                         .iter()
-                        .map(|(gait, rate)| {
-                            design_gait(robot, problem, gait, *rate, &SqpConfig::default()).map(|d| d.cost).map_err(|e| e.to_string())
-                        })
+                        .map(|start| design_gait(robot, problem, start, &SqpConfig::default()).map(|d| d.cost).map_err(|e| e.to_string()))
                         .collect::<Vec<_>>()
                 })
             })
@@ -114,10 +112,11 @@ fn a_stability_bound_below_the_optimum_s_delta_zero_squared_is_met_at_a_higher_c
     // makes the bound active.
     let robot = ThreeLink::default();
     let mut problem = biped_tests::three_link_problem(0.8);
-    let (initial, rate) = paper_guess();
-    let free = design_gait(&robot, &problem, &initial, rate, &SqpConfig::default()).expect("the design converges");
+    let initial = paper_guess();
+    let free = design_gait(&robot, &problem, &initial, &SqpConfig::default()).expect("the design converges");
     problem.max_delta_zero_sq = 0.8;
-    let bounded = design_gait(&robot, &problem, &free.gait, free.dtheta_minus, &SqpConfig::default()).expect("the design converges");
+    let warm = DesignStart::from_gait(&free.gait, free.dtheta_minus);
+    let bounded = design_gait(&robot, &problem, &warm, &SqpConfig::default()).expect("the design converges");
     let delta = |gait| analyze_zero_dynamics(&robot, gait, DEFAULT_NODES).expect("zero dynamics").delta_zero_sq;
     assert!(delta(&free.gait) > 0.81, "the bound must cut: {}", delta(&free.gait));
     assert!((delta(&bounded.gait) - 0.8).abs() < 1e-4, "active: delta_zero^2 = {}", delta(&bounded.gait));
@@ -142,7 +141,7 @@ where
     assert!(values.objective == exact.objective && values.equalities == exact.equalities && values.inequalities == exact.inequalities);
     let reused = design.evaluate(x).expect("evaluates");
     assert!(reused.gradient == exact.gradient && reused.inequality_jacobian == exact.inequality_jacobian);
-    let names: Vec<String> = design.constraint_report(x).expect("evaluates").into_iter().map(|(n, _)| n).collect();
+    let names: Vec<String> = design.constraint_report(x).expect("evaluates").into_iter().map(|m| m.name).collect();
     let is_minimum = |name: &str| name.contains("piece") || name.contains("er at node");
     let values = |e: &Evaluation| e.equalities.iter().chain(e.inequalities.iter()).copied().collect::<Vec<f64>>();
     let rows = exact.equality_jacobian.nrows();
@@ -180,18 +179,18 @@ fn exact_design_derivatives_match_central_differences() {
     // 1e-8 relative (RABBIT's cost there is of order 1e6, so a smaller h loses digits to
     // rounding); a minimum over an interval is differenced through the golden search's
     // minimizer, which moves between x + h and x - h, so those agree less closely.
-    let (initial, rate) = paper_guess();
+    let initial = paper_guess();
     let problem = biped_tests::three_link_problem(0.8);
     let robot = ThreeLink::default();
     let design = GaitDesign::new(&robot, &problem, initial.degree());
-    let (smooth, minima) = derivative_errors(&design, &perturbed(&design.encode(&initial, rate), "three-link derivatives", 0.02));
+    let (smooth, minima) = derivative_errors(&design, &perturbed(&design.encode(&initial), "three-link derivatives", 0.02));
     println!("three-link: largest relative disagreement {smooth:.1e} (smooth), {minima:.1e} (interval minima)");
     assert!(smooth < 1e-6 && minima < 1e-4, "three-link: {smooth:e}, {minima:e}");
-    let p = biped_cli::Problem::for_built_in("rabbit").expect("the problem file");
-    let guess = biped_runtime::hzd::Gait::from_rows(&p.rows, 0.0, p.theta_minus).expect("the guess");
+    let p = biped::Problem::for_built_in("rabbit").expect("the problem file");
+    let guess = p.initial.start::<4>().expect("the guess");
     let robot = biped_model::rabbit::Rabbit::default();
     let design = GaitDesign::new(&robot, &p.problem, guess.degree());
-    let (smooth, minima) = derivative_errors(&design, &perturbed(&design.encode(&guess, p.dtheta_minus), "RABBIT derivatives", 0.02));
+    let (smooth, minima) = derivative_errors(&design, &perturbed(&design.encode(&guess), "RABBIT derivatives", 0.02));
     println!("RABBIT: largest relative disagreement {smooth:.1e} (smooth), {minima:.1e} (interval minima)");
     assert!(smooth < 1e-6 && minima < 1e-4, "RABBIT: {smooth:e}, {minima:e}");
 }

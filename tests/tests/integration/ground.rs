@@ -132,9 +132,9 @@ fn slopes_steeper_than_half_a_radian_and_non_numbers_are_refused() {
 fn three_link_gait_on(slope: f64) -> biped_runtime::hzd::Gait<2> {
     let robot = ThreeLink::default();
     let sloped = OnSlope::new(&robot, slope).expect("slope");
-    let (guess, rate) = biped_tests::paper_guess();
+    let guess = biped_tests::paper_guess();
     let designed =
-        design_gait(&sloped, &biped_tests::three_link_problem(0.8), &guess, rate, &SqpConfig::default()).expect("the design converges");
+        design_gait(&sloped, &biped_tests::three_link_problem(0.8), &guess, &SqpConfig::default()).expect("the design converges");
     designed.gait
 }
 
@@ -224,11 +224,11 @@ fn a_start_with_the_swing_foot_inside_the_ground_is_refused() {
 fn three_link_and_rabbit_design_and_walk_twenty_steps_up_and_down_a_five_percent_slope() {
     use biped_model::rabbit::Rabbit;
     fn design_and_walk<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(robot: &R, name: &str) {
-        let problem = biped_cli::Problem::for_built_in(name).expect("the problem file");
+        let problem = biped::Problem::for_built_in(name).expect("the problem file");
         for slope in [-0.05, 0.05] {
             let sloped = OnSlope::new(robot, slope).expect("slope");
-            let guess = biped_runtime::hzd::Gait::<M>::from_rows(&problem.rows, 0.0, problem.theta_minus).expect("rows");
-            let designed = design_gait(&sloped, &problem.problem, &guess, problem.dtheta_minus, &SqpConfig::default())
+            let guess = problem.initial.start::<M>().expect("rows");
+            let designed = design_gait(&sloped, &problem.problem, &guess, &SqpConfig::default())
                 .unwrap_or_else(|e| panic!("{name} on {slope}: {e}"));
             let zd = analyze_zero_dynamics(&sloped, &designed.gait, DEFAULT_NODES).expect("zero dynamics");
             assert!(zd.exists && zd.stable, "{name} on {slope}");

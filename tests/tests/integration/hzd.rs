@@ -201,7 +201,7 @@ fn the_design_problem_is_feasible_for_periodicity_at_a_periodic_gait() {
     let problem = biped_tests::three_link_problem(0.5);
     let design = GaitDesign::new(&robot, &problem, gait.degree());
     let dtheta_minus = (robot.phase_row() * zd.dq_minus)[0];
-    let x = design.encode(&gait, dtheta_minus);
+    let x = design.encode(&biped_runtime::hzd::design::DesignStart::from_gait(&gait, dtheta_minus));
     let (decoded, rate) = design.decode(&x).expect("decodes");
     assert!((decoded.alpha[1] - gait.alpha[1]).norm() < 1e-12 && rate == dtheta_minus, "encode/decode round trip");
     let e = design.evaluate(&x).expect("evaluates");

@@ -15,9 +15,9 @@ fn designed<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, con
     robot: &R,
     name: &str,
 ) -> (GaitProblem, DesignedGait<M>) {
-    let p = biped_cli::Problem::for_built_in(name).expect("the problem file");
-    let initial = Gait::from_rows(&p.rows, 0.0, p.theta_minus).expect("the guess has one row per output");
-    let gait = design_gait(robot, &p.problem, &initial, p.dtheta_minus, &SqpConfig::default()).expect("the design converges");
+    let p = biped::Problem::for_built_in(name).expect("the problem file");
+    let initial = p.initial.start().expect("the guess has one row per output");
+    let gait = design_gait(robot, &p.problem, &initial, &SqpConfig::default()).expect("the design converges");
     (p.problem, gait)
 }
 

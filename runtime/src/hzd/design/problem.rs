@@ -69,7 +69,7 @@ impl GaitProblem {
         Self {
             speed,
             max_torque: 150.0,
-            friction: 0.7,
+            friction: crate::DEFAULT_FRICTION,
             min_normal_force: 1.0,
             min_foot_speed: 0.02,
             min_step_length: 0.01,

@@ -1,23 +1,45 @@
-//! A model file evaluated through its symbolic expressions, as a [`Robot`]: what `--model
-//! path.toml` runs on, with no code generated or compiled.
+//! A model file evaluated through its symbolic expressions, as a [`Robot`]: what a program
+//! runs a model file on with no code generated or compiled (slower than generated code by
+//! one to two orders of magnitude, and the same numbers).
 
-use anyhow::{Result, bail};
+use crate::error::Error;
+use biped_codegen::RobotSpec;
 use biped_codegen::mechanics::{Matrix, Mechanics};
 use biped_codegen::symbolic::{Evaluator, Poly};
-use biped_model::RobotVisitor;
+use biped_model::{PassiveVisitor, RobotVisitor};
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::{Real, Robot};
 use nalgebra::{SMatrix, SVector, Vector2};
+use std::sync::Arc;
 
 /// A derived model with parameter values; every call evaluates the polynomials directly.
-pub(crate) struct SymbolicRobot<const N: usize, const M: usize, const NE: usize> {
-    mech: Mechanics,
+/// `N` coordinates, `M` actuators, `NE = N + 2` (checked when it is built).
+#[derive(Debug, Clone)]
+pub struct SymbolicRobot<const N: usize, const M: usize, const NE: usize> {
+    mech: Arc<Mechanics>,
     parameters: Vec<f64>,
     name: String,
     coordinates: Vec<String>,
 }
 
 impl<const N: usize, const M: usize, const NE: usize> SymbolicRobot<N, M, NE> {
+    /// The robot of a derivation with parameter values (in model-file order); the shape must
+    /// be `N` coordinates and `M` actuators.
+    pub fn new(mechanics: Arc<Mechanics>, spec: &RobotSpec, parameters: &[f64]) -> Result<Self, Error> {
+        const { assert!(NE == N + 2, "NE is the extended model's dimension, N + 2") };
+        let (coordinates, actuators) = (mechanics.dof(), mechanics.actuators());
+        if (coordinates, actuators) != (N, M) {
+            return Err(Error::UnsupportedShape { coordinates, actuators, supported: "the shape the robot type names" });
+        }
+        if parameters.len() != spec.parameters.len() {
+            return Err(Error::InvalidParameters {
+                model: spec.name.clone(),
+                message: format!("expected {} parameter values, got {}", spec.parameters.len(), parameters.len()),
+            });
+        }
+        Ok(Self { mech: mechanics, parameters: parameters.to_vec(), name: spec.name.clone(), coordinates: spec.coordinates.clone() })
+    }
+
     fn at<T: Real, O>(&self, q: &SVector<T, N>, dq: &SVector<T, N>, f: impl FnOnce(&mut Evaluator<'_, T>, &Mechanics) -> O) -> O {
         let point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
         let mut ev = Evaluator::new(&self.mech.pool, &point);
@@ -163,43 +185,24 @@ fn set_bezier<const M: usize>(
     point[inputs[2 * M].index()] = inv_span;
 }
 
-fn build<const N: usize, const M: usize, const NE: usize>(
-    mech: Mechanics,
-    parameters: &[f64],
-    name: &str,
-    coordinates: &[String],
-) -> SymbolicRobot<N, M, NE> {
-    SymbolicRobot { mech, parameters: parameters.to_vec(), name: name.to_owned(), coordinates: coordinates.to_vec() }
-}
-
 /// Calls `$visitor.visit` with the [`SymbolicRobot`] of `$mech` at the first of the listed
 /// `(N, M, NE)` shapes that fits it; the dimensions must be known at compile time.
 macro_rules! visit_shapes {
-    ($mech:ident, $parameters:ident, $name:ident, $coordinates:ident, $visitor:ident, $what:literal, $(($n:literal, $m:literal, $ne:literal)),*) => {
+    ($mech:ident, $parameters:ident, $spec:ident, $visitor:ident, $what:literal, $(($n:literal, $m:literal, $ne:literal)),*) => {
         match ($mech.dof(), $mech.actuators()) {
-            $(($n, $m) => Ok($visitor.visit(&build::<$n, $m, $ne>($mech, $parameters, $name, $coordinates))),)*
-            (n, m) => bail!(
-                "model files given by path are evaluated for {}; this one has {n} coordinates and {m} actuators: generate its code with `cargo xtask gen --model`",
-                $what
-            ),
+            $(($n, $m) => Ok($visitor.visit(&SymbolicRobot::<$n, $m, $ne>::new($mech, $spec, $parameters)?)),)*
+            (coordinates, actuators) => Err(Error::UnsupportedShape { coordinates, actuators, supported: $what }),
         }
     };
 }
 
 /// Visits the model of `mech` as a [`SymbolicRobot`]: robots of two to seven coordinates with
 /// one unactuated degree of freedom (what HZD walking needs); generate code for other shapes.
-pub(crate) fn visit<V: RobotVisitor>(
-    mech: Mechanics,
-    parameters: &[f64],
-    name: &str,
-    coordinates: &[String],
-    visitor: V,
-) -> Result<V::Output> {
+pub(crate) fn visit<V: RobotVisitor>(mech: Arc<Mechanics>, parameters: &[f64], spec: &RobotSpec, visitor: V) -> Result<V::Output, Error> {
     visit_shapes!(
         mech,
         parameters,
-        name,
-        coordinates,
+        spec,
         visitor,
         "2 to 7 coordinates with one fewer actuator",
         (2, 1, 4),
@@ -211,38 +214,17 @@ pub(crate) fn visit<V: RobotVisitor>(
     )
 }
 
-/// Code generic over a robot that needs no virtual constraints (passive walking): robots
-/// without motors qualify too.
-pub(crate) trait PassiveVisitor {
-    /// What the visit returns.
-    type Output;
-    /// Runs with a concrete robot.
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
-}
-
-/// A [`PassiveVisitor`] seen as a [`RobotVisitor`], for the built-in robots.
-pub(crate) struct Passively<V>(pub(crate) V);
-
-impl<V: PassiveVisitor> RobotVisitor for Passively<V> {
-    type Output = V::Output;
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> V::Output {
-        self.0.visit(robot)
-    }
-}
-
 /// [`visit`] for a [`PassiveVisitor`]: also robots of two to five coordinates with no motor.
 pub(crate) fn visit_passive<V: PassiveVisitor>(
-    mech: Mechanics,
+    mech: Arc<Mechanics>,
     parameters: &[f64],
-    name: &str,
-    coordinates: &[String],
+    spec: &RobotSpec,
     visitor: V,
-) -> Result<V::Output> {
+) -> Result<V::Output, Error> {
     visit_shapes!(
         mech,
         parameters,
-        name,
-        coordinates,
+        spec,
         visitor,
         "passive walking with 2 to 7 coordinates and one fewer actuator, or 2 to 5 and none",
         (2, 1, 4),

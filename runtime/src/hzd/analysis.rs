@@ -1,0 +1,76 @@
+//! Everything known about a gait under given output gains: its zero dynamics (the restricted
+//! Poincare map), the forces and torques on its orbit, and the full-order Poincare map.
+
+use super::poincare::{FullOrderPoincare, PoincareConfig, PoincareError, full_order_poincare};
+use super::{DEFAULT_NODES, Gains, Gait, HzdController, OrbitMetrics, VirtualConstraints, ZeroDynamics, ZeroDynamicsError};
+use super::analyze_zero_dynamics;
+
+/// A gait's analysis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitAnalysis<const N: usize, const M: usize> {
+    /// The zero dynamics and the restricted Poincare map.
+    pub zero_dynamics: ZeroDynamics<N, M>,
+    /// Peak torques, ground forces and impact on the orbit (when it exists).
+    pub metrics: Option<OrbitMetrics<M>>,
+    /// The full-order map's fixed point and spectrum (when the orbit exists).
+    pub full_order: Option<FullOrderPoincare<N>>,
+    /// The output gains the full-order map was computed with.
+    pub gains: Gains,
+}
+
+/// Why a gait could not be analyzed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnalysisError {
+    /// The zero dynamics could not be computed.
+    #[error(transparent)]
+    ZeroDynamics(#[from] ZeroDynamicsError),
+    /// The full-order map's fixed point was not found.
+    #[error("the full-order Poincare map: {0}")]
+    Poincare(#[from] PoincareError),
+}
+
+impl<const N: usize, const M: usize> GaitAnalysis<N, M> {
+    /// Exponentially stable: `delta_zero^2 < 1` (with a periodic orbit) and every full-order
+    /// eigenvalue inside the unit circle.
+    pub fn exponentially_stable(&self) -> bool {
+        self.zero_dynamics.stable && self.full_order.as_ref().is_some_and(|p| p.spectral_radius() < 1.0)
+    }
+
+    /// The verdict in one sentence.
+    pub fn verdict(&self) -> String {
+        let zd = &self.zero_dynamics;
+        let Some(poincare) = &self.full_order else {
+            return "no periodic orbit: zeta does not stay positive along the step".to_owned();
+        };
+        let radius = poincare.spectral_radius();
+        if self.exponentially_stable() {
+            format!(
+                "exponentially stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {radius:.6})",
+                zd.delta_zero_sq
+            )
+        } else {
+            format!("not exponentially stable: delta_zero^2 = {:.6}, largest full-order eigenvalue modulus {radius:.6}", zd.delta_zero_sq)
+        }
+    }
+}
+
+/// Analyzes `gait` on `robot` under the output `gains`: the zero dynamics on [`DEFAULT_NODES`]
+/// intervals, then, when the orbit exists, its metrics and the full-order map from its fixed point.
+pub fn analyze_gait<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    gait: &Gait<M>,
+    gains: Gains,
+) -> Result<GaitAnalysis<N, M>, AnalysisError>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    let zero_dynamics = analyze_zero_dynamics(robot, gait, DEFAULT_NODES)?;
+    if !zero_dynamics.exists {
+        return Ok(GaitAnalysis { zero_dynamics, metrics: None, full_order: None, gains });
+    }
+    let metrics = zero_dynamics.metrics(robot);
+    let controller = HzdController::new(robot, gait, gains);
+    let full_order =
+        full_order_poincare(robot, &controller, &zero_dynamics.q_minus, &zero_dynamics.dq_minus, &PoincareConfig::default())?;
+    Ok(GaitAnalysis { zero_dynamics, metrics, full_order: Some(full_order), gains })
+}
