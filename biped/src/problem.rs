@@ -77,13 +77,12 @@ pub enum ProblemError {
         upper: f64,
     },
     /// An initial guess of the wrong shape or with a non-finite number.
-    #[error("{file}: [initial]: {source}")]
+    #[error("{file}: [initial]: {error}")]
     Initial {
         /// The file.
         file: String,
         /// What is wrong.
-        #[source]
-        source: GaitError,
+        error: GaitError,
     },
     /// A robot with no built-in problem.
     #[error("there is no built-in design problem for `{model}` (there are for {available}); give one with a problem file")]
@@ -246,7 +245,7 @@ impl Problem {
         let initial = InitialGuess { columns: raw.initial.columns, theta_minus: raw.initial.theta_minus, dtheta_minus: raw.initial.dtheta_minus };
         // The shape and finiteness checks of the typed start, for the number of outputs the model has.
         let outputs = spec.hzd.as_ref().map_or(0, |h| h.outputs.len());
-        let initial_error = |source| ProblemError::Initial { file: file.to_owned(), source };
+        let initial_error = |error| ProblemError::Initial { file: file.to_owned(), error };
         check_rows(&initial.columns, outputs, 1, 2).map_err(initial_error)?;
         if !(initial.theta_minus.is_finite() && initial.dtheta_minus.is_finite()) {
             return Err(initial_error(GaitError::NonFinite).into());

@@ -5,6 +5,7 @@ use biped::Model;
 use biped::Problem;
 use crate::progress::Progress;
 use anyhow::{Result, bail};
+use biped::ProblemError;
 use biped::design::{DesignFailure, design_speeds, marching_order, nearest};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::design::DesignStart;
@@ -72,7 +73,10 @@ pub(crate) fn load_problem(
     model.require_hzd()?;
     let mut problem = match file {
         Some(path) => Problem::read(model.spec(), path)?,
-        None => Problem::built_in(model.spec())?,
+        None => Problem::built_in(model.spec()).map_err(|e| match e {
+            biped::Error::Problem(ProblemError::NoBuiltIn { .. }) => anyhow::anyhow!("{e}: --problem FILE"),
+            other => other.into(),
+        })?,
     };
     let check =
         |flag: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(v) } else { Err(anyhow::anyhow!("{flag} must be positive, got {v}")) };

@@ -68,7 +68,7 @@ pub enum GaitError {
     #[error("the phase variable does not advance after the impact")]
     PhaseStalls,
     /// The coefficient matrix has the wrong number of rows.
-    #[error("alpha has {rows} rows but the robot has {outputs} outputs")]
+    #[error("the robot has {outputs} outputs, so the coefficients need {outputs} rows (one per output), got {rows}")]
     WrongOutputCount {
         /// Rows given.
         rows: usize,

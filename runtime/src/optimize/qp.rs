@@ -8,8 +8,8 @@ use nalgebra::{DMatrix, DVector};
 /// Why a QP subproblem has no step.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QpError {
-    /// clarabel found the linearized constraints inconsistent (primal infeasible); the SQP then
-    /// solves the elastic form, so this reaches a caller only if that fails too.
+    /// clarabel found the linearized constraints inconsistent (primal infeasible). The elastic
+    /// form is solved then, so this reaches a caller only if that is reported so too.
     #[error("the linearized constraints are inconsistent")]
     Inconsistent,
     /// clarabel stopped for another reason (iteration limit, numerical trouble, dual
@@ -74,8 +74,8 @@ impl Columns {
 
 /// The SQP step: `min 1/2 d'Bd + g'd` subject to `c + Jc d = 0`, `h + Jh d >= 0` and
 /// `|d_i| <= trust` (a box that keeps a poor Hessian from throwing the step far away). When
-/// clarabel finds those linearizations inconsistent the QP is solved again in elastic form
-/// (as SNOPT does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
+/// clarabel finds those linearizations inconsistent (or its iteration stalls) the QP is solved
+/// again in elastic form (as SNOPT does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
 /// which is always feasible.
 ///
 /// Most of a gait design's hundreds of path constraints are far from active, and clarabel's
@@ -105,8 +105,9 @@ pub(crate) fn solve(
         let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
         let step = match subproblem.solve(elastic) {
             Ok(step) => step,
-            // Inconsistent linearizations: from here on, the elastic form.
-            Err(QpError::Inconsistent) if elastic.is_none() => {
+            // Inconsistent linearizations, or an interior-point iteration that stalled: from
+            // here on, the elastic form (its slacks make it feasible and better conditioned).
+            Err(QpError::Inconsistent | QpError::Solver { .. }) if elastic.is_none() => {
                 elastic = Some(rho);
                 subproblem.solve(elastic)?
             }
