@@ -47,9 +47,9 @@ pub mod prelude {
         impact_invariant_gait,
     };
     pub use biped_runtime::optimize::SqpConfig;
+    pub use biped_runtime::simulate::{Change, Perturbation, distance_to_fixed_point, observed_contraction, perturb, simulate_on};
     pub use biped_runtime::{
-        Controller, FlatGround, OnSlope, Outcome, Robot, RoughGround, SimConfig, Simulation, StepHeights, Terrain, ZeroTorque,
-        impact_map, simulate,
+        ControlError, Controller, DEFAULT_FRICTION, FlatGround, OnSlope, Outcome, Robot, RoughGround, SimConfig, Simulation, StepHeights,
+        Terrain, ZeroTorque, impact_map, simulate,
     };
-    pub use biped_runtime::simulate::simulate_on;
 }

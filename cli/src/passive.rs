@@ -135,12 +135,19 @@ pub(crate) fn run(args: &PassiveArgs, out: &mut dyn Write) -> Result<()> {
 /// `q..,dq..` or a JSON file with `fixed_point: {q, dq}`.
 fn read_guess(text: &str, n: usize, coordinates: &[String]) -> Result<Vec<f64>> {
     let values = if Path::new(text).exists() {
-        let json: Value = serde_json::from_str(&std::fs::read_to_string(text)?).with_context(|| format!("{text} is not JSON"))?;
-        let list = |key: &str| -> Option<Vec<f64>> { json["fixed_point"][key].as_array()?.iter().map(Value::as_f64).collect() };
-        match (list("q"), list("dq")) {
-            (Some(q), Some(dq)) => [q, dq].concat(),
-            _ => bail!("{text} has no fixed_point {{ q, dq }} (write one with `biped passive --slope ...`)"),
+        /// What `--guess FILE` needs of a file `biped passive` wrote.
+        #[derive(serde::Deserialize)]
+        struct GuessFile {
+            fixed_point: FixedPoint,
         }
+        #[derive(serde::Deserialize)]
+        struct FixedPoint {
+            q: Vec<f64>,
+            dq: Vec<f64>,
+        }
+        let file: GuessFile = serde_json::from_str(&std::fs::read_to_string(text)?)
+            .with_context(|| format!("{text} has no fixed_point {{ q, dq }} (write one with `biped passive --slope ...`)"))?;
+        [file.fixed_point.q, file.fixed_point.dq].concat()
     } else {
         parse_list(text).map_err(|e| anyhow::anyhow!("--guess is neither a file nor a list of numbers: {e}"))?.0
     };
@@ -210,11 +217,11 @@ impl PassiveVisitor for Passive<'_> {
         };
         if self.slopes.len() == 1 {
             let gait = passive_gait(&first, &guess, 1, &config)?;
+            let released = robot.total_mass() * robot.gravity() * self.slopes[0].sin() * gait.step_length();
             let mut json = gait_json(&gait);
             json["model"] = robot.name().into();
             json["slope"] = self.slopes[0].into();
-            json["mass_g_sin_slope_step_length"] =
-                (robot.total_mass() * robot.gravity() * self.slopes[0].sin() * gait.step_length()).into();
+            json["mass_g_sin_slope_step_length"] = released.into();
             let text = format!(
                 "passive gait of {} on slope {} rad: {}\nperiod {:.6} s, step {:.6} m, speed {:.6} m/s\nenergy lost per impact {:.6} J = potential released per step {:.6} J (M g L sin gamma = {:.6} J)\nfixed point q+ = {:?}, dq+ = {:?}\nPoincare eigenvalues (trivial zero included): {}\n",
                 robot.name(),
@@ -229,7 +236,7 @@ impl PassiveVisitor for Passive<'_> {
                 gait.speed(),
                 gait.energy_lost_per_step(),
                 gait.potential_released_per_step(),
-                json["mass_g_sin_slope_step_length"].as_f64().unwrap_or(f64::NAN),
+                released,
                 list(gait.fixed_point().0.iter().copied()),
                 list(gait.fixed_point().1.iter().copied()),
                 gait.eigenvalues.iter().map(|(re, im)| format!("{re:.6}{im:+.6}i")).collect::<Vec<_>>().join(", ")
@@ -277,8 +284,8 @@ impl PassiveVisitor for Passive<'_> {
                 b.eigenvalue.1
             );
         }
-        for (slope, why) in &result.failed_switches {
-            text += &format!("no switch at slope {slope:.6}: {why}\n");
+        for failed in &result.failed_switches {
+            text += &format!("no switch at slope {:.6}: {failed}\n", failed.bifurcation_slope());
         }
         text += &format!("continuation took {continuation_s:.2} s\n");
         let mut json = json!({
@@ -293,7 +300,7 @@ impl PassiveVisitor for Passive<'_> {
                 "kind": b.kind.name(), "slope": b.slope, "bracket": [b.bracket.0, b.bracket.1],
                 "period_steps": b.period_steps, "eigenvalue": [b.eigenvalue.0, b.eigenvalue.1],
             })).collect::<Vec<_>>(),
-            "failed_switches": result.failed_switches.iter().map(|(s, why)| json!({ "slope": s, "reason": why })).collect::<Vec<_>>(),
+            "failed_switches": result.failed_switches.iter().map(|f| json!({ "slope": f.bifurcation_slope(), "reason": f.to_string() })).collect::<Vec<_>>(),
             "seconds": continuation_s,
         });
         let mut files = Vec::new();

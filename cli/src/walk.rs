@@ -12,9 +12,10 @@ use biped::gait_file::AnalysisRecord;
 use biped::{GaitFile, Model, Problem};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints, analyze_gait};
-use biped_runtime::simulate::{Perturbation, observed_contraction, perturb, simulate_on};
+use biped_runtime::simulate::{Perturbation, observed_contraction, peaks, perturb, simulate_on};
 use biped_runtime::{SimConfig, impact_map};
-use serde_json::{Value, json};
+use serde::Serialize;
+use serde_json::Value;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -101,14 +102,13 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     run.terrain = terrain.describe();
     let skeleton = Skeleton::new(&model, &parameters)?;
     run.record.actuators = model.spec().actuators.iter().map(|a| a.name.clone()).collect();
-    let mut summary = summary(&run, &skeleton);
     // The gait's verdict, and whether the perturbed run bore it out.
     let mut verdict = run.analysis.verdict.clone();
     if run.record.steps.len() < args.steps {
         verdict += &format!("; but the perturbed run stopped after {} of {} steps: {}", run.record.steps.len(), args.steps, run.outcome_message);
     }
-    summary["walk_verdict"] = verdict.clone().into();
-    let table = table(&summary);
+    let mut summary = Summary::new(&run, &skeleton, verdict.clone());
+    let table = summary.table();
     let title = format!("biped walk: {} at {:.3} m/s", run.record.model, run.analysis.speed.unwrap_or(f64::NAN));
 
     let dir = &args.out;
@@ -120,16 +120,18 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let written = write_figures(dir, &run.record, &skeleton, &title, &verdict, &table)?;
     let mut files = vec!["gait.json".to_owned(), "trajectory.csv".to_owned(), "summary.json".to_owned()];
     files.extend(written.files.iter().cloned());
-    summary["files"] = files.clone().into();
-    summary["timings_s"] = json!({
-        "design": run.timings.design,
-        "analysis": run.timings.analysis,
-        "simulation": run.timings.simulation,
-        "figures": written.figures_s,
-        "animation": written.animation_s,
-        "page_and_files": written.page_s,
-        "total": clock.elapsed().as_secs_f64(),
-    });
+    summary.files = files.clone();
+    let timings = TimingsSummary {
+        design: run.timings.design,
+        analysis: run.timings.analysis,
+        simulation: run.timings.simulation,
+        figures: written.figures_s,
+        animation: written.animation_s,
+        page_and_files: written.page_s,
+        total: clock.elapsed().as_secs_f64(),
+    };
+    let line = timing_line(&timings);
+    summary.timings_s = Some(timings);
     write("summary.json", &(serde_json::to_string_pretty(&summary)? + "\n"))?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
@@ -141,7 +143,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         }
         writeln!(out, "{verdict}")?;
         writeln!(out, "wrote {} files into {}: {}", files.len(), dir.display(), files.join(", "))?;
-        writeln!(out, "{}", timing_line(&summary["timings_s"]))?;
+        writeln!(out, "{line}")?;
         writeln!(out, "open {} to see them all", Path::new(dir).join("index.html").display())?;
     }
     Ok(())
@@ -186,6 +188,8 @@ struct WalkRun {
     csv: String,
     outcome: Value,
     outcome_message: String,
+    sim_peak_torque: Vec<f64>,
+    sim_peak_friction: f64,
     timings: Timings,
     /// The terrain walked, as `--terrain` described it.
     terrain: Value,
@@ -232,6 +236,7 @@ impl RobotVisitor for Walk<'_> {
         let sim = simulate_on(robot, &controller, &q0, &dq0, &config, self.terrain.terrain());
         let record = Record::from_simulation(robot, &gait, zd, &sim, self.friction);
         let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
+        let peaks = peaks(&sim.samples);
         timings.simulation = clock.elapsed().as_secs_f64();
         Ok(WalkRun {
             gait_file,
@@ -240,6 +245,8 @@ impl RobotVisitor for Walk<'_> {
             csv,
             outcome: outcome_json(&sim.outcome),
             outcome_message: sim.outcome.to_string(),
+            sim_peak_torque: peaks.torque.iter().copied().collect(),
+            sim_peak_friction: peaks.friction_ratio,
             timings,
             terrain: Value::Null,
         })
@@ -247,109 +254,155 @@ impl RobotVisitor for Walk<'_> {
 }
 
 /// `summary.json`: the keys, the analysis and what the simulation showed.
-fn summary(run: &WalkRun, skeleton: &Skeleton) -> Value {
-    let a = &run.analysis;
-    let record = &run.record;
-    let leans: Vec<f64> = record.hzd.iter().flat_map(|h| h.orbit.q.iter()).filter_map(|q| skeleton.torso_lean(q)).collect();
-    let lean_range = (!leans.is_empty()).then(|| {
-        let lo = leans.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = leans.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        vec![lo, hi]
-    });
-    let distances: Vec<f64> = record.steps.iter().filter_map(|s| s.distance).collect();
-    let observed_rate = observed_contraction(&distances);
-    let sim_peak_friction = record.rows.iter().map(|r| r.force[0].abs() / r.force[1]).fold(0.0_f64, f64::max);
-    let sim_peak_torque: Vec<f64> = (0..record.rows.first().map_or(0, |r| r.u.len()))
-        .map(|i| record.rows.iter().map(|r| r.u[i].abs()).fold(0.0_f64, f64::max))
-        .collect();
-    json!({
-        "model": record.model,
-        "slope": record.slope,
-        "terrain": run.terrain,
-        "speed": a.speed,
-        "step_length": a.step_length,
-        "period": a.period,
-        "cost": a.cost,
-        "peak_torque": a.peak_torque,
-        "actuators": record.actuators,
-        "torso_lean_range": lean_range,
-        "peak_friction_ratio": a.max_friction_ratio,
-        "min_normal_force": a.min_normal_force,
-        "impact_impulse": a.impact_impulse,
-        "delta_zero_sq": a.delta_zero_sq,
-        "poincare_eigenvalues": a.poincare_eigenvalues,
-        "spectral_radius": a.spectral_radius,
-        "stable": a.exponentially_stable == Some(true),
-        "verdict": a.verdict,
-        "analysis": a,
-        "gait": run.gait_file,
-        "simulation": {
-            "steps": record.steps.len(),
-            "t_end": record.rows.last().map(|r| r.t),
-            "outcome": run.outcome,
-            "distance_to_fixed_point": distances,
-            "observed_contraction_per_step": observed_rate,
-            "peak_torque": sim_peak_torque,
-            "peak_friction_ratio": sim_peak_friction,
-        },
-    })
+#[derive(Serialize)]
+struct Summary<'a> {
+    model: &'a str,
+    slope: f64,
+    terrain: &'a Value,
+    speed: Option<f64>,
+    step_length: f64,
+    period: Option<f64>,
+    cost: Option<f64>,
+    peak_torque: &'a Option<Vec<f64>>,
+    actuators: &'a [String],
+    torso_lean_range: Option<[f64; 2]>,
+    peak_friction_ratio: Option<f64>,
+    min_normal_force: Option<f64>,
+    impact_impulse: &'a Option<Vec<f64>>,
+    delta_zero_sq: f64,
+    poincare_eigenvalues: &'a Option<Vec<[f64; 2]>>,
+    spectral_radius: Option<f64>,
+    stable: bool,
+    verdict: &'a str,
+    walk_verdict: String,
+    analysis: &'a AnalysisRecord,
+    gait: &'a GaitFile,
+    simulation: SimulationSummary<'a>,
+    files: Vec<String>,
+    timings_s: Option<TimingsSummary>,
 }
 
-/// The summary table's rows.
-fn table(s: &Value) -> Vec<(String, String)> {
-    let number = |v: &Value, digits: usize, unit: &str| v.as_f64().map_or("-".to_owned(), |x| format!("{x:.digits$}{unit}"));
-    let list = |v: &Value, digits: usize| match v.as_array() {
-        Some(items) => items.iter().map(|x| number(x, digits, "")).collect::<Vec<_>>().join(", "),
-        None => "-".to_owned(),
-    };
-    let eigenvalues = match s["poincare_eigenvalues"].as_array() {
-        Some(items) => items
-            .iter()
-            .map(|e| {
-                let (re, im) = (e[0].as_f64().unwrap_or(f64::NAN), e[1].as_f64().unwrap_or(f64::NAN));
-                if im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}i") }
-            })
-            .collect::<Vec<_>>()
-            .join(", "),
-        None => "-".to_owned(),
-    };
-    let motors = s["actuators"].as_array().map(|a| a.iter().filter_map(Value::as_str).collect::<Vec<_>>().join(", ")).unwrap_or_default();
-    let sim = &s["simulation"];
-    vec![
-        ("speed".into(), number(&s["speed"], 4, " m/s")),
-        ("step length".into(), number(&s["step_length"], 4, " m")),
-        ("period".into(), number(&s["period"], 4, " s")),
-        ("cost J".into(), number(&s["cost"], 3, " N^2 m s")),
-        (format!("peak torque ({motors})"), format!("{} N m", list(&s["peak_torque"], 2))),
-        ("torso lean range".into(), format!("{} rad", list(&s["torso_lean_range"], 4))),
-        ("peak friction ratio".into(), number(&s["peak_friction_ratio"], 4, "")),
-        ("min normal force".into(), number(&s["min_normal_force"], 2, " N")),
-        ("impact impulse".into(), format!("{} N s", list(&s["impact_impulse"], 3))),
-        ("delta_zero^2".into(), number(&s["delta_zero_sq"], 6, "")),
-        ("full-order eigenvalues".into(), eigenvalues),
-        (
-            "simulated steps".into(),
-            format!(
-                "{} ({}); contraction per step {} (delta_zero^2 predicts {})",
-                sim["steps"],
-                sim["outcome"]["kind"].as_str().unwrap_or("-"),
-                number(&sim["observed_contraction_per_step"], 4, ""),
-                number(&s["delta_zero_sq"], 4, "")
+/// What the perturbed run showed.
+#[derive(Serialize)]
+struct SimulationSummary<'a> {
+    steps: usize,
+    t_end: Option<f64>,
+    outcome: &'a Value,
+    distance_to_fixed_point: Vec<f64>,
+    observed_contraction_per_step: Option<f64>,
+    peak_torque: &'a [f64],
+    peak_friction_ratio: f64,
+}
+
+/// Seconds per stage, the figures' included.
+#[derive(Serialize)]
+struct TimingsSummary {
+    design: f64,
+    analysis: f64,
+    simulation: f64,
+    figures: f64,
+    animation: f64,
+    page_and_files: f64,
+    total: f64,
+}
+
+impl<'a> Summary<'a> {
+    fn new(run: &'a WalkRun, skeleton: &Skeleton, walk_verdict: String) -> Self {
+        let a = &run.analysis;
+        let record = &run.record;
+        let leans: Vec<f64> = record.hzd.iter().flat_map(|h| h.orbit.q.iter()).filter_map(|q| skeleton.torso_lean(q)).collect();
+        let torso_lean_range = (!leans.is_empty()).then(|| {
+            [leans.iter().copied().fold(f64::INFINITY, f64::min), leans.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
+        });
+        let distances: Vec<f64> = record.steps.iter().filter_map(|s| s.distance).collect();
+        Self {
+            model: &record.model,
+            slope: record.slope,
+            terrain: &run.terrain,
+            speed: a.speed,
+            step_length: a.step_length,
+            period: a.period,
+            cost: a.cost,
+            peak_torque: &a.peak_torque,
+            actuators: &record.actuators,
+            torso_lean_range,
+            peak_friction_ratio: a.max_friction_ratio,
+            min_normal_force: a.min_normal_force,
+            impact_impulse: &a.impact_impulse,
+            delta_zero_sq: a.delta_zero_sq,
+            poincare_eigenvalues: &a.poincare_eigenvalues,
+            spectral_radius: a.spectral_radius,
+            stable: a.exponentially_stable == Some(true),
+            verdict: &a.verdict,
+            walk_verdict,
+            analysis: a,
+            gait: &run.gait_file,
+            simulation: SimulationSummary {
+                steps: record.steps.len(),
+                t_end: record.rows.last().map(|r| r.t),
+                outcome: &run.outcome,
+                observed_contraction_per_step: observed_contraction(&distances),
+                distance_to_fixed_point: distances,
+                peak_torque: &run.sim_peak_torque,
+                peak_friction_ratio: run.sim_peak_friction,
+            },
+            files: Vec::new(),
+            timings_s: None,
+        }
+    }
+
+    /// The summary table's rows.
+    fn table(&self) -> Vec<(String, String)> {
+        let number = |v: Option<f64>, digits: usize, unit: &str| v.map_or("-".to_owned(), |x| format!("{x:.digits$}{unit}"));
+        let list = |v: Option<&[f64]>, digits: usize| match v {
+            Some(items) => items.iter().map(|x| format!("{x:.digits$}")).collect::<Vec<_>>().join(", "),
+            None => "-".to_owned(),
+        };
+        let eigenvalues = match self.poincare_eigenvalues {
+            Some(items) => items
+                .iter()
+                .map(|&[re, im]| if im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}i") })
+                .collect::<Vec<_>>()
+                .join(", "),
+            None => "-".to_owned(),
+        };
+        let sim = &self.simulation;
+        let kind = sim.outcome["kind"].as_str().unwrap_or("-");
+        vec![
+            ("speed".into(), number(self.speed, 4, " m/s")),
+            ("step length".into(), number(Some(self.step_length), 4, " m")),
+            ("period".into(), number(self.period, 4, " s")),
+            ("cost J".into(), number(self.cost, 3, " N^2 m s")),
+            (format!("peak torque ({})", self.actuators.join(", ")), format!("{} N m", list(self.peak_torque.as_deref(), 2))),
+            ("torso lean range".into(), format!("{} rad", list(self.torso_lean_range.as_ref().map(|r| &r[..]), 4))),
+            ("peak friction ratio".into(), number(self.peak_friction_ratio, 4, "")),
+            ("min normal force".into(), number(self.min_normal_force, 2, " N")),
+            ("impact impulse".into(), format!("{} N s", list(self.impact_impulse.as_deref(), 3))),
+            ("delta_zero^2".into(), number(Some(self.delta_zero_sq), 6, "")),
+            ("full-order eigenvalues".into(), eigenvalues),
+            (
+                "simulated steps".into(),
+                format!(
+                    "{} ({kind}); contraction per step {} (delta_zero^2 predicts {})",
+                    sim.steps,
+                    number(sim.observed_contraction_per_step, 4, ""),
+                    number(Some(self.delta_zero_sq), 4, "")
+                ),
             ),
-        ),
-    ]
+        ]
+    }
 }
 
-fn timing_line(t: &Value) -> String {
-    let ms = |k: &str| t[k].as_f64().map_or("-".to_owned(), |s| format!("{:.0} ms", 1e3 * s));
+fn timing_line(t: &TimingsSummary) -> String {
+    let ms = |s: f64| format!("{:.0} ms", 1e3 * s);
     format!(
         "time: design {}, analysis {}, simulation {}, figures {}, animation {}, page and files {}; total {}",
-        ms("design"),
-        ms("analysis"),
-        ms("simulation"),
-        ms("figures"),
-        ms("animation"),
-        ms("page_and_files"),
-        ms("total")
+        ms(t.design),
+        ms(t.analysis),
+        ms(t.simulation),
+        ms(t.figures),
+        ms(t.animation),
+        ms(t.page_and_files),
+        ms(t.total)
     )
 }

@@ -1,6 +1,7 @@
 //! Feedback laws `u = k(t, q, dq)` for the swing phase.
 
 use nalgebra::SVector;
+use std::sync::Arc;
 
 /// Why a controller could not produce a torque.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -24,14 +25,54 @@ pub enum ControlError {
     /// The dynamics the controller needs could not be evaluated.
     #[error(transparent)]
     Dynamics(#[from] crate::DynamicsError),
+    /// A user's controller failed for a reason of its own.
+    #[error(transparent)]
+    Other(UserError),
+}
+
+impl ControlError {
+    /// A user controller's own error, carried as it is.
+    pub fn other(error: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self::Other(UserError(Arc::new(error)))
+    }
+}
+
+/// An error of a user's own type inside [`ControlError::Other`]; shared, so that outcomes
+/// stay `Clone`; two are equal when they are the same error.
+#[derive(Debug, Clone)]
+pub struct UserError(pub Arc<dyn std::error::Error + Send + Sync>);
+
+impl PartialEq for UserError {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+impl std::fmt::Display for UserError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for UserError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
 }
 
 /// Torques `u` and the accelerations `ddq` they produce.
 pub type Actuation<const N: usize, const M: usize> = (SVector<f64, M>, SVector<f64, N>);
 
-/// A state feedback for a robot with `N` coordinates and `M` actuators. Like a robot it is
-/// shared across threads (`Sync`) by the Poincare map's finite differences.
-pub trait Controller<const N: usize, const M: usize>: Sync {
+/// A state feedback for a robot with `N` coordinates, `M` actuators and extended dimension
+/// `NE = N + 2` (the robot's [`crate::Robot`] parameters). Like a robot it is shared across
+/// threads (`Sync`) by the Poincare map's finite differences.
+///
+/// `NE` is here so that a controller generic over its robot names every dimension the robot
+/// has: `impl<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>
+/// Controller<N, M, NE> for MyController<R>` compiles (with a trait of `N` and `M` alone, `NE`
+/// would be unconstrained, error E0207). A controller that needs no robot implements it for
+/// every `NE`, as [`ZeroTorque`] does.
+pub trait Controller<const N: usize, const M: usize, const NE: usize>: Sync {
     /// The torques at time `t` and state `(q, dq)`.
     fn torque(&self, t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError>;
 
@@ -51,7 +92,7 @@ pub trait Controller<const N: usize, const M: usize>: Sync {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ZeroTorque;
 
-impl<const N: usize, const M: usize> Controller<N, M> for ZeroTorque {
+impl<const N: usize, const M: usize, const NE: usize> Controller<N, M, NE> for ZeroTorque {
     fn torque(&self, _t: f64, _q: &SVector<f64, N>, _dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError> {
         Ok(SVector::zeros())
     }

@@ -19,7 +19,7 @@ mod robot;
 pub mod scalar;
 pub mod simulate;
 
-pub use controller::{ControlError, Controller, ZeroTorque};
+pub use controller::{ControlError, Controller, UserError, ZeroTorque};
 pub use dynamics::{DynamicsError, forward_dynamics};
 pub use ground::{FlatGround, OnSlope, RoughGround, SlopeError, StepHeights, Terrain};
 pub use impact::{DEFAULT_FRICTION, Impact, ImpactError, InvalidImpact, impact_map};

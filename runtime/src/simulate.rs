@@ -7,7 +7,7 @@ mod perturb;
 
 pub use config::SimConfig;
 pub use outcome::{Fall, Outcome};
-pub use perturb::{Change, Perturbation, distance_to_fixed_point, observed_contraction, perturb};
+pub use perturb::{Change, Peaks, Perturbation, distance_to_fixed_point, observed_contraction, peaks, perturb};
 
 use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};
@@ -115,7 +115,7 @@ impl<'a, R, C, const N: usize, const M: usize, const NE: usize> SwingPhase<'a, R
 impl<R, C, const N: usize, const M: usize, const NE: usize> OdeSystem<N, 2> for SwingPhase<'_, R, C, N, M, NE>
 where
     R: Robot<N, M, NE>,
-    C: Controller<N, M>,
+    C: Controller<N, M, NE>,
 {
     type Error = FlowError;
 
@@ -189,7 +189,7 @@ pub fn simulate<R, C, const N: usize, const M: usize, const NE: usize>(
 ) -> Simulation<N, M>
 where
     R: Robot<N, M, NE>,
-    C: Controller<N, M>,
+    C: Controller<N, M, NE>,
 {
     simulate_on(robot, controller, q0, dq0, config, &FlatGround)
 }
@@ -207,7 +207,7 @@ pub fn simulate_on<R, C, const N: usize, const M: usize, const NE: usize>(
 ) -> Simulation<N, M>
 where
     R: Robot<N, M, NE>,
-    C: Controller<N, M>,
+    C: Controller<N, M, NE>,
 {
     Simulator::<R, C, N, M, NE>::new(robot, controller, config, terrain).run(state(q0, dq0))
 }
@@ -230,7 +230,7 @@ struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize> {
 impl<'a, R, C, const N: usize, const M: usize, const NE: usize> Simulator<'a, R, C, N, M, NE>
 where
     R: Robot<N, M, NE>,
-    C: Controller<N, M>,
+    C: Controller<N, M, NE>,
 {
     fn new(robot: &'a R, controller: &'a C, config: &'a SimConfig, terrain: &'a dyn Terrain) -> Self {
         let capacity = if config.sample_interval.is_some() { config.max_samples.min(1 << 20) } else { 0 };

@@ -298,7 +298,7 @@ fn walking_step<R, C, const N: usize, const M: usize, const NE: usize>(
     dq_minus: &SVector<f64, N>,
 ) where
     R: biped_runtime::Robot<N, M, NE>,
-    C: biped_runtime::Controller<N, M>,
+    C: biped_runtime::Controller<N, M, NE>,
 {
     let impact = impact_map(robot, q_minus, dq_minus, 0.7).expect("impact");
     let config = SimConfig { max_steps: 1, ..SimConfig::walking() };

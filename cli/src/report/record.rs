@@ -2,6 +2,7 @@
 //! steps, and the zero dynamics of the gait when there is one.
 
 use biped::Skeleton;
+use biped_runtime::simulate::distance_to_fixed_point;
 use anyhow::{Result, bail};
 use biped_runtime::hzd::{Gait, VirtualConstraints, ZeroDynamics};
 use biped_runtime::simulate::Simulation;
@@ -115,13 +116,11 @@ impl Record {
                 step: s.step,
             })
             .collect();
-        let fixed: Vec<f64> = zd.q_minus.iter().chain(zd.dq_minus.iter()).copied().collect();
         let steps = sim
             .steps
             .iter()
             .map(|s| {
-                let x: Vec<f64> = s.q_minus.iter().chain(s.dq_minus.iter()).copied().collect();
-                let distance = x.iter().zip(&fixed).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                let distance = distance_to_fixed_point(&s.q_minus, &s.dq_minus, &zd.q_minus, &zd.dq_minus);
                 StepRow { t_impact: s.t_impact, step_length: s.step_length, step_height: s.step_height, distance: Some(distance) }
             })
             .collect();

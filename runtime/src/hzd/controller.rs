@@ -131,7 +131,7 @@ fn norm1<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> f64 {
     (0..C).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max)
 }
 
-impl<R, const N: usize, const M: usize, const NE: usize> Controller<N, M> for HzdController<'_, R, N, M, NE>
+impl<R, const N: usize, const M: usize, const NE: usize> Controller<N, M, NE> for HzdController<'_, R, N, M, NE>
 where
     R: VirtualConstraints<N, M, NE>,
 {

@@ -95,7 +95,7 @@ pub fn step_map<R, C, const N: usize, const M: usize, const NE: usize>(
 ) -> Result<(DVector<f64>, f64), PoincareError>
 where
     R: Robot<N, M, NE>,
-    C: Controller<N, M>,
+    C: Controller<N, M, NE>,
 {
     let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
     let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
@@ -122,7 +122,7 @@ pub fn full_order_poincare<R, C, const N: usize, const M: usize, const NE: usize
 ) -> Result<FullOrderPoincare<N>, PoincareError>
 where
     R: Robot<N, M, NE>,
-    C: Controller<N, M>,
+    C: Controller<N, M, NE>,
 {
     let map = |x: &DVector<f64>| step_map(robot, controller, x, &config.simulation);
     let mut x = DVector::from_iterator(2 * N, q0.iter().chain(dq0.iter()).copied());

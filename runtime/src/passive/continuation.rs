@@ -104,7 +104,55 @@ pub struct Continuation<const N: usize> {
     /// The bifurcations, in the order found.
     pub bifurcations: Vec<Bifurcation>,
     /// Period doublings whose new branch could not be found, with the reason.
-    pub failed_switches: Vec<(f64, String)>,
+    pub failed_switches: Vec<FailedSwitch>,
+}
+
+/// A period doubling whose doubled branch was not found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FailedSwitch {
+    /// The period-p gait just past the bifurcation was not found.
+    #[error("the period-{period_steps} gait at slope {slope:.6} rad past the doubling: {error}")]
+    Base {
+        /// Where the doubling was located.
+        bifurcation_slope: f64,
+        /// The slope tried.
+        slope: f64,
+        /// Its period.
+        period_steps: usize,
+        /// Why.
+        error: PassiveError,
+    },
+    /// Its Jacobian has no eigenvector near -1.
+    #[error("the Jacobian at slope {slope:.6} rad has no eigenvector near -1")]
+    NoEigenvector {
+        /// Where the doubling was located.
+        bifurcation_slope: f64,
+        /// The slope tried.
+        slope: f64,
+    },
+    /// No doubled orbit near the period-p gait, at any amplitude tried.
+    #[error("no period-{} gait found at slope {slope:.6} rad near the period-{period_steps} gait: {last}", 2 * period_steps)]
+    NoDoubledOrbit {
+        /// Where the doubling was located.
+        bifurcation_slope: f64,
+        /// The slope tried.
+        slope: f64,
+        /// The period of the gait that doubled.
+        period_steps: usize,
+        /// The last Newton failure.
+        last: PassiveError,
+    },
+}
+
+impl FailedSwitch {
+    /// The slope of the doubling it failed at.
+    pub fn bifurcation_slope(&self) -> f64 {
+        match self {
+            Self::Base { bifurcation_slope, .. } | Self::NoEigenvector { bifurcation_slope, .. } | Self::NoDoubledOrbit { bifurcation_slope, .. } => {
+                *bifurcation_slope
+            }
+        }
+    }
 }
 
 /// A branch still to follow: its period, first slope and gait, and the grid beyond it.
@@ -144,7 +192,7 @@ where
             }
             match switch(robot, &bifurcation, &unstable, slopes, config) {
                 Ok(next) => pending.push(next),
-                Err(reason) => out.failed_switches.push((bifurcation.slope, reason)),
+                Err(reason) => out.failed_switches.push(reason),
             }
         }
         out.branches.push(branch);
@@ -299,7 +347,7 @@ fn switch<R, const N: usize, const M: usize, const NE: usize>(
     unstable: &BranchPoint<N>,
     slopes: &[f64],
     config: &ContinuationConfig,
-) -> Result<Pending<N>, String>
+) -> Result<Pending<N>, FailedSwitch>
 where
     R: Robot<N, M, NE>,
 {
@@ -311,21 +359,24 @@ where
     let offset = grid.first().map_or(10.0 * config.locate_tolerance, |s| 0.25 * (s - unstable_side).abs()).max(config.locate_tolerance);
     let slope = unstable_side + direction * offset;
     let p = bifurcation.period_steps;
-    let base = solve(robot, slope, &unstable.gait.fixed_point_vector(), p, &config.passive).map_err(|e| e.to_string())?;
+    let bifurcation_slope = bifurcation.slope;
+    let base = solve(robot, slope, &unstable.gait.fixed_point_vector(), p, &config.passive)
+        .map_err(|error| FailedSwitch::Base { bifurcation_slope, slope, period_steps: p, error })?;
     let x = base.fixed_point_vector();
-    let v = eigenvector_near(&base.jacobian, -1.0).ok_or("no eigenvector near -1")?;
+    let v = eigenvector_near(&base.jacobian, -1.0).ok_or(FailedSwitch::NoEigenvector { bifurcation_slope, slope })?;
     let scale = 1.0 + x.norm();
-    let mut last = String::new();
+    let mut last = None;
     for amplitude in [1e-3, 3e-3, 1e-2, 3e-2, 1e-1] {
         for sign in [1.0, -1.0] {
             let guess = &x + &v * (sign * amplitude * scale);
             match solve(robot, slope, &guess, 2 * p, &config.passive) {
                 Ok(gait) => return Ok(Pending { period_steps: 2 * p, start: BranchPoint { slope, gait }, grid }),
-                Err(e) => last = e.to_string(),
+                Err(e) => last = Some(e),
             }
         }
     }
-    Err(format!("no period-{} gait found at slope {slope:.6} rad near the period-{p} gait: {last}", 2 * p))
+    let last = last.unwrap_or(PassiveError::NotConverged { residual: f64::NAN, iterations: 0 });
+    Err(FailedSwitch::NoDoubledOrbit { bifurcation_slope, slope, period_steps: p, last })
 }
 
 /// The unit eigenvector of `a` whose eigenvalue is nearest `shift` (real), by inverse

@@ -1,7 +1,31 @@
 //! States near a gait's fixed point: perturbing one, measuring how far one is, and how fast
-//! a run closes in.
+//! a run closes in; and the peaks a run's samples reach.
 
+use super::Sample;
 use nalgebra::SVector;
+
+/// The largest torques and friction ratio over a run's samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Peaks<const M: usize> {
+    /// `max |u_i|` per motor (N m).
+    pub torque: SVector<f64, M>,
+    /// `max |F_t| / F_n` (NaN-free: a sample without normal force counts as infinite).
+    pub friction_ratio: f64,
+}
+
+/// The peaks over `samples` (zeros for none).
+pub fn peaks<const N: usize, const M: usize>(samples: &[Sample<N, M>]) -> Peaks<M> {
+    let mut out = Peaks { torque: SVector::<f64, M>::zeros(), friction_ratio: 0.0 };
+    for s in samples {
+        for i in 0..M {
+            out.torque[i] = out.torque[i].max(s.u[i].abs());
+        }
+        let f = s.ground_force;
+        let ratio = if f[1] > 0.0 { f[0].abs() / f[1] } else { f64::INFINITY };
+        out.friction_ratio = out.friction_ratio.max(ratio);
+    }
+    out
+}
 
 /// A change to one entry of the state `[q; dq]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
