@@ -148,6 +148,19 @@ impl Symbols {
     }
 }
 
+/// `row . q + offset` of `p` when it is linear in `q` with numeric coefficients and a numeric
+/// offset (a phase, an output). `+0.0` for a zero offset, never `-0.0`.
+pub(crate) fn numeric_linear_form(pool: &Pool, p: &Poly, q: &[Symbol]) -> Option<(Vec<f64>, f64)> {
+    let row = relabel::linear_coefficients(pool, p, q)?;
+    let offset: Option<f64> = p
+        .terms()
+        .iter()
+        .filter(|t| !pool.mono_dependence(t.mono).has(SymbolKind::Coordinate))
+        .map(|t| (t.mono == Pool::ONE).then_some(t.coef))
+        .sum();
+    Some((row, offset? + 0.0))
+}
+
 /// `row . q + offset` when the expression `e` (in the parameters and coordinates of `spec`) is
 /// linear in the coordinates with numeric coefficients, decided exactly on its canonical form;
 /// `offset` is its coordinate-free part at `parameters`. `None` when it is not linear.

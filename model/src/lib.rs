@@ -90,10 +90,28 @@ pub const PROBLEM_FILES: [ProblemFile; 3] = [
 pub const MODEL_FILES: [ModelFile; 3] = [three_link::MODEL_FILE, compass_gait::MODEL_FILE, rabbit::MODEL_FILE];
 
 /// Defines a robot struct over a generated module and implements [`biped_runtime::Robot`]
-/// for it: `generated_robot!(ThreeLink, generated, "docs");`.
+/// for it (and, with `hzd`, [`biped_runtime::hzd::VirtualConstraints`]).
 ///
 /// The struct keeps the parameters and the constants that the generated `prepare` hoisted
-/// out of every function, so a call pays only for what depends on the state.
+/// out of every function, so a call pays only for what depends on the state. A user's crate
+/// includes the code its `build.rs` generated and writes one line; here a built-in module
+/// stands in for it:
+///
+/// ```
+/// use biped_model::three_link::generated;
+/// use biped_runtime::Robot;
+///
+/// biped_model::generated_robot!(
+///     /// My robot, from my model file.
+///     MyRobot,
+///     generated,
+///     hzd
+/// );
+///
+/// let robot = MyRobot::new(generated::Params { mh: 20.0, ..generated::Params::default() });
+/// assert_eq!(robot.coordinate_names(), ["q1", "q2", "q3"]);
+/// assert_eq!(robot.total_mass(), 5.0 + 5.0 + 20.0 + 10.0);
+/// ```
 #[macro_export]
 macro_rules! generated_robot {
     ($(#[$doc:meta])* $robot:ident, $generated:ident, hzd) => {
@@ -148,6 +166,9 @@ macro_rules! generated_robot {
             params: $generated::Params,
             constants: $generated::Constants,
         }
+
+        // The runtime's third dimension is the extended model's, N + 2.
+        const _: () = assert!($generated::EXTENDED_DOF == $generated::DOF + 2);
 
         impl $robot {
             /// The robot with the given parameters.
@@ -318,20 +339,15 @@ macro_rules! generated_robot {
 #[macro_export]
 macro_rules! bezier_inputs {
     ($generated:ident, $db:expr, $ddb:expr, $inv_span:expr) => {{
-        let (db, ddb) = ($db, $ddb);
         let mut bezier = $crate::__private::SVector::<f64, { 2 * $generated::ACTUATORS + 1 }>::zeros();
-        for i in 0..$generated::ACTUATORS {
-            bezier[i] = db[i];
-            bezier[$generated::ACTUATORS + i] = ddb[i];
-        }
-        bezier[2 * $generated::ACTUATORS] = $inv_span;
+        $crate::__private::pack_inputs($db.as_slice(), $ddb.as_slice(), $inv_span, bezier.as_mut_slice());
         bezier
     }};
 }
 
 #[doc(hidden)]
 pub mod __private {
-    pub use biped_runtime::hzd::VirtualConstraints;
+    pub use biped_runtime::hzd::{VirtualConstraints, pack_inputs};
     pub use biped_runtime::{DynamicsTerms, Real, Robot};
     pub use nalgebra::{SMatrix, SVector};
 }

@@ -16,7 +16,7 @@ mod zero_dynamics;
 
 pub use admissibility::{AdmissibilityError, check_admissible};
 pub use analysis::{AnalysisError, GaitAnalysis, analyze_gait};
-pub use bezier::{BezierValues, MAX_DEGREE};
+pub use bezier::{BezierValues, MAX_DEGREE, pack_inputs};
 pub use controller::{Gains, HzdController, HzdTerms};
 pub use gait::{Gait, GaitError, check_rows};
 pub use surface::{SurfacePoint, impact_invariant_gait};

@@ -82,6 +82,7 @@ pub fn impact_map<R, T: Real, const N: usize, const M: usize, const NE: usize>(
 where
     R: Robot<N, M, NE> + ?Sized,
 {
+    let _ = R::EXTENDED_DIMENSION;
     let de = robot.extended_mass_matrix(q_minus);
     let e2 = robot.extended_swing_foot_jacobian(q_minus);
     let values = || q_minus.iter().map(|x| x.value()).collect();

@@ -23,6 +23,13 @@ pub struct DynamicsTerms<const N: usize, T = f64> {
 /// state is generic over the scalar: `f64`, or a [`crate::scalar::Jet`] that carries exact
 /// derivatives through it.
 pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
+    /// `NE = N + 2`, checked when code that needs the extended model (the impact map) is
+    /// compiled for a robot: a wrong `NE` is a compile error, not a wrong answer.
+    const EXTENDED_DIMENSION: usize = {
+        assert!(NE == N + 2, "NE must be N + 2: the extended model adds the stance foot's two coordinates");
+        NE
+    };
+
     /// The model's name.
     fn name(&self) -> &str;
 

@@ -5,7 +5,7 @@ mod config;
 mod outcome;
 mod perturb;
 
-pub use config::SimConfig;
+pub use config::{HipFloor, SimConfig};
 pub use outcome::{Fall, Outcome};
 pub use perturb::{Change, Peaks, Perturbation, distance_to_fixed_point, observed_contraction, peaks, perturb};
 
@@ -225,6 +225,8 @@ struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize> {
     steps: Vec<StepRecord<N>>,
     /// Index of the next grid sample (its time is `index * interval`).
     next_sample: usize,
+    /// Below this hip height the robot has fallen (m), from the start's.
+    hip_floor: f64,
 }
 
 impl<'a, R, C, const N: usize, const M: usize, const NE: usize> Simulator<'a, R, C, N, M, NE>
@@ -243,6 +245,7 @@ where
             samples: Vec::with_capacity(capacity),
             steps: Vec::new(),
             next_sample: 0,
+            hip_floor: f64::NEG_INFINITY,
         }
     }
 
@@ -292,6 +295,7 @@ where
             Err(e) => return self.finish(Self::flow_outcome(0.0, e), 0.0, x0, Stats::default()),
         };
         let mut t_start = 0.0;
+        self.hip_floor = config.hip_floor.height(self.robot().hip_position(&split(&x0).0)[1]);
         let (height, ahead) = self.guard(&x0);
         if config.impacts && ahead && height < -config.rearm_height {
             return self.finish(Outcome::StartsInsideGround { depth: -height }, 0.0, x0, Stats::default());
@@ -431,7 +435,7 @@ where
     fn fall(&mut self, x: &State<N>, derivative: Option<&State<N>>) -> Option<Fall> {
         let (q, dq) = split(x);
         let height = self.robot().hip_position(&q)[1];
-        if height < self.config.min_hip_height {
+        if height < self.hip_floor {
             return Some(Fall::HipTooLow { height });
         }
         let ddq: SVector<f64, N> = match derivative {

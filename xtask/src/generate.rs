@@ -27,7 +27,7 @@ fn built_in_models() -> Result<Vec<(PathBuf, PathBuf)>> {
 fn render(model: &Path) -> Result<String> {
     let text = fs::read_to_string(model).with_context(|| format!("reading {}", model.display()))?;
     let label = model.strip_prefix(root()).unwrap_or(model).display().to_string();
-    let generated = biped_codegen::generate_from_source(&text, &label)?;
+    let generated = biped_codegen::generate_with_header(&text, &label, biped_codegen::XTASK_REGENERATE)?;
     Ok(generated.source)
 }
 

@@ -178,11 +178,11 @@ fn set_bezier<const M: usize>(
     ddb: &SVector<f64, M>,
     inv_span: f64,
 ) {
-    for i in 0..M {
-        point[inputs[i].index()] = db[i];
-        point[inputs[M + i].index()] = ddb[i];
+    let mut packed = vec![0.0; 2 * M + 1];
+    biped_runtime::hzd::pack_inputs(db.as_slice(), ddb.as_slice(), inv_span, &mut packed);
+    for (symbol, value) in inputs.iter().zip(packed) {
+        point[symbol.index()] = value;
     }
-    point[inputs[2 * M].index()] = inv_span;
 }
 
 /// Calls `$visitor.visit` with the [`SymbolicRobot`] of `$mech` at the first of the listed

@@ -1,7 +1,7 @@
 //! The virtual-constraint side of the model: the phase `theta = c q + theta0`, the outputs
 //! `y = H0 q + y0`, and the pieces of their Lie derivatives with the Bezier values as inputs.
 
-use super::{Matrix, Symbols, dot, relabel::linear_coefficients};
+use super::{Matrix, Symbols, dot, numeric_linear_form};
 use crate::spec::{RobotSpec, SpecError};
 use crate::symbolic::{Poly, Pool, Symbol, SymbolKind};
 use nalgebra::DMatrix;
@@ -43,17 +43,8 @@ pub(super) fn derive(
         ));
     }
     let linear = |pool: &Pool, p: &Poly, span: &std::ops::Range<usize>, what: &str| -> Result<(Vec<f64>, f64), SpecError> {
-        let coefficients = linear_coefficients(pool, p, &symbols.q);
-        let offset: Option<f64> = p
-            .terms()
-            .iter()
-            .filter(|t| !pool.mono_dependence(t.mono).has(SymbolKind::Coordinate))
-            .map(|t| (t.mono == Pool::ONE).then_some(t.coef))
-            .sum();
-        match (coefficients, offset) {
-            (Some(c), Some(o)) => Ok((c, o)),
-            _ => Err(spec.source.error(span, format!("{what} must be linear in the coordinates with a numeric offset"))),
-        }
+        numeric_linear_form(pool, p, &symbols.q)
+            .ok_or_else(|| spec.source.error(span, format!("{what} must be linear in the coordinates with a numeric offset")))
     };
     let (phase_row, phase_offset) = linear(pool, phase, &phase_span, "the phase variable")?;
     let mut output_matrix = Vec::new();

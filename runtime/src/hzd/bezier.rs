@@ -23,6 +23,38 @@ pub const MAX_DEGREE: usize = 15;
 /// differences `n (alpha_{k+1} - alpha_k)` and `n (n - 1) (alpha_{k+2} - 2 alpha_{k+1} + alpha_k)`.
 pub(crate) fn evaluate<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> BezierValues<M, T> {
     let n = alpha.len() - 1;
+    let (basis, lower) = bernstein(s, n);
+    let mut value = SVector::zeros();
+    for k in 0..=n {
+        value += alpha[k] * basis[k];
+    }
+    let mut first = SVector::zeros();
+    if n >= 1 {
+        for k in 0..n {
+            first += (alpha[k + 1] - alpha[k]) * lower[1][k];
+        }
+        first *= T::from(n as f64);
+    }
+    let mut second = SVector::zeros();
+    if n >= 2 {
+        for k in 0..n - 1 {
+            second += (alpha[k + 2] - alpha[k + 1] * T::from(2.0) + alpha[k]) * lower[0][k];
+        }
+        second *= T::from((n * (n - 1)) as f64);
+    }
+    BezierValues { value, first, second }
+}
+
+/// `b(s)` alone (for kinematic checks that need no derivatives): the Bernstein basis, then
+/// one weighted sum of the control points.
+pub(crate) fn value<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> SVector<T, M> {
+    let (basis, _) = bernstein(s, alpha.len() - 1);
+    alpha.iter().zip(&basis).fold(SVector::zeros(), |sum, (a, b)| sum + a * *b)
+}
+
+/// The Bernstein basis of degree `n` at `s` by the de Casteljau triangle on scalars, with the
+/// rows of degrees `n - 2` and `n - 1` it passes through (the derivatives' bases).
+fn bernstein<T: Real>(s: T, n: usize) -> ([T; MAX_DEGREE + 1], [[T; MAX_DEGREE + 1]; 2]) {
     debug_assert!(n <= MAX_DEGREE);
     let t = -s + 1.0;
     let mut basis = [T::zero(); MAX_DEGREE + 1];
@@ -46,42 +78,18 @@ pub(crate) fn evaluate<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -
     if n == 2 {
         lower[0][0] = T::one();
     }
-    let mut value = SVector::zeros();
-    for k in 0..=n {
-        value += alpha[k] * basis[k];
-    }
-    let mut first = SVector::zeros();
-    if n >= 1 {
-        for k in 0..n {
-            first += (alpha[k + 1] - alpha[k]) * lower[1][k];
-        }
-        first *= T::from(n as f64);
-    }
-    let mut second = SVector::zeros();
-    if n >= 2 {
-        for k in 0..n - 1 {
-            second += (alpha[k + 2] - alpha[k + 1] * T::from(2.0) + alpha[k]) * lower[0][k];
-        }
-        second *= T::from((n * (n - 1)) as f64);
-    }
-    BezierValues { value, first, second }
+    (basis, lower)
 }
 
-/// `b(s)` alone (for kinematic checks that need no derivatives): the Bernstein basis by the
-/// de Casteljau triangle on scalars, then one weighted sum of the control points.
-pub(crate) fn value<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> SVector<T, M> {
-    let n = alpha.len() - 1;
-    debug_assert!(n <= MAX_DEGREE);
-    let t = -s + 1.0;
-    let mut basis = [T::zero(); MAX_DEGREE + 1];
-    basis[0] = T::one();
-    for j in 1..=n {
-        for k in (1..=j).rev() {
-            basis[k] = t * basis[k] + s * basis[k - 1];
-        }
-        basis[0] *= t;
-    }
-    alpha.iter().zip(&basis).fold(SVector::zeros(), |sum, (a, b)| sum + a * *b)
+/// Packs `b'` and `b''` of the `M` outputs and `1 / (theta- - theta+)` into `out`, the layout
+/// of the generated Lie-derivative functions' `bezier` argument (codegen creates their input
+/// symbols in this order): `[b'_0 .. b'_{M-1}, b''_0 .. b''_{M-1}, 1 / span]`, `2M + 1` values.
+#[inline]
+pub fn pack_inputs(db: &[f64], ddb: &[f64], inv_span: f64, out: &mut [f64]) {
+    let m = db.len();
+    out[..m].copy_from_slice(db);
+    out[m..2 * m].copy_from_slice(ddb);
+    out[2 * m] = inv_span;
 }
 
 /// A Bezier polynomial rewritten in powers of `s`, for a controller that evaluates the same

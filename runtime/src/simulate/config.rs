@@ -16,8 +16,9 @@ pub struct SimConfig {
     pub impacts: bool,
     /// Friction coefficient an impact impulse must respect; 0.7 is rubber on a hard floor.
     pub friction: f64,
-    /// The robot has fallen when its hip drops below this height (m).
-    pub min_hip_height: f64,
+    /// The robot has fallen when its hip (the centre of mass for a model without one) drops
+    /// below this.
+    pub hip_floor: HipFloor,
     /// The stance foot leaves the ground when its normal force drops below this (N).
     pub min_normal_force: f64,
     /// The guard re-arms after an impact once the swing foot is this high (m): the state just
@@ -33,6 +34,27 @@ pub struct SimConfig {
     pub max_samples: usize,
 }
 
+/// Where the hip counts as fallen: relative to the robot's own size by default, so that a
+/// small robot is not fallen from the start and a tall one is not walking on its knees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HipFloor {
+    /// Below this fraction of the hip's height above the stance foot at the start of the run
+    /// (the default, one half, is far below any walking posture).
+    FractionOfStart(f64),
+    /// Below this height above the stance foot (m).
+    Height(f64),
+}
+
+impl HipFloor {
+    /// The floor for a run whose hip starts at `start_height`.
+    pub fn height(self, start_height: f64) -> f64 {
+        match self {
+            Self::FractionOfStart(fraction) => fraction * start_height,
+            Self::Height(height) => height,
+        }
+    }
+}
+
 impl SimConfig {
     /// Walking: impacts on, `rtol = 1e-10`, up to 60 s and 100 steps, no samples.
     pub fn walking() -> Self {
@@ -42,8 +64,7 @@ impl SimConfig {
             max_steps: 100,
             impacts: true,
             friction: crate::DEFAULT_FRICTION,
-            // Half of a one-metre leg: far below any walking posture.
-            min_hip_height: 0.5,
+            hip_floor: HipFloor::FractionOfStart(0.5),
             min_normal_force: 0.0,
             // A tenth of a millimetre: above rounding, below any real foot clearance.
             rearm_height: 1e-4,

@@ -7,7 +7,7 @@ use crate::impact::{ImpactError, InvalidImpact};
 /// Why the robot is considered fallen.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum Fall {
-    /// The hip dropped below [`super::SimConfig::min_hip_height`].
+    /// The hip dropped below [`super::SimConfig::hip_floor`].
     #[error("the hip dropped to {height} m")]
     HipTooLow {
         /// Hip height (m).

@@ -4,7 +4,7 @@ use biped_model::RobotVisitor;
 use biped_model::compass_gait::CompassGait;
 use biped_model::three_link::ThreeLink;
 use biped_runtime::hzd::VirtualConstraints;
-use biped_runtime::simulate::{energy, split};
+use biped_runtime::simulate::{HipFloor, energy, split};
 use biped_runtime::{Fall, Outcome, Robot, SimConfig, ZeroTorque, simulate};
 use biped_tests::for_each_robot;
 use nalgebra::{SVector, Vector2, Vector3};
@@ -121,12 +121,17 @@ fn standing_still_gives_the_weight_as_normal_force() {
 #[test]
 fn a_hip_below_the_limit_is_a_fall() {
     let robot = ThreeLink::default();
-    let config = SimConfig { min_normal_force: f64::NEG_INFINITY, ..SimConfig::walking() };
-    let sim = simulate(&robot, &ZeroTorque, &Vector3::new(0.1, -0.2, 3.0), &Vector3::new(1.0, 0.0, 0.0), &config);
-    match sim.outcome {
-        Outcome::Fell { reason: Fall::HipTooLow { height }, .. } => {
-            assert!(height < config.min_hip_height && height > config.min_hip_height - 0.1, "hip at {height} m");
+    let q = Vector3::new(0.1, -0.2, 3.0);
+    // The default floor is half the hip's starting height (here cos 0.1 m); a fixed one is a choice.
+    for (floor, limit) in [(HipFloor::FractionOfStart(0.5), 0.5 * 0.1_f64.cos()), (HipFloor::Height(0.7), 0.7)] {
+        let config = SimConfig { min_normal_force: f64::NEG_INFINITY, hip_floor: floor, ..SimConfig::walking() };
+        assert_eq!(config.hip_floor.height(robot.hip_position(&q)[1]), limit);
+        let sim = simulate(&robot, &ZeroTorque, &q, &Vector3::new(1.0, 0.0, 0.0), &config);
+        match sim.outcome {
+            Outcome::Fell { reason: Fall::HipTooLow { height }, .. } => {
+                assert!(height < limit && height > limit - 0.1, "hip at {height} m, floor {limit} m");
+            }
+            other => panic!("expected the hip to drop, got {other}"),
         }
-        other => panic!("expected the hip to drop, got {other}"),
     }
 }

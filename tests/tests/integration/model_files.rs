@@ -228,7 +228,7 @@ fn thousands_of_mutated_model_files_give_an_error_or_a_model_never_a_panic() {
             Ok((spec, mut mech)) => {
                 accepted += 1;
                 if accepted % 25 == 0 {
-                    let generated = biped_codegen::emit::generate(&spec, &mut mech, "mutant.toml");
+                    let generated = biped_codegen::emit::generate(&spec, &mut mech, "mutant.toml", "regenerate it");
                     assert!(generated.source.contains("pub fn mass_matrix"));
                 }
             }
