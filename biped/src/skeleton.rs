@@ -56,7 +56,7 @@ impl Skeleton {
 
     /// The hip at `q` (the centre of mass for a model that names no hip).
     pub fn hip(&self, q: &[f64]) -> [f64; 2] {
-        self.place(q, self.mechanics.hip.as_deref().unwrap_or(&self.mechanics.center_of_mass))
+        self.place(q, self.mechanics.hip_or_center_of_mass())
     }
 
     fn place(&self, q: &[f64], p: &[Poly]) -> [f64; 2] {

@@ -110,6 +110,12 @@ impl Mechanics {
         self.symbols.q.len()
     }
 
+    /// The point that decides a fall: `[contact] hip`, or the centre of mass for a model that
+    /// names none.
+    pub fn hip_or_center_of_mass(&self) -> &[Poly] {
+        self.hip.as_deref().unwrap_or(&self.center_of_mass)
+    }
+
     /// Number of actuators.
     pub fn actuators(&self) -> usize {
         self.input_matrix.first().map_or(0, Vec::len)

@@ -141,6 +141,8 @@ pub struct Spans {
     pub actuators: Vec<Range<usize>>,
     /// `coordinates`.
     pub coordinates: Range<usize>,
+    /// `[gravity] g`.
+    pub gravity: Range<usize>,
     /// `[hzd] phase` and each output.
     pub hzd: Option<(Range<usize>, Vec<Range<usize>>)>,
 }

@@ -120,7 +120,7 @@ impl<const N: usize, const M: usize, const NE: usize> Robot<N, M, NE> for Symbol
         self.scalar::<f64>(&SVector::zeros(), &SVector::zeros(), |m| &m.gravity)
     }
     fn hip_position<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T> {
-        self.vector(q, &SVector::zeros(), |m| m.hip.as_deref().unwrap_or(&m.center_of_mass))
+        self.vector(q, &SVector::zeros(), Mechanics::hip_or_center_of_mass)
     }
     fn extended_mass_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, NE, NE> {
         self.matrix(q, &SVector::zeros(), |m| &m.extended_mass_matrix)

@@ -135,13 +135,11 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
             rows(&mech.extended_swing_foot_jacobian),
         ),
     ];
-    let (hip, doc) = match &mech.hip {
-        Some(hip) => (hip.clone(), "Position `[x, y]` of the point named `[contact] hip` (it decides a fall)."),
-        None => {
-            (mech.center_of_mass.clone(), "The model names no `[contact] hip`: the centre of mass stands in for it (it decides a fall).")
-        }
+    let doc = match &mech.hip {
+        Some(_) => "Position `[x, y]` of the point named `[contact] hip` (it decides a fall).",
+        None => "The model names no `[contact] hip`: the centre of mass stands in for it (it decides a fall).",
     };
-    specs.push(f("hip_position", &[doc], &[K, Q], Shape::Vector(2), hip));
+    specs.push(f("hip_position", &[doc], &[K, Q], Shape::Vector(2), mech.hip_or_center_of_mass().to_vec()));
     if let Some(h) = &mech.hzd {
         let p = h.output_matrix.len();
         let bezier = Bezier(2 * p + 1);

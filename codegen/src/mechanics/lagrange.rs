@@ -73,7 +73,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     let q = &symbols.q;
     let dq = &symbols.dq;
     let dq_polys: Vec<Poly> = dq.iter().map(|&s| pool.var(s)).collect();
-    let gravity = lower_at(&mut pool, &spec.gravity, &spec.spans.coordinates)?;
+    let gravity = lower_at(&mut pool, &spec.gravity, &spec.spans.gravity)?;
 
     // D = sum m J^T J + I Jw^T Jw, built from Jacobians (equal to d2K/ddq2, which a test checks).
     let mut mass_matrix: Matrix = vec![vec![Poly::zero(); n]; n];

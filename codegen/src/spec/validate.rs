@@ -139,6 +139,7 @@ impl Checker {
             impact: raw.impact.span(),
             actuators: actuator_spans,
             coordinates: raw.coordinates.span(),
+            gravity: raw.gravity.get_ref().g.span(),
             hzd: hzd_spans,
         };
         Ok(RobotSpec {

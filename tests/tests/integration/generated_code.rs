@@ -73,12 +73,53 @@ impl RobotVisitor for MatchesSymbolic<'_> {
                 &values(&mut ev, &mech.swing_foot_jacobian),
             );
             assert_close(&format!("{name} centre of mass"), &robot.center_of_mass(&q), &values(&mut ev, &column(&mech.center_of_mass)));
+            assert_close(
+                &format!("{name} centre-of-mass Jacobian"),
+                &robot.center_of_mass_jacobian(&q),
+                &values(&mut ev, &mech.center_of_mass_jacobian),
+            );
+            assert_close(
+                &format!("{name} centre-of-mass bias"),
+                &robot.center_of_mass_bias(&q, &dq),
+                &values(&mut ev, &column(&mech.center_of_mass_bias)),
+            );
+            let momentum = SMatrix::<f64, 1, 1>::new(robot.angular_momentum(&q, &dq));
+            assert_close(&format!("{name} angular momentum"), &momentum, &values(&mut ev, &column(&[mech.angular_momentum.clone()])));
+            assert_close(&format!("{name} hip"), &robot.hip_position(&q), &values(&mut ev, &column(mech.hip_or_center_of_mass())));
+            let constants = SMatrix::<f64, 2, 1>::new(robot.total_mass(), robot.gravity());
+            assert_close(&format!("{name} M, g"), &constants, &values(&mut ev, &column(&[mech.total_mass.clone(), mech.gravity.clone()])));
             assert_close(&format!("{name} De"), &robot.extended_mass_matrix(&q), &values(&mut ev, &mech.extended_mass_matrix));
             assert_close(
                 &format!("{name} E2"),
                 &robot.extended_swing_foot_jacobian(&q),
                 &values(&mut ev, &mech.extended_swing_foot_jacobian),
             );
+            if let Some(h) = &mech.hzd {
+                // The Lie-derivative pieces with random Bezier values.
+                let db = random_vector::<M>(&mut rng, 3.0);
+                let ddb = random_vector::<M>(&mut rng, 10.0);
+                let inv_span = rng.random_range(-4.0..-0.5);
+                let mut packed = vec![0.0; 2 * M + 1];
+                biped_runtime::hzd::pack_inputs(db.as_slice(), ddb.as_slice(), inv_span, &mut packed);
+                let mut point = point.clone();
+                for (s, v) in h.inputs.iter().zip(&packed) {
+                    point[s.index()] = *v;
+                }
+                let mut ev = Evaluator::new(&mech.pool, &point);
+                assert_close(&format!("{name} dh/dq"), &robot.output_jacobian(&q, &db, inv_span), &values(&mut ev, &h.output_jacobian));
+                assert_close(
+                    &format!("{name} Lf2h velocity term"),
+                    &robot.output_velocity_term(&q, &dq, &db, &ddb, inv_span),
+                    &values(&mut ev, &column(&h.output_velocity_term)),
+                );
+            }
+        }
+        if let Some(h) = &mech.hzd {
+            let rows = |m: &[Vec<f64>]| DMatrix::from_fn(m.len(), m.first().map_or(0, Vec::len), |i, j| m[i][j]);
+            assert_close(&format!("{} H0", robot.name()), &robot.output_matrix(), &rows(&h.output_matrix));
+            assert_close(&format!("{} y0", robot.name()), &robot.output_offset(), &rows(&[h.output_offset.clone()]).transpose());
+            assert_close(&format!("{} c", robot.name()), &robot.phase_row(), &rows(&[h.phase_row.clone()]));
+            assert_eq!(robot.phase_offset(), h.phase_offset, "{}: theta0", robot.name());
         }
         let relabel = DMatrix::from_fn(N, N, |i, j| mech.relabel[i][j]);
         assert_close(&format!("{} R", robot.name()), &robot.relabel_matrix(), &relabel);

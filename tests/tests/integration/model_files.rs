@@ -241,3 +241,8 @@ fn thousands_of_mutated_model_files_give_an_error_or_a_model_never_a_panic() {
     }
     assert!(accepted > 100 && refused > 100, "mutations should both pass and fail: {accepted} accepted, {refused} refused");
 }
+
+#[test]
+fn a_division_by_zero_in_gravity_is_reported_at_the_gravity_section() {
+    expect_error("[gravity]\ng = \"g\"", "[gravity]\ng = \"g / (m - m)\"", "\"g / (m - m)\"", "division by zero");
+}
