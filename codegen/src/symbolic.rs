@@ -466,3 +466,87 @@ fn merge_factors(a: &[(AtomId, i32)], b: &[(AtomId, i32)]) -> Vec<(AtomId, i32)>
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Evaluator, Pool, SymbolKind};
+
+    /// A pool with coordinates `x`, `y` and a parameter `a`.
+    fn pool() -> (Pool, [super::Symbol; 3]) {
+        let mut pool = Pool::new();
+        let x = pool.symbol("x", SymbolKind::Coordinate);
+        let y = pool.symbol("y", SymbolKind::Coordinate);
+        let a = pool.symbol("a", SymbolKind::Parameter);
+        (pool, [x, y, a])
+    }
+
+    #[test]
+    fn equal_expressions_built_differently_are_equal_and_intern_to_one_id() {
+        let (mut pool, [x, y, a]) = pool();
+        let (x, y, a) = (pool.var(x), pool.var(y), pool.var(a));
+        // a (x + y) and y a + a x.
+        let sum = x.add(&y);
+        let left = pool.mul(&a, &sum);
+        let ya = pool.mul(&y, &a);
+        let ax = pool.mul(&a, &x);
+        let right = ya.add(&ax);
+        assert_eq!(left, right);
+        assert_eq!(pool.intern_expr(left.clone()), pool.intern_expr(right));
+        // sin(x + y) built from either order of the sum is one atom.
+        let yx = y.add(&x);
+        let (s1, s2) = (pool.sin(&sum), pool.sin(&yx));
+        assert_eq!(s1, s2);
+        // Cancellation happens as expressions are built.
+        assert!(left.sub(&ya).sub(&ax).is_zero());
+    }
+
+    #[test]
+    fn sin_squared_plus_cos_squared_collapses_to_one() {
+        let (mut pool, [x, y, _]) = pool();
+        let angle = pool.var(x).add(&pool.var(y).scale(2.0));
+        let (s, c) = (pool.sin(&angle), pool.cos(&angle));
+        let one = pool.mul(&s, &s).add(&pool.mul(&c, &c));
+        assert_eq!(pool.as_constant(&one), Some(1.0), "sin^2 + cos^2 of x + 2y");
+        // And the product-to-sum form: 2 sin cos = sin(2 angle).
+        let double = pool.mul(&s, &c).scale(2.0);
+        let twice = angle.scale(2.0);
+        assert_eq!(double, pool.sin(&twice));
+    }
+
+    #[test]
+    fn derivatives_follow_the_product_chain_and_quotient_rules() {
+        let (mut pool, [xs, ys, as_]) = pool();
+        let (x, y, a) = (pool.var(xs), pool.var(ys), pool.var(as_));
+        // d/dx [a x^2 sin(y) + cos(x y)] = 2 a x sin(y) - y sin(x y).
+        let x2 = pool.mul(&x, &x);
+        let sin_y = pool.sin(&y);
+        let term = pool.mul(&a, &x2);
+        let first = pool.mul(&term, &sin_y);
+        let xy = pool.mul(&x, &y);
+        let f = first.add(&pool.cos(&xy));
+        let df = pool.diff(&f, xs);
+        let ax = pool.mul(&a, &x);
+        let expected_first = pool.mul(&ax, &sin_y).scale(2.0);
+        let sin_xy = pool.sin(&xy);
+        let expected = expected_first.sub(&pool.mul(&y, &sin_xy));
+        assert_eq!(df, expected);
+        // The derivative of a parameter-only expression with respect to a coordinate is zero,
+        // and d/dx (1 / x) = -1 / x^2 (checked by evaluation).
+        assert!(pool.diff(&a, xs).is_zero());
+        let one = pool.constant(1.0);
+        let inverse = pool.div(&one, &x).expect("x is not zero");
+        let d_inverse = pool.diff(&inverse, xs);
+        let values = [0.7_f64, -1.3, 2.0];
+        let mut ev: Evaluator<'_, f64> = Evaluator::new(&pool, &values);
+        assert!((ev.eval(&d_inverse) + 1.0 / (0.7_f64 * 0.7)).abs() < 1e-14);
+        assert!((ev.eval(&df) - (2.0 * 2.0 * 0.7 * (-1.3_f64).sin() + 1.3 * (0.7 * -1.3_f64).sin())).abs() < 1e-13);
+    }
+
+    #[test]
+    fn division_by_an_identically_zero_expression_is_refused() {
+        let (mut pool, [x, _, _]) = pool();
+        let x = pool.var(x);
+        let zero = x.sub(&x);
+        assert!(pool.div(&x, &zero).is_none());
+    }
+}

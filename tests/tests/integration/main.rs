@@ -1,5 +1,6 @@
 //! Integration tests, one module per stage of the pipeline.
 
+mod architecture;
 mod cli;
 mod design;
 mod generated_code;
