@@ -253,7 +253,7 @@ impl RobotVisitor for Walk<'_> {
     }
 }
 
-/// `summary.json`: the keys, the analysis and what the simulation showed.
+/// `summary.json`: the design's key numbers, the analysis and what the simulation showed.
 #[derive(Serialize)]
 struct Summary<'a> {
     model: &'a str,

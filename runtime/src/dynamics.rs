@@ -23,7 +23,8 @@ pub enum DynamicsError {
     },
 }
 
-/// `ddq = D^-1 (B u - C dq - G)`, solved by Cholesky factorization of `D`.
+/// `ddq = D^-1 (B u - C dq - G)`, solved by the unrolled `LDL^T` factorization of `D`
+/// ([`crate::linalg::solve_spd`]).
 pub fn forward_dynamics<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     q: &SVector<f64, N>,

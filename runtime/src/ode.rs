@@ -11,6 +11,15 @@ mod coefficients;
 use coefficients::*;
 use nalgebra::SMatrix;
 
+/// The step-size controller's constants, DOP853's defaults (Hairer's `dop853.f`): the next
+/// step is `h SAFETY err^(-1/8)`, at least `MIN_SHRINK h` and at most `MAX_GROWTH h` (no
+/// growth right after a rejection).
+const SAFETY: f64 = 0.9;
+/// See [`SAFETY`].
+const MIN_SHRINK: f64 = 0.333;
+/// See [`SAFETY`].
+const MAX_GROWTH: f64 = 6.0;
+
 /// A right-hand side `dx/dt = f(t, x)`.
 pub trait OdeSystem<const R: usize, const C: usize> {
     /// Why `f` could not be evaluated.
@@ -233,7 +242,8 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         (sum / (R * C) as f64).sqrt()
     }
 
-    /// Hairer's starting step: an Euler probe of the second derivative.
+    /// Hairer's starting step: an Euler probe of the second derivative (Hairer, Norsett and
+    /// Wanner, Solving ODEs I, II.4, with DOP853's constants).
     fn initial_step<S: OdeSystem<R, C>>(&mut self, system: &mut S) -> Result<f64, OdeError<S::Error>> {
         let x0 = self.x;
         let d0 = self.scaled_norm(&x0, &x0, &x0);
@@ -288,9 +298,10 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
                 rejected_last = true;
                 continue;
             }
-            // Step-size factor `0.9 err^(-1/8)` with Hairer's limits; the eighth root as three
-            // square roots, a third of the cost of `powf` on every step.
-            let factor = (0.9 / err.sqrt().sqrt().sqrt()).clamp(0.333, if rejected_last { 1.0 } else { 6.0 });
+            // Step-size factor `SAFETY err^(-1/8)` within Hairer's limits; the eighth root as
+            // three square roots, a third of the cost of `powf` on every step.
+            let grow = if rejected_last { 1.0 } else { MAX_GROWTH };
+            let factor = (SAFETY / err.sqrt().sqrt().sqrt()).clamp(MIN_SHRINK, grow);
             if err <= 1.0 {
                 let k13 = Self::eval(system, t + h, &x_new, &mut self.stats)?;
                 let stages = [k1, k6, k7, k8, k9, k10, k11, k12, k13];

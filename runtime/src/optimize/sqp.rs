@@ -10,8 +10,9 @@ pub struct SqpConfig {
     /// At most this many iterations.
     pub max_iterations: usize,
     /// Converged when the Lagrangian's gradient (infinity norm, relative to `1 + |grad f|`) and
-    /// the complementarity are below this. The default, 1e-6, sits just above the accuracy of
-    /// central-difference derivatives (about 1e-7 relative); exact derivatives allow less.
+    /// the complementarity are below this. The default, 1e-6, is a usual default of SQP
+    /// solvers; the gait design's derivatives are exact (dual numbers), so a tighter one is
+    /// reachable and costs iterations.
     pub optimality_tolerance: f64,
     /// Converged when no constraint is violated by more than this.
     pub feasibility_tolerance: f64,
@@ -42,6 +43,22 @@ pub struct SqpStats {
     /// Final largest `|mu_i g_i|`.
     pub complementarity: f64,
 }
+
+/// Sufficient decrease of the merit function along the step (Armijo; Nocedal and Wright's
+/// usual `c1`).
+const ARMIJO: f64 = 1e-4;
+/// The line search halves the step, down to this fraction of it.
+const MIN_STEP_FRACTION: f64 = 1e-10;
+/// More failed line searches in a row than this (each restarts the Hessian) stop the solve.
+const MAX_STALLS: usize = 3;
+/// Powell's damping of the BFGS update: the full update when `s'y >= 0.2 s'Bs`, else the
+/// mix with `B s` that makes `s'r = 0.2 s'Bs` (Powell 1978; Nocedal and Wright, eq. 18.15).
+const POWELL_DAMPING: f64 = 0.2;
+/// The L1 penalty is kept at this multiple of the largest multiplier (Powell's rule wants it
+/// above them; the margin keeps the merit exact through small changes of the multipliers).
+const PENALTY_MARGIN: f64 = 1.5;
+/// The elastic QP's penalty on its slacks is ten times the merit penalty, within these bounds.
+const ELASTIC_PENALTY: (f64, f64) = (1.0, 1e4);
 
 /// How the solve ended; `E` is the problem's evaluation error.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,7 +172,7 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
                 &current.equality_jacobian,
                 &current.inequalities,
                 &current.inequality_jacobian,
-                rho.clamp(1.0, 1e4) * 10.0,
+                rho.clamp(ELASTIC_PENALTY.0, ELASTIC_PENALTY.1) * 10.0,
                 trust,
             )
         };
@@ -187,7 +204,8 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
         // after a spike in the multipliers; a penalty stuck far above them makes every step
         // along a curved constraint look bad and stalls the line search.
         let largest = lambda.amax().max(mu.amax());
-        rho = if rho < 1.1 * largest { 1.5 * largest } else { (1.5 * largest).max(0.5 * (rho + 1.5 * largest)) };
+        let target = PENALTY_MARGIN * largest;
+        rho = if rho < 1.1 * largest { target } else { target.max(0.5 * (rho + target)) };
         let merit = |v: &Values| v.objective + rho * l1_violation(&v.equalities, &v.inequalities);
         let d = step.step;
         let slope = current.gradient.dot(&d) - rho * l1_violation(&current.equalities, &current.inequalities);
@@ -200,18 +218,18 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
         };
         let mut alpha = 1.0;
         let mut accepted = None;
-        while alpha > 1e-10 && accepted.is_none() {
+        while alpha > MIN_STEP_FRACTION && accepted.is_none() {
             let trial = &x + &d * alpha;
             stats.value_evaluations += 1;
             if let Ok(v) = problem.values(&trial) {
-                if merit(&v) <= phi0 + 1e-4 * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
+                if merit(&v) <= phi0 + ARMIJO * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
                     accepted = accept(trial, &mut stats);
                 } else if alpha == 1.0 {
                     // Second-order correction against the Maratos effect: pull the full step
                     // back onto the curved equality constraints by a least-norm correction.
                     if let Some(corrected) = second_order_correction(&current.equality_jacobian, &v.equalities).map(|c| &trial + c) {
                         stats.value_evaluations += 1;
-                        if problem.values(&corrected).is_ok_and(|vc| merit(&vc) <= phi0 + 1e-4 * slope.min(0.0)) {
+                        if problem.values(&corrected).is_ok_and(|vc| merit(&vc) <= phi0 + ARMIJO * slope.min(0.0)) {
                             accepted = accept(corrected, &mut stats);
                         }
                     }
@@ -221,7 +239,7 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
         }
         let Some((x_new, next)) = accepted else {
             stalled += 1;
-            if stalled > 3 {
+            if stalled > MAX_STALLS {
                 break;
             }
             hessian = DMatrix::identity(n, n) * hessian.diagonal().amax().max(1.0);
@@ -243,7 +261,7 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
         let sbs = s.dot(&bs);
         let sy = s.dot(&y);
         if sbs > 1e-300 {
-            let theta = if sy >= 0.2 * sbs { 1.0 } else { 0.8 * sbs / (sbs - sy) };
+            let theta = if sy >= POWELL_DAMPING * sbs { 1.0 } else { (1.0 - POWELL_DAMPING) * sbs / (sbs - sy) };
             let r = &y * theta + &bs * (1.0 - theta);
             let sr = s.dot(&r);
             if sr > 1e-300 {
@@ -261,11 +279,11 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
         current = next;
     }
     stats.violation = violation(&current);
-    if stats.violation > config.feasibility_tolerance.max(1e-6) && stalled > 3 {
+    if stats.violation > config.feasibility_tolerance.max(1e-6) && stalled > MAX_STALLS {
         let values = Values { objective: current.objective, equalities: current.equalities, inequalities: current.inequalities };
         return SqpOutcome::Infeasible { x, violated: violations(&values, config.feasibility_tolerance), stats };
     }
-    if stalled > 3 {
+    if stalled > MAX_STALLS {
         return SqpOutcome::Stalled { x, stats };
     }
     stats.iterations = config.max_iterations;
