@@ -347,11 +347,7 @@ pub struct AnalysisRecord {
 
 impl AnalysisRecord {
     /// The record of an analysis.
-    pub fn new<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
-        robot: &R,
-        a: &GaitAnalysis<N, M>,
-        slope: f64,
-    ) -> Self {
+    pub fn new<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(robot: &R, a: &GaitAnalysis<N, M>, slope: f64) -> Self {
         let zd = &a.zero_dynamics;
         let list = |v: &[f64]| v.to_vec();
         let m = a.metrics.as_ref();

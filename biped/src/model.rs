@@ -137,7 +137,12 @@ impl Model {
     pub fn check_state(&self, what: &str, values: &[f64]) -> Result<(), StateError> {
         let n = self.spec.coordinates.len();
         if values.len() != n {
-            return Err(StateError::Length { what: what.to_owned(), expected: n, coordinates: self.spec.coordinates.join(", "), got: values.len() });
+            return Err(StateError::Length {
+                what: what.to_owned(),
+                expected: n,
+                coordinates: self.spec.coordinates.join(", "),
+                got: values.len(),
+            });
         }
         if let Some(index) = values.iter().position(|v| !v.is_finite()) {
             return Err(StateError::NonFinite { what: what.to_owned(), index, value: values[index] });

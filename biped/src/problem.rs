@@ -7,8 +7,8 @@ use biped_codegen::RobotSpec;
 use biped_codegen::mechanics::linear_in_coordinates;
 use biped_model::PROBLEM_FILES;
 use biped_runtime::ground::check_slope;
-use biped_runtime::hzd::{GaitError, check_rows};
 use biped_runtime::hzd::design::{Clearance, ConfigurationBound, DesignStart, GaitProblem};
+use biped_runtime::hzd::{GaitError, check_rows};
 use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
@@ -242,7 +242,8 @@ impl Problem {
                 from_vertical: b.from_vertical,
             });
         }
-        let initial = InitialGuess { columns: raw.initial.columns, theta_minus: raw.initial.theta_minus, dtheta_minus: raw.initial.dtheta_minus };
+        let initial =
+            InitialGuess { columns: raw.initial.columns, theta_minus: raw.initial.theta_minus, dtheta_minus: raw.initial.dtheta_minus };
         // The shape and finiteness checks of the typed start, for the number of outputs the model has.
         let outputs = spec.hzd.as_ref().map_or(0, |h| h.outputs.len());
         let initial_error = |error| ProblemError::Initial { file: file.to_owned(), error };

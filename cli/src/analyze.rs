@@ -1,10 +1,10 @@
 //! `biped analyze`: the zero dynamics of a gait, its restricted and full-order Poincare maps.
 
 use crate::gains_arg::GainArgs;
-use biped::GaitFile;
-use biped::Model;
 use crate::numbers::parse_assignment;
 use anyhow::Result;
+use biped::GaitFile;
+use biped::Model;
 use biped::gait_file::AnalysisRecord;
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::{Gains, VirtualConstraints, analyze_gait};

@@ -2,10 +2,10 @@
 //! file given by path, from its symbolic expressions directly.
 
 use crate::gains_arg::{Alpha, GainArgs, parse_alpha};
-use biped::GaitFile;
-use biped::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list, rows};
 use anyhow::Result;
+use biped::GaitFile;
+use biped::Model;
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::hzd::{Gains, HzdController};

@@ -1,10 +1,10 @@
 //! `biped optimize`: the energy-optimal gait at a speed, from the paper's initial guess.
 
+use crate::progress::Progress;
+use anyhow::{Result, bail};
 use biped::GaitFile;
 use biped::Model;
 use biped::Problem;
-use crate::progress::Progress;
-use anyhow::{Result, bail};
 use biped::ProblemError;
 use biped::design::{DesignFailure, design_speeds, marching_order, nearest};
 use biped_model::RobotVisitor;

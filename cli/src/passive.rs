@@ -1,12 +1,12 @@
 //! `biped passive`: the robot with its motors off walking down a slope: its passive gait, the
 //! gait followed in the slope through its period doublings, and the bifurcation diagram.
 
-use biped::Model;
 use crate::numbers::{parse_assignment, parse_list};
 use crate::progress::Progress;
 use crate::report::{BranchCurve, bifurcation_figure, phase_portrait_figure};
-use biped_model::PassiveVisitor;
 use anyhow::{Context, Result, bail};
+use biped::Model;
+use biped_model::PassiveVisitor;
 use biped_runtime::passive::{
     Branch, ContinuationConfig, DiagramColumn, DiagramConfig, PassiveConfig, PassiveGait, StartSearch, bifurcation_diagram,
     continue_in_slope, find_start, passive_gait,

@@ -2,11 +2,11 @@
 //! re-simulated) or a trajectory CSV (drawn as it is).
 
 use crate::gains_arg::GainArgs;
-use biped::Model;
 use crate::numbers::parse_assignment;
 use crate::report::{Record, Skeleton, write_figures};
 use crate::walk::{WalkArgs, run as walk};
 use anyhow::{Context, Result, bail};
+use biped::Model;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -71,8 +71,15 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
             let parameters = model.parameters(&args.params)?;
             let skeleton = Skeleton::new(&model, &parameters)?;
             let text = std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
-            let mut record = Record::from_csv(&text, model.name(), &model.spec().coordinates, &skeleton, model.unactuated_coordinate()?.unwrap_or(0), args.mu)
-                .with_context(|| format!("reading {}", csv.display()))?;
+            let mut record = Record::from_csv(
+                &text,
+                model.name(),
+                &model.spec().coordinates,
+                &skeleton,
+                model.unactuated_coordinate()?.unwrap_or(0),
+                args.mu,
+            )
+            .with_context(|| format!("reading {}", csv.display()))?;
             record.actuators = model.spec().actuators.iter().map(|a| a.name.clone()).collect();
             record.slope = args.slope.unwrap_or(0.0);
             let (t0, t1) = (record.rows[0].t, record.rows[record.rows.len() - 1].t);

@@ -9,10 +9,10 @@ mod passive_figures;
 mod record;
 mod style;
 
+pub(crate) use biped::Skeleton;
 pub(crate) use figures::{cost_map_figure, sweep_figure};
 pub(crate) use passive_figures::{BranchCurve, bifurcation_figure, phase_portrait_figure};
 pub(crate) use record::Record;
-pub(crate) use biped::Skeleton;
 
 use anyhow::{Context, Result};
 use std::path::Path;

@@ -1,10 +1,10 @@
 //! `biped simulate`: the hybrid system from a state, with per-step records and energies.
 
 use crate::gains_arg::GainArgs;
-use biped::GaitFile;
-use biped::Model;
 use crate::numbers::{Numbers, parse_assignment, parse_list};
 use anyhow::{Context, Result, bail};
+use biped::GaitFile;
+use biped::Model;
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};

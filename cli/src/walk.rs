@@ -105,7 +105,8 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     // The gait's verdict, and whether the perturbed run bore it out.
     let mut verdict = run.analysis.verdict.clone();
     if run.record.steps.len() < args.steps {
-        verdict += &format!("; but the perturbed run stopped after {} of {} steps: {}", run.record.steps.len(), args.steps, run.outcome_message);
+        verdict +=
+            &format!("; but the perturbed run stopped after {} of {} steps: {}", run.record.steps.len(), args.steps, run.outcome_message);
     }
     let mut summary = Summary::new(&run, &skeleton, verdict.clone());
     let table = summary.table();
@@ -311,9 +312,8 @@ impl<'a> Summary<'a> {
         let a = &run.analysis;
         let record = &run.record;
         let leans: Vec<f64> = record.hzd.iter().flat_map(|h| h.orbit.q.iter()).filter_map(|q| skeleton.torso_lean(q)).collect();
-        let torso_lean_range = (!leans.is_empty()).then(|| {
-            [leans.iter().copied().fold(f64::INFINITY, f64::min), leans.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
-        });
+        let torso_lean_range = (!leans.is_empty())
+            .then(|| [leans.iter().copied().fold(f64::INFINITY, f64::min), leans.iter().copied().fold(f64::NEG_INFINITY, f64::max)]);
         let distances: Vec<f64> = record.steps.iter().filter_map(|s| s.distance).collect();
         Self {
             model: &record.model,

@@ -229,140 +229,30 @@ impl Body {
     /// converted with `T::from`.
     pub(crate) fn emit(tape: &Tape, outputs: &[NodeId], parameters: &[String], generic: bool) -> Self {
         let live = tape.reachable(outputs);
-        let mut names: Vec<Option<TokenStream>> = vec![None; tape.nodes().len()];
-        let mut varying = vec![false; tape.nodes().len()];
-        let mut body = Body {
-            lets: Vec::new(),
-            outputs: Vec::new(),
-            uses_constants: false,
-            uses_q: false,
-            uses_dq: false,
-            uses_extra: false,
-            uses_parameters: false,
+        let mut emitter = Emitter {
+            tape,
+            live: &live,
+            parameters,
+            names: vec![None; tape.nodes().len()],
+            varying: vec![false; tape.nodes().len()],
+            next: 0,
+            body: Body {
+                lets: Vec::new(),
+                outputs: Vec::new(),
+                uses_constants: false,
+                uses_q: false,
+                uses_dq: false,
+                uses_extra: false,
+                uses_parameters: false,
+            },
         };
-        let mut next = 0usize;
         for (i, node) in tape.nodes().iter().enumerate() {
-            if !live[i] {
-                continue;
+            if live[i] {
+                emitter.varying[i] = generic && emitter.is_varying(node);
+                emitter.node(i, *node);
             }
-            let operand = |id: NodeId| names[id.index()].clone().expect("operands come first");
-            varying[i] = generic
-                && match *node {
-                    Node::Literal(_) => false,
-                    Node::Input(input) => matches!(input, Input::Coordinate(_) | Input::Velocity(_) | Input::Extra(_)),
-                    Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => varying[a.index()] || varying[b.index()],
-                    Node::Neg(a) | Node::Sin(a) | Node::Cos(a) | Node::Sqrt(a) => varying[a.index()],
-                };
-            let is_varying = |id: NodeId| varying[id.index()];
-            // `f64 op T` has no impl: such an operation is written with `T` first.
-            let constant_first = |a: NodeId, b: NodeId| !is_varying(a) && is_varying(b);
-            let expr = match *node {
-                Node::Literal(bits) => {
-                    names[i] = Some(literal(f64::from_bits(bits)));
-                    continue;
-                }
-                Node::Input(input) => {
-                    names[i] = Some(match input {
-                        Input::Coordinate(j) => {
-                            let j = index(j);
-                            body.uses_q = true;
-                            quote!(q[#j])
-                        }
-                        Input::Velocity(j) => {
-                            let j = index(j);
-                            body.uses_dq = true;
-                            quote!(dq[#j])
-                        }
-                        Input::Constant(j) => {
-                            let j = index(j);
-                            body.uses_constants = true;
-                            quote!(k[#j])
-                        }
-                        Input::Parameter(j) => {
-                            body.uses_parameters = true;
-                            let field = Ident::new(&parameters[j], Span::call_site());
-                            quote!(p.#field)
-                        }
-                        Input::Extra(j) => {
-                            let j = index(j);
-                            body.uses_extra = true;
-                            quote!(extra[#j])
-                        }
-                    });
-                    continue;
-                }
-                Node::Add(a, b) => {
-                    let swap = constant_first(a, b);
-                    let (a, b) = (operand(a), operand(b));
-                    if swap { quote!(#b + #a) } else { quote!(#a + #b) }
-                }
-                Node::Sub(a, b) => {
-                    let swap = constant_first(a, b);
-                    let (a, b) = (operand(a), operand(b));
-                    if swap { quote!(-#b + #a) } else { quote!(#a - #b) }
-                }
-                Node::Mul(a, b) => {
-                    let swap = constant_first(a, b);
-                    let (a, b) = (operand(a), operand(b));
-                    if swap { quote!(#b * #a) } else { quote!(#a * #b) }
-                }
-                Node::Div(a, b) => {
-                    let swap = constant_first(a, b);
-                    let (a, b) = (operand(a), operand(b));
-                    if swap { quote!(T::from(#a) / #b) } else { quote!(#a / #b) }
-                }
-                Node::Neg(a) => {
-                    let a = operand(a);
-                    quote!(-#a)
-                }
-                Node::Sin(x) | Node::Cos(x) => {
-                    if names[i].is_some() {
-                        continue; // bound together with its partner
-                    }
-                    // One `libm::sincos` shares the argument reduction when both are needed.
-                    let sin = tape.find(Node::Sin(x)).filter(|s| live[s.index()]);
-                    let cos = tape.find(Node::Cos(x)).filter(|c| live[c.index()]);
-                    let arg = operand(x);
-                    let (sincos_fn, sin_fn, cos_fn) = if is_varying(x) {
-                        (quote!(biped_runtime::scalar::sincos), quote!(biped_runtime::scalar::sin), quote!(biped_runtime::scalar::cos))
-                    } else {
-                        (quote!(libm::sincos), quote!(libm::sin), quote!(libm::cos))
-                    };
-                    let mut bind = |id: NodeId| {
-                        let t = format_ident!("t{}", next);
-                        next += 1;
-                        names[id.index()] = Some(quote!(#t));
-                        t
-                    };
-                    let statement = match (sin, cos) {
-                        (Some(s), Some(c)) => {
-                            let (s, c) = (bind(s), bind(c));
-                            quote!(let (#s, #c) = #sincos_fn(#arg);)
-                        }
-                        (Some(s), None) => {
-                            let s = bind(s);
-                            quote!(let #s = #sin_fn(#arg);)
-                        }
-                        (None, Some(c)) => {
-                            let c = bind(c);
-                            quote!(let #c = #cos_fn(#arg);)
-                        }
-                        (None, None) => unreachable!("a live node is its own partner"),
-                    };
-                    body.lets.push(statement);
-                    continue;
-                }
-                Node::Sqrt(a) => {
-                    let root = if is_varying(a) { quote!(biped_runtime::scalar::sqrt) } else { quote!(f64::sqrt) };
-                    let a = operand(a);
-                    quote!(#root(#a))
-                }
-            };
-            let t = format_ident!("t{}", next);
-            next += 1;
-            body.lets.push(quote!(let #t = #expr;));
-            names[i] = Some(quote!(#t));
         }
+        let Emitter { names, varying, mut body, .. } = emitter;
         body.outputs = outputs
             .iter()
             .map(|o| {
@@ -371,6 +261,156 @@ impl Body {
             })
             .collect();
         body
+    }
+}
+
+/// Walks a tape once, naming every live node.
+struct Emitter<'a> {
+    tape: &'a Tape,
+    live: &'a [bool],
+    parameters: &'a [String],
+    /// The expression each emitted node is known by (a temporary, an input, a literal).
+    names: Vec<Option<TokenStream>>,
+    /// Whether a node depends on the state (is of the scalar `T` in generic code).
+    varying: Vec<bool>,
+    /// The next temporary's number.
+    next: usize,
+    body: Body,
+}
+
+impl Emitter<'_> {
+    /// Whether `node` depends on the state, from its operands' (already known).
+    fn is_varying(&self, node: &Node) -> bool {
+        let v = |id: NodeId| self.varying[id.index()];
+        match *node {
+            Node::Literal(_) => false,
+            Node::Input(input) => matches!(input, Input::Coordinate(_) | Input::Velocity(_) | Input::Extra(_)),
+            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => v(a) || v(b),
+            Node::Neg(a) | Node::Sin(a) | Node::Cos(a) | Node::Sqrt(a) => v(a),
+        }
+    }
+
+    fn operand(&self, id: NodeId) -> TokenStream {
+        self.names[id.index()].clone().expect("operands come first")
+    }
+
+    /// A fresh temporary bound to node `id`.
+    fn bind(&mut self, id: usize) -> Ident {
+        let t = format_ident!("t{}", self.next);
+        self.next += 1;
+        self.names[id] = Some(quote!(#t));
+        t
+    }
+
+    /// Names node `i`: inputs and literals by themselves, operations by a `let`.
+    fn node(&mut self, i: usize, node: Node) {
+        let expr = match node {
+            Node::Literal(bits) => {
+                self.names[i] = Some(literal(f64::from_bits(bits)));
+                return;
+            }
+            Node::Input(input) => {
+                self.names[i] = Some(self.input(input));
+                return;
+            }
+            Node::Sin(x) | Node::Cos(x) => {
+                // Bound together with its partner when that came first.
+                if self.names[i].is_none() {
+                    self.sincos(x);
+                }
+                return;
+            }
+            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => self.binary(node, a, b),
+            Node::Neg(a) => {
+                let a = self.operand(a);
+                quote!(-#a)
+            }
+            Node::Sqrt(a) => {
+                let root = if self.varying[a.index()] { quote!(biped_runtime::scalar::sqrt) } else { quote!(f64::sqrt) };
+                let a = self.operand(a);
+                quote!(#root(#a))
+            }
+        };
+        let t = self.bind(i);
+        self.body.lets.push(quote!(let #t = #expr;));
+    }
+
+    /// An input by its place in the function's arguments.
+    fn input(&mut self, input: Input) -> TokenStream {
+        match input {
+            Input::Coordinate(j) => {
+                let j = index(j);
+                self.body.uses_q = true;
+                quote!(q[#j])
+            }
+            Input::Velocity(j) => {
+                let j = index(j);
+                self.body.uses_dq = true;
+                quote!(dq[#j])
+            }
+            Input::Constant(j) => {
+                let j = index(j);
+                self.body.uses_constants = true;
+                quote!(k[#j])
+            }
+            Input::Parameter(j) => {
+                self.body.uses_parameters = true;
+                let field = Ident::new(&self.parameters[j], Span::call_site());
+                quote!(p.#field)
+            }
+            Input::Extra(j) => {
+                let j = index(j);
+                self.body.uses_extra = true;
+                quote!(extra[#j])
+            }
+        }
+    }
+
+    /// `a op b`, written with the `T` operand first when only `b` is of `T` (`f64 op T` has
+    /// no impl).
+    fn binary(&self, node: Node, a: NodeId, b: NodeId) -> TokenStream {
+        let swap = !self.varying[a.index()] && self.varying[b.index()];
+        let (a, b) = (self.operand(a), self.operand(b));
+        match (node, swap) {
+            (Node::Add(..), false) => quote!(#a + #b),
+            (Node::Add(..), true) => quote!(#b + #a),
+            (Node::Sub(..), false) => quote!(#a - #b),
+            (Node::Sub(..), true) => quote!(-#b + #a),
+            (Node::Mul(..), false) => quote!(#a * #b),
+            (Node::Mul(..), true) => quote!(#b * #a),
+            (_, false) => quote!(#a / #b),
+            (_, true) => quote!(T::from(#a) / #b),
+        }
+    }
+
+    /// `sin x` and `cos x` of one argument, bound by one `sincos` call (one argument
+    /// reduction) when both are live, else by `sin` or `cos` alone.
+    fn sincos(&mut self, x: NodeId) {
+        let live = |id: &NodeId| self.live[id.index()];
+        let sin = self.tape.find(Node::Sin(x)).filter(live);
+        let cos = self.tape.find(Node::Cos(x)).filter(live);
+        let arg = self.operand(x);
+        let (sincos_fn, sin_fn, cos_fn) = if self.varying[x.index()] {
+            (quote!(biped_runtime::scalar::sincos), quote!(biped_runtime::scalar::sin), quote!(biped_runtime::scalar::cos))
+        } else {
+            (quote!(libm::sincos), quote!(libm::sin), quote!(libm::cos))
+        };
+        let statement = match (sin, cos) {
+            (Some(s), Some(c)) => {
+                let (s, c) = (self.bind(s.index()), self.bind(c.index()));
+                quote!(let (#s, #c) = #sincos_fn(#arg);)
+            }
+            (Some(s), None) => {
+                let s = self.bind(s.index());
+                quote!(let #s = #sin_fn(#arg);)
+            }
+            (None, Some(c)) => {
+                let c = self.bind(c.index());
+                quote!(let #c = #cos_fn(#arg);)
+            }
+            (None, None) => return,
+        };
+        self.body.lets.push(statement);
     }
 }
 

@@ -12,7 +12,9 @@ mod continuation;
 mod start;
 
 pub use bifurcation::{DiagramColumn, DiagramConfig, bifurcation_diagram, inter_leg_angle};
-pub use continuation::{Bifurcation, BifurcationKind, Branch, BranchPoint, Continuation, ContinuationConfig, FailedSwitch, continue_in_slope};
+pub use continuation::{
+    Bifurcation, BifurcationKind, Branch, BranchPoint, Continuation, ContinuationConfig, FailedSwitch, continue_in_slope,
+};
 pub use start::{StartSearch, find_start};
 
 use crate::hzd::poincare::{eigenvalues, jacobian as difference_jacobian};

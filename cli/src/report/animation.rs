@@ -3,9 +3,9 @@
 
 use super::chart::{draw_pose, world_view};
 use super::record::{Record, Row};
-use biped::Skeleton;
 use super::style::{Canvas, GROUND, font};
 use anyhow::{Result, bail};
+use biped::Skeleton;
 use plotters::prelude::*;
 
 /// Frame size (px).

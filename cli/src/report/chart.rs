@@ -1,8 +1,8 @@
 //! Chart building blocks: a panel of line series, a log-scale panel, and the stick figure.
 
-use biped::LimbPose;
 use super::style::{Area, GROUND, STANCE, SWING, UPPER, blend, font, padded_range, range_with_margin};
 use anyhow::Result;
+use biped::LimbPose;
 use biped_codegen::mechanics::LimbRole;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;

@@ -2,9 +2,9 @@
 
 use super::chart::{Line, Panel, draw_log_panel, draw_panel, draw_pose, world_view};
 use super::record::{Orbit, Record, Row};
-use biped::Skeleton;
 use super::style::{Canvas, REFERENCE, STANCE, SWING, blend, font, series};
 use anyhow::Result;
+use biped::Skeleton;
 use plotters::prelude::*;
 
 /// A rendered figure.

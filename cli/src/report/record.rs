@@ -1,11 +1,11 @@
 //! What the figures draw, independent of the robot's dimensions: the simulated samples, the
 //! steps, and the zero dynamics of the gait when there is one.
 
-use biped::Skeleton;
-use biped_runtime::simulate::distance_to_fixed_point;
 use anyhow::{Result, bail};
+use biped::Skeleton;
 use biped_runtime::hzd::{Gait, VirtualConstraints, ZeroDynamics};
 use biped_runtime::simulate::Simulation;
+use biped_runtime::simulate::distance_to_fixed_point;
 
 /// One sample of the trajectory.
 #[derive(Debug, Clone, PartialEq)]

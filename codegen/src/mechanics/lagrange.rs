@@ -84,9 +84,8 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     let swing_foot_jacobian = pool.jacobian(&swing_foot, q);
     let (extended_mass_matrix, extended_swing_foot_jacobian) =
         extended_model(&pool, &mass_matrix, &translation, &total_mass, &swing_foot_jacobian);
-    let inverse_mass = pool
-        .div(&pool.constant(1.0), &total_mass)
-        .ok_or_else(|| spec.source.error(&spec.spans.bodies[0], "the robot has no mass"))?;
+    let inverse_mass =
+        pool.div(&pool.constant(1.0), &total_mass).ok_or_else(|| spec.source.error(&spec.spans.bodies[0], "the robot has no mass"))?;
     let center_of_mass: Vec<Poly> = moment.iter().map(|m| pool.mul(m, &inverse_mass)).collect();
     let center_of_mass_jacobian = pool.jacobian(&center_of_mass, q);
     let center_of_mass_bias = velocity_bias(&mut pool, &center_of_mass_jacobian, q, &dq);
@@ -314,7 +313,13 @@ fn input_matrix(spec: &RobotSpec, pool: &mut Pool, lowering: &Lowering<'_>, q: &
 
 /// The unpinned model with `q_e = [q; p]`, `p` the stance foot's position (paper eq. 29):
 /// every point moves by `p`, so `De = [[D, (sum m J)^T], [sum m J, M I]]` and `E2 = [J_swing, I]`.
-fn extended_model(pool: &Pool, mass_matrix: &Matrix, translation: &Matrix, total_mass: &Poly, swing_foot_jacobian: &Matrix) -> (Matrix, Matrix) {
+fn extended_model(
+    pool: &Pool,
+    mass_matrix: &Matrix,
+    translation: &Matrix,
+    total_mass: &Poly,
+    swing_foot_jacobian: &Matrix,
+) -> (Matrix, Matrix) {
     let n = mass_matrix.len();
     let ne = n + 2;
     let mut extended_mass_matrix: Matrix = vec![vec![Poly::zero(); ne]; ne];

@@ -1,9 +1,9 @@
 //! Everything known about a gait under given output gains: its zero dynamics (the restricted
 //! Poincare map), the forces and torques on its orbit, and the full-order Poincare map.
 
+use super::analyze_zero_dynamics;
 use super::poincare::{FullOrderPoincare, PoincareConfig, PoincareError, full_order_poincare};
 use super::{DEFAULT_NODES, Gains, Gait, HzdController, OrbitMetrics, VirtualConstraints, ZeroDynamics, ZeroDynamicsError};
-use super::analyze_zero_dynamics;
 
 /// A gait's analysis.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,7 +70,6 @@ where
     }
     let metrics = zero_dynamics.metrics(robot);
     let controller = HzdController::new(robot, gait, gains);
-    let full_order =
-        full_order_poincare(robot, &controller, &zero_dynamics.q_minus, &zero_dynamics.dq_minus, &PoincareConfig::default())?;
+    let full_order = full_order_poincare(robot, &controller, &zero_dynamics.q_minus, &zero_dynamics.dq_minus, &PoincareConfig::default())?;
     Ok(GaitAnalysis { zero_dynamics, metrics, full_order: Some(full_order), gains })
 }

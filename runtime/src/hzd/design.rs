@@ -161,8 +161,7 @@ pub enum DesignError {
 }
 
 fn list(violated: &[Margin]) -> String {
-    let shown: Vec<String> =
-        violated.iter().take(5).map(|m| format!("{} (by {:.2e} {})", m.name, m.value, m.constraint.scale())).collect();
+    let shown: Vec<String> = violated.iter().take(5).map(|m| format!("{} (by {:.2e} {})", m.name, m.value, m.constraint.scale())).collect();
     let more = violated.len().saturating_sub(5);
     if more > 0 { format!("{} and {more} more", shown.join(", ")) } else { shown.join(", ") }
 }
@@ -243,10 +242,7 @@ where
         let foot = self.robot.swing_foot(&end.q);
         let mut eq = Constraints::new();
         eq.push(Constraint::FootOnGround, foot[1]);
-        eq.push(
-            Constraint::PeriodicOrbit,
-            (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (zeta_minus + 1.0),
-        );
+        eq.push(Constraint::PeriodicOrbit, (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (zeta_minus + 1.0));
         eq.push(Constraint::AverageSpeed, zd.step_length / period - p.speed);
         // Constraints are scaled to order one (torques by the limit, forces by the weight) so
         // that their multipliers, and the merit function's penalty, stay moderate.
@@ -457,7 +453,6 @@ where
         }
         Ok(values)
     }
-
 }
 
 impl<R, const N: usize, const M: usize, const NE: usize> GaitDesign<'_, R, N, M, NE> {
@@ -573,8 +568,7 @@ where
     R: VirtualConstraints<N, M, NE>,
 {
     let named = |violated: Vec<(ConstraintIndex, f64)>| -> Vec<Margin> {
-        let mut named: Vec<Margin> =
-            violated.into_iter().filter_map(|(i, v)| design.constraint(i).map(|c| design.margin(c, v))).collect();
+        let mut named: Vec<Margin> = violated.into_iter().filter_map(|(i, v)| design.constraint(i).map(|c| design.margin(c, v))).collect();
         named.sort_by(|a, b| b.value.total_cmp(&a.value));
         named
     };

@@ -164,29 +164,9 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
     let mut trust = config.max_step;
     for iteration in 0..config.max_iterations {
         stats.iterations = iteration;
-        let subproblem = |hessian: &DMatrix<f64>, trust: f64| {
-            qp::solve(
-                hessian,
-                &current.gradient,
-                &current.equalities,
-                &current.equality_jacobian,
-                &current.inequalities,
-                &current.inequality_jacobian,
-                rho.clamp(ELASTIC_PENALTY.0, ELASTIC_PENALTY.1) * 10.0,
-                trust,
-            )
-        };
-        // A badly conditioned quasi-Newton matrix can defeat the interior-point QP; restart
-        // it from a scaled identity before giving up.
-        let step = match subproblem(&hessian, trust) {
+        let step = match qp_step(&current, &mut hessian, rho, trust) {
             Ok(step) => step,
-            Err(_) => {
-                hessian = DMatrix::identity(n, n) * hessian.diagonal().abs().mean().max(1.0);
-                match subproblem(&hessian, trust).or_else(|_| subproblem(&DMatrix::identity(n, n), 0.1 * trust)) {
-                    Ok(step) => step,
-                    Err(error) => return SqpOutcome::QpFailed { x, error },
-                }
-            }
+            Err(error) => return SqpOutcome::QpFailed { x, error },
         };
         let (lambda, mu) = (step.equality_multipliers.clone(), step.inequality_multipliers.clone());
         let grad_l = lagrangian_gradient(&current, &lambda, &mu);
@@ -200,44 +180,9 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
         {
             return SqpOutcome::Converged { x, objective: current.objective, stats };
         }
-        // L1 merit with a penalty above every multiplier. Powell's rule lets it come back down
-        // after a spike in the multipliers; a penalty stuck far above them makes every step
-        // along a curved constraint look bad and stalls the line search.
-        let largest = lambda.amax().max(mu.amax());
-        let target = PENALTY_MARGIN * largest;
-        rho = if rho < 1.1 * largest { target } else { target.max(0.5 * (rho + target)) };
-        let merit = |v: &Values| v.objective + rho * l1_violation(&v.equalities, &v.inequalities);
+        rho = powell_penalty(rho, lambda.amax().max(mu.amax()));
         let d = step.step;
-        let slope = current.gradient.dot(&d) - rho * l1_violation(&current.equalities, &current.inequalities);
-        let phi0 = current.objective + rho * l1_violation(&current.equalities, &current.inequalities);
-        // Trial points are judged by their values alone; derivatives are evaluated only at the
-        // point accepted.
-        let accept = |trial: DVector<f64>, stats: &mut SqpStats| {
-            stats.evaluations += 1;
-            problem.evaluate(&trial).ok().map(|e| (trial, e))
-        };
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        while alpha > MIN_STEP_FRACTION && accepted.is_none() {
-            let trial = &x + &d * alpha;
-            stats.value_evaluations += 1;
-            if let Ok(v) = problem.values(&trial) {
-                if merit(&v) <= phi0 + ARMIJO * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
-                    accepted = accept(trial, &mut stats);
-                } else if alpha == 1.0 {
-                    // Second-order correction against the Maratos effect: pull the full step
-                    // back onto the curved equality constraints by a least-norm correction.
-                    if let Some(corrected) = second_order_correction(&current.equality_jacobian, &v.equalities).map(|c| &trial + c) {
-                        stats.value_evaluations += 1;
-                        if problem.values(&corrected).is_ok_and(|vc| merit(&vc) <= phi0 + ARMIJO * slope.min(0.0)) {
-                            accepted = accept(corrected, &mut stats);
-                        }
-                    }
-                }
-            }
-            alpha *= 0.5;
-        }
-        let Some((x_new, next)) = accepted else {
+        let Some((x_new, next)) = line_search(problem, &x, &d, &current, rho, &mut stats) else {
             stalled += 1;
             if stalled > MAX_STALLS {
                 break;
@@ -246,35 +191,9 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
             continue;
         };
         stalled = 0;
-        let taken = (&x_new - &x).amax();
-        trust = if taken < 0.99 * d.amax() {
-            taken.max(0.5 * trust).max(1e-3 * config.max_step)
-        } else if taken >= 0.9 * trust {
-            (2.0 * trust).min(config.max_step)
-        } else {
-            trust
-        };
-        // Damped BFGS (Powell) on the Lagrangian with the new multipliers.
-        let s = &x_new - &x;
+        trust = adapt_trust(trust, (&x_new - &x).amax(), d.amax(), config.max_step);
         let y = lagrangian_gradient(&next, &lambda, &mu) - &grad_l;
-        let bs = &hessian * &s;
-        let sbs = s.dot(&bs);
-        let sy = s.dot(&y);
-        if sbs > 1e-300 {
-            let theta = if sy >= POWELL_DAMPING * sbs { 1.0 } else { (1.0 - POWELL_DAMPING) * sbs / (sbs - sy) };
-            let r = &y * theta + &bs * (1.0 - theta);
-            let sr = s.dot(&r);
-            if sr > 1e-300 {
-                let updated = &hessian - &bs * bs.transpose() / sbs + &r * r.transpose() / sr;
-                let updated = (&updated + updated.transpose()) * 0.5;
-                // Rounding can cost positive definiteness on badly scaled problems; the QP needs it.
-                hessian = if updated.clone().cholesky().is_some() {
-                    updated
-                } else {
-                    DMatrix::identity(n, n) * hessian.diagonal().amax().max(1.0)
-                };
-            }
-        }
+        damped_bfgs(&mut hessian, &(&x_new - &x), &y);
         x = x_new;
         current = next;
     }
@@ -290,12 +209,122 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
     SqpOutcome::IterationLimit { x, stats }
 }
 
+/// The QP step at `current`. A badly conditioned quasi-Newton matrix can defeat the
+/// interior-point QP; it is restarted from a scaled identity (and then the identity with a
+/// smaller box) before giving up.
+fn qp_step(current: &Evaluation, hessian: &mut DMatrix<f64>, rho: f64, trust: f64) -> Result<qp::QpStep, QpError> {
+    let n = hessian.nrows();
+    let subproblem = |hessian: &DMatrix<f64>, trust: f64| {
+        qp::solve(
+            hessian,
+            &current.gradient,
+            &current.equalities,
+            &current.equality_jacobian,
+            &current.inequalities,
+            &current.inequality_jacobian,
+            rho.clamp(ELASTIC_PENALTY.0, ELASTIC_PENALTY.1) * 10.0,
+            trust,
+        )
+    };
+    match subproblem(hessian, trust) {
+        Ok(step) => Ok(step),
+        Err(_) => {
+            *hessian = DMatrix::identity(n, n) * hessian.diagonal().abs().mean().max(1.0);
+            subproblem(hessian, trust).or_else(|_| subproblem(&DMatrix::identity(n, n), 0.1 * trust))
+        }
+    }
+}
+
+/// The L1 merit's penalty, kept above every multiplier (`largest`). Powell's rule lets it come
+/// back down after a spike in the multipliers; a penalty stuck far above them makes every step
+/// along a curved constraint look bad and stalls the line search.
+fn powell_penalty(rho: f64, largest: f64) -> f64 {
+    let target = PENALTY_MARGIN * largest;
+    if rho < 1.1 * largest { target } else { target.max(0.5 * (rho + target)) }
+}
+
+/// Backtracking on the L1 merit `f + rho |violation|_1` from `x` along `d` (Armijo), with a
+/// second-order correction of the full step against the Maratos effect. Trial points are
+/// judged by their values alone; derivatives are evaluated only at the point accepted.
+fn line_search<P: Nlp + ?Sized>(
+    problem: &P,
+    x: &DVector<f64>,
+    d: &DVector<f64>,
+    current: &Evaluation,
+    rho: f64,
+    stats: &mut SqpStats,
+) -> Option<(DVector<f64>, Evaluation)> {
+    let merit = |v: &Values| v.objective + rho * l1_violation(&v.equalities, &v.inequalities);
+    let slope = current.gradient.dot(d) - rho * l1_violation(&current.equalities, &current.inequalities);
+    let phi0 = current.objective + rho * l1_violation(&current.equalities, &current.inequalities);
+    let accept = |trial: DVector<f64>, stats: &mut SqpStats| {
+        stats.evaluations += 1;
+        problem.evaluate(&trial).ok().map(|e| (trial, e))
+    };
+    let mut alpha = 1.0;
+    let mut accepted = None;
+    while alpha > MIN_STEP_FRACTION && accepted.is_none() {
+        let trial = x + d * alpha;
+        stats.value_evaluations += 1;
+        if let Ok(v) = problem.values(&trial) {
+            if merit(&v) <= phi0 + ARMIJO * alpha * slope.min(0.0) || d.amax() * alpha < 1e-14 {
+                accepted = accept(trial, stats);
+            } else if alpha == 1.0 {
+                // Pull the full step back onto the curved equality constraints by a
+                // least-norm correction.
+                if let Some(corrected) = second_order_correction(&current.equality_jacobian, &v.equalities).map(|c| &trial + c) {
+                    stats.value_evaluations += 1;
+                    if problem.values(&corrected).is_ok_and(|vc| merit(&vc) <= phi0 + ARMIJO * slope.min(0.0)) {
+                        accepted = accept(corrected, stats);
+                    }
+                }
+            }
+        }
+        alpha *= 0.5;
+    }
+    accepted
+}
+
+/// The trust box after a step of size `taken` along a QP step of size `full`: down to what the
+/// line search accepted (at most halving, never below a thousandth of the largest), doubled
+/// after a full step that reached the box.
+fn adapt_trust(trust: f64, taken: f64, full: f64, max_step: f64) -> f64 {
+    if taken < 0.99 * full {
+        taken.max(0.5 * trust).max(1e-3 * max_step)
+    } else if taken >= 0.9 * trust {
+        (2.0 * trust).min(max_step)
+    } else {
+        trust
+    }
+}
+
+/// Powell's damped BFGS update of the Lagrangian's Hessian with step `s` and gradient change
+/// `y`; a result that rounding left indefinite restarts from a scaled identity (the QP needs it
+/// positive definite).
+fn damped_bfgs(hessian: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) {
+    let n = hessian.nrows();
+    let bs = &*hessian * s;
+    let sbs = s.dot(&bs);
+    let sy = s.dot(y);
+    if sbs > 1e-300 {
+        let theta = if sy >= POWELL_DAMPING * sbs { 1.0 } else { (1.0 - POWELL_DAMPING) * sbs / (sbs - sy) };
+        let r = y * theta + &bs * (1.0 - theta);
+        let sr = s.dot(&r);
+        if sr > 1e-300 {
+            let updated = &*hessian - &bs * bs.transpose() / sbs + &r * r.transpose() / sr;
+            let updated = (&updated + updated.transpose()) * 0.5;
+            *hessian =
+                if updated.clone().cholesky().is_some() { updated } else { DMatrix::identity(n, n) * hessian.diagonal().amax().max(1.0) };
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::{SqpConfig, SqpOutcome, minimize};
     use crate::optimize::{ConstraintIndex, Evaluation, Nlp};
-    use std::convert::Infallible;
     use nalgebra::{DMatrix, DVector, dmatrix, dvector};
+    use std::convert::Infallible;
 
     /// Hock and Schittkowski problem 71: `min x1 x4 (x1 + x2 + x3) + x3` with
     /// `x1 x2 x3 x4 >= 25`, `sum x^2 = 40`, `1 <= x <= 5`; optimum 17.0140173.

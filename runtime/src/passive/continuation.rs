@@ -148,9 +148,9 @@ impl FailedSwitch {
     /// The slope of the doubling it failed at.
     pub fn bifurcation_slope(&self) -> f64 {
         match self {
-            Self::Base { bifurcation_slope, .. } | Self::NoEigenvector { bifurcation_slope, .. } | Self::NoDoubledOrbit { bifurcation_slope, .. } => {
-                *bifurcation_slope
-            }
+            Self::Base { bifurcation_slope, .. }
+            | Self::NoEigenvector { bifurcation_slope, .. }
+            | Self::NoDoubledOrbit { bifurcation_slope, .. } => *bifurcation_slope,
         }
     }
 }
@@ -360,8 +360,12 @@ where
     let slope = unstable_side + direction * offset;
     let p = bifurcation.period_steps;
     let bifurcation_slope = bifurcation.slope;
-    let base = solve(robot, slope, &unstable.gait.fixed_point_vector(), p, &config.passive)
-        .map_err(|error| FailedSwitch::Base { bifurcation_slope, slope, period_steps: p, error })?;
+    let base = solve(robot, slope, &unstable.gait.fixed_point_vector(), p, &config.passive).map_err(|error| FailedSwitch::Base {
+        bifurcation_slope,
+        slope,
+        period_steps: p,
+        error,
+    })?;
     let x = base.fixed_point_vector();
     let v = eigenvector_near(&base.jacobian, -1.0).ok_or(FailedSwitch::NoEigenvector { bifurcation_slope, slope })?;
     let scale = 1.0 + x.norm();

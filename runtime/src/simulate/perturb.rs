@@ -46,7 +46,11 @@ pub enum Change {
 }
 
 /// `(q, dq)` with every perturbation applied in turn; indices past `2N` are ignored.
-pub fn perturb<const N: usize>(q: &SVector<f64, N>, dq: &SVector<f64, N>, perturbations: &[Perturbation]) -> (SVector<f64, N>, SVector<f64, N>) {
+pub fn perturb<const N: usize>(
+    q: &SVector<f64, N>,
+    dq: &SVector<f64, N>,
+    perturbations: &[Perturbation],
+) -> (SVector<f64, N>, SVector<f64, N>) {
     let (mut q, mut dq) = (*q, *dq);
     for p in perturbations {
         let entry = if p.index < N { q.get_mut(p.index) } else { dq.get_mut(p.index - N) };

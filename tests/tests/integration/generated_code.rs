@@ -84,7 +84,11 @@ impl RobotVisitor for MatchesSymbolic<'_> {
                 &values(&mut ev, &column(&mech.center_of_mass_bias)),
             );
             let momentum = SMatrix::<f64, 1, 1>::new(robot.angular_momentum(&q, &dq));
-            assert_close(&format!("{name} angular momentum"), &momentum, &values(&mut ev, &column(&[mech.angular_momentum.clone()])));
+            assert_close(
+                &format!("{name} angular momentum"),
+                &momentum,
+                &values(&mut ev, &column(std::slice::from_ref(&mech.angular_momentum))),
+            );
             assert_close(&format!("{name} hip"), &robot.hip_position(&q), &values(&mut ev, &column(mech.hip_or_center_of_mass())));
             let constants = SMatrix::<f64, 2, 1>::new(robot.total_mass(), robot.gravity());
             assert_close(&format!("{name} M, g"), &constants, &values(&mut ev, &column(&[mech.total_mass.clone(), mech.gravity.clone()])));
@@ -117,8 +121,12 @@ impl RobotVisitor for MatchesSymbolic<'_> {
         if let Some(h) = &mech.hzd {
             let rows = |m: &[Vec<f64>]| DMatrix::from_fn(m.len(), m.first().map_or(0, Vec::len), |i, j| m[i][j]);
             assert_close(&format!("{} H0", robot.name()), &robot.output_matrix(), &rows(&h.output_matrix));
-            assert_close(&format!("{} y0", robot.name()), &robot.output_offset(), &rows(&[h.output_offset.clone()]).transpose());
-            assert_close(&format!("{} c", robot.name()), &robot.phase_row(), &rows(&[h.phase_row.clone()]));
+            assert_close(
+                &format!("{} y0", robot.name()),
+                &robot.output_offset(),
+                &rows(std::slice::from_ref(&h.output_offset)).transpose(),
+            );
+            assert_close(&format!("{} c", robot.name()), &robot.phase_row(), &rows(std::slice::from_ref(&h.phase_row)));
             assert_eq!(robot.phase_offset(), h.phase_offset, "{}: theta0", robot.name());
         }
         let relabel = DMatrix::from_fn(N, N, |i, j| mech.relabel[i][j]);

@@ -228,8 +228,8 @@ fn three_link_and_rabbit_design_and_walk_twenty_steps_up_and_down_a_five_percent
         for slope in [-0.05, 0.05] {
             let sloped = OnSlope::new(robot, slope).expect("slope");
             let guess = problem.initial.start::<M>().expect("rows");
-            let designed = design_gait(&sloped, &problem.problem, &guess, &SqpConfig::default())
-                .unwrap_or_else(|e| panic!("{name} on {slope}: {e}"));
+            let designed =
+                design_gait(&sloped, &problem.problem, &guess, &SqpConfig::default()).unwrap_or_else(|e| panic!("{name} on {slope}: {e}"));
             let zd = analyze_zero_dynamics(&sloped, &designed.gait, DEFAULT_NODES).expect("zero dynamics");
             assert!(zd.exists && zd.stable, "{name} on {slope}");
             let controller = HzdController::new(&sloped, &designed.gait, Gains::default());
