@@ -4,6 +4,8 @@ use super::Mechanics;
 use crate::spec::{Impact, RobotSpec, SpecError};
 use crate::symbolic::{Atom, Evaluator, Poly, Pool, SymbolKind};
 use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 /// `R` with `q+ = R q-`: the new absolute angle of each body is the old one of its partner.
 pub(super) fn relabel_matrix(spec: &RobotSpec, mech: &mut Mechanics, angles: &[Poly]) -> Result<Vec<Vec<f64>>, SpecError> {
@@ -86,14 +88,10 @@ fn clean(x: f64) -> f64 {
 fn check_swap(spec: &RobotSpec, mech: &Mechanics, r: &[Vec<f64>], defaults: &[f64]) -> Result<(), SpecError> {
     let n = mech.dof();
     let zeros = vec![0.0; n];
-    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    // Three seeded configurations in [-0.75, 0.75]^n.
+    let mut rng = ChaCha8Rng::seed_from_u64(0x2545_f491_4f6c_dd1d);
     for _ in 0..3 {
-        let q: Vec<f64> = (0..n)
-            .map(|_| {
-                seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-                ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1.5
-            })
-            .collect();
+        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-0.75..0.75)).collect();
         let rq: Vec<f64> = (0..n).map(|i| (0..n).map(|j| r[i][j] * q[j]).sum()).collect();
         let before = mech.point(defaults, &q, &zeros);
         let after = mech.point(defaults, &rq, &zeros);

@@ -3,8 +3,10 @@
 
 use super::VirtualConstraints;
 use nalgebra::{DMatrix, SVector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
-/// Configurations tried, spread over the joint space by a golden-angle sequence.
+/// Configurations tried, seeded and uniform in `[-1.5, 1.5]` per coordinate.
 const CONFIGURATIONS: usize = 8;
 
 /// Singular values below this fraction of the largest count as zero.
@@ -44,8 +46,9 @@ where
 {
     let h0 = DMatrix::from_fn(M, N, |i, j| robot.output_matrix()[(i, j)]);
     let mut singular = 0;
-    for k in 0..CONFIGURATIONS {
-        let q = SVector::<f64, N>::from_fn(|i, _| ((k * N + i) as f64 * 2.399_963).sin() * 1.2 + if k % 2 == 0 { 0.0 } else { 0.3 });
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_ad41);
+    for _ in 0..CONFIGURATIONS {
+        let q = SVector::<f64, N>::from_fn(|_, _| rng.random_range(-1.5..1.5));
         let b = DMatrix::from_fn(N, M, |i, j| robot.input_matrix(&q)[(i, j)]);
         let b_rank = rank(&b);
         if b_rank < M {
