@@ -1,6 +1,7 @@
 //! A constrained NLP solver for small dense problems: SQP with a damped BFGS Hessian, an L1
 //! merit function with backtracking, and each QP subproblem solved by clarabel, again in
-//! elastic form (always feasible) when clarabel finds its linearization inconsistent.
+//! elastic form (always feasible) when clarabel finds its linearization inconsistent or its
+//! interior-point iteration stalls.
 //!
 //! The problem supplies values and exact derivatives ([`Nlp`]); gait design builds one.
 

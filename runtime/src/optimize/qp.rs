@@ -1,5 +1,5 @@
 //! The SQP subproblem, solved by clarabel: plainly, or in elastic form when its
-//! linearized constraints are inconsistent.
+//! linearized constraints are inconsistent or clarabel's iteration stalls.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
