@@ -62,9 +62,10 @@ pub struct GaitProblem {
 }
 
 impl GaitProblem {
-    /// The design issue's defaults at `speed`: torques 150 N m, friction 0.7, normal force
-    /// 1 N, foot speeds 0.02 m/s, steps of at least 1 cm, the foot above the ground ahead of
-    /// the stance foot, no configuration bounds, 32 phase intervals.
+    /// The defaults at `speed` (the problem-file format's, `model/problems/README.md`): torques
+    /// 150 N m, friction [`crate::DEFAULT_FRICTION`], normal force 1 N, foot speeds 0.02 m/s,
+    /// steps of at least 1 cm, `delta_zero^2 <= 0.999`, the foot above the ground ahead of the
+    /// stance foot, no configuration bounds, 32 phase intervals.
     pub fn new(speed: f64) -> Self {
         Self {
             speed,
