@@ -23,7 +23,22 @@ pub const MAX_DEGREE: usize = 15;
 /// differences `n (alpha_{k+1} - alpha_k)` and `n (n - 1) (alpha_{k+2} - 2 alpha_{k+1} + alpha_k)`.
 pub(crate) fn evaluate<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> BezierValues<M, T> {
     let n = alpha.len() - 1;
-    let (basis, lower) = bernstein(s, n);
+    // The rows of degrees n - 2 and n - 1 are the derivatives' bases.
+    let mut lower = [[T::zero(); MAX_DEGREE + 1]; 2];
+    let basis = bernstein(s, n, |j, row| {
+        if j + 2 == n {
+            lower[0][..=j].copy_from_slice(row);
+        }
+        if j + 1 == n {
+            lower[1][..=j].copy_from_slice(row);
+        }
+    });
+    if n == 1 {
+        lower[1][0] = T::one();
+    }
+    if n == 2 {
+        lower[0][0] = T::one();
+    }
     let mut value = SVector::zeros();
     for k in 0..=n {
         value += alpha[k] * basis[k];
@@ -47,38 +62,28 @@ pub(crate) fn evaluate<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -
 
 /// `b(s)` alone (for kinematic checks that need no derivatives): the Bernstein basis, then
 /// one weighted sum of the control points.
+#[inline]
 pub(crate) fn value<T: Real, const M: usize>(alpha: &[SVector<T, M>], s: T) -> SVector<T, M> {
-    let (basis, _) = bernstein(s, alpha.len() - 1);
+    let basis = bernstein(s, alpha.len() - 1, |_, _| {});
     alpha.iter().zip(&basis).fold(SVector::zeros(), |sum, (a, b)| sum + a * *b)
 }
 
-/// The Bernstein basis of degree `n` at `s` by the de Casteljau triangle on scalars, with the
-/// rows of degrees `n - 2` and `n - 1` it passes through (the derivatives' bases).
-fn bernstein<T: Real>(s: T, n: usize) -> ([T; MAX_DEGREE + 1], [[T; MAX_DEGREE + 1]; 2]) {
+/// The Bernstein basis of degree `n` at `s` by the de Casteljau triangle on scalars, showing
+/// `row(j, basis_j)` each lower degree's row on the way (the derivatives' bases).
+#[inline(always)]
+fn bernstein<T: Real>(s: T, n: usize, mut row: impl FnMut(usize, &[T])) -> [T; MAX_DEGREE + 1] {
     debug_assert!(n <= MAX_DEGREE);
     let t = -s + 1.0;
     let mut basis = [T::zero(); MAX_DEGREE + 1];
-    let mut lower = [[T::zero(); MAX_DEGREE + 1]; 2];
     basis[0] = T::one();
     for j in 1..=n {
         for k in (1..=j).rev() {
             basis[k] = t * basis[k] + s * basis[k - 1];
         }
         basis[0] *= t;
-        if j + 2 == n {
-            lower[0][..=j].copy_from_slice(&basis[..=j]);
-        }
-        if j + 1 == n {
-            lower[1][..=j].copy_from_slice(&basis[..=j]);
-        }
+        row(j, &basis[..=j]);
     }
-    if n == 1 {
-        lower[1][0] = T::one();
-    }
-    if n == 2 {
-        lower[0][0] = T::one();
-    }
-    (basis, lower)
+    basis
 }
 
 /// Packs `b'` and `b''` of the `M` outputs and `1 / (theta- - theta+)` into `out`, the layout
