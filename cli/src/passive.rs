@@ -9,7 +9,7 @@ use biped::Model;
 use biped_model::PassiveVisitor;
 use biped_runtime::passive::{
     Branch, ContinuationConfig, DiagramColumn, DiagramConfig, PassiveConfig, PassiveGait, StartSearch, bifurcation_diagram,
-    continue_in_slope, find_start, passive_gait,
+    continue_in_slope, find_start, passive_gait, start_from_branches,
 };
 use biped_runtime::simulate::{SimConfig, simulate};
 use biped_runtime::{OnSlope, Robot, ZeroTorque};
@@ -326,22 +326,7 @@ impl Passive<'_> {
     ) -> Result<(Value, String, Vec<String>)> {
         let (lo, hi) = (self.slopes[0].min(self.slopes[self.slopes.len() - 1]), self.slopes[0].max(self.slopes[self.slopes.len() - 1]));
         let slopes: Vec<f64> = (0..count).map(|k| lo + (hi - lo) * k as f64 / (count - 1) as f64).collect();
-        // Each walk starts from the period-1 gait continued nearest its slope, nudged so that
-        // an unstable orbit departs towards the attractor.
-        let period_one: Vec<(f64, DVector<f64>)> = branches
-            .iter()
-            .filter(|b| b.period_steps == 1)
-            .flat_map(|b| b.points.iter().map(|p| (p.slope, p.gait.fixed_point_vector())))
-            .collect();
-        if period_one.is_empty() {
-            bail!("no period-1 gait to start the diagram's walks from");
-        }
-        let start = |slope: f64| {
-            let (_, x) = period_one.iter().min_by(|a, b| (a.0 - slope).abs().total_cmp(&(b.0 - slope).abs())).expect("not empty");
-            let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
-            let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i] * (1.0 + 1e-6));
-            (q, dq)
-        };
+        let Some(start) = start_from_branches(branches) else { bail!("no period-1 gait to start the diagram's walks from") };
         let mut diagram_config = DiagramConfig::default();
         diagram_config.simulation.friction = config.simulation.friction;
         let clock = Instant::now();

@@ -11,7 +11,7 @@ mod bifurcation;
 mod continuation;
 mod start;
 
-pub use bifurcation::{DiagramColumn, DiagramConfig, bifurcation_diagram, inter_leg_angle};
+pub use bifurcation::{DiagramColumn, DiagramConfig, START_NUDGE, bifurcation_diagram, inter_leg_angle, start_from_branches};
 pub use continuation::{
     Bifurcation, BifurcationKind, Branch, BranchPoint, Continuation, ContinuationConfig, FailedSwitch, continue_in_slope,
 };

@@ -1,6 +1,7 @@
 //! The brute-force bifurcation diagram (Goswami, Thuilot and Espiau 1998, Fig. 7): at each
 //! slope, walk long enough to forget the start, then record the steps on the attractor.
 
+use super::Branch;
 use crate::ground::{OnSlope, SlopeError};
 use crate::simulate::{Outcome, SimConfig, simulate};
 use crate::{Robot, ZeroTorque};
@@ -24,6 +25,30 @@ impl Default for DiagramConfig {
         Self { transient_steps: 236, recorded_steps: 64, simulation: SimConfig { duration: 1e4, ..SimConfig::walking() } }
     }
 }
+
+/// Where the diagram's walk at a slope starts: the post-impact state of the period-1 gait
+/// continued nearest that slope, its velocities nudged by a relative [`START_NUDGE`] so that an
+/// unstable orbit departs towards the attractor. `None` without a period-1 point.
+pub fn start_from_branches<const N: usize>(branches: &[Branch<N>]) -> Option<impl Fn(f64) -> (SVector<f64, N>, SVector<f64, N>) + Sync> {
+    let period_one: Vec<(f64, SVector<f64, N>, SVector<f64, N>)> = branches
+        .iter()
+        .filter(|b| b.period_steps == 1)
+        .flat_map(|b| {
+            b.points.iter().map(|p| {
+                let (q, dq) = p.gait.fixed_point();
+                (p.slope, q, dq)
+            })
+        })
+        .collect();
+    let first = *period_one.first()?;
+    Some(move |slope: f64| {
+        let nearest = period_one.iter().min_by(|a, b| (a.0 - slope).abs().total_cmp(&(b.0 - slope).abs())).unwrap_or(&first);
+        (nearest.1, nearest.2 * (1.0 + START_NUDGE))
+    })
+}
+
+/// The relative nudge of a diagram walk's start velocities off the continued orbit.
+pub const START_NUDGE: f64 = 1e-6;
 
 /// The attractor's steps at one slope.
 #[derive(Debug, Clone, PartialEq)]
