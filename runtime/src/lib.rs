@@ -16,6 +16,7 @@ pub mod optimize;
 mod parallel;
 pub mod passive;
 mod robot;
+pub mod robustness;
 pub mod scalar;
 pub mod simulate;
 

@@ -312,6 +312,61 @@ fn walking_step<R, C, const N: usize, const M: usize, const NE: usize>(
     });
 }
 
+/// Basins of attraction, 100 x 100 starts each: the passive compass gait at slope 0.0525
+/// (dq1 x q1 around its fixed point) and the three-link test gait under HZD control (up to
+/// 30 steps, rtol 1e-8). Throughput in steps walked per second is the count over the time.
+fn basin_benches(runner: &mut Runner) {
+    use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
+    use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
+    use biped_runtime::robustness::{BasinConfig, FixedPoint, Verdict, basin_slice};
+    use biped_runtime::{OnSlope, ZeroTorque, impact_map, simulate};
+    if runner.filter.as_deref().is_some_and(|f| !"compass_gait/basin_100x100 three_link/basin_100x100".contains(f)) {
+        return;
+    }
+    let steps_walked = |basin: &biped_runtime::robustness::Basin| -> f64 {
+        basin
+            .cells
+            .iter()
+            .map(|c| match c.verdict {
+                Verdict::Converged { steps } => steps as f64,
+                Verdict::Failed { step, .. } => step as f64 + 1.0,
+                Verdict::Neither { .. } => 30.0,
+            })
+            .sum()
+    };
+    let config = BasinConfig { steps: 30, ..BasinConfig::default() };
+    let robot = biped_model::compass_gait::CompassGait::default();
+    let slope = 0.0525;
+    let sloped = OnSlope::new(&robot, slope).expect("slope");
+    let passive = PassiveConfig::default();
+    let start = find_start(&robot, slope, &StartSearch::default(), &passive).expect("a start");
+    let gait = passive_gait(&sloped, &start, 1, &passive).expect("the passive gait");
+    let (q, dq) = gait.fixed_point();
+    let step = simulate(&sloped, &ZeroTorque, &q, &dq, &SimConfig { max_steps: 1, ..SimConfig::walking() });
+    let record = step.steps.first().expect("a step");
+    let fixed = FixedPoint { post_impact: (q, dq), pre_impact: (record.q_minus, record.dq_minus) };
+    let ranges = [(dq[0] - 0.5, dq[0] + 0.5), (q[0] - 0.1, q[0] + 0.1)];
+    let basin = basin_slice(&sloped, &ZeroTorque, &fixed, [2, 0], ranges, [100, 100], &config).expect("a slice");
+    let counters = vec![("steps", steps_walked(&basin)), ("fraction", basin.fraction)];
+    runner.bench_samples("compass_gait/basin_100x100", None, counters, 3, |_| {
+        black_box(basin_slice(&sloped, &ZeroTorque, &fixed, [2, 0], ranges, [100, 100], &config).is_ok());
+    });
+    let robot = biped_model::three_link::ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY).expect("impact");
+    let fixed = FixedPoint { post_impact: (impact.q_plus, impact.dq_plus), pre_impact: (zd.q_minus, zd.dq_minus) };
+    let (q, dq) = fixed.post_impact;
+    let ranges = [(dq[0] * 1.5, dq[0] * 0.5), (q[0] - 0.1, q[0] + 0.1)];
+    let ranges = [(ranges[0].0.min(ranges[0].1), ranges[0].0.max(ranges[0].1)), ranges[1]];
+    let basin = basin_slice(&robot, &controller, &fixed, [3, 0], ranges, [100, 100], &config).expect("a slice");
+    let counters = vec![("steps", steps_walked(&basin)), ("fraction", basin.fraction)];
+    runner.bench_samples("three_link/basin_100x100", None, counters, 1, |_| {
+        black_box(basin_slice(&robot, &controller, &fixed, [3, 0], ranges, [100, 100], &config).is_ok());
+    });
+}
+
 /// RABBIT's design from its problem file, one closed-loop step of the designed gait, and the
 /// whole `biped walk --model rabbit`.
 fn rabbit_benches(runner: &mut Runner) {
@@ -364,6 +419,7 @@ fn main() {
     }
     passive_walking_step(&mut runner);
     passive_gait_benches(&mut runner);
+    basin_benches(&mut runner);
     hzd_benches(&mut runner);
     rabbit_benches(&mut runner);
     runner.finish();

@@ -13,4 +13,5 @@ mod mechanics;
 mod model_files;
 mod other_robots;
 mod passive;
+mod robustness;
 mod walk;
