@@ -10,6 +10,7 @@ mod passive;
 mod plot;
 mod progress;
 mod report;
+mod robustness;
 mod simulate;
 mod terrain_arg;
 mod walk;
@@ -43,6 +44,8 @@ enum Command {
     /// The passive robot walking down a slope: its gait, continuation in the slope, period
     /// doubling and the bifurcation diagram.
     Passive(passive::PassiveArgs),
+    /// How large a disturbance a gait survives: the basin of attraction.
+    Robustness(robustness::RobustnessArgs),
 }
 
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
@@ -61,5 +64,6 @@ where
         Command::Walk(args) => walk::run(&args, out),
         Command::Plot(args) => plot::run(&args, out),
         Command::Passive(args) => passive::run(&args, out),
+        Command::Robustness(args) => robustness::run(&args, out),
     }
 }

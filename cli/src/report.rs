@@ -2,6 +2,7 @@
 //! [`Record`]: what `biped walk` and `biped plot` write.
 
 mod animation;
+mod basin_figure;
 mod chart;
 mod figures;
 mod page;
@@ -9,6 +10,7 @@ mod passive_figures;
 mod record;
 mod style;
 
+pub(crate) use basin_figure::basin_figure;
 pub(crate) use biped::Skeleton;
 pub(crate) use figures::{cost_map_figure, sweep_figure};
 pub(crate) use passive_figures::{BranchCurve, bifurcation_figure, phase_portrait_figure};

@@ -149,19 +149,24 @@ struct Control {
     perturbation: Vec<Perturbation>,
 }
 
+/// The entry of `[q; dq]` that `name` names: a coordinate for `q`, `d` + a coordinate for `dq`.
+pub(crate) fn state_index(name: &str, coordinates: &[String]) -> Result<usize> {
+    if let Some(i) = coordinates.iter().position(|c| c == name) {
+        return Ok(i);
+    }
+    match name.strip_prefix('d').and_then(|n| coordinates.iter().position(|c| c == n)) {
+        Some(i) => Ok(coordinates.len() + i),
+        None => bail!("`{name}` is neither a coordinate ({}) nor d<coordinate>", coordinates.join(", ")),
+    }
+}
+
 /// Parses `dq1=+10%,q3=-0.02`: coordinate names for `q`, `d` + name for `dq`.
 pub(crate) fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<Vec<Perturbation>> {
     let mut out = Vec::new();
     for item in text.split(',') {
         let (name, value) = item.split_once('=').ok_or_else(|| anyhow::anyhow!("`{item}` is not name=value"))?;
         let (name, value) = (name.trim(), value.trim());
-        let index = match coordinates.iter().position(|c| c == name) {
-            Some(i) => i,
-            None => match name.strip_prefix('d').and_then(|n| coordinates.iter().position(|c| c == n)) {
-                Some(i) => coordinates.len() + i,
-                None => bail!("`{name}` is neither a coordinate ({}) nor d<coordinate>", coordinates.join(", ")),
-            },
-        };
+        let index = state_index(name, coordinates)?;
         let change = match value.strip_suffix('%') {
             Some(percent) => {
                 Change::Relative(percent.parse::<f64>().map_err(|_| anyhow::anyhow!("`{value}` is not a percentage"))? / 100.0)

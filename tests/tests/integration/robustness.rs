@@ -77,3 +77,67 @@ fn the_passive_compass_gait_s_basin_holds_its_fixed_point_and_not_every_start() 
     assert!(matches!(refused(axes, ranges, [0, 5]), Err(BasinError::Grid { .. })));
     assert!(matches!(refused(axes, [(1.0, 0.0), ranges[1]], grid), Err(BasinError::Range { axis: 0, .. })));
 }
+
+#[test]
+fn biped_robustness_basin_maps_a_passive_and_an_hzd_gait_and_refuses_bad_input() {
+    use crate::cli::{biped, json};
+    let dir = std::env::temp_dir().join(format!("biped-basin-{}", std::process::id()));
+    let out = dir.to_str().expect("UTF-8");
+    // The passive compass gait; the default ranges are centred on the fixed point, so the
+    // middle cell of an odd grid is the fixed point itself.
+    let summary = json(&[
+        "robustness",
+        "basin",
+        "--model",
+        "compass_gait",
+        "--passive",
+        "--slope",
+        "0.0525",
+        "--grid",
+        "5x5",
+        "--steps",
+        "20",
+        "--out",
+        out,
+        "--json",
+    ]);
+    let counts = &summary["counts"];
+    let total: u64 = ["converged", "failed", "neither"].iter().map(|k| counts[k].as_u64().expect("a count")).sum();
+    assert_eq!(total, 25);
+    let fraction = summary["fraction"].as_f64().expect("fraction");
+    assert!((fraction - counts["converged"].as_f64().expect("count") / 25.0).abs() < 1e-15 && fraction > 0.0);
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("basin.json")).expect("basin.json")).expect("JSON");
+    let cells = file["cells"].as_array().expect("cells");
+    assert_eq!(cells.len(), 25);
+    let middle = cells.iter().find(|c| c["i"] == 2 && c["j"] == 2).expect("the middle cell");
+    assert_eq!(middle["class"], "converged", "{middle}");
+    assert!((middle["x"].as_f64().expect("x") - summary["fixed_point"][0].as_f64().expect("fixed point")).abs() < 1e-12);
+    let csv = std::fs::read_to_string(dir.join("basin.csv")).expect("basin.csv");
+    assert_eq!(csv.lines().count(), 26);
+    assert!(csv.starts_with("i,j,dq1,q1,class,steps,outcome\n"), "{csv}");
+    let (width, height, _) = crate::walk::decode_png(&dir.join("basin.png"));
+    assert_eq!((width, height), (1100, 760));
+    // An HZD gait from its file.
+    let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let summary =
+        json(&["robustness", "basin", "--gait", gait.to_str().expect("UTF-8"), "--grid", "3x3", "--steps", "15", "--out", out, "--json"]);
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("basin.json")).expect("basin.json")).expect("JSON");
+    let middle = file["cells"].as_array().expect("cells").iter().find(|c| c["i"] == 1 && c["j"] == 1).cloned().expect("middle");
+    assert_eq!(middle["class"], "converged", "{summary}");
+    // Bad input, refused with the reason.
+    for (args, expected) in [
+        (vec!["--grid", "0x5", "--passive", "--slope", "0.05"], "--grid"),
+        (vec!["--axes", "dq1,q9", "--passive", "--slope", "0.05"], "q9"),
+        (vec!["--passive"], "--slope"),
+        (vec![], "--gait"),
+        (vec!["--range", "1:0,0:1", "--passive", "--slope", "0.05"], "--range"),
+    ] {
+        let mut argv = vec!["robustness", "basin", "--model", "compass_gait", "--out", out];
+        argv.extend(args);
+        let err = biped(&argv).expect_err("refused");
+        assert!(err.contains(expected), "{argv:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

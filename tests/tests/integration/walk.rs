@@ -37,7 +37,7 @@ fn shipped_walk() -> &'static (PathBuf, Value) {
     })
 }
 
-fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
+pub(crate) fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).expect("PNG opens")));
     let mut reader = decoder.read_info().unwrap_or_else(|e| panic!("{} is not a PNG: {e}", path.display()));
     let mut pixels = vec![0; reader.output_buffer_size().expect("a buffer size")];
