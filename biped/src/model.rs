@@ -8,7 +8,7 @@ pub use symbolic::SymbolicRobot;
 use crate::error::{Error, NotHzd};
 use biped_codegen::RobotSpec;
 use biped_codegen::mechanics::{Mechanics, derive};
-use biped_model::{MODEL_FILES, ModelFile, PassiveVisitor, Passively, RobotVisitor};
+use biped_model::{FleetVisitor, MODEL_FILES, ModelFile, PassiveVisitor, Passively, RobotVisitor};
 use biped_runtime::hzd::{VirtualConstraints, check_admissible, unactuated_coordinate};
 use biped_runtime::{OnSlope, Robot, SlopeError};
 use nalgebra::SVector;
@@ -93,6 +93,28 @@ impl Model {
         Ok(values)
     }
 
+    /// The parameters that set gravity (those its expression in the model file names): a
+    /// model error varies the robot, not the planet.
+    pub fn gravity_parameters(&self) -> Vec<usize> {
+        fn collect(e: &biped_codegen::spec::Expr, found: &mut Vec<usize>) {
+            use biped_codegen::spec::Expr;
+            match e {
+                Expr::Parameter(i) => found.push(*i),
+                Expr::Number(_) | Expr::Coordinate(_) => {}
+                Expr::Neg(a) | Expr::Call(_, a) => collect(a, found),
+                Expr::Binary(_, a, b) => {
+                    collect(a, found);
+                    collect(b, found);
+                }
+            }
+        }
+        let mut found = Vec::new();
+        collect(&self.spec.gravity, &mut found);
+        found.sort_unstable();
+        found.dedup();
+        found
+    }
+
     /// Runs `visitor` with this robot on ground of slope `slope` (rad, positive downhill):
     /// generated code for a built-in one, the symbolic expressions for a model file.
     pub fn visit<V: RobotVisitor>(&self, parameters: &[f64], slope: f64, visitor: V) -> Result<V::Output, Error> {
@@ -100,6 +122,17 @@ impl Model {
         let output = match &self.built_in {
             Some(file) => biped_model::visit(file.name, parameters, visitor)?,
             None => symbolic::visit(self.mechanics()?, parameters, &self.spec, visitor)?,
+        };
+        Ok(output?)
+    }
+
+    /// Runs `visitor` with this robot built once for each of `parameter_sets`, all on ground
+    /// of slope `slope`: a plant whose parameters differ from its controller's model.
+    pub fn visit_fleet<V: FleetVisitor>(&self, parameter_sets: &[Vec<f64>], slope: f64, visitor: V) -> Result<V::Output, Error> {
+        let visitor = SlopedFleet { slope, inner: visitor };
+        let output = match &self.built_in {
+            Some(file) => biped_model::visit_fleet(file.name, parameter_sets, visitor)?,
+            None => symbolic::visit_fleet(self.mechanics()?, parameter_sets, &self.spec, visitor)?,
         };
         Ok(output?)
     }
@@ -194,6 +227,21 @@ impl<V: RobotVisitor> RobotVisitor for Sloped<V> {
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
         Ok(self.inner.visit(&OnSlope::new(robot, self.slope)?))
+    }
+}
+
+/// A fleet visitor that sees every robot on a slope.
+struct SlopedFleet<V> {
+    slope: f64,
+    inner: V,
+}
+
+impl<V: FleetVisitor> FleetVisitor for SlopedFleet<V> {
+    type Output = Result<V::Output, SlopeError>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robots: &[R]) -> Self::Output {
+        let sloped = robots.iter().map(|r| OnSlope::new(r, self.slope)).collect::<Result<Vec<_>, _>>()?;
+        Ok(self.inner.visit(&sloped))
     }
 }
 

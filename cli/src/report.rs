@@ -8,6 +8,7 @@ mod figures;
 mod page;
 mod passive_figures;
 mod record;
+mod robustness_figures;
 mod style;
 
 pub(crate) use basin_figure::basin_figure;
@@ -15,6 +16,7 @@ pub(crate) use biped::Skeleton;
 pub(crate) use figures::{cost_map_figure, sweep_figure};
 pub(crate) use passive_figures::{BranchCurve, bifurcation_figure, phase_portrait_figure};
 pub(crate) use record::Record;
+pub(crate) use robustness_figures::{PassagePoint, mfpt_figure, push_figure};
 
 use anyhow::{Context, Result};
 use std::path::Path;

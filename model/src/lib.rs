@@ -55,7 +55,7 @@ built_in_robot!(
 );
 mod visit;
 
-pub use visit::{PassiveVisitor, Passively, RobotVisitor, VisitError, visit};
+pub use visit::{FleetVisitor, PassiveVisitor, Passively, RobotVisitor, VisitError, visit, visit_fleet};
 
 /// A built-in model: its name and the text of its model file.
 #[derive(Debug, Clone, Copy)]

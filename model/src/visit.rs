@@ -22,6 +22,15 @@ pub trait PassiveVisitor {
     fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output;
 }
 
+/// Code generic over the robot type that needs the same robot with several parameter sets (a
+/// plant that differs from the controller's model, say); [`visit_fleet`] calls it.
+pub trait FleetVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Runs with the robots, one per parameter set, in order.
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robots: &[R]) -> Self::Output;
+}
+
 /// A [`PassiveVisitor`] seen as a [`RobotVisitor`], to visit a built-in robot with it.
 pub struct Passively<V>(pub V);
 
@@ -60,6 +69,20 @@ pub fn visit<V: RobotVisitor>(name: &str, parameters: &[f64], visitor: V) -> Res
         three_link::generated::NAME => visitor.visit(&three_link::ThreeLink::from_parameter_values(array(name, parameters)?)),
         compass_gait::generated::NAME => visitor.visit(&compass_gait::CompassGait::from_parameter_values(array(name, parameters)?)),
         rabbit::generated::NAME => visitor.visit(&rabbit::Rabbit::from_parameter_values(array(name, parameters)?)),
+        other => return Err(VisitError::UnknownModel(other.to_owned())),
+    })
+}
+
+/// Builds the built-in robot `name` once for each parameter set (model-file order) and visits
+/// them together.
+pub fn visit_fleet<V: FleetVisitor>(name: &str, parameter_sets: &[Vec<f64>], visitor: V) -> Result<V::Output, VisitError> {
+    fn build<R, const P: usize>(name: &str, sets: &[Vec<f64>], make: fn([f64; P]) -> R) -> Result<Vec<R>, VisitError> {
+        sets.iter().map(|values| array(name, values).map(make)).collect()
+    }
+    Ok(match name {
+        three_link::generated::NAME => visitor.visit(&build(name, parameter_sets, three_link::ThreeLink::from_parameter_values)?),
+        compass_gait::generated::NAME => visitor.visit(&build(name, parameter_sets, compass_gait::CompassGait::from_parameter_values)?),
+        rabbit::generated::NAME => visitor.visit(&build(name, parameter_sets, rabbit::Rabbit::from_parameter_values)?),
         other => return Err(VisitError::UnknownModel(other.to_owned())),
     })
 }

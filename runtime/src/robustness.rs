@@ -2,5 +2,15 @@
 //! Wisse 2007): starts classified by walking them, and slices of the basin of attraction.
 
 mod basin;
+mod push;
+mod rough;
 
 pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, FixedPoint, MAX_CELLS, Verdict, basin_slice, classify};
+pub use push::{
+    FootLoss, PointJacobian, PushConfig, PushError, PushLimit, PushSetup, PushVerdict, apply_impulse, hip_jacobian, horizontal,
+    push_limits, push_setup, push_trial,
+};
+pub use rough::{
+    FirstPassage, PassageEstimate, PlantTrial, TorquesOnly, draw_parameters, estimate_passage, first_passages, plant_trials, trial_seed,
+    walk_until_failure,
+};

@@ -6,7 +6,7 @@ use crate::error::Error;
 use biped_codegen::RobotSpec;
 use biped_codegen::mechanics::{Matrix, Mechanics};
 use biped_codegen::symbolic::{Evaluator, Poly};
-use biped_model::{PassiveVisitor, RobotVisitor};
+use biped_model::{FleetVisitor, PassiveVisitor, RobotVisitor};
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::{Real, Robot};
 use nalgebra::{SMatrix, SVector, Vector2};
@@ -194,6 +194,45 @@ macro_rules! visit_shapes {
             (coordinates, actuators) => Err(Error::UnsupportedShape { coordinates, actuators, supported: $what }),
         }
     };
+}
+
+/// Calls `$visitor.visit` with one [`SymbolicRobot`] per parameter set, at the first listed
+/// shape that fits.
+macro_rules! fleet_shapes {
+    ($mech:ident, $sets:ident, $spec:ident, $visitor:ident, $what:literal, $(($n:literal, $m:literal, $ne:literal)),*) => {
+        match ($mech.dof(), $mech.actuators()) {
+            $(($n, $m) => {
+                let robots = $sets
+                    .iter()
+                    .map(|values| SymbolicRobot::<$n, $m, $ne>::new($mech.clone(), $spec, values))
+                    .collect::<Result<Vec<_>, _>>()?;
+                Ok($visitor.visit(&robots))
+            })*
+            (coordinates, actuators) => Err(Error::UnsupportedShape { coordinates, actuators, supported: $what }),
+        }
+    };
+}
+
+/// [`visit`] with one robot per parameter set.
+pub(crate) fn visit_fleet<V: FleetVisitor>(
+    mech: Arc<Mechanics>,
+    sets: &[Vec<f64>],
+    spec: &RobotSpec,
+    visitor: V,
+) -> Result<V::Output, Error> {
+    fleet_shapes!(
+        mech,
+        sets,
+        spec,
+        visitor,
+        "2 to 7 coordinates with one fewer actuator",
+        (2, 1, 4),
+        (3, 2, 5),
+        (4, 3, 6),
+        (5, 4, 7),
+        (6, 5, 8),
+        (7, 6, 9)
+    )
 }
 
 /// Visits the model of `mech` as a [`SymbolicRobot`]: robots of two to seven coordinates with

@@ -1,12 +1,17 @@
-//! The basin of attraction: starts classified by walking them, on cases with known answers.
+//! Robustness on cases with known answers: basins of attraction, pushes, rough ground and
+//! model error.
 
 use biped_model::compass_gait::CompassGait;
 use biped_model::three_link::ThreeLink;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
 use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
-use biped_runtime::robustness::{BasinConfig, BasinError, Class, FixedPoint, Verdict, basin_slice, classify};
+use biped_runtime::robustness::{
+    BasinConfig, BasinError, Class, FixedPoint, FootLoss, PushConfig, PushVerdict, TorquesOnly, Verdict, apply_impulse, basin_slice,
+    classify, draw_parameters, estimate_passage, first_passages, hip_jacobian, horizontal, plant_trials, push_limits, push_setup,
+    push_trial,
+};
 use biped_runtime::{OnSlope, Outcome, Robot, SimConfig, ZeroTorque, impact_map, simulate};
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 
 /// The three-link test gait's fixed point, post-impact and pre-impact.
 fn three_link_fixed_point(robot: &ThreeLink, gait: &biped_runtime::hzd::Gait<2>) -> FixedPoint<3> {
@@ -140,4 +145,145 @@ fn biped_robustness_basin_maps_a_passive_and_an_hzd_gait_and_refuses_bad_input()
         assert!(err.contains(expected), "{argv:?}: {err}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_impulse_changes_the_angular_momentum_about_the_foot_by_its_moment_and_the_ground_holds_only_what_it_can() {
+    let robot = ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let fixed = three_link_fixed_point(&robot, &gait);
+    let (q, dq) = fixed.post_impact;
+    let jacobian = hip_jacobian(&robot, &q);
+    // The jets' Jacobian against central differences of the hip's position.
+    for j in 0..3 {
+        let h = 1e-6;
+        let mut e = Vector3::zeros();
+        e[j] = h;
+        let column = (robot.hip_position(&(q + e)) - robot.hip_position(&(q - e))) / (2.0 * h);
+        assert!((column - jacobian.column(j)).norm() < 1e-8, "column {j}");
+    }
+    let hip = robot.hip_position(&q);
+    for size in [0.5, 3.0] {
+        let impulse = Vector2::new(size, 0.0);
+        // After impact the hip is behind the stance foot: a forward push loads the leg.
+        let pushed = apply_impulse(&robot, &q, &dq, &jacobian, &impulse, 0.7).expect("held");
+        // The ground's impulse acts at the foot, so only the push has a moment about it.
+        let moment = hip[0] * impulse[1] - hip[1] * impulse[0];
+        let change = robot.angular_momentum(&q, &pushed) - robot.angular_momentum(&q, &dq);
+        assert!((change - moment).abs() < 1e-10 * moment.abs().max(1.0), "{change} vs {moment}");
+        // And the hip's velocity changes by J (dq+ - dq-) in the push's direction.
+        assert!((jacobian * (pushed - dq))[0] > 0.0);
+        // Pulled backward, the stance foot would have to be held down: it lifts off.
+        let loss = apply_impulse(&robot, &q, &dq, &jacobian, &(-impulse), 0.7).expect_err("lifts off");
+        assert!(matches!(loss, FootLoss::LiftOff { normal } if normal < 0.0), "{loss:?}");
+    }
+    // With almost no friction the loaded foot slips instead.
+    let loss = apply_impulse(&robot, &q, &dq, &jacobian, &Vector2::new(1.0, 0.0), 1e-3).expect_err("slips");
+    assert!(matches!(loss, FootLoss::Slip { .. }), "{loss:?}");
+    // Level ground: forward is +x; on a downhill slope it tilts with the ground frame.
+    assert!((horizontal(&robot.gravity_in_ground_frame()) - Vector2::new(1.0, 0.0)).norm() < 1e-15);
+    let sloped = OnSlope::new(&robot, 0.1).expect("slope");
+    let forward = horizontal(&sloped.gravity_in_ground_frame());
+    assert!((forward - Vector2::new(0.1_f64.cos(), 0.1_f64.sin())).norm() < 1e-15, "{forward}");
+}
+
+#[test]
+fn small_pushes_are_survived_huge_ones_are_not_and_the_limit_is_bracketed() {
+    let robot = ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let fixed = three_link_fixed_point(&robot, &gait);
+    let config = PushConfig::for_mass(robot.total_mass());
+    let phases = [0.0, 0.25];
+    let setup = push_setup(&robot, &controller, &fixed, &phases, &config).expect("setup");
+    assert_eq!(setup.states[0], fixed.post_impact);
+    let jacobian = |q: &Vector3<f64>| hip_jacobian(&robot, q);
+    let tiny = push_trial(&robot, &controller, &fixed, &setup.states[1], &jacobian, &Vector2::new(0.1, 0.0), &config);
+    assert!(tiny.survived(), "{tiny:?}");
+    let huge = push_trial(&robot, &controller, &fixed, &setup.states[1], &jacobian, &Vector2::new(1e3, 0.0), &config);
+    assert!(!huge.survived(), "{huge:?}");
+    let limits = push_limits(&robot, &controller, &fixed, &phases, &setup, &jacobian, &config);
+    assert_eq!(limits.len(), 4);
+    for limit in &limits {
+        match &limit.failed {
+            Some((bad, verdict)) => {
+                assert!(!verdict.survived());
+                // Bracketed to the resolution, except where no impulse at all is survived.
+                assert!(*bad - limit.survived <= config.resolution || limit.survived == 0.0, "{limit:?}");
+                if limit.survived > 0.0 {
+                    let at = push_trial(
+                        &robot,
+                        &controller,
+                        &fixed,
+                        &setup.states[(limit.phase * 4.0) as usize],
+                        &jacobian,
+                        &(Vector2::new(limit.direction, 0.0) * limit.survived),
+                        &config,
+                    );
+                    assert!(at.survived(), "{limit:?}: {at:?}");
+                }
+            }
+            None => assert_eq!(limit.survived, config.max_impulse),
+        }
+    }
+    // Right after impact the hip is behind the foot: a backward push cannot be held.
+    assert!(matches!(limits[1].failed, Some((_, PushVerdict::FootLost(FootLoss::LiftOff { .. })))), "{:?}", limits[1]);
+    assert!(limits[0].survived > 1.0, "{:?}", limits[0]);
+}
+
+#[test]
+fn mean_first_passage_reaches_the_step_limit_on_smooth_ground_falls_with_sigma_and_splits_exactly() {
+    let robot = ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let fixed = three_link_fixed_point(&robot, &gait);
+    let simulation = BasinConfig::default().simulation;
+    let (trials, limit) = (12, 60);
+    let estimates: Vec<_> = [0.0, 0.01, 0.03]
+        .iter()
+        .map(|&sigma| {
+            let walks = first_passages(&robot, &controller, &fixed, sigma, 0..trials, 7, limit, &simulation).expect("walks");
+            estimate_passage(&walks, limit)
+        })
+        .collect();
+    assert_eq!(estimates[0].mean_steps, limit as f64);
+    assert_eq!(estimates[0].failures, 0);
+    assert!(estimates[0].memoryless.is_infinite() && estimates[0].memoryless_interval.0 > limit as f64);
+    assert!(estimates[1].mean_steps > estimates[2].mean_steps && estimates[2].failures == trials, "{estimates:?}");
+    assert!(estimates[1].mean_interval.0 <= estimates[1].mean_steps && estimates[1].mean_steps <= estimates[1].mean_interval.1);
+    // Trials split in two runs give the unsplit run's walks, bit for bit.
+    let all = first_passages(&robot, &controller, &fixed, 0.01, 0..trials, 7, limit, &simulation).expect("walks");
+    let mut parts = first_passages(&robot, &controller, &fixed, 0.01, 0..5, 7, limit, &simulation).expect("walks");
+    parts.extend(first_passages(&robot, &controller, &fixed, 0.01, 5..trials, 7, limit, &simulation).expect("walks"));
+    assert_eq!(all, parts);
+    assert!(first_passages(&robot, &controller, &fixed, -0.01, 0..1, 7, limit, &simulation).is_err());
+}
+
+#[test]
+fn a_plant_equal_to_the_model_walks_and_settles_and_its_torques_alone_reproduce_the_closed_loop() {
+    let robot = ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let fixed = three_link_fixed_point(&robot, &gait);
+    let simulation = BasinConfig::default().simulation;
+    let nominal = robot.params().to_array().to_vec();
+    // Gravity (last) stays; the rest vary by up to 40 %.
+    let vary = [true, true, true, true, true, false];
+    let plants: Vec<ThreeLink> = std::iter::once(nominal.clone())
+        .chain((0..6).map(|k| draw_parameters(&nominal, &vary, 0.4, 11, k)))
+        .map(|p| ThreeLink::from_parameter_values(p.try_into().expect("six")))
+        .collect();
+    let trials = plant_trials(&plants, &controller, &fixed, 20, 1e-3, &simulation);
+    assert_eq!(trials[0].failure, None);
+    assert!(trials[0].settled && trials[0].steps == 20);
+    // Through its torques alone the controller walks its own model exactly as it does
+    // closed loop.
+    let config = SimConfig { max_steps: 5, ..simulation };
+    let closed = simulate(&robot, &controller, &fixed.post_impact.0, &fixed.post_impact.1, &config);
+    let torques = simulate(&robot, &TorquesOnly(&controller), &fixed.post_impact.0, &fixed.post_impact.1, &config);
+    assert_eq!(torques.steps.len(), 5);
+    assert!((closed.final_state - torques.final_state).norm() < 1e-7, "{} vs {}", closed.final_state, torques.final_state);
+    // A plant drawn with no spread is the nominal robot, and walks as it does.
+    assert_eq!(draw_parameters(&nominal, &vary, 0.0, 11, 3), nominal);
+    assert!(trials[1..].iter().all(|t| t.steps <= 20));
 }

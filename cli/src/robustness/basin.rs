@@ -1,53 +1,23 @@
-//! `biped robustness`: how large a disturbance a gait survives. `basin`: a 2-D slice of the
-//! basin of attraction on the post-impact section, for an HZD gait or a passive one.
+//! `biped robustness basin`: a 2-D slice of the basin of attraction on the post-impact section.
 
-use crate::gains_arg::GainArgs;
-use crate::numbers::{parse_assignment, parse_slope};
+use super::{Analysis, GaitSource, write_file};
 use crate::progress::Progress;
 use crate::report::basin_figure;
 use crate::simulate::{outcome_json, state_index};
-use anyhow::{Context, Result, bail};
-use biped::{GaitFile, Model};
-use biped_model::{PassiveVisitor, RobotVisitor};
-use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, VirtualConstraints, analyze_zero_dynamics};
-use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
+use anyhow::{Result, bail};
 use biped_runtime::robustness::{Basin, BasinConfig, Class, FixedPoint, Verdict, basin_slice};
-use biped_runtime::{Controller, OnSlope, Robot, SimConfig, ZeroTorque, impact_map, simulate};
+use biped_runtime::{Controller, Robot};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Arguments of `biped robustness`.
-#[derive(clap::Args)]
-pub(crate) struct RobustnessArgs {
-    #[command(subcommand)]
-    command: RobustnessCommand,
-}
-
-#[derive(clap::Subcommand)]
-enum RobustnessCommand {
-    /// A 2-D slice of the basin of attraction through the gait's fixed point: every start
-    /// walked until it converges, fails or runs out of steps; a heat map, CSV and JSON.
-    Basin(BasinArgs),
-}
-
 /// Arguments of `biped robustness basin`.
 #[derive(clap::Args)]
-struct BasinArgs {
-    /// A built-in robot or a path to a model file.
-    #[arg(long, default_value = "three_link")]
-    model: String,
-    /// The HZD gait whose basin to map.
-    #[arg(long, conflicts_with = "passive")]
-    gait: Option<PathBuf>,
-    /// Map the passive gait on --slope instead (motors off).
-    #[arg(long)]
-    passive: bool,
-    /// Ground slope (rad, positive downhill); the gait file's by default, else 0.
-    #[arg(long, value_parser = parse_slope, allow_hyphen_values = true)]
-    slope: Option<f64>,
+pub(crate) struct BasinArgs {
+    #[command(flatten)]
+    source: GaitSource,
     /// The two entries of the post-impact state along the slice's axes, as `dq1,q1`.
     #[arg(long, default_value = "dq1,q1")]
     axes: String,
@@ -64,14 +34,6 @@ struct BasinArgs {
     /// Converged within this fraction of `1 + |x*|` of the fixed point.
     #[arg(long, default_value_t = 1e-3)]
     tolerance: f64,
-    #[command(flatten)]
-    gains: GainArgs,
-    /// Friction coefficient of the impacts' validity check.
-    #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION)]
-    mu: f64,
-    /// Override a parameter, as name=value; may be repeated.
-    #[arg(long = "param", value_parser = parse_assignment)]
-    params: Vec<(String, f64)>,
     /// The folder to write `basin.png`, `basin.csv` and `basin.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -80,18 +42,12 @@ struct BasinArgs {
     json: bool,
 }
 
-pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
-    match &args.command {
-        RobustnessCommand::Basin(basin) => run_basin(basin, out),
-    }
-}
-
 /// The most steps a start may walk.
-const MAX_STEPS: usize = 10_000;
+pub(crate) const MAX_STEPS: usize = 10_000;
 
-fn run_basin(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
-    let model = Model::resolve(&args.model)?;
-    let coordinates = &model.spec().coordinates;
+pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
+    let resolved = args.source.resolve()?;
+    let coordinates = &resolved.model.spec().coordinates;
     let names: Vec<&str> = args.axes.split(',').map(str::trim).collect();
     let [first, second] = names[..] else { bail!("--axes needs two names, as dq1,q1; got `{}`", args.axes) };
     let axes = [state_index(first, coordinates)?, state_index(second, coordinates)?];
@@ -102,40 +58,19 @@ fn run_basin(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     if !(args.tolerance > 0.0 && args.tolerance < 1.0) {
         bail!("--tolerance must lie in (0, 1), got {}", args.tolerance);
     }
-    if !(args.mu > 0.0 && args.mu.is_finite()) {
-        bail!("--mu must be a positive friction coefficient, got {}", args.mu);
-    }
     let ranges = args.range.as_deref().map(parse_ranges).transpose()?;
-    let parameters = model.parameters(&args.params)?;
     let mut config = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
-    config.simulation.friction = args.mu;
-    let slice = Slice { axes, ranges, grid, config };
+    config.simulation.friction = args.source.mu;
     let clock = Instant::now();
-    let (report, slope) = match &args.gait {
-        Some(path) => {
-            model.require_hzd()?;
-            let file = GaitFile::read(path)?;
-            file.check_model(model.name())?;
-            let slope = file.slope_or(args.slope);
-            (model.visit(&parameters, slope, Hzd { file: &file, gains: args.gains.gains()?, slice })??, slope)
-        }
-        None if args.passive => {
-            let slope = args.slope.context("--passive needs --slope (a downhill slope, rad)")?;
-            (model.visit_passive(&parameters, Passive { slope, slice })??, slope)
-        }
-        None => bail!("give --gait FILE for an HZD gait, or --passive --slope S for the passive one"),
-    };
+    let report = args.source.run(&resolved, config.simulation, Slice { axes, ranges, grid, config })?;
+    let (model, slope) = (resolved.model.name(), resolved.slope);
     let seconds = clock.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let labels = [first, second];
-    let png = basin_figure(&report.basin, &report.ranges, grid, labels, report.centre, &format!("{} on slope {slope} rad", model.name()))?;
-    let write = |name: &str, bytes: &[u8]| {
-        let path = args.out.join(name);
-        std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
-    };
+    let png = basin_figure(&report.basin, &report.ranges, grid, labels, report.centre, &format!("{model} on slope {slope} rad"))?;
+    let write = |name: &str, bytes: &[u8]| write_file(&args.out, name, bytes);
     write("basin.png", &png)?;
     write("basin.csv", csv(&report.basin, labels).as_bytes())?;
-    let mut summary = summary(&report, model.name(), slope, labels, grid, &config, seconds);
+    let mut summary = summary(&report, model, slope, labels, grid, &config, seconds);
     let mut with_cells = summary.clone();
     with_cells["cells"] = report.basin.cells.iter().map(|c| cell_json(&c.verdict, c.index, c.at)).collect();
     write("basin.json", (serde_json::to_string_pretty(&with_cells)? + "\n").as_bytes())?;
@@ -147,13 +82,7 @@ fn run_basin(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(
             out,
             "basin of attraction of {} on slope {slope} rad: {}x{} starts over {first} in [{:.4}, {:.4}] and {second} in [{:.4}, {:.4}]",
-            model.name(),
-            grid[0],
-            grid[1],
-            report.ranges[0].0,
-            report.ranges[0].1,
-            report.ranges[1].0,
-            report.ranges[1].1
+            model, grid[0], grid[1], report.ranges[0].0, report.ranges[0].1, report.ranges[1].0, report.ranges[1].1
         )?;
         writeln!(
             out,
@@ -223,7 +152,9 @@ struct Report {
     centre: (f64, f64),
 }
 
-impl Slice {
+impl Analysis for Slice {
+    type Output = Report;
+
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
@@ -243,49 +174,6 @@ impl Slice {
         let basin = basin_slice(robot, controller, fixed, self.axes, ranges, self.grid, &self.config)?;
         progress.finish();
         Ok(Report { basin, ranges, centre })
-    }
-}
-
-struct Hzd<'a> {
-    file: &'a GaitFile,
-    gains: Gains,
-    slice: Slice,
-}
-
-impl RobotVisitor for Hzd<'_> {
-    type Output = Result<Report>;
-
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
-        let gait = self.file.gait::<M>()?;
-        let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-        if !zd.exists {
-            bail!("the gait has no periodic orbit (zeta does not stay positive along the step): it has no basin");
-        }
-        let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY)?;
-        let fixed = FixedPoint { post_impact: (impact.q_plus, impact.dq_plus), pre_impact: (zd.q_minus, zd.dq_minus) };
-        let controller = HzdController::new(robot, &gait, self.gains);
-        self.slice.run(robot, &controller, &fixed)
-    }
-}
-
-struct Passive {
-    slope: f64,
-    slice: Slice,
-}
-
-impl PassiveVisitor for Passive {
-    type Output = Result<Report>;
-
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
-        let config = PassiveConfig::default();
-        let sloped = OnSlope::new(robot, self.slope)?;
-        let start = find_start(robot, self.slope, &StartSearch::default(), &config)?;
-        let gait = passive_gait(&sloped, &start, 1, &config)?;
-        let (q, dq) = gait.fixed_point();
-        let step = simulate(&sloped, &ZeroTorque, &q, &dq, &SimConfig { max_steps: 1, ..self.slice.config.simulation });
-        let Some(record) = step.steps.first() else { bail!("the passive gait's step does not end in an impact: {}", step.outcome) };
-        let fixed = FixedPoint { post_impact: (q, dq), pre_impact: (record.q_minus, record.dq_minus) };
-        self.slice.run(&sloped, &ZeroTorque, &fixed)
     }
 }
 

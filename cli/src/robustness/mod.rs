@@ -1,0 +1,206 @@
+//! `biped robustness`: how large a disturbance a gait survives, beyond what its eigenvalues
+//! say. Every analysis runs for an HZD gait (any model) or for the passive gait on a slope.
+
+mod basin;
+mod model_error;
+mod push;
+mod rough;
+
+use crate::gains_arg::GainArgs;
+use crate::numbers::{parse_assignment, parse_slope};
+use anyhow::{Context, Result, bail};
+use biped::{GaitFile, Model};
+use biped_model::{PassiveVisitor, RobotVisitor};
+use biped_runtime::hzd::{DEFAULT_NODES, HzdController, VirtualConstraints, analyze_zero_dynamics};
+use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
+use biped_runtime::robustness::FixedPoint;
+use biped_runtime::{Controller, OnSlope, Robot, SimConfig, ZeroTorque, impact_map, simulate};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `biped robustness`.
+#[derive(clap::Args)]
+pub(crate) struct RobustnessArgs {
+    #[command(subcommand)]
+    command: RobustnessCommand,
+}
+
+#[derive(clap::Subcommand)]
+enum RobustnessCommand {
+    /// A 2-D slice of the basin of attraction through the gait's fixed point: every start
+    /// walked until it converges, fails or runs out of steps; a heat map, CSV and JSON.
+    Basin(basin::BasinArgs),
+    /// The largest horizontal impulse, forward and backward, that the gait survives at each
+    /// phase of its step; a figure and JSON.
+    Push(push::PushArgs),
+    /// Walks on random rough ground (step heights N(0, sigma^2)) until the first fall: the
+    /// mean first passage time against sigma, with confidence intervals; a figure and JSON.
+    Mfpt(rough::MfptArgs),
+    /// Walks a plant whose parameters are drawn around the nominal ones while the controller
+    /// keeps the nominal model: the success rate.
+    ModelError(model_error::ModelErrorArgs),
+}
+
+pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
+    match &args.command {
+        RobustnessCommand::Basin(a) => basin::run(a, out),
+        RobustnessCommand::Push(a) => push::run(a, out),
+        RobustnessCommand::Mfpt(a) => rough::run(a, out),
+        RobustnessCommand::ModelError(a) => model_error::run(a, out),
+    }
+}
+
+/// The gait whose robustness is measured: an HZD gait from its file, or the passive gait of a
+/// model on a slope.
+#[derive(clap::Args)]
+pub(crate) struct GaitSource {
+    /// A built-in robot or a path to a model file.
+    #[arg(long, default_value = "three_link")]
+    model: String,
+    /// The HZD gait (a gait file).
+    #[arg(long, conflicts_with = "passive")]
+    gait: Option<PathBuf>,
+    /// The passive gait on --slope instead (motors off).
+    #[arg(long)]
+    passive: bool,
+    /// Ground slope (rad, positive downhill); the gait file's by default, else 0.
+    #[arg(long, value_parser = parse_slope, allow_hyphen_values = true)]
+    slope: Option<f64>,
+    #[command(flatten)]
+    gains: GainArgs,
+    /// Friction coefficient of the ground (impacts and pushes).
+    #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION)]
+    mu: f64,
+    /// Override a parameter, as name=value; may be repeated.
+    #[arg(long = "param", value_parser = parse_assignment)]
+    params: Vec<(String, f64)>,
+}
+
+/// What an analysis sees: the robot (on its slope), its controller and the gait's fixed point.
+pub(crate) trait Analysis {
+    /// What it computes.
+    type Output;
+    /// Runs it.
+    fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+        self,
+        robot: &R,
+        controller: &C,
+        fixed: &FixedPoint<N>,
+    ) -> Result<Self::Output>;
+}
+
+/// A resolved source: the model, its parameters and slope.
+pub(crate) struct Resolved {
+    pub(crate) model: Model,
+    pub(crate) parameters: Vec<f64>,
+    pub(crate) slope: f64,
+    gait: Option<GaitFile>,
+}
+
+impl GaitSource {
+    /// The model, parameters, slope and gait file, checked.
+    pub(crate) fn resolve(&self) -> Result<Resolved> {
+        if !(self.mu > 0.0 && self.mu.is_finite()) {
+            bail!("--mu must be a positive friction coefficient, got {}", self.mu);
+        }
+        let model = Model::resolve(&self.model)?;
+        let parameters = model.parameters(&self.params)?;
+        match (&self.gait, self.passive) {
+            (Some(path), _) => {
+                model.require_hzd()?;
+                let file = GaitFile::read(path)?;
+                file.check_model(model.name())?;
+                let slope = file.slope_or(self.slope);
+                Ok(Resolved { model, parameters, slope, gait: Some(file) })
+            }
+            (None, true) => {
+                let slope = self.slope.context("--passive needs --slope (a downhill slope, rad)")?;
+                Ok(Resolved { model, parameters, slope, gait: None })
+            }
+            (None, false) => bail!("give --gait FILE for an HZD gait, or --passive --slope S for the passive one"),
+        }
+    }
+
+    /// Runs `analysis` on the resolved gait with the walking settings `simulation`.
+    pub(crate) fn run<A: Analysis>(&self, resolved: &Resolved, simulation: SimConfig, analysis: A) -> Result<A::Output> {
+        let simulation = SimConfig { friction: self.mu, ..simulation };
+        match &resolved.gait {
+            Some(file) => {
+                let visitor = Hzd { file, gains: self.gains.gains()?, analysis };
+                resolved.model.visit(&resolved.parameters, resolved.slope, visitor)?
+            }
+            None => resolved.model.visit_passive(&resolved.parameters, Passive { slope: resolved.slope, simulation, analysis })?,
+        }
+    }
+}
+
+/// The HZD gait's fixed point: the zero dynamics' periodic orbit, just after its impact.
+pub(crate) fn hzd_fixed_point<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    gait: &biped_runtime::hzd::Gait<M>,
+) -> Result<FixedPoint<N>> {
+    let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES)?;
+    if !zd.exists {
+        bail!("the gait has no periodic orbit (zeta does not stay positive along the step): it has no fixed point to return to");
+    }
+    let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY)?;
+    Ok(FixedPoint { post_impact: (impact.q_plus, impact.dq_plus), pre_impact: (zd.q_minus, zd.dq_minus) })
+}
+
+struct Hzd<'a, A> {
+    file: &'a GaitFile,
+    gains: biped_runtime::hzd::Gains,
+    analysis: A,
+}
+
+impl<A: Analysis> RobotVisitor for Hzd<'_, A> {
+    type Output = Result<A::Output>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
+        let gait = self.file.gait::<M>()?;
+        let fixed = hzd_fixed_point(robot, &gait)?;
+        let controller = HzdController::new(robot, &gait, self.gains);
+        self.analysis.run(robot, &controller, &fixed)
+    }
+}
+
+struct Passive<A> {
+    slope: f64,
+    simulation: SimConfig,
+    analysis: A,
+}
+
+impl<A: Analysis> PassiveVisitor for Passive<A> {
+    type Output = Result<A::Output>;
+
+    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
+        let config = PassiveConfig::default();
+        let sloped = OnSlope::new(robot, self.slope)?;
+        let start = find_start(robot, self.slope, &StartSearch::default(), &config)?;
+        let gait = passive_gait(&sloped, &start, 1, &config)?;
+        let (q, dq) = gait.fixed_point();
+        let step = simulate(&sloped, &ZeroTorque, &q, &dq, &SimConfig { max_steps: 1, ..self.simulation });
+        let Some(record) = step.steps.first() else { bail!("the passive gait's step does not end in an impact: {}", step.outcome) };
+        let fixed = FixedPoint { post_impact: (q, dq), pre_impact: (record.q_minus, record.dq_minus) };
+        self.analysis.run(&sloped, &ZeroTorque, &fixed)
+    }
+}
+
+/// Writes `bytes` to `dir/name`, creating `dir`.
+pub(crate) fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// `a,b,c` as numbers, each checked by `valid` (named `what` in the message).
+pub(crate) fn parse_list(text: &str, what: &str, valid: impl Fn(f64) -> bool) -> Result<Vec<f64>> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().with_context(|| format!("{what}: `{v}` is not a number")))
+        .collect::<Result<_>>()?;
+    if let Some(bad) = values.iter().find(|v| !valid(**v)) {
+        bail!("{what}: {bad} is out of range");
+    }
+    Ok(values)
+}

@@ -1,0 +1,187 @@
+//! `biped robustness model-error`: the plant's parameters drawn around the nominal ones while
+//! the controller keeps the nominal model.
+
+use super::{GaitSource, hzd_fixed_point, write_file};
+use anyhow::{Result, bail};
+use biped::GaitFile;
+use biped_model::FleetVisitor;
+use biped_runtime::SimConfig;
+use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
+use biped_runtime::robustness::{BasinConfig, PlantTrial, draw_parameters, plant_trials};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `biped robustness model-error`.
+#[derive(clap::Args)]
+pub(crate) struct ModelErrorArgs {
+    #[command(flatten)]
+    source: GaitSource,
+    /// Each varied parameter is the nominal value times a factor uniform in
+    /// [1 - spread, 1 + spread].
+    #[arg(long, default_value_t = 0.05)]
+    spread: f64,
+    /// The parameters varied, as `m,mh,r`; by default every one but gravity's.
+    #[arg(long)]
+    vary: Option<String>,
+    /// Plants drawn.
+    #[arg(long, default_value_t = 100)]
+    trials: usize,
+    /// Steps each plant must walk.
+    #[arg(long, default_value_t = 50)]
+    steps: usize,
+    /// Seed of the draws.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Settled when its last two steps end within this fraction of `1 + |x|` of each other.
+    #[arg(long, default_value_t = 1e-3)]
+    tolerance: f64,
+    /// The folder to write `model_error.json` into.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub(crate) fn run(args: &ModelErrorArgs, out: &mut dyn Write) -> Result<()> {
+    if args.source.passive {
+        bail!("model-error needs an HZD gait (--gait): a passive walker has no controller whose model could differ from the plant");
+    }
+    let resolved = args.source.resolve()?;
+    if !(args.spread >= 0.0 && args.spread < 1.0) {
+        bail!("--spread must lie in [0, 1), got {}", args.spread);
+    }
+    if !(1..=100_000).contains(&args.trials) {
+        bail!("--trials must lie in 1..=100000, got {}", args.trials);
+    }
+    if !(1..=super::basin::MAX_STEPS).contains(&args.steps) {
+        bail!("--steps must lie in 1..={}, got {}", super::basin::MAX_STEPS, args.steps);
+    }
+    if !(args.tolerance > 0.0 && args.tolerance < 1.0) {
+        bail!("--tolerance must lie in (0, 1), got {}", args.tolerance);
+    }
+    let spec = resolved.model.spec();
+    let names: Vec<&str> = spec.parameters.iter().map(|p| p.name.as_str()).collect();
+    let vary: Vec<bool> = match &args.vary {
+        Some(list) => {
+            let chosen: Vec<&str> = list.split(',').map(str::trim).collect();
+            if let Some(bad) = chosen.iter().find(|c| !names.contains(c)) {
+                bail!("--vary: `{bad}` is not a parameter of {} (it has {})", resolved.model.name(), names.join(", "));
+            }
+            names.iter().map(|n| chosen.contains(n)).collect()
+        }
+        None => {
+            let gravity = resolved.model.gravity_parameters();
+            (0..names.len()).map(|i| !gravity.contains(&i)).collect()
+        }
+    };
+    let nominal = resolved.parameters.clone();
+    let mut sets = vec![nominal.clone()];
+    for trial in 0..args.trials {
+        let drawn = draw_parameters(&nominal, &vary, args.spread, args.seed, trial);
+        spec.check_parameters(&drawn).map_err(|m| anyhow::anyhow!("plant {trial}'s parameters are not physical: {m}"))?;
+        sets.push(drawn);
+    }
+    let mut simulation = BasinConfig::default().simulation;
+    simulation.friction = args.source.mu;
+    let Some(file) = &resolved.gait else { bail!("model-error needs --gait") };
+    let visitor = Plants { file, gains: args.source.gains.gains()?, steps: args.steps, tolerance: args.tolerance, simulation };
+    let clock = Instant::now();
+    let trials = resolved.model.visit_fleet(&sets, resolved.slope, visitor)??;
+    let seconds = clock.elapsed().as_secs_f64();
+    let walked = trials.iter().filter(|t| t.failure.is_none()).count();
+    let settled = trials.iter().filter(|t| t.failure.is_none() && t.settled).count();
+    let mut failures: BTreeMap<&str, usize> = BTreeMap::new();
+    for t in &trials {
+        if let Some(outcome) = &t.failure {
+            *failures.entry(outcome.kind()).or_default() += 1;
+        }
+    }
+    let rate = walked as f64 / trials.len() as f64;
+    let (low, high) = wilson(walked, trials.len());
+    let varied: Vec<&str> = names.iter().zip(&vary).filter(|(_, v)| **v).map(|(n, _)| *n).collect();
+    let mut summary = json!({
+        "model": resolved.model.name(),
+        "slope": resolved.slope,
+        "spread": args.spread,
+        "varied": varied,
+        "trials": trials.len(),
+        "steps": args.steps,
+        "seed": args.seed,
+        "success_rate": rate,
+        "success_interval": [low, high],
+        "walked": walked,
+        "settled": settled,
+        "failures": failures,
+        "success_rule": "a plant succeeds when it walks every step asked for under the nominal controller; settled: its last two steps also ended within the tolerance of each other",
+        "seconds": seconds,
+        "files": ["model_error.json"],
+    });
+    let mut full = summary.clone();
+    full["plants"] = trials.iter().zip(&sets[1..]).map(|(t, p)| plant_json(t, p, &names)).collect();
+    write_file(&args.out, "model_error.json", (serde_json::to_string_pretty(&full)? + "\n").as_bytes())?;
+    if args.json {
+        summary["out"] = json!(args.out);
+        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+    } else {
+        writeln!(
+            out,
+            "{} with {} varied by up to +-{:.1} %: {walked} of {} plants walked {} steps ({:.1} %, 95 % interval [{:.1}, {:.1}] %), {settled} settled; failures: {}",
+            resolved.model.name(),
+            varied.join(", "),
+            100.0 * args.spread,
+            trials.len(),
+            args.steps,
+            100.0 * rate,
+            100.0 * low,
+            100.0 * high,
+            summary["failures"]
+        )?;
+        writeln!(out, "{seconds:.2} s; wrote model_error.json into {}", args.out.display())?;
+    }
+    Ok(())
+}
+
+/// Wilson's 95 % interval of a binomial proportion.
+fn wilson(successes: usize, n: usize) -> (f64, f64) {
+    let (k, n, z) = (successes as f64, n as f64, 1.96_f64);
+    let p = k / n;
+    let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
+    let half = z / (1.0 + z * z / n) * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+fn plant_json(trial: &PlantTrial, values: &[f64], names: &[&str]) -> Value {
+    let parameters: serde_json::Map<String, Value> = names.iter().zip(values).map(|(n, v)| ((*n).to_owned(), json!(v))).collect();
+    json!({
+        "trial": trial.trial,
+        "parameters": parameters,
+        "steps": trial.steps,
+        "walked": trial.failure.is_none(),
+        "settled": trial.settled,
+        "failure": trial.failure.as_ref().map(crate::simulate::outcome_json),
+    })
+}
+
+struct Plants<'a> {
+    file: &'a GaitFile,
+    gains: Gains,
+    steps: usize,
+    tolerance: f64,
+    simulation: SimConfig,
+}
+
+impl FleetVisitor for Plants<'_> {
+    type Output = Result<Vec<PlantTrial>>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robots: &[R]) -> Self::Output {
+        let [nominal, plants @ ..] = robots else { bail!("no nominal robot") };
+        let gait = self.file.gait::<M>()?;
+        let fixed = hzd_fixed_point(nominal, &gait)?;
+        let controller = HzdController::new(nominal, &gait, self.gains);
+        Ok(plant_trials(plants, &controller, &fixed, self.steps, self.tolerance, &self.simulation))
+    }
+}
