@@ -18,7 +18,7 @@ pub(crate) struct MfptArgs {
     #[command(flatten)]
     source: GaitSource,
     /// Standard deviations of the step heights (m), as `0.002,0.005,0.01`.
-    #[arg(long, default_value = "0.001,0.002,0.005,0.01,0.02")]
+    #[arg(long, default_value = "0.001,0.002,0.005,0.01,0.02", allow_hyphen_values = true)]
     sigma: String,
     /// Walks per sigma.
     #[arg(long, default_value_t = 100)]

@@ -287,3 +287,44 @@ fn a_plant_equal_to_the_model_walks_and_settles_and_its_torques_alone_reproduce_
     assert_eq!(draw_parameters(&nominal, &vary, 0.0, 11, 3), nominal);
     assert!(trials[1..].iter().all(|t| t.steps <= 20));
 }
+
+#[test]
+fn biped_robustness_push_mfpt_and_model_error_write_their_results_and_refuse_bad_input() {
+    use crate::cli::{biped, json};
+    let dir = std::env::temp_dir().join(format!("biped-robustness-{}", std::process::id()));
+    let out = dir.to_str().expect("UTF-8");
+    let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let gait = gait.to_str().expect("UTF-8");
+    let push = json(&["robustness", "push", "--gait", gait, "--phases", "4", "--steps", "10", "--out", out, "--json"]);
+    assert_eq!(push["forward"].as_array().expect("forward").len(), 4);
+    assert_eq!(push["backward"][0]["phase"], 0.0);
+    let first = push["forward"][0]["survived"].as_f64().expect("an impulse");
+    assert!(first > 0.0 && first < push["max_impulse"].as_f64().expect("max"), "{push}");
+    assert_eq!(push["backward"][0]["failed"]["kind"], "lift_off", "{push}");
+    let (width, height, _) = crate::walk::decode_png(&dir.join("push.png"));
+    assert_eq!((width, height), (1100, 700));
+    let mfpt = json(&["robustness", "mfpt", "--gait", gait, "--sigma", "0,0.04", "--trials", "6", "--max-steps", "40", "--out", out, "--json"]);
+    let estimates = mfpt["estimates"].as_array().expect("estimates");
+    assert_eq!(estimates[0]["mfpt"], 40.0);
+    assert!(estimates[1]["mfpt"].as_f64().expect("mfpt") < 40.0, "{mfpt}");
+    let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("mfpt.json")).expect("mfpt.json")).expect("JSON");
+    assert_eq!(file["estimates"][1]["steps"].as_array().expect("steps").len(), 6);
+    let error = json(&["robustness", "model-error", "--gait", gait, "--spread", "0", "--trials", "3", "--steps", "10", "--out", out, "--json"]);
+    assert_eq!(error["success_rate"], 1.0, "{error}");
+    assert_eq!(error["varied"], serde_json::json!(["m", "mh", "mt", "r", "l"]));
+    for (args, expected) in [
+        (vec!["push", "--gait", gait, "--at", "knee"], "--at"),
+        (vec!["push", "--gait", gait, "--phases", "0"], "--phases"),
+        (vec!["mfpt", "--gait", gait, "--sigma", "-0.01"], "--sigma"),
+        (vec!["mfpt", "--gait", gait, "--sigma", "x"], "not a number"),
+        (vec!["model-error", "--gait", gait, "--vary", "mass"], "mass"),
+        (vec!["model-error", "--passive", "--slope", "0.05"], "HZD gait"),
+    ] {
+        let mut argv = vec!["robustness"];
+        argv.extend(args);
+        argv.extend(["--out", out]);
+        let err = biped(&argv).expect_err("refused");
+        assert!(err.contains(expected), "{argv:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
