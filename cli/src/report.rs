@@ -11,7 +11,7 @@ mod record;
 mod robustness_figures;
 mod style;
 
-pub(crate) use basin_figure::basin_figure;
+pub(crate) use basin_figure::{MapCell, basin_figure};
 pub(crate) use biped::Skeleton;
 pub(crate) use figures::{cost_map_figure, sweep_figure};
 pub(crate) use passive_figures::{BranchCurve, bifurcation_figure, phase_portrait_figure};

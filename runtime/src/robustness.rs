@@ -5,7 +5,7 @@ mod basin;
 mod push;
 mod rough;
 
-pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, FixedPoint, MAX_CELLS, Verdict, basin_slice, classify};
+pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, FixedPoint, MAX_CELLS, Verdict, basin_cells, basin_slice, classify};
 pub use push::{
     FootLoss, PointJacobian, PushConfig, PushError, PushLimit, PushSetup, PushVerdict, apply_impulse, hip_jacobian, horizontal,
     push_limits, push_setup, push_trial,

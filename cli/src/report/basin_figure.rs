@@ -4,16 +4,27 @@
 use super::figures::WIDTH;
 use super::style::{Canvas, font};
 use anyhow::Result;
-use biped_runtime::robustness::{Basin, Verdict};
+use biped_runtime::robustness::Class;
 use plotters::prelude::*;
 
 const CONVERGED: RGBColor = RGBColor(26, 150, 65);
 const FAILED: RGBColor = RGBColor(215, 48, 39);
 const NEITHER: RGBColor = RGBColor(253, 174, 97);
 
+/// One cell as the map shows it.
+pub(crate) struct MapCell {
+    /// Its centre.
+    pub(crate) at: (f64, f64),
+    /// Its class.
+    pub(crate) class: Class,
+    /// Steps to converge, for a converged start.
+    pub(crate) steps: usize,
+}
+
 /// The slice of `grid` cells over `ranges`, axes named `labels`, the fixed point at `centre`.
 pub(crate) fn basin_figure(
-    basin: &Basin,
+    cells: &[MapCell],
+    fraction: f64,
     ranges: &[(f64, f64); 2],
     grid: [usize; 2],
     labels: [&str; 2],
@@ -21,7 +32,7 @@ pub(crate) fn basin_figure(
     title: &str,
 ) -> Result<Vec<u8>> {
     let (dx, dy) = ((ranges[0].1 - ranges[0].0) / grid[0] as f64, (ranges[1].1 - ranges[1].0) / grid[1] as f64);
-    let slowest = basin.cells.iter().filter_map(|c| if let Verdict::Converged { steps } = c.verdict { Some(steps) } else { None }).max();
+    let slowest = cells.iter().filter(|c| c.class == Class::Converged).map(|c| c.steps).max();
     let converged = |steps: usize| {
         // Light for the slowest, full green for one step.
         let t = slowest.map_or(0.0, |s| if s > 1 { (steps - 1) as f64 / (s - 1) as f64 } else { 0.0 });
@@ -30,7 +41,7 @@ pub(crate) fn basin_figure(
     };
     Canvas::draw(WIDTH, 760, |area| {
         let mut chart = ChartBuilder::on(area)
-            .caption(format!("Basin of attraction: {title} ({:.1} % converge)", 100.0 * basin.fraction), font(22))
+            .caption(format!("Basin of attraction: {title} ({:.1} % converge)", 100.0 * fraction), font(22))
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(70)
@@ -43,11 +54,11 @@ pub(crate) fn basin_figure(
             .axis_desc_style(font(16))
             .disable_mesh()
             .draw()?;
-        chart.draw_series(basin.cells.iter().map(|c| {
-            let colour = match c.verdict {
-                Verdict::Converged { steps } => converged(steps),
-                Verdict::Failed { .. } => FAILED,
-                Verdict::Neither { .. } => NEITHER,
+        chart.draw_series(cells.iter().map(|c| {
+            let colour = match c.class {
+                Class::Converged => converged(c.steps),
+                Class::Failed => FAILED,
+                Class::Neither => NEITHER,
             };
             let (x, y) = c.at;
             Rectangle::new([(x - 0.5 * dx, y - 0.5 * dy), (x + 0.5 * dx, y + 0.5 * dy)], colour.filled())

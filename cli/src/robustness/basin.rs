@@ -1,16 +1,18 @@
-//! `biped robustness basin`: a 2-D slice of the basin of attraction on the post-impact section.
+//! `biped robustness basin`: a 2-D slice of the basin of attraction on the post-impact section,
+//! computed cell by cell into a result file that can be split, resumed and merged.
 
+use super::units::{Shard, UnitWriter, parse_shard, read_complete, whole_run};
 use super::{Analysis, GaitSource, write_file};
 use crate::progress::Progress;
-use crate::report::basin_figure;
+use crate::report::{MapCell, basin_figure};
 use crate::simulate::{outcome_json, state_index};
-use anyhow::{Result, bail};
-use biped_runtime::robustness::{Basin, BasinConfig, Class, FixedPoint, Verdict, basin_slice};
+use anyhow::{Context, Result, bail};
+use biped_runtime::robustness::{BasinCell, BasinConfig, Class, FixedPoint, Verdict, basin_cells};
 use biped_runtime::{Controller, Robot};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `biped robustness basin`.
@@ -34,13 +36,24 @@ pub(crate) struct BasinArgs {
     /// Converged within this fraction of `1 + |x*|` of the fixed point.
     #[arg(long, default_value_t = 1e-3)]
     tolerance: f64,
-    /// The folder to write `basin.png`, `basin.csv` and `basin.json` into.
+    /// Compute only shard `i` of `n` (the cells `u` with `u % n == i`, numbered row by row);
+    /// `biped robustness merge` joins the shards' result files.
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<Shard>,
+    /// Keep the finished cells of an interrupted run in --out and compute the rest.
+    #[arg(long)]
+    resume: bool,
+    /// The folder to write `basin.cells.jsonl` (every cell, as it is computed), `basin.png`,
+    /// `basin.csv` and `basin.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Print `basin.json` without its cells.
+    /// Print the summary (`basin.json`) as JSON.
     #[arg(long)]
     json: bool,
 }
+
+/// The result file of a basin's cells.
+pub(crate) const CELLS_FILE: &str = "basin.cells.jsonl";
 
 /// The most steps a start may walk.
 pub(crate) const MAX_STEPS: usize = 10_000;
@@ -61,47 +74,192 @@ pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     let ranges = args.range.as_deref().map(parse_ranges).transpose()?;
     let mut config = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
     config.simulation.friction = args.source.mu;
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let gains = args.source.gains.gains()?;
+    let header = json!({
+        "analysis": "basin",
+        "model": resolved.model.name(),
+        "slope": resolved.slope,
+        "parameters": resolved.parameters,
+        "hzd": !args.source.passive,
+        "gains": if args.source.passive { Value::Null } else { json!({ "kp": gains.kp, "kd": gains.kd }) },
+        "mu": args.source.mu,
+        "axes": [first, second],
+        "grid": grid,
+        "steps": args.steps,
+        "tolerance": args.tolerance,
+        "units": grid[0] * grid[1],
+    });
+    let slice = Slice { axes, ranges, grid, config, header, shard, resume: args.resume, path: args.out.join(CELLS_FILE) };
     let clock = Instant::now();
-    let report = args.source.run(&resolved, config.simulation, Slice { axes, ranges, grid, config })?;
-    let (model, slope) = (resolved.model.name(), resolved.slope);
+    let computed = args.source.run(&resolved, config.simulation, slice)?;
     let seconds = clock.elapsed().as_secs_f64();
-    let labels = [first, second];
-    let png = basin_figure(&report.basin, &report.ranges, grid, labels, report.centre, &format!("{model} on slope {slope} rad"))?;
-    let write = |name: &str, bytes: &[u8]| write_file(&args.out, name, bytes);
-    write("basin.png", &png)?;
-    write("basin.csv", csv(&report.basin, labels).as_bytes())?;
-    let mut summary = summary(&report, model, slope, labels, grid, &config, seconds);
-    let mut with_cells = summary.clone();
-    with_cells["cells"] = report.basin.cells.iter().map(|c| cell_json(&c.verdict, c.index, c.at)).collect();
-    write("basin.json", (serde_json::to_string_pretty(&with_cells)? + "\n").as_bytes())?;
-    summary["files"] = json!(["basin.png", "basin.csv", "basin.json"]);
+    let rate = computed.steps as f64 / seconds.max(1e-9);
+    if shard != Shard::WHOLE {
+        let summary = json!({
+            "shard": [shard.index, shard.count],
+            "cells": computed.cells,
+            "resumed_cells": computed.resumed,
+            "steps_walked": computed.steps,
+            "seconds": seconds,
+            "steps_per_second": rate,
+            "files": [CELLS_FILE],
+        });
+        if args.json {
+            writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+        } else {
+            writeln!(
+                out,
+                "shard {}/{}: {} cells computed ({} kept from before) into {}; join the shards with `biped robustness merge`",
+                shard.index,
+                shard.count,
+                computed.cells,
+                computed.resumed,
+                args.out.join(CELLS_FILE).display()
+            )?;
+        }
+        return Ok(());
+    }
+    let mut summary = finish(&[args.out.join(CELLS_FILE)], &args.out)?;
+    summary["resumed_cells"] = computed.resumed.into();
+    summary["seconds"] = seconds.into();
+    summary["steps_per_second"] = rate.into();
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
-        let counts = &summary["counts"];
-        writeln!(
-            out,
-            "basin of attraction of {} on slope {slope} rad: {}x{} starts over {first} in [{:.4}, {:.4}] and {second} in [{:.4}, {:.4}]",
-            model, grid[0], grid[1], report.ranges[0].0, report.ranges[0].1, report.ranges[1].0, report.ranges[1].1
-        )?;
-        writeln!(
-            out,
-            "{:.1} % converge ({} converged, {} failed, {} neither); failures: {}",
-            100.0 * report.basin.fraction,
-            counts["converged"],
-            counts["failed"],
-            counts["neither"],
-            summary["failures"]
-        )?;
-        writeln!(
-            out,
-            "{} steps in {seconds:.2} s ({:.0} steps/s); wrote basin.png, basin.csv and basin.json into {}",
-            summary["steps_walked"],
-            summary["steps_per_second"].as_f64().unwrap_or(f64::NAN),
-            args.out.display()
-        )?;
+        print_summary(&summary, out)?;
+        writeln!(out, "{} steps in {seconds:.2} s ({rate:.0} steps/s); wrote it into {}", computed.steps, args.out.display())?;
     }
     Ok(())
+}
+
+/// `biped robustness merge`: joins the result files of a run's shards.
+#[derive(clap::Args)]
+pub(crate) struct MergeArgs {
+    /// The shards' result files (`basin.cells.jsonl`), or the folders that hold them.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// The folder to write the joined result file and the run's outputs into.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub(crate) fn merge(args: &MergeArgs, out: &mut dyn Write) -> Result<()> {
+    let files: Vec<PathBuf> = args.files.iter().map(|f| if f.is_dir() { f.join(CELLS_FILE) } else { f.clone() }).collect();
+    let summary = finish(&files, &args.out)?;
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+    } else {
+        print_summary(&summary, out)?;
+        writeln!(out, "merged {} files into {}", files.len(), args.out.display())?;
+    }
+    Ok(())
+}
+
+fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
+    let range = |k: usize, e: usize| summary["ranges"][k][e].as_f64().unwrap_or(f64::NAN);
+    let counts = &summary["counts"];
+    writeln!(
+        out,
+        "basin of attraction of {} on slope {} rad: {}x{} starts over {} in [{:.4}, {:.4}] and {} in [{:.4}, {:.4}]",
+        summary["model"].as_str().unwrap_or("?"),
+        summary["slope"],
+        summary["grid"][0],
+        summary["grid"][1],
+        summary["axes"][0].as_str().unwrap_or("?"),
+        range(0, 0),
+        range(0, 1),
+        summary["axes"][1].as_str().unwrap_or("?"),
+        range(1, 0),
+        range(1, 1)
+    )?;
+    writeln!(
+        out,
+        "{:.1} % converge ({} converged, {} failed, {} neither); failures: {}",
+        100.0 * summary["fraction"].as_f64().unwrap_or(f64::NAN),
+        counts["converged"],
+        counts["failed"],
+        counts["neither"],
+        summary["failures"]
+    )?;
+    Ok(())
+}
+
+/// Reads a whole run's cells from `files`, writes them joined into `out` (unless they are
+/// that file already), with the heat map, the CSV and the summary; returns the summary.
+fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+    let (header, units) = read_complete(files)?;
+    if header["analysis"] != "basin" {
+        bail!("{} is not a basin's result file", files[0].display());
+    }
+    let joined = out.join(CELLS_FILE);
+    if files != [joined.clone()] {
+        let mut text = serde_json::to_string(&whole_run(&header))? + "\n";
+        for unit in &units {
+            text += &(serde_json::to_string(unit)? + "\n");
+        }
+        write_file(out, CELLS_FILE, text.as_bytes())?;
+    }
+    let number = |v: &Value| v.as_f64().context("a cell without its number");
+    let label = |k: usize| header["axes"][k].as_str().unwrap_or("?").to_owned();
+    let labels = [label(0), label(1)];
+    let grid = [header["grid"][0].as_u64().unwrap_or(1) as usize, header["grid"][1].as_u64().unwrap_or(1) as usize];
+    let limit = header["steps"].as_u64().unwrap_or(0) as usize;
+    let ranges = [
+        (number(&header["ranges"][0][0])?, number(&header["ranges"][0][1])?),
+        (number(&header["ranges"][1][0])?, number(&header["ranges"][1][1])?),
+    ];
+    let centre = (number(&header["fixed_point"][0])?, number(&header["fixed_point"][1])?);
+    let mut cells = Vec::with_capacity(units.len());
+    let mut counts: BTreeMap<&str, usize> = [("converged", 0), ("failed", 0), ("neither", 0)].into_iter().collect();
+    let mut failures: BTreeMap<String, usize> = BTreeMap::new();
+    let mut csv = format!("i,j,{},{},class,steps,outcome\n", labels[0], labels[1]);
+    let mut walked = 0usize;
+    for unit in &units {
+        let (class, steps, outcome) = match unit["class"].as_str() {
+            Some("converged") => (Class::Converged, unit["steps"].as_u64().unwrap_or(0) as usize, ""),
+            Some("failed") => {
+                (Class::Failed, unit["failed_in_step"].as_u64().unwrap_or(0) as usize + 1, unit["outcome"]["kind"].as_str().unwrap_or(""))
+            }
+            Some("neither") => (Class::Neither, limit, ""),
+            _ => bail!("unit {} has no class", unit["unit"]),
+        };
+        *counts.entry(class_name(class)).or_default() += 1;
+        if class == Class::Failed {
+            *failures.entry(outcome.to_owned()).or_default() += 1;
+        }
+        walked += steps;
+        let at = (number(&unit["x"])?, number(&unit["y"])?);
+        let shown = if class == Class::Neither { String::new() } else { steps.to_string() };
+        csv += &format!("{},{},{},{},{},{shown},{outcome}\n", unit["i"], unit["j"], at.0, at.1, class_name(class));
+        cells.push(MapCell { at, class, steps });
+    }
+    let fraction = counts["converged"] as f64 / units.len().max(1) as f64;
+    let title = format!("{} on slope {} rad", header["model"].as_str().unwrap_or("?"), header["slope"]);
+    let png = basin_figure(&cells, fraction, &ranges, grid, [&labels[0], &labels[1]], centre, &title)?;
+    write_file(out, "basin.png", &png)?;
+    write_file(out, "basin.csv", csv.as_bytes())?;
+    let summary = json!({
+        "model": header["model"],
+        "slope": header["slope"],
+        "axes": header["axes"],
+        "ranges": header["ranges"],
+        "grid": header["grid"],
+        "fixed_point": header["fixed_point"],
+        "steps": header["steps"],
+        "tolerance": header["tolerance"],
+        "fraction": fraction,
+        "counts": counts,
+        "failures": failures,
+        "failure_rule": "a step that does not end in a valid impact fails: the hip below half its height at the fixed point, the stance foot's normal force lost, an impact outside the friction cone or pulling the foot down or without lift-off, a start inside the ground, a controller or integrator failure",
+        "steps_walked": walked,
+        "files": [CELLS_FILE, "basin.png", "basin.csv", "basin.json"],
+    });
+    write_file(out, "basin.json", (serde_json::to_string_pretty(&summary)? + "\n").as_bytes())?;
+    Ok(summary)
 }
 
 /// `NxM`, each within 1..=4096.
@@ -135,32 +293,38 @@ fn parse_ranges(text: &str) -> Result<[(f64, f64); 2]> {
 }
 
 /// What the slice is: its axes, ranges (the default around the fixed point when `None`),
-/// grid and walking.
-#[derive(Clone, Copy)]
+/// grid, walking, and where its cells go.
 struct Slice {
     axes: [usize; 2],
     ranges: Option<[(f64, f64); 2]>,
     grid: [usize; 2],
     config: BasinConfig,
+    /// The result file's header, without the ranges and fixed point (added once known).
+    header: Value,
+    shard: Shard,
+    resume: bool,
+    path: PathBuf,
 }
 
-/// A computed slice, robot-independent.
-struct Report {
-    basin: Basin,
-    ranges: [(f64, f64); 2],
-    /// The fixed point's values on the two axes.
-    centre: (f64, f64),
+/// What a run computed.
+struct Computed {
+    cells: usize,
+    resumed: usize,
+    steps: usize,
 }
+
+/// Cells computed between two flushes of the result file, per core.
+const CHUNK_PER_CORE: usize = 64;
 
 impl Analysis for Slice {
-    type Output = Report;
+    type Output = Computed;
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
         controller: &C,
         fixed: &FixedPoint<N>,
-    ) -> Result<Report> {
+    ) -> Result<Computed> {
         let (q, dq) = &fixed.post_impact;
         let value = |k: usize| if k < N { q[k] } else { dq[k - N] };
         let centre = (value(self.axes[0]), value(self.axes[1]));
@@ -169,11 +333,31 @@ impl Analysis for Slice {
             (v - half, v + half)
         };
         let ranges = self.ranges.unwrap_or([around(centre.0), around(centre.1)]);
+        let mut header = self.header;
+        header["ranges"] = json!([[ranges[0].0, ranges[0].1], [ranges[1].0, ranges[1].1]]);
+        header["fixed_point"] = json!([centre.0, centre.1]);
+        if self.shard != Shard::WHOLE {
+            header["shard"] = json!([self.shard.index, self.shard.count]);
+        }
+        let (mut writer, done) = UnitWriter::open(&self.path, &header, self.resume)?;
+        let done: std::collections::BTreeSet<usize> = done.into_iter().collect();
+        let total = self.grid[0] * self.grid[1];
+        let pending: Vec<usize> = (0..total).filter(|&u| self.shard.owns(u) && !done.contains(&u)).collect();
+        let chunk = CHUNK_PER_CORE * std::thread::available_parallelism().map_or(1, usize::from);
         let mut progress = Progress::new("basin of attraction");
-        progress.status(&format!("{} starts", self.grid[0] * self.grid[1]));
-        let basin = basin_slice(robot, controller, fixed, self.axes, ranges, self.grid, &self.config)?;
+        let clock = Instant::now();
+        let mut steps = 0;
+        for (k, units) in pending.chunks(chunk).enumerate() {
+            progress.count("cells", k * chunk, pending.len(), clock.elapsed().as_secs_f64());
+            let cells = basin_cells(robot, controller, fixed, self.axes, ranges, self.grid, units, &self.config)?;
+            for (&unit, cell) in units.iter().zip(&cells) {
+                steps += steps_walked(&cell.verdict, self.config.steps);
+                writer.write(unit, &cell_json(cell))?;
+            }
+            writer.flush()?;
+        }
         progress.finish();
-        Ok(Report { basin, ranges, centre })
+        Ok(Computed { cells: pending.len(), resumed: done.len(), steps })
     }
 }
 
@@ -195,57 +379,16 @@ fn steps_walked(verdict: &Verdict, limit: usize) -> usize {
     }
 }
 
-fn cell_json(verdict: &Verdict, (i, j): (usize, usize), (x, y): (f64, f64)) -> Value {
-    let mut cell = json!({ "i": i, "j": j, "x": x, "y": y, "class": class_name(verdict.class()) });
-    match verdict {
-        Verdict::Converged { steps } => cell["steps"] = (*steps).into(),
+fn cell_json(cell: &BasinCell) -> Value {
+    let ((i, j), (x, y)) = (cell.index, cell.at);
+    let mut json = json!({ "i": i, "j": j, "x": x, "y": y, "class": class_name(cell.verdict.class()) });
+    match &cell.verdict {
+        Verdict::Converged { steps } => json["steps"] = (*steps).into(),
         Verdict::Failed { step, outcome } => {
-            cell["failed_in_step"] = (*step).into();
-            cell["outcome"] = outcome_json(outcome);
+            json["failed_in_step"] = (*step).into();
+            json["outcome"] = outcome_json(outcome);
         }
-        Verdict::Neither { distance } => cell["distance"] = (*distance).into(),
+        Verdict::Neither { distance } => json["distance"] = (*distance).into(),
     }
-    cell
-}
-
-fn csv(basin: &Basin, labels: [&str; 2]) -> String {
-    let mut text = format!("i,j,{},{},class,steps,outcome\n", labels[0], labels[1]);
-    for c in &basin.cells {
-        let (steps, outcome) = match &c.verdict {
-            Verdict::Converged { steps } => (steps.to_string(), String::new()),
-            Verdict::Failed { step, outcome } => ((step + 1).to_string(), outcome.kind().to_owned()),
-            Verdict::Neither { .. } => (String::new(), String::new()),
-        };
-        text += &format!("{},{},{},{},{},{steps},{outcome}\n", c.index.0, c.index.1, c.at.0, c.at.1, class_name(c.verdict.class()));
-    }
-    text
-}
-
-fn summary(report: &Report, model: &str, slope: f64, labels: [&str; 2], grid: [usize; 2], config: &BasinConfig, seconds: f64) -> Value {
-    let basin = &report.basin;
-    let count = |class: Class| basin.cells.iter().filter(|c| c.verdict.class() == class).count();
-    let mut failures: BTreeMap<&str, usize> = BTreeMap::new();
-    for c in &basin.cells {
-        if let Verdict::Failed { outcome, .. } = &c.verdict {
-            *failures.entry(outcome.kind()).or_default() += 1;
-        }
-    }
-    let steps: usize = basin.cells.iter().map(|c| steps_walked(&c.verdict, config.steps)).sum();
-    json!({
-        "model": model,
-        "slope": slope,
-        "axes": labels,
-        "ranges": [[report.ranges[0].0, report.ranges[0].1], [report.ranges[1].0, report.ranges[1].1]],
-        "grid": grid,
-        "fixed_point": [report.centre.0, report.centre.1],
-        "steps": config.steps,
-        "tolerance": config.tolerance,
-        "fraction": basin.fraction,
-        "counts": { "converged": count(Class::Converged), "failed": count(Class::Failed), "neither": count(Class::Neither) },
-        "failures": failures,
-        "failure_rule": "a step that does not end in a valid impact fails: the hip below half its height at the fixed point, the stance foot's normal force lost, an impact outside the friction cone or pulling the foot down or without lift-off, a start inside the ground, a controller or integrator failure",
-        "steps_walked": steps,
-        "seconds": seconds,
-        "steps_per_second": steps as f64 / seconds.max(1e-9),
-    })
+    json
 }

@@ -5,6 +5,7 @@ mod basin;
 mod model_error;
 mod push;
 mod rough;
+mod units;
 
 use crate::gains_arg::GainArgs;
 use crate::numbers::{parse_assignment, parse_slope};
@@ -39,6 +40,9 @@ enum RobustnessCommand {
     /// Walks a plant whose parameters are drawn around the nominal ones while the controller
     /// keeps the nominal model: the success rate.
     ModelError(model_error::ModelErrorArgs),
+    /// Joins the result files of a basin computed in shards (`--shard i/n`) into the whole
+    /// run's outputs, identical to an unsplit run's.
+    Merge(basin::MergeArgs),
 }
 
 pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
@@ -47,6 +51,7 @@ pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
         RobustnessCommand::Push(a) => push::run(a, out),
         RobustnessCommand::Mfpt(a) => rough::run(a, out),
         RobustnessCommand::ModelError(a) => model_error::run(a, out),
+        RobustnessCommand::Merge(a) => basin::merge(a, out),
     }
 }
 

@@ -159,6 +159,14 @@ pub enum BasinError {
         /// The grid given.
         grid: [usize; 2],
     },
+    /// A cell number past the grid.
+    #[error("cell {unit} is not in the grid of {cells} cells")]
+    Unit {
+        /// The number given.
+        unit: usize,
+        /// The grid's cells.
+        cells: usize,
+    },
     /// A range that is empty or not finite.
     #[error("range {range:?} of axis {axis} must be finite with its first end below its second")]
     Range {
@@ -188,6 +196,30 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
+    let units: Vec<usize> = (0..grid[0] * grid[1]).collect();
+    let cells = basin_cells(robot, controller, fixed_point, axes, ranges, grid, &units, config)?;
+    let converged = cells.iter().filter(|c| c.verdict.class() == Class::Converged).count();
+    Ok(Basin { axes, fraction: converged as f64 / cells.len() as f64, cells })
+}
+
+/// The cells numbered `units` (row-major: unit `i + grid[0] j` is column `i`, row `j`) of
+/// [`basin_slice`]'s grid, in the order given: a slice computed in parts (shards, or a run
+/// resumed) equals the whole, cell for cell.
+#[allow(clippy::too_many_arguments)]
+pub fn basin_cells<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    fixed_point: &FixedPoint<N>,
+    axes: [usize; 2],
+    ranges: [(f64, f64); 2],
+    grid: [usize; 2],
+    units: &[usize],
+    config: &BasinConfig,
+) -> Result<Vec<BasinCell>, BasinError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
     if axes[0] == axes[1] || axes.iter().any(|&a| a >= 2 * N) {
         return Err(BasinError::Axes { axes, entries: 2 * N });
     }
@@ -199,12 +231,16 @@ where
             return Err(BasinError::Range { axis, range: (lo, hi) });
         }
     }
+    if let Some(&unit) = units.iter().find(|&&u| u >= grid[0] * grid[1]) {
+        return Err(BasinError::Unit { unit, cells: grid[0] * grid[1] });
+    }
     let centre = |axis: usize, k: usize| {
         let (lo, hi) = ranges[axis];
         lo + (hi - lo) * (k as f64 + 0.5) / grid[axis] as f64
     };
     let (q_star, dq_star) = &fixed_point.post_impact;
-    let cells = crate::parallel::map_indices(grid[0] * grid[1], |n| {
+    Ok(crate::parallel::map_indices(units.len(), |k| {
+        let n = units[k];
         let (i, j) = (n % grid[0], n / grid[0]);
         let (x, y) = (centre(0, i), centre(1, j));
         let entry = |k: usize| {
@@ -221,7 +257,5 @@ where
         let q = SVector::<f64, N>::from_fn(|k, _| entry(k));
         let dq = SVector::<f64, N>::from_fn(|k, _| entry(N + k));
         BasinCell { index: (i, j), at: (x, y), verdict: classify(robot, controller, &q, &dq, fixed_point, config) }
-    });
-    let converged = cells.iter().filter(|c| c.verdict.class() == Class::Converged).count();
-    Ok(Basin { axes, fraction: converged as f64 / cells.len() as f64, cells })
+    }))
 }

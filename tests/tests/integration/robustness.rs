@@ -111,9 +111,7 @@ fn biped_robustness_basin_maps_a_passive_and_an_hzd_gait_and_refuses_bad_input()
     assert_eq!(total, 25);
     let fraction = summary["fraction"].as_f64().expect("fraction");
     assert!((fraction - counts["converged"].as_f64().expect("count") / 25.0).abs() < 1e-15 && fraction > 0.0);
-    let file: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("basin.json")).expect("basin.json")).expect("JSON");
-    let cells = file["cells"].as_array().expect("cells");
+    let cells = cells_of(&dir);
     assert_eq!(cells.len(), 25);
     let middle = cells.iter().find(|c| c["i"] == 2 && c["j"] == 2).expect("the middle cell");
     assert_eq!(middle["class"], "converged", "{middle}");
@@ -127,9 +125,7 @@ fn biped_robustness_basin_maps_a_passive_and_an_hzd_gait_and_refuses_bad_input()
     let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
     let summary =
         json(&["robustness", "basin", "--gait", gait.to_str().expect("UTF-8"), "--grid", "3x3", "--steps", "15", "--out", out, "--json"]);
-    let file: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("basin.json")).expect("basin.json")).expect("JSON");
-    let middle = file["cells"].as_array().expect("cells").iter().find(|c| c["i"] == 1 && c["j"] == 1).cloned().expect("middle");
+    let middle = cells_of(&dir).into_iter().find(|c| c["i"] == 1 && c["j"] == 1).expect("middle");
     assert_eq!(middle["class"], "converged", "{summary}");
     // Bad input, refused with the reason.
     for (args, expected) in [
@@ -138,6 +134,7 @@ fn biped_robustness_basin_maps_a_passive_and_an_hzd_gait_and_refuses_bad_input()
         (vec!["--passive"], "--slope"),
         (vec![], "--gait"),
         (vec!["--range", "1:0,0:1", "--passive", "--slope", "0.05"], "--range"),
+        (vec!["--shard", "3/3", "--passive", "--slope", "0.05"], "out of range"),
     ] {
         let mut argv = vec!["robustness", "basin", "--model", "compass_gait", "--out", out];
         argv.extend(args);
@@ -303,13 +300,15 @@ fn biped_robustness_push_mfpt_and_model_error_write_their_results_and_refuse_bad
     assert_eq!(push["backward"][0]["failed"]["kind"], "lift_off", "{push}");
     let (width, height, _) = crate::walk::decode_png(&dir.join("push.png"));
     assert_eq!((width, height), (1100, 700));
-    let mfpt = json(&["robustness", "mfpt", "--gait", gait, "--sigma", "0,0.04", "--trials", "6", "--max-steps", "40", "--out", out, "--json"]);
+    let mfpt =
+        json(&["robustness", "mfpt", "--gait", gait, "--sigma", "0,0.04", "--trials", "6", "--max-steps", "40", "--out", out, "--json"]);
     let estimates = mfpt["estimates"].as_array().expect("estimates");
     assert_eq!(estimates[0]["mfpt"], 40.0);
     assert!(estimates[1]["mfpt"].as_f64().expect("mfpt") < 40.0, "{mfpt}");
     let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("mfpt.json")).expect("mfpt.json")).expect("JSON");
     assert_eq!(file["estimates"][1]["steps"].as_array().expect("steps").len(), 6);
-    let error = json(&["robustness", "model-error", "--gait", gait, "--spread", "0", "--trials", "3", "--steps", "10", "--out", out, "--json"]);
+    let error =
+        json(&["robustness", "model-error", "--gait", gait, "--spread", "0", "--trials", "3", "--steps", "10", "--out", out, "--json"]);
     assert_eq!(error["success_rate"], 1.0, "{error}");
     assert_eq!(error["varied"], serde_json::json!(["m", "mh", "mt", "r", "l"]));
     for (args, expected) in [
@@ -327,4 +326,66 @@ fn biped_robustness_push_mfpt_and_model_error_write_their_results_and_refuse_bad
         assert!(err.contains(expected), "{argv:?}: {err}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The cells of the basin result file in `dir` (its header line left out).
+fn cells_of(dir: &std::path::Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("basin.cells.jsonl")).expect("basin.cells.jsonl");
+    text.lines().skip(1).map(|l| serde_json::from_str(l).expect("a JSON line")).collect()
+}
+
+#[test]
+fn a_basin_split_in_shards_and_merged_or_interrupted_and_resumed_equals_the_whole_run_byte_for_byte() {
+    use crate::cli::{biped, json};
+    let root = std::env::temp_dir().join(format!("biped-shards-{}", std::process::id()));
+    let dir = |name: &str| root.join(name).to_str().expect("UTF-8").to_owned();
+    let run = ["robustness", "basin", "--model", "compass_gait", "--passive", "--slope", "0.0525", "--grid", "7x5", "--steps", "15"];
+    let with = |extra: &[&str]| -> Vec<String> { run.iter().chain(extra).map(|s| (*s).to_owned()).collect() };
+    let call = |args: Vec<String>| json(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let whole = call(with(&["--out", &dir("whole"), "--json"]));
+    let (a, b, c) = (dir("a"), dir("b"), dir("c"));
+    for (k, out) in [&a, &b, &c].into_iter().enumerate() {
+        let shard = format!("{k}/3");
+        let part = call(with(&["--shard", &shard, "--out", out, "--json"]));
+        // Units 0..35 taken every third from k.
+        assert_eq!(part["cells"], (k..35).step_by(3).count(), "{part}");
+    }
+    // Two shards are not the whole run.
+    let missing = biped(&["robustness", "merge", &a, &b, "--out", &dir("merged")]).expect_err("a shard is missing");
+    assert!(missing.contains("missing"), "{missing}");
+    let merged = json(&["robustness", "merge", &a, &b, &c, "--out", &dir("merged"), "--json"]);
+    assert_eq!(merged["fraction"], whole["fraction"]);
+    let read = |d: &str, f: &str| std::fs::read(root.join(d).join(f)).expect("a result file");
+    for file in ["basin.cells.jsonl", "basin.json", "basin.csv", "basin.png"] {
+        assert!(read("whole", file) == read("merged", file), "{file} differs");
+    }
+    // An interruption: the file cut in the middle of a line, resumed.
+    let cells = read("whole", "basin.cells.jsonl");
+    let text = String::from_utf8(cells.clone()).expect("UTF-8");
+    let cut = text.match_indices('\n').nth(12).expect("13 lines").0 + 20;
+    std::fs::create_dir_all(root.join("resumed")).expect("a folder");
+    std::fs::write(root.join("resumed").join("basin.cells.jsonl"), &cells[..cut]).expect("written");
+    let resumed = call(with(&["--resume", "--out", &dir("resumed"), "--json"]));
+    assert_eq!(resumed["resumed_cells"], 12, "{resumed}");
+    assert!(read("resumed", "basin.cells.jsonl") == cells, "the resumed file differs from the whole run's");
+    // A result file of another run is not resumed.
+    let other = [
+        "robustness",
+        "basin",
+        "--model",
+        "compass_gait",
+        "--passive",
+        "--slope",
+        "0.0525",
+        "--grid",
+        "7x5",
+        "--steps",
+        "16",
+        "--resume",
+        "--out",
+        &dir("resumed"),
+    ];
+    let refused = biped(&other).expect_err("another run");
+    assert!(refused.contains("another run"), "{refused}");
+    std::fs::remove_dir_all(&root).ok();
 }
