@@ -4,6 +4,7 @@
 mod basin;
 mod push;
 mod rough;
+mod sensitivity;
 
 pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, FixedPoint, MAX_CELLS, Verdict, basin_cells, basin_slice, classify};
 pub use push::{
@@ -14,3 +15,4 @@ pub use rough::{
     FirstPassage, PassageEstimate, PlantTrial, TorquesOnly, draw_parameters, estimate_passage, first_passages, plant_trials, trial_seed,
     walk_until_failure,
 };
+pub use sensitivity::{LinearizedStep, SensitivityError, SensitivityNorm, linearize_step, sensitivity_norm};

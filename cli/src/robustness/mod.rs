@@ -5,6 +5,7 @@ mod basin;
 mod model_error;
 mod push;
 mod rough;
+mod sensitivity;
 mod units;
 
 use crate::gains_arg::GainArgs;
@@ -12,7 +13,7 @@ use crate::numbers::{parse_assignment, parse_slope};
 use anyhow::{Context, Result, bail};
 use biped::{GaitFile, Model};
 use biped_model::{PassiveVisitor, RobotVisitor};
-use biped_runtime::hzd::{DEFAULT_NODES, HzdController, VirtualConstraints, analyze_zero_dynamics};
+use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, VirtualConstraints, analyze_zero_dynamics};
 use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
 use biped_runtime::robustness::FixedPoint;
 use biped_runtime::{Controller, OnSlope, Robot, SimConfig, ZeroTorque, impact_map, simulate};
@@ -40,6 +41,10 @@ enum RobustnessCommand {
     /// Walks a plant whose parameters are drawn around the nominal ones while the controller
     /// keeps the nominal model: the success rate.
     ModelError(model_error::ModelErrorArgs),
+    /// The gait sensitivity norm (the step time's and length's response to a change of the
+    /// ground's height, Hobbelen and Wisse) beside the largest eigenvalue and, with --sigma,
+    /// the mean first passage time, for several controller gains: which predicts robustness.
+    Sensitivity(sensitivity::SensitivityArgs),
     /// Joins the result files of a basin computed in shards (`--shard i/n`) into the whole
     /// run's outputs, identical to an unsplit run's.
     Merge(basin::MergeArgs),
@@ -52,6 +57,7 @@ pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
         RobustnessCommand::Mfpt(a) => rough::run(a, out),
         RobustnessCommand::ModelError(a) => model_error::run(a, out),
         RobustnessCommand::Merge(a) => basin::merge(a, out),
+        RobustnessCommand::Sensitivity(a) => sensitivity::run(a, out),
     }
 }
 
@@ -67,12 +73,12 @@ pub(crate) struct GaitSource {
     gait: Option<PathBuf>,
     /// The passive gait on --slope instead (motors off).
     #[arg(long)]
-    passive: bool,
+    pub(crate) passive: bool,
     /// Ground slope (rad, positive downhill); the gait file's by default, else 0.
     #[arg(long, value_parser = parse_slope, allow_hyphen_values = true)]
     slope: Option<f64>,
     #[command(flatten)]
-    gains: GainArgs,
+    pub(crate) gains: GainArgs,
     /// Friction coefficient of the ground (impacts and pushes).
     #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION)]
     mu: f64,
@@ -128,10 +134,21 @@ impl GaitSource {
 
     /// Runs `analysis` on the resolved gait with the walking settings `simulation`.
     pub(crate) fn run<A: Analysis>(&self, resolved: &Resolved, simulation: SimConfig, analysis: A) -> Result<A::Output> {
+        self.run_with_gains(resolved, self.gains.gains()?, simulation, analysis)
+    }
+
+    /// [`Self::run`] with the HZD controller's gains `gains`.
+    pub(crate) fn run_with_gains<A: Analysis>(
+        &self,
+        resolved: &Resolved,
+        gains: Gains,
+        simulation: SimConfig,
+        analysis: A,
+    ) -> Result<A::Output> {
         let simulation = SimConfig { friction: self.mu, ..simulation };
         match &resolved.gait {
             Some(file) => {
-                let visitor = Hzd { file, gains: self.gains.gains()?, analysis };
+                let visitor = Hzd { file, gains, analysis };
                 resolved.model.visit(&resolved.parameters, resolved.slope, visitor)?
             }
             None => resolved.model.visit_passive(&resolved.parameters, Passive { slope: resolved.slope, simulation, analysis })?,
@@ -154,7 +171,7 @@ pub(crate) fn hzd_fixed_point<R: VirtualConstraints<N, M, NE>, const N: usize, c
 
 struct Hzd<'a, A> {
     file: &'a GaitFile,
-    gains: biped_runtime::hzd::Gains,
+    gains: Gains,
     analysis: A,
 }
 

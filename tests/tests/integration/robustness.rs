@@ -7,8 +7,8 @@ use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynam
 use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
 use biped_runtime::robustness::{
     BasinConfig, BasinError, Class, FixedPoint, FootLoss, PushConfig, PushVerdict, TorquesOnly, Verdict, apply_impulse, basin_slice,
-    classify, draw_parameters, estimate_passage, first_passages, hip_jacobian, horizontal, plant_trials, push_limits, push_setup,
-    push_trial,
+    classify, draw_parameters, estimate_passage, first_passages, hip_jacobian, horizontal, linearize_step, plant_trials, push_limits,
+    push_setup, push_trial, sensitivity_norm,
 };
 use biped_runtime::{OnSlope, Outcome, Robot, SimConfig, ZeroTorque, impact_map, simulate};
 use nalgebra::{Vector2, Vector3};
@@ -388,4 +388,108 @@ fn a_basin_split_in_shards_and_merged_or_interrupted_and_resumed_equals_the_whol
     let refused = biped(&other).expect_err("another run");
     assert!(refused.contains("another run"), "{refused}");
     std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn the_linearized_step_predicts_a_walk_over_a_small_step_and_its_norm_sums_the_response() {
+    let robot = ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let fixed = three_link_fixed_point(&robot, &gait);
+    let simulation = SimConfig::walking();
+    let step = linearize_step(&robot, &controller, &fixed, &simulation).expect("linearized");
+    let norm = sensitivity_norm(&step);
+    assert!(norm.spectral_radius < 1.0 && norm.norm.is_finite() && norm.norm > 0.0, "{norm:?}");
+    assert!((norm.norm.powi(2) - norm.step_time.powi(2) - norm.step_length.powi(2)).abs() < 1e-12 * norm.norm.powi(2));
+    // The post-impact map is conjugate to the pre-impact one that `analyze` differentiates: the
+    // same dominant eigenvalue (both by central differences, steps 1e-5 and 1e-6).
+    let (q_minus, dq_minus) = fixed.pre_impact;
+    let config = biped_runtime::hzd::poincare::PoincareConfig::default();
+    let poincare =
+        biped_runtime::hzd::poincare::full_order_poincare(&robot, &controller, &q_minus, &dq_minus, &config).expect("fixed point");
+    let radius = poincare.eigenvalues.iter().map(|(re, im)| re.hypot(*im)).fold(0.0, f64::max);
+    assert!((radius - norm.spectral_radius).abs() < 1e-5, "{radius} vs {}", norm.spectral_radius);
+    // A real walk over a 0.1 mm step down at step 0, then flat: the step times and lengths
+    // deviate from the gait's by y_k e to first order.
+    let e = -1e-4;
+    let ground = biped_runtime::StepHeights::new(vec![e]).expect("heights");
+    let walk = biped_runtime::simulate::simulate_on(
+        &robot,
+        &controller,
+        &fixed.post_impact.0,
+        &fixed.post_impact.1,
+        &SimConfig { max_steps: 6, ..simulation },
+        &ground,
+    );
+    let nominal = simulate(&robot, &controller, &fixed.post_impact.0, &fixed.post_impact.1, &SimConfig { max_steps: 6, ..simulation });
+    let mut state = step.b.clone();
+    for k in 0..6 {
+        let predicted = if k == 0 {
+            step.d.clone() * e
+        } else {
+            let y = &step.c * &state * e;
+            state = &step.a * state;
+            y
+        };
+        let (s, n) = (&walk.steps[k], &nominal.steps[k]);
+        let actual = [(s.t_impact - s.t_start) - (n.t_impact - n.t_start), s.step_length - n.step_length];
+        for r in 0..2 {
+            // The rest is second order: it grows with e (at 0.5 mm, step 1's length is off by
+            // 6 %, at 0.1 mm by 1.2 %); the absolute term covers indicators that have died out.
+            let scale = predicted[r].abs().max(1e-7);
+            assert!((actual[r] - predicted[r]).abs() < 0.02 * scale + 2e-8, "step {k} indicator {r}: {} vs {}", actual[r], predicted[r]);
+        }
+    }
+}
+
+#[test]
+fn biped_robustness_sensitivity_compares_gains_and_refuses_bad_input() {
+    use crate::cli::{biped, json};
+    let dir = std::env::temp_dir().join(format!("biped-sensitivity-{}", std::process::id()));
+    let out = dir.to_str().expect("UTF-8");
+    let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let gait = gait.to_str().expect("UTF-8");
+    let summary = json(&[
+        "robustness",
+        "sensitivity",
+        "--gait",
+        gait,
+        "--compare-eps",
+        "0.05,0.2",
+        "--sigma",
+        "0",
+        "--trials",
+        "2",
+        "--max-steps",
+        "5",
+        "--out",
+        out,
+        "--json",
+    ]);
+    let rows = summary["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 2);
+    for row in rows {
+        assert!(row["gsn"].as_f64().expect("a norm") > 0.0 && row["stable"] == true, "{row}");
+        assert_eq!(row["mfpt"], 5.0);
+        assert_eq!(row["a"].as_array().expect("A").len(), 6);
+    }
+    assert_eq!(rows[1]["kd"], 10.0);
+    let err = biped(&["robustness", "sensitivity", "--gait", gait, "--compare-eps", "0,0.1", "--out", out]).expect_err("refused");
+    assert!(err.contains("--compare-eps"), "{err}");
+    let err = biped(&[
+        "robustness",
+        "sensitivity",
+        "--passive",
+        "--model",
+        "compass_gait",
+        "--slope",
+        "0.05",
+        "--compare-eps",
+        "0.1",
+        "--out",
+        out,
+    ])
+    .expect_err("refused");
+    assert!(err.contains("passive"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }
