@@ -124,7 +124,7 @@ pub struct SensitivityNorm {
 /// steps).
 pub fn sensitivity_norm(step: &LinearizedStep) -> SensitivityNorm {
     let spectral_radius = step.a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
-    if !(spectral_radius < 1.0) {
+    if spectral_radius.is_nan() || spectral_radius >= 1.0 {
         return SensitivityNorm { norm: f64::INFINITY, step_time: f64::INFINITY, step_length: f64::INFINITY, spectral_radius, terms: 0 };
     }
     let mut sums = [step.d[0].powi(2), step.d[1].powi(2)];

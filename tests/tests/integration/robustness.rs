@@ -10,6 +10,7 @@ use biped_runtime::robustness::{
     classify, draw_parameters, estimate_passage, first_passages, hip_jacobian, horizontal, linearize_step, plant_trials, push_limits,
     push_setup, push_trial, sensitivity_norm,
 };
+use biped_runtime::simulate::simulate_on;
 use biped_runtime::{OnSlope, Outcome, Robot, SimConfig, ZeroTorque, impact_map, simulate};
 use nalgebra::{Vector2, Vector3};
 
@@ -413,7 +414,7 @@ fn the_linearized_step_predicts_a_walk_over_a_small_step_and_its_norm_sums_the_r
     // deviate from the gait's by y_k e to first order.
     let e = -1e-4;
     let ground = biped_runtime::StepHeights::new(vec![e]).expect("heights");
-    let walk = biped_runtime::simulate::simulate_on(
+    let walk = simulate_on(
         &robot,
         &controller,
         &fixed.post_impact.0,
