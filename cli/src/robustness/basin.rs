@@ -65,12 +65,7 @@ pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     let [first, second] = names[..] else { bail!("--axes needs two names, as dq1,q1; got `{}`", args.axes) };
     let axes = [state_index(first, coordinates)?, state_index(second, coordinates)?];
     let grid = parse_grid(&args.grid)?;
-    if !(1..=MAX_STEPS).contains(&args.steps) {
-        bail!("--steps must lie in 1..={MAX_STEPS}, got {}", args.steps);
-    }
-    if !(args.tolerance > 0.0 && args.tolerance < 1.0) {
-        bail!("--tolerance must lie in (0, 1), got {}", args.tolerance);
-    }
+    super::check_walk(args.steps, args.tolerance)?;
     let ranges = args.range.as_deref().map(parse_ranges).transpose()?;
     let mut config = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
     config.simulation.friction = args.source.mu;

@@ -226,3 +226,38 @@ pub(crate) fn parse_list(text: &str, what: &str, valid: impl Fn(f64) -> bool) ->
     }
     Ok(values)
 }
+
+/// Refuses a step count past 1..=[`basin::MAX_STEPS`] or a convergence tolerance outside (0, 1).
+pub(crate) fn check_walk(steps: usize, tolerance: f64) -> Result<()> {
+    if !(1..=basin::MAX_STEPS).contains(&steps) {
+        bail!("--steps must lie in 1..={}, got {steps}", basin::MAX_STEPS);
+    }
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        bail!("--tolerance must lie in (0, 1), got {tolerance}");
+    }
+    Ok(())
+}
+
+/// Walks on rough ground: how many, how long, from which seed.
+#[derive(clap::Args)]
+pub(crate) struct WalkArgs {
+    /// Walks (per sigma).
+    #[arg(long, default_value_t = 100)]
+    pub(crate) trials: usize,
+    /// Steps per walk at most.
+    #[arg(long, default_value_t = 1000)]
+    pub(crate) max_steps: usize,
+    /// Seed of the terrains (trial k's terrain is the same at every sigma, scaled).
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+}
+
+impl WalkArgs {
+    /// Refuses counts past a million.
+    pub(crate) fn check(&self) -> Result<()> {
+        if !(1..=1_000_000).contains(&self.trials) || !(1..=1_000_000).contains(&self.max_steps) {
+            bail!("--trials and --max-steps must lie in 1..=1000000, got {} and {}", self.trials, self.max_steps);
+        }
+        Ok(())
+    }
+}

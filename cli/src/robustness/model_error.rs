@@ -57,12 +57,7 @@ pub(crate) fn run(args: &ModelErrorArgs, out: &mut dyn Write) -> Result<()> {
     if !(1..=100_000).contains(&args.trials) {
         bail!("--trials must lie in 1..=100000, got {}", args.trials);
     }
-    if !(1..=super::basin::MAX_STEPS).contains(&args.steps) {
-        bail!("--steps must lie in 1..={}, got {}", super::basin::MAX_STEPS, args.steps);
-    }
-    if !(args.tolerance > 0.0 && args.tolerance < 1.0) {
-        bail!("--tolerance must lie in (0, 1), got {}", args.tolerance);
-    }
+    super::check_walk(args.steps, args.tolerance)?;
     let spec = resolved.model.spec();
     let names: Vec<&str> = spec.parameters.iter().map(|p| p.name.as_str()).collect();
     let vary: Vec<bool> = match &args.vary {

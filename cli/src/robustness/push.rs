@@ -49,12 +49,7 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
     if !(1..=1000).contains(&args.phases) {
         bail!("--phases must lie in 1..=1000, got {}", args.phases);
     }
-    if !(1..=super::basin::MAX_STEPS).contains(&args.steps) {
-        bail!("--steps must lie in 1..={}, got {}", super::basin::MAX_STEPS, args.steps);
-    }
-    if !(args.tolerance > 0.0 && args.tolerance < 1.0) {
-        bail!("--tolerance must lie in (0, 1), got {}", args.tolerance);
-    }
+    super::check_walk(args.steps, args.tolerance)?;
     let point = match args.at.as_str() {
         "hip" => Point::Hip,
         "com" => Point::CenterOfMass,

@@ -1,9 +1,9 @@
 //! `biped robustness mfpt`: walks on random rough ground until the first fall.
 
-use super::{Analysis, GaitSource, parse_list, write_file};
+use super::{Analysis, GaitSource, WalkArgs, parse_list, write_file};
 use crate::progress::Progress;
 use crate::report::{PassagePoint, mfpt_figure};
-use anyhow::{Result, bail};
+use anyhow::Result;
 use biped_runtime::robustness::{FirstPassage, FixedPoint, estimate_passage, first_passages};
 use biped_runtime::{Controller, Robot, SimConfig};
 use serde_json::{Value, json};
@@ -20,15 +20,8 @@ pub(crate) struct MfptArgs {
     /// Standard deviations of the step heights (m), as `0.002,0.005,0.01`.
     #[arg(long, default_value = "0.001,0.002,0.005,0.01,0.02", allow_hyphen_values = true)]
     sigma: String,
-    /// Walks per sigma.
-    #[arg(long, default_value_t = 100)]
-    trials: usize,
-    /// Steps per walk at most.
-    #[arg(long, default_value_t = 1000)]
-    max_steps: usize,
-    /// Seed of the terrains (trial k's terrain is the same at every sigma, scaled).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    #[command(flatten)]
+    walks: WalkArgs,
     /// The folder to write `mfpt.png` and `mfpt.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -37,22 +30,14 @@ pub(crate) struct MfptArgs {
     json: bool,
 }
 
-/// The most walks per sigma, and steps per walk.
-const MAX_TRIALS: usize = 1_000_000;
-const MAX_WALK: usize = 1_000_000;
-
 pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
     let resolved = args.source.resolve()?;
     let sigmas = parse_list(&args.sigma, "--sigma (m, >= 0)", |s| s >= 0.0 && s.is_finite())?;
-    if !(1..=MAX_TRIALS).contains(&args.trials) {
-        bail!("--trials must lie in 1..={MAX_TRIALS}, got {}", args.trials);
-    }
-    if !(1..=MAX_WALK).contains(&args.max_steps) {
-        bail!("--max-steps must lie in 1..={MAX_WALK}, got {}", args.max_steps);
-    }
+    args.walks.check()?;
+    let (trials, max_steps, seed) = (args.walks.trials, args.walks.max_steps, args.walks.seed);
     let mut simulation = biped_runtime::robustness::BasinConfig::default().simulation;
     simulation.friction = args.source.mu;
-    let walks = Walks { sigmas: sigmas.clone(), trials: args.trials, seed: args.seed, max_steps: args.max_steps, simulation };
+    let walks = Walks { sigmas: sigmas.clone(), trials, seed, max_steps, simulation };
     let clock = Instant::now();
     let passages = args.source.run(&resolved, simulation, walks)?;
     let seconds = clock.elapsed().as_secs_f64();
@@ -61,7 +46,7 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
     let mut points = Vec::new();
     let mut steps_walked = 0usize;
     for (sigma, walks) in sigmas.iter().zip(&passages) {
-        let estimate = estimate_passage(walks, args.max_steps);
+        let estimate = estimate_passage(walks, max_steps);
         steps_walked += walks.iter().map(|w| w.steps + usize::from(w.failure.is_some())).sum::<usize>();
         let mut failures: BTreeMap<&str, usize> = BTreeMap::new();
         for w in walks {
@@ -87,14 +72,14 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
             memoryless: (estimate.memoryless, estimate.memoryless_interval.0, estimate.memoryless_interval.1),
         });
     }
-    let png = mfpt_figure(&points, args.max_steps, &format!("{model} on slope {slope} rad, {} walks per sigma", args.trials))?;
+    let png = mfpt_figure(&points, max_steps, &format!("{model} on slope {slope} rad, {} walks per sigma", trials))?;
     write_file(&args.out, "mfpt.png", &png)?;
     let mut summary = json!({
         "model": model,
         "slope": slope,
-        "seed": args.seed,
-        "trials": args.trials,
-        "max_steps": args.max_steps,
+        "seed": seed,
+        "trials": trials,
+        "max_steps": max_steps,
         "estimates": rows,
         "estimator": "mfpt: the mean of the steps walked, each walk capped at max_steps (the MFPT when every walk falls, a lower bound otherwise), 95 % normal interval; mfpt_memoryless: steps at risk over falls (a constant fall rate per step), exact Poisson 95 % interval",
         "steps_walked": steps_walked,
@@ -112,7 +97,7 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(
             out,
             "{model} on rough ground (slope {slope} rad), {} walks of up to {} steps per sigma, seed {}:",
-            args.trials, args.max_steps, args.seed
+            trials, max_steps, seed
         )?;
         writeln!(out, "{:>9} {:>8} {:>12} {:>22} {:>14}", "sigma (m)", "falls", "mfpt", "95 % interval", "memoryless")?;
         for (row, p) in summary["estimates"].as_array().into_iter().flatten().zip(&points) {

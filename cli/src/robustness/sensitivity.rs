@@ -1,7 +1,7 @@
 //! `biped robustness sensitivity`: the gait sensitivity norm beside the eigenvalues and the
 //! mean first passage time.
 
-use super::{Analysis, GaitSource, parse_list, write_file};
+use super::{Analysis, GaitSource, WalkArgs, parse_list, write_file};
 use anyhow::{Result, bail};
 use biped_runtime::hzd::Gains;
 use biped_runtime::robustness::{FixedPoint, estimate_passage, first_passages, linearize_step, sensitivity_norm};
@@ -22,15 +22,8 @@ pub(crate) struct SensitivityArgs {
     /// Also estimate the MFPT on rough ground of this sigma (m).
     #[arg(long)]
     sigma: Option<f64>,
-    /// Walks for the MFPT.
-    #[arg(long, default_value_t = 100)]
-    trials: usize,
-    /// Steps per walk at most.
-    #[arg(long, default_value_t = 1000)]
-    max_steps: usize,
-    /// Seed of the terrains.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    #[command(flatten)]
+    walks: WalkArgs,
     /// The folder to write `sensitivity.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -46,9 +39,7 @@ pub(crate) fn run(args: &SensitivityArgs, out: &mut dyn Write) -> Result<()> {
     {
         bail!("--sigma must be a finite number >= 0 (m), got {sigma}");
     }
-    if !(1..=1_000_000).contains(&args.trials) || !(1..=1_000_000).contains(&args.max_steps) {
-        bail!("--trials and --max-steps must lie in 1..=1000000");
-    }
+    args.walks.check()?;
     let gains: Vec<Option<f64>> = match &args.compare_eps {
         Some(_) if args.source.passive => bail!("--compare-eps needs an HZD gait: a passive walker has no gains"),
         Some(list) => parse_list(list, "--compare-eps (s, > 0)", |e| e > 0.0 && e.is_finite())?.into_iter().map(Some).collect(),
@@ -61,7 +52,8 @@ pub(crate) fn run(args: &SensitivityArgs, out: &mut dyn Write) -> Result<()> {
             Some(e) => Gains::from_epsilon(*e),
             None => args.source.gains.gains()?,
         };
-        let measure = Measure { simulation, sigma: args.sigma, trials: args.trials, max_steps: args.max_steps, seed: args.seed };
+        let measure =
+            Measure { simulation, sigma: args.sigma, trials: args.walks.trials, max_steps: args.walks.max_steps, seed: args.walks.seed };
         let mut row = args.source.run_with_gains(&resolved, chosen, simulation, measure)?;
         if !args.source.passive {
             row["eps"] = eps.map_or(Value::Null, Value::from);

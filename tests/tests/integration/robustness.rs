@@ -414,14 +414,8 @@ fn the_linearized_step_predicts_a_walk_over_a_small_step_and_its_norm_sums_the_r
     // deviate from the gait's by y_k e to first order.
     let e = -1e-4;
     let ground = biped_runtime::StepHeights::new(vec![e]).expect("heights");
-    let walk = simulate_on(
-        &robot,
-        &controller,
-        &fixed.post_impact.0,
-        &fixed.post_impact.1,
-        &SimConfig { max_steps: 6, ..simulation },
-        &ground,
-    );
+    let walk =
+        simulate_on(&robot, &controller, &fixed.post_impact.0, &fixed.post_impact.1, &SimConfig { max_steps: 6, ..simulation }, &ground);
     let nominal = simulate(&robot, &controller, &fixed.post_impact.0, &fixed.post_impact.1, &SimConfig { max_steps: 6, ..simulation });
     let mut state = step.b.clone();
     for k in 0..6 {
