@@ -1,7 +1,7 @@
 //! `biped robustness basin`: a 2-D slice of the basin of attraction on the post-impact section,
 //! computed cell by cell into a result file that can be split, resumed and merged.
 
-use super::units::{Shard, UnitWriter, parse_shard, read_complete, whole_run};
+use super::units::{Shard, UnitWriter, Units, parse_shard};
 use super::{Analysis, GaitSource, write_file};
 use crate::progress::Progress;
 use crate::report::{MapCell, basin_figure};
@@ -186,34 +186,39 @@ fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
 /// Reads a whole run's cells from `files`, writes them joined into `out` (unless they are
 /// that file already), with the heat map, the CSV and the summary; returns the summary.
 fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
-    let (header, units) = read_complete(files)?;
+    let joined = out.join(CELLS_FILE);
+    let copy = files != [joined.clone()];
+    if copy && files.iter().any(|f| same_file(f, &joined)) {
+        bail!("write the merged run into a folder that holds none of the shards (--out)");
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let create = |name: &str| -> Result<std::io::BufWriter<std::fs::File>> {
+        let path = out.join(name);
+        Ok(std::io::BufWriter::new(std::fs::File::create(&path).with_context(|| format!("writing {}", path.display()))?))
+    };
+    // The joined file, the CSV and the map's cells grow as the units stream past; nothing else.
+    let mut merged = if copy { Some(create(&format!("{CELLS_FILE}.part"))?) } else { None };
+    let mut csv = create("basin.csv")?;
+    let mut cells = Vec::new();
+    let mut counts: BTreeMap<&str, usize> = [("converged", 0), ("failed", 0), ("neither", 0)].into_iter().collect();
+    let mut failures: BTreeMap<String, usize> = BTreeMap::new();
+    let mut walked = 0usize;
+    let number = |v: &Value| v.as_f64().context("a cell without its number");
+    let (header, mut units) = Units::open(files)?;
     if header["analysis"] != "basin" {
         bail!("{} is not a basin's result file", files[0].display());
     }
-    let joined = out.join(CELLS_FILE);
-    if files != [joined.clone()] {
-        let mut text = serde_json::to_string(&whole_run(&header))? + "\n";
-        for unit in &units {
-            text += &(serde_json::to_string(unit)? + "\n");
-        }
-        write_file(out, CELLS_FILE, text.as_bytes())?;
-    }
-    let number = |v: &Value| v.as_f64().context("a cell without its number");
     let label = |k: usize| header["axes"][k].as_str().unwrap_or("?").to_owned();
     let labels = [label(0), label(1)];
-    let grid = [header["grid"][0].as_u64().unwrap_or(1) as usize, header["grid"][1].as_u64().unwrap_or(1) as usize];
     let limit = header["steps"].as_u64().unwrap_or(0) as usize;
-    let ranges = [
-        (number(&header["ranges"][0][0])?, number(&header["ranges"][0][1])?),
-        (number(&header["ranges"][1][0])?, number(&header["ranges"][1][1])?),
-    ];
-    let centre = (number(&header["fixed_point"][0])?, number(&header["fixed_point"][1])?);
-    let mut cells = Vec::with_capacity(units.len());
-    let mut counts: BTreeMap<&str, usize> = [("converged", 0), ("failed", 0), ("neither", 0)].into_iter().collect();
-    let mut failures: BTreeMap<String, usize> = BTreeMap::new();
-    let mut csv = format!("i,j,{},{},class,steps,outcome\n", labels[0], labels[1]);
-    let mut walked = 0usize;
-    for unit in &units {
+    if let Some(file) = &mut merged {
+        writeln!(file, "{}", serde_json::to_string(&header)?)?;
+    }
+    writeln!(csv, "i,j,{},{},class,steps,outcome", labels[0], labels[1])?;
+    while let Some(unit) = units.next_unit()? {
+        if let Some(file) = &mut merged {
+            writeln!(file, "{}", serde_json::to_string(&unit)?)?;
+        }
         let (class, steps, outcome) = match unit["class"].as_str() {
             Some("converged") => (Class::Converged, unit["steps"].as_u64().unwrap_or(0) as usize, ""),
             Some("failed") => {
@@ -229,14 +234,25 @@ fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
         walked += steps;
         let at = (number(&unit["x"])?, number(&unit["y"])?);
         let shown = if class == Class::Neither { String::new() } else { steps.to_string() };
-        csv += &format!("{},{},{},{},{},{shown},{outcome}\n", unit["i"], unit["j"], at.0, at.1, class_name(class));
+        writeln!(csv, "{},{},{},{},{},{shown},{outcome}", unit["i"], unit["j"], at.0, at.1, class_name(class))?;
         cells.push(MapCell { at, class, steps });
     }
-    let fraction = counts["converged"] as f64 / units.len().max(1) as f64;
+    csv.flush()?;
+    if let Some(mut file) = merged {
+        file.flush()?;
+        drop(file);
+        std::fs::rename(out.join(format!("{CELLS_FILE}.part")), &joined).with_context(|| format!("writing {}", joined.display()))?;
+    }
+    let grid = [header["grid"][0].as_u64().unwrap_or(1) as usize, header["grid"][1].as_u64().unwrap_or(1) as usize];
+    let ranges = [
+        (number(&header["ranges"][0][0])?, number(&header["ranges"][0][1])?),
+        (number(&header["ranges"][1][0])?, number(&header["ranges"][1][1])?),
+    ];
+    let centre = (number(&header["fixed_point"][0])?, number(&header["fixed_point"][1])?);
+    let fraction = counts["converged"] as f64 / cells.len().max(1) as f64;
     let title = format!("{} on slope {} rad", header["model"].as_str().unwrap_or("?"), header["slope"]);
     let png = basin_figure(&cells, fraction, &ranges, grid, [&labels[0], &labels[1]], centre, &title)?;
     write_file(out, "basin.png", &png)?;
-    write_file(out, "basin.csv", csv.as_bytes())?;
     let summary = json!({
         "model": header["model"],
         "slope": header["slope"],
@@ -386,4 +402,9 @@ fn cell_json(cell: &BasinCell) -> Value {
         Verdict::Neither { distance } => json["distance"] = (*distance).into(),
     }
     json
+}
+
+/// Whether two paths name one file (both existing).
+fn same_file(a: &Path, b: &Path) -> bool {
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
 }

@@ -6,7 +6,6 @@
 
 use anyhow::{Context, Result, bail};
 use serde_json::Value;
-use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -111,42 +110,99 @@ pub(crate) fn whole_run(header: &Value) -> Value {
     whole
 }
 
-/// The units of the result files `paths`, which must be of one run (shards aside) and hold
-/// every unit of it exactly once: the run's header and its units in order.
-pub(crate) fn read_complete(paths: &[PathBuf]) -> Result<(Value, Vec<Value>)> {
-    let mut header: Option<Value> = None;
-    let mut units: BTreeMap<usize, Value> = BTreeMap::new();
-    for path in paths {
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let mut lines = text.lines();
-        let first: Value =
-            serde_json::from_str(lines.next().unwrap_or("")).with_context(|| format!("{} has no header line", path.display()))?;
-        let run = whole_run(&first);
-        match &header {
-            None => header = Some(run),
-            Some(h) if *h != run => bail!("{} is of another run than {}", path.display(), paths[0].display()),
-            Some(_) => {}
-        }
-        for (k, line) in lines.enumerate() {
-            let unit: Value = serde_json::from_str(line).with_context(|| format!("{} line {}", path.display(), k + 2))?;
-            let n = unit_number(&unit)?;
-            if units.insert(n, unit).is_some() {
-                bail!("unit {n} appears twice (in {} and before)", path.display());
+/// One result file read line by line.
+struct Source {
+    path: PathBuf,
+    lines: std::io::Lines<std::io::BufReader<File>>,
+    line: usize,
+    head: Option<(usize, Value)>,
+}
+
+impl Source {
+    /// Reads the next unit line (each file is in unit order).
+    fn advance(&mut self) -> Result<()> {
+        let previous = self.head.as_ref().map(|h| h.0);
+        self.head = match self.lines.next() {
+            None => None,
+            Some(text) => {
+                self.line += 1;
+                let text = text.with_context(|| format!("reading {}", self.path.display()))?;
+                let unit: Value = serde_json::from_str(&text).with_context(|| format!("{} line {}", self.path.display(), self.line))?;
+                let n = unit_number(&unit).with_context(|| format!("{} line {}", self.path.display(), self.line))?;
+                if previous.is_some_and(|p| n <= p) {
+                    bail!("{} line {}: unit {n} out of order", self.path.display(), self.line);
+                }
+                Some((n, unit))
             }
+        };
+        Ok(())
+    }
+}
+
+/// The units of a run's result files in unit order, read side by side so that memory does not
+/// grow with the run.
+pub(crate) struct Units {
+    sources: Vec<Source>,
+    next: usize,
+    total: usize,
+}
+
+impl Units {
+    /// Opens the result files `paths`: they must be of one run (shards aside). Returns the run's
+    /// header and its units.
+    pub(crate) fn open(paths: &[PathBuf]) -> Result<(Value, Self)> {
+        use std::io::BufRead;
+        let mut header: Option<Value> = None;
+        let mut sources = Vec::new();
+        for path in paths {
+            let file = File::open(path).with_context(|| format!("reading {}", path.display()))?;
+            let mut lines = std::io::BufReader::new(file).lines();
+            let first = lines.next().transpose()?.unwrap_or_default();
+            let first: Value = serde_json::from_str(&first).with_context(|| format!("{} has no header line", path.display()))?;
+            let run = whole_run(&first);
+            match &header {
+                None => header = Some(run),
+                Some(h) if *h != run => bail!("{} is of another run than {}", path.display(), paths[0].display()),
+                Some(_) => {}
+            }
+            let mut source = Source { path: path.clone(), lines, line: 1, head: None };
+            source.advance()?;
+            sources.push(source);
         }
+        let header = header.context("no result files given")?;
+        let total = header["units"].as_u64().context("the header does not say how many units the run has")? as usize;
+        Ok((header, Self { sources, next: 0, total }))
     }
-    let header = header.context("no result files given")?;
-    let total = header["units"].as_u64().context("the header does not say how many units the run has")? as usize;
-    if let Some(missing) = (0..total).find(|u| !units.contains_key(u)) {
-        let count = (0..total).filter(|u| !units.contains_key(u)).count();
-        bail!(
-            "the files hold {} of {total} units; unit {missing} (and {} more) is missing: run the missing shard, or --resume it",
-            units.len(),
-            count - 1
-        );
+
+    /// The next unit; `None` after the last. Every unit must be there exactly once.
+    pub(crate) fn next_unit(&mut self) -> Result<Option<Value>> {
+        let expected = self.next;
+        let source = self.sources.iter_mut().filter(|s| s.head.is_some()).min_by_key(|s| s.head.as_ref().map(|h| h.0));
+        if expected == self.total {
+            if let Some(source) = source {
+                bail!("{} holds units past the run's {} or twice", source.path.display(), self.total);
+            }
+            return Ok(None);
+        }
+        let Some(source) = source else {
+            bail!(
+                "the files do not hold every unit of the run's {}: unit {expected} is missing; run the missing shard, or --resume it",
+                self.total
+            )
+        };
+        let Some((n, unit)) = source.head.take() else { unreachable!("only sources with a head are chosen") };
+        if n < expected {
+            bail!("unit {n} appears twice (again in {})", source.path.display());
+        }
+        if n > expected {
+            bail!(
+                "the files do not hold every unit of the run's {}: unit {expected} is missing; run the missing shard, or --resume it",
+                self.total
+            );
+        }
+        source.head = Some((n, Value::Null));
+        source.advance()?;
+        self.next += 1;
+        Ok(Some(unit))
     }
-    if units.len() > total {
-        bail!("the files hold units past the run's {total}");
-    }
-    Ok((header, units.into_values().collect()))
 }

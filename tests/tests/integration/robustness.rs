@@ -354,6 +354,10 @@ fn a_basin_split_in_shards_and_merged_or_interrupted_and_resumed_equals_the_whol
     // Two shards are not the whole run.
     let missing = biped(&["robustness", "merge", &a, &b, "--out", &dir("merged")]).expect_err("a shard is missing");
     assert!(missing.contains("missing"), "{missing}");
+    let twice = biped(&["robustness", "merge", &a, &a, &b, &c, "--out", &dir("merged")]).expect_err("a shard given twice");
+    assert!(twice.contains("twice"), "{twice}");
+    let into_a_shard = biped(&["robustness", "merge", &a, &b, &c, "--out", &a]).expect_err("would overwrite a shard");
+    assert!(into_a_shard.contains("none of the shards"), "{into_a_shard}");
     let merged = json(&["robustness", "merge", &a, &b, &c, "--out", &dir("merged"), "--json"]);
     assert_eq!(merged["fraction"], whole["fraction"]);
     let read = |d: &str, f: &str| std::fs::read(root.join(d).join(f)).expect("a result file");
