@@ -213,6 +213,14 @@ macro_rules! fleet_shapes {
     };
 }
 
+/// Calls the shape-dispatching macro `$callee` with the shapes HZD walking supports: two to
+/// seven coordinates with one fewer actuator.
+macro_rules! hzd_shapes {
+    ($callee:ident, $($args:tt),*) => {
+        $callee!($($args),*, "2 to 7 coordinates with one fewer actuator", (2, 1, 4), (3, 2, 5), (4, 3, 6), (5, 4, 7), (6, 5, 8), (7, 6, 9))
+    };
+}
+
 /// [`visit`] with one robot per parameter set.
 pub(crate) fn visit_fleet<V: FleetVisitor>(
     mech: Arc<Mechanics>,
@@ -220,37 +228,13 @@ pub(crate) fn visit_fleet<V: FleetVisitor>(
     spec: &RobotSpec,
     visitor: V,
 ) -> Result<V::Output, Error> {
-    fleet_shapes!(
-        mech,
-        sets,
-        spec,
-        visitor,
-        "2 to 7 coordinates with one fewer actuator",
-        (2, 1, 4),
-        (3, 2, 5),
-        (4, 3, 6),
-        (5, 4, 7),
-        (6, 5, 8),
-        (7, 6, 9)
-    )
+    hzd_shapes!(fleet_shapes, mech, sets, spec, visitor)
 }
 
 /// Visits the model of `mech` as a [`SymbolicRobot`]: robots of two to seven coordinates with
 /// one unactuated degree of freedom (what HZD walking needs); generate code for other shapes.
 pub(crate) fn visit<V: RobotVisitor>(mech: Arc<Mechanics>, parameters: &[f64], spec: &RobotSpec, visitor: V) -> Result<V::Output, Error> {
-    visit_shapes!(
-        mech,
-        parameters,
-        spec,
-        visitor,
-        "2 to 7 coordinates with one fewer actuator",
-        (2, 1, 4),
-        (3, 2, 5),
-        (4, 3, 6),
-        (5, 4, 7),
-        (6, 5, 8),
-        (7, 6, 9)
-    )
+    hzd_shapes!(visit_shapes, mech, parameters, spec, visitor)
 }
 
 /// [`visit`] for a [`PassiveVisitor`]: also robots of two to five coordinates with no motor.
