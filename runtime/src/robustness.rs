@@ -2,11 +2,13 @@
 //! Wisse 2007): starts classified by walking them, and slices of the basin of attraction.
 
 mod basin;
+mod fixed_point;
 mod push;
 mod rough;
 mod sensitivity;
 
-pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, FixedPoint, MAX_CELLS, Verdict, basin_cells, basin_slice, classify};
+pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, MAX_CELLS, Verdict, basin_cells, basin_slice, classify};
+pub use fixed_point::{FixedPoint, FixedPointError};
 pub use push::{
     FootLoss, PointJacobian, PushConfig, PushError, PushLimit, PushSetup, PushVerdict, apply_impulse, hip_jacobian, horizontal,
     push_limits, push_setup, push_trial,

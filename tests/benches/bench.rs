@@ -316,10 +316,10 @@ fn walking_step<R, C, const N: usize, const M: usize, const NE: usize>(
 /// (dq1 x q1 around its fixed point) and the three-link test gait under HZD control (up to
 /// 30 steps, rtol 1e-8). Throughput in steps walked per second is the count over the time.
 fn basin_benches(runner: &mut Runner) {
-    use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
+    use biped_runtime::hzd::{Gains, HzdController};
     use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
     use biped_runtime::robustness::{BasinConfig, FixedPoint, Verdict, basin_slice};
-    use biped_runtime::{OnSlope, ZeroTorque, impact_map, simulate};
+    use biped_runtime::{OnSlope, ZeroTorque};
     if runner.filter.as_deref().is_some_and(|f| !"compass_gait/basin_100x100 three_link/basin_100x100".contains(f)) {
         return;
     }
@@ -342,9 +342,7 @@ fn basin_benches(runner: &mut Runner) {
     let start = find_start(&robot, slope, &StartSearch::default(), &passive).expect("a start");
     let gait = passive_gait(&sloped, &start, 1, &passive).expect("the passive gait");
     let (q, dq) = gait.fixed_point();
-    let step = simulate(&sloped, &ZeroTorque, &q, &dq, &SimConfig { max_steps: 1, ..SimConfig::walking() });
-    let record = step.steps.first().expect("a step");
-    let fixed = FixedPoint { post_impact: (q, dq), pre_impact: (record.q_minus, record.dq_minus) };
+    let fixed = FixedPoint::from_post_impact(&sloped, &ZeroTorque, (q, dq), &SimConfig::walking()).expect("a step");
     let ranges = [(dq[0] - 0.5, dq[0] + 0.5), (q[0] - 0.1, q[0] + 0.1)];
     let basin = basin_slice(&sloped, &ZeroTorque, &fixed, [2, 0], ranges, [100, 100], &config).expect("a slice");
     let counters = vec![("steps", steps_walked(&basin)), ("fraction", basin.fraction)];
@@ -354,9 +352,7 @@ fn basin_benches(runner: &mut Runner) {
     let robot = biped_model::three_link::ThreeLink::default();
     let gait = biped_tests::walking_gait();
     let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
-    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
-    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY).expect("impact");
-    let fixed = FixedPoint { post_impact: (impact.q_plus, impact.dq_plus), pre_impact: (zd.q_minus, zd.dq_minus) };
+    let fixed = FixedPoint::of_hzd_gait(&robot, &gait).expect("a fixed point");
     let (q, dq) = fixed.post_impact;
     let ranges = [(dq[0] * 1.5, dq[0] * 0.5), (q[0] - 0.1, q[0] + 0.1)];
     let ranges = [(ranges[0].0.min(ranges[0].1), ranges[0].0.max(ranges[0].1)), ranges[1]];

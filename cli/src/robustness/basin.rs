@@ -2,7 +2,7 @@
 //! computed cell by cell into a result file that can be split, resumed and merged.
 
 use super::units::{Shard, UnitWriter, Units, parse_shard};
-use super::{Analysis, GaitSource, write_file};
+use super::{Analysis, GaitSource, write_file, write_json};
 use crate::progress::Progress;
 use crate::report::{MapCell, basin_figure};
 use crate::simulate::{outcome_json, state_index};
@@ -269,7 +269,7 @@ fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
         "steps_walked": walked,
         "files": [CELLS_FILE, "basin.png", "basin.csv", "basin.json"],
     });
-    write_file(out, "basin.json", (serde_json::to_string_pretty(&summary)? + "\n").as_bytes())?;
+    write_json(out, "basin.json", &summary)?;
     Ok(summary)
 }
 

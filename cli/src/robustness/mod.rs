@@ -13,10 +13,10 @@ use crate::numbers::{parse_assignment, parse_slope};
 use anyhow::{Context, Result, bail};
 use biped::{GaitFile, Model};
 use biped_model::{PassiveVisitor, RobotVisitor};
-use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, VirtualConstraints, analyze_zero_dynamics};
+use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
 use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
 use biped_runtime::robustness::FixedPoint;
-use biped_runtime::{Controller, OnSlope, Robot, SimConfig, ZeroTorque, impact_map, simulate};
+use biped_runtime::{Controller, OnSlope, Robot, SimConfig, ZeroTorque};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -156,19 +156,6 @@ impl GaitSource {
     }
 }
 
-/// The HZD gait's fixed point: the zero dynamics' periodic orbit, just after its impact.
-pub(crate) fn hzd_fixed_point<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
-    robot: &R,
-    gait: &biped_runtime::hzd::Gait<M>,
-) -> Result<FixedPoint<N>> {
-    let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES)?;
-    if !zd.exists {
-        bail!("the gait has no periodic orbit (zeta does not stay positive along the step): it has no fixed point to return to");
-    }
-    let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY)?;
-    Ok(FixedPoint { post_impact: (impact.q_plus, impact.dq_plus), pre_impact: (zd.q_minus, zd.dq_minus) })
-}
-
 struct Hzd<'a, A> {
     file: &'a GaitFile,
     gains: Gains,
@@ -180,7 +167,7 @@ impl<A: Analysis> RobotVisitor for Hzd<'_, A> {
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
         let gait = self.file.gait::<M>()?;
-        let fixed = hzd_fixed_point(robot, &gait)?;
+        let fixed = FixedPoint::of_hzd_gait(robot, &gait)?;
         let controller = HzdController::new(robot, &gait, self.gains);
         self.analysis.run(robot, &controller, &fixed)
     }
@@ -200,10 +187,7 @@ impl<A: Analysis> PassiveVisitor for Passive<A> {
         let sloped = OnSlope::new(robot, self.slope)?;
         let start = find_start(robot, self.slope, &StartSearch::default(), &config)?;
         let gait = passive_gait(&sloped, &start, 1, &config)?;
-        let (q, dq) = gait.fixed_point();
-        let step = simulate(&sloped, &ZeroTorque, &q, &dq, &SimConfig { max_steps: 1, ..self.simulation });
-        let Some(record) = step.steps.first() else { bail!("the passive gait's step does not end in an impact: {}", step.outcome) };
-        let fixed = FixedPoint { post_impact: (q, dq), pre_impact: (record.q_minus, record.dq_minus) };
+        let fixed = FixedPoint::from_post_impact(&sloped, &ZeroTorque, gait.fixed_point(), &self.simulation)?;
         self.analysis.run(&sloped, &ZeroTorque, &fixed)
     }
 }
@@ -213,6 +197,11 @@ pub(crate) fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join(name);
     std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes `value` as pretty JSON to `dir/name`.
+pub(crate) fn write_json(dir: &Path, name: &str, value: &serde_json::Value) -> Result<()> {
+    write_file(dir, name, (serde_json::to_string_pretty(value)? + "\n").as_bytes())
 }
 
 /// `a,b,c` as numbers, each checked by `valid` (named `what` in the message).

@@ -1,13 +1,13 @@
 //! `biped robustness model-error`: the plant's parameters drawn around the nominal ones while
 //! the controller keeps the nominal model.
 
-use super::{GaitSource, hzd_fixed_point, write_file};
+use super::{GaitSource, write_json};
 use anyhow::{Result, bail};
 use biped::GaitFile;
 use biped_model::FleetVisitor;
 use biped_runtime::SimConfig;
 use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
-use biped_runtime::robustness::{BasinConfig, PlantTrial, draw_parameters, plant_trials};
+use biped_runtime::robustness::{BasinConfig, FixedPoint, PlantTrial, draw_parameters, plant_trials};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -117,7 +117,7 @@ pub(crate) fn run(args: &ModelErrorArgs, out: &mut dyn Write) -> Result<()> {
     });
     let mut full = summary.clone();
     full["plants"] = trials.iter().zip(&sets[1..]).map(|(t, p)| plant_json(t, p, &names)).collect();
-    write_file(&args.out, "model_error.json", (serde_json::to_string_pretty(&full)? + "\n").as_bytes())?;
+    write_json(&args.out, "model_error.json", &full)?;
     if args.json {
         summary["out"] = json!(args.out);
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
@@ -175,7 +175,7 @@ impl FleetVisitor for Plants<'_> {
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robots: &[R]) -> Self::Output {
         let [nominal, plants @ ..] = robots else { bail!("no nominal robot") };
         let gait = self.file.gait::<M>()?;
-        let fixed = hzd_fixed_point(nominal, &gait)?;
+        let fixed = FixedPoint::of_hzd_gait(nominal, &gait)?;
         let controller = HzdController::new(nominal, &gait, self.gains);
         Ok(plant_trials(plants, &controller, &fixed, self.steps, self.tolerance, &self.simulation))
     }

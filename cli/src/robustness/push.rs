@@ -1,6 +1,6 @@
 //! `biped robustness push`: the largest horizontal impulse survived at each phase of the step.
 
-use super::{Analysis, GaitSource, write_file};
+use super::{Analysis, GaitSource, write_file, write_json};
 use crate::progress::Progress;
 use crate::report::push_figure;
 use crate::simulate::outcome_json;
@@ -92,7 +92,7 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
         "seconds": seconds,
         "files": ["push.png", "push.json"],
     });
-    write_file(&args.out, "push.json", (serde_json::to_string_pretty(&summary)? + "\n").as_bytes())?;
+    write_json(&args.out, "push.json", &summary)?;
     if args.json {
         summary["out"] = json!(args.out);
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;

@@ -1,6 +1,6 @@
 //! `biped robustness mfpt`: walks on random rough ground until the first fall.
 
-use super::{Analysis, GaitSource, WalkArgs, parse_list, write_file};
+use super::{Analysis, GaitSource, WalkArgs, parse_list, write_file, write_json};
 use crate::progress::Progress;
 use crate::report::{PassagePoint, mfpt_figure};
 use anyhow::Result;
@@ -87,7 +87,7 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
         "steps_per_second": steps_walked as f64 / seconds.max(1e-9),
         "files": ["mfpt.png", "mfpt.json"],
     });
-    write_file(&args.out, "mfpt.json", (serde_json::to_string_pretty(&summary)? + "\n").as_bytes())?;
+    write_json(&args.out, "mfpt.json", &summary)?;
     if args.json {
         if let Some(rows) = summary["estimates"].as_array_mut() {
             rows.iter_mut().for_each(|r| r["steps"] = Value::Null);

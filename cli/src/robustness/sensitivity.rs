@@ -1,7 +1,7 @@
 //! `biped robustness sensitivity`: the gait sensitivity norm beside the eigenvalues and the
 //! mean first passage time.
 
-use super::{Analysis, GaitSource, WalkArgs, parse_list, write_file};
+use super::{Analysis, GaitSource, WalkArgs, parse_list, write_json};
 use anyhow::{Result, bail};
 use biped_runtime::hzd::Gains;
 use biped_runtime::robustness::{FixedPoint, estimate_passage, first_passages, linearize_step, sensitivity_norm};
@@ -71,7 +71,7 @@ pub(crate) fn run(args: &SensitivityArgs, out: &mut dyn Write) -> Result<()> {
         "rows": rows,
         "files": ["sensitivity.json"],
     });
-    write_file(&args.out, "sensitivity.json", (serde_json::to_string_pretty(&summary)? + "\n").as_bytes())?;
+    write_json(&args.out, "sensitivity.json", &summary)?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
         return Ok(());

@@ -1,5 +1,6 @@
 //! The basin of attraction: which post-impact starts walk back to a gait's fixed point.
 
+use super::FixedPoint;
 use crate::simulate::{HipFloor, Outcome, SimConfig, distance_to_fixed_point, simulate};
 use crate::{Controller, Robot};
 use nalgebra::SVector;
@@ -76,13 +77,18 @@ impl Default for BasinConfig {
     }
 }
 
-/// A gait's fixed point on the post-impact section and just before impact.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FixedPoint<const N: usize> {
-    /// `q+`, `dq+`: where a step starts.
-    pub post_impact: (SVector<f64, N>, SVector<f64, N>),
-    /// `q-`, `dq-`: where it ends.
-    pub pre_impact: (SVector<f64, N>, SVector<f64, N>),
+/// One step's simulation, judged against the fixed point's hip height, so that every start is
+/// held to the same floor.
+pub(crate) fn one_step<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    fixed_point: &FixedPoint<N>,
+    config: &BasinConfig,
+) -> SimConfig
+where
+    R: Robot<N, M, NE>,
+{
+    let floor = config.simulation.hip_floor.height(robot.hip_position(&fixed_point.post_impact.0)[1]);
+    SimConfig { max_steps: 1, hip_floor: HipFloor::Height(floor), ..config.simulation }
 }
 
 /// Walks the post-impact start `(q0, dq0)` step by step under `controller` until its
@@ -101,8 +107,7 @@ where
     C: Controller<N, M, NE>,
 {
     let (q_star, dq_star) = &fixed_point.pre_impact;
-    let floor = config.simulation.hip_floor.height(robot.hip_position(&fixed_point.post_impact.0)[1]);
-    let simulation = SimConfig { max_steps: 1, hip_floor: HipFloor::Height(floor), ..config.simulation };
+    let simulation = one_step(robot, fixed_point, config);
     let tolerance = config.tolerance * (1.0 + (q_star.norm_squared() + dq_star.norm_squared()).sqrt());
     let (mut q, mut dq) = (*q0, *dq0);
     let mut distance = f64::INFINITY;

@@ -1,9 +1,10 @@
 //! Push recovery: the largest horizontal impulse at a point of the robot, applied at a phase of
 //! the step, that the gait survives.
 
-use super::basin::{BasinConfig, FixedPoint, Verdict, classify};
+use super::FixedPoint;
+use super::basin::{BasinConfig, Verdict, classify, one_step};
 use crate::scalar::{Jet, derivatives, seeded};
-use crate::simulate::{HipFloor, Outcome, SimConfig, simulate};
+use crate::simulate::{Outcome, SimConfig, simulate};
 use crate::{Controller, Robot};
 use nalgebra::{SMatrix, SVector, Vector2};
 
@@ -198,7 +199,7 @@ where
     if !(config.max_impulse > 0.0 && config.max_impulse.is_finite() && config.resolution > 0.0 && config.resolution.is_finite()) {
         return Err(PushError::Search { max_impulse: config.max_impulse, resolution: config.resolution });
     }
-    let simulation = step_config(robot, fixed_point, &config.recovery);
+    let simulation = one_step(robot, fixed_point, &config.recovery);
     let (q0, dq0) = &fixed_point.post_impact;
     let nominal = simulate(robot, controller, q0, dq0, &simulation);
     let (Outcome::StepLimit { .. }, Some(step)) = (&nominal.outcome, nominal.steps.first()) else {
@@ -225,19 +226,6 @@ where
     Ok(PushSetup { step_duration, states })
 }
 
-/// One step's simulation, judged against the fixed point's hip height.
-fn step_config<R, const N: usize, const M: usize, const NE: usize>(
-    robot: &R,
-    fixed_point: &FixedPoint<N>,
-    config: &BasinConfig,
-) -> SimConfig
-where
-    R: Robot<N, M, NE>,
-{
-    let floor = config.simulation.hip_floor.height(robot.hip_position(&fixed_point.post_impact.0)[1]);
-    SimConfig { max_steps: 1, hip_floor: HipFloor::Height(floor), ..config.simulation }
-}
-
 /// Pushes the state `(q, dq)` of the nominal step with `impulse` (N s, ground frame) at the
 /// point of `jacobian`, finishes that step and walks on.
 #[allow(clippy::too_many_arguments)]
@@ -254,7 +242,7 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let simulation = step_config(robot, fixed_point, &config.recovery);
+    let simulation = one_step(robot, fixed_point, &config.recovery);
     let dq_pushed = match apply_impulse(robot, q, dq, &jacobian(q), impulse, simulation.friction) {
         Ok(v) => v,
         Err(loss) => return PushVerdict::FootLost(loss),

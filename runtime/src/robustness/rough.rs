@@ -1,7 +1,7 @@
 //! Walking on rough ground until the first failure (the mean first passage time of Byl and
 //! Tedrake 2009), and walking a plant whose parameters differ from the controller's model.
 
-use super::basin::FixedPoint;
+use super::FixedPoint;
 use crate::ground::{RoughGround, Terrain, TerrainError};
 use crate::simulate::{Outcome, SimConfig, simulate_on};
 use crate::{Controller, Robot};

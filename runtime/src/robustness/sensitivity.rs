@@ -1,7 +1,7 @@
 //! The gait sensitivity norm (Hobbelen and Wisse 2007): how much a gait's step time and step
 //! length answer a change of the ground's height, over all the steps that follow.
 
-use super::basin::FixedPoint;
+use super::FixedPoint;
 use crate::ground::{StepHeights, Terrain};
 use crate::simulate::{Outcome, SimConfig, StepRecord, simulate_on};
 use crate::{Controller, Robot};

@@ -16,9 +16,12 @@ use nalgebra::{Vector2, Vector3};
 
 /// The three-link test gait's fixed point, post-impact and pre-impact.
 fn three_link_fixed_point(robot: &ThreeLink, gait: &biped_runtime::hzd::Gait<2>) -> FixedPoint<3> {
+    let fixed = FixedPoint::of_hzd_gait(robot, gait).expect("a fixed point");
+    // The library's fixed point is the zero dynamics' orbit through the impact map.
     let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES).expect("zero dynamics");
     let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY).expect("impact");
-    FixedPoint { post_impact: (impact.q_plus, impact.dq_plus), pre_impact: (zd.q_minus, zd.dq_minus) }
+    assert_eq!(fixed, FixedPoint { post_impact: (impact.q_plus, impact.dq_plus), pre_impact: (zd.q_minus, zd.dq_minus) });
+    fixed
 }
 
 #[test]
@@ -57,9 +60,7 @@ fn the_passive_compass_gait_s_basin_holds_its_fixed_point_and_not_every_start() 
     let guess = find_start(&robot, slope, &StartSearch::default(), &config).expect("a start");
     let gait = passive_gait(&sloped, &guess, 1, &config).expect("the passive gait");
     let (q, dq) = gait.fixed_point();
-    let step = simulate(&sloped, &ZeroTorque, &q, &dq, &SimConfig { max_steps: 1, ..SimConfig::walking() });
-    let record = step.steps.first().expect("one step");
-    let fixed = FixedPoint { post_impact: (q, dq), pre_impact: (record.q_minus, record.dq_minus) };
+    let fixed = FixedPoint::from_post_impact(&sloped, &ZeroTorque, (q, dq), &SimConfig::walking()).expect("one step");
     let basin_config = BasinConfig { steps: 40, ..BasinConfig::default() };
     // dq1 (entry 2) and q1 (entry 0), the centre cell at the fixed point.
     let (axes, grid) = ([2, 0], [5, 5]);
