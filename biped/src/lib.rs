@@ -27,7 +27,7 @@ pub use error::{Error, NotHzd};
 pub use gait_file::GaitFile;
 pub use model::{Model, StateError, SymbolicRobot};
 pub use problem::{InitialGuess, Problem, ProblemError};
-pub use skeleton::{LimbPose, Skeleton};
+pub use skeleton::{LimbPose, Skeleton, Torso};
 
 pub use biped_codegen as codegen;
 pub use biped_model as model_code;

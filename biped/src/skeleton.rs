@@ -59,6 +59,13 @@ impl Skeleton {
         self.place(q, self.mechanics.hip_or_center_of_mass())
     }
 
+    /// The upper body (the masses on neither leg: the torso), or `None` for a robot whose upper
+    /// body has no mass.
+    pub fn torso(&self) -> Option<Torso<'_>> {
+        let (center, jacobian) = self.mechanics.torso.as_ref()?;
+        Some(Torso { skeleton: self, center, jacobian })
+    }
+
     fn place(&self, q: &[f64], p: &[Poly]) -> [f64; 2] {
         let values = self.mechanics.point(&self.parameters, q, &vec![0.0; q.len()]);
         let mut ev = Evaluator::new(&self.mechanics.pool, &values);
@@ -72,5 +79,29 @@ impl Skeleton {
         let torso = pose.iter().find(|l| l.role == LimbRole::Upper)?;
         let end = torso.ends.first()?;
         Some((end[0] - torso.joint[0]).atan2(end[1] - torso.joint[1]))
+    }
+}
+
+/// The torso's centre of mass: where a push "at the torso" acts.
+#[derive(Debug, Clone, Copy)]
+pub struct Torso<'a> {
+    skeleton: &'a Skeleton,
+    center: &'a [Poly],
+    jacobian: &'a [Vec<Poly>],
+}
+
+impl Torso<'_> {
+    /// Its centre of mass at `q`, relative to the stance foot.
+    pub fn center_of_mass(&self, q: &[f64]) -> [f64; 2] {
+        self.skeleton.place(q, self.center)
+    }
+
+    /// `d center_of_mass / dq` at `q`, two rows of `n`: how an impulse on the torso enters the
+    /// generalized coordinates (`J^T P`).
+    pub fn center_of_mass_jacobian(&self, q: &[f64]) -> [Vec<f64>; 2] {
+        let mechanics = &self.skeleton.mechanics;
+        let values = mechanics.point(&self.skeleton.parameters, q, &vec![0.0; q.len()]);
+        let mut ev = Evaluator::new(&mechanics.pool, &values);
+        [0, 1].map(|r| self.jacobian[r].iter().map(|p| ev.eval(p)).collect())
     }
 }

@@ -48,6 +48,22 @@ enum Command {
     Robustness(robustness::RobustnessArgs),
 }
 
+/// The error and its causes, `outer: inner: ...`, each cause once: the library's errors already
+/// name their source in their own message, which a plain `{:#}` would then repeat.
+pub fn error_message(error: &anyhow::Error) -> String {
+    let mut message = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string();
+        if !message.ends_with(&text) {
+            if !message.is_empty() {
+                message.push_str(": ");
+            }
+            message.push_str(&text);
+        }
+    }
+    message
+}
+
 /// Runs `biped` with `args` (the first is the program name), printing to `out`.
 ///
 /// Argument errors (and `--help`) come back as a [`clap::Error`] inside the error.

@@ -10,7 +10,7 @@ fn main() {
         if e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) {
             std::process::exit(0);
         }
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", biped_cli::error_message(&e));
         std::process::exit(1);
     }
 }

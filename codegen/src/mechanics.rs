@@ -76,6 +76,9 @@ pub struct Mechanics {
     pub hzd: Option<hzd::HzdMechanics>,
     /// Every body's joint, points and masses in world coordinates, for drawing the robot.
     pub limbs: Vec<Limb>,
+    /// The centre of mass of the upper body (the masses on neither leg) and its Jacobian
+    /// `2 x n`, when it has mass: where a push "at the torso" acts.
+    pub torso: Option<(Vec<Poly>, Matrix)>,
 }
 
 /// Which part of the walker a body belongs to, so a drawing can tell the legs apart.

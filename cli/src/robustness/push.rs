@@ -4,7 +4,9 @@ use super::{Analysis, GaitSource, write_file, write_json};
 use crate::progress::Progress;
 use crate::report::push_figure;
 use crate::simulate::outcome_json;
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
+use biped::Skeleton;
+use nalgebra::{SMatrix, SVector};
 use biped_runtime::robustness::{
     BasinConfig, FixedPoint, FootLoss, PushConfig, PushLimit, PushVerdict, Verdict, hip_jacobian, push_limits, push_setup,
 };
@@ -23,8 +25,9 @@ pub(crate) struct PushArgs {
     /// duration).
     #[arg(long, default_value_t = 20)]
     phases: usize,
-    /// Where the impulse acts: `hip` (the centre of mass for a model that names no hip) or
-    /// `com` (the whole robot's centre of mass).
+    /// Where the impulse acts: `hip` (the centre of mass for a model that names no hip), `com`
+    /// (the whole robot's centre of mass) or `torso` (the centre of mass of the bodies on
+    /// neither leg).
     #[arg(long, default_value = "hip")]
     at: String,
     /// Steps after the pushed one within which the robot must converge back to the gait.
@@ -53,7 +56,14 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
     let point = match args.at.as_str() {
         "hip" => Point::Hip,
         "com" => Point::CenterOfMass,
-        other => bail!("--at must be `hip` or `com`, got `{other}`"),
+        "torso" => {
+            let skeleton = Skeleton::new(&resolved.model, &resolved.parameters)?;
+            if skeleton.torso().is_none() {
+                bail!("--at torso: {} has no mass on a body other than its legs", resolved.model.name());
+            }
+            Point::Torso(skeleton)
+        }
+        other => bail!("--at must be `hip`, `com` or `torso`, got `{other}`"),
     };
     if let Some(max) = args.max_impulse
         && !(max > 0.0 && max.is_finite())
@@ -62,12 +72,13 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
     }
     let phases: Vec<f64> = (0..args.phases).map(|k| k as f64 / args.phases as f64).collect();
     let recovery = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
+    let name = point.name();
     let search = Search { phases: phases.clone(), point, recovery, max_impulse: args.max_impulse, mu: args.source.mu };
     let clock = Instant::now();
     let report = args.source.run(&resolved, recovery.simulation, search)?;
     let seconds = clock.elapsed().as_secs_f64();
     let (model, slope) = (resolved.model.name(), resolved.slope);
-    let png = push_figure(&report.limits, &format!("{model} on slope {slope} rad, pushed at the {}", point.name()))?;
+    let png = push_figure(&report.limits, &format!("{model} on slope {slope} rad, pushed at the {name}"))?;
     write_file(&args.out, "push.png", &png)?;
     let trials: usize = report.limits.iter().map(|l| l.trials).sum();
     let limit = |direction: f64| -> Vec<Value> { report.limits.iter().filter(|l| l.direction == direction).map(limit_json).collect() };
@@ -77,7 +88,7 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
     let mut summary = json!({
         "model": model,
         "slope": slope,
-        "point": point.name(),
+        "point": name,
         "phases": phases,
         "step_duration": report.step_duration,
         "recovery_steps": args.steps,
@@ -100,7 +111,7 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(
             out,
             "pushes at the {} of {model} on slope {slope} rad, {} phases of a {:.3} s step:",
-            point.name(),
+            name,
             args.phases,
             report.step_duration
         )?;
@@ -122,17 +133,19 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-#[derive(Clone, Copy)]
 enum Point {
     Hip,
     CenterOfMass,
+    /// The torso's centre of mass, from the model's kinematics (checked to exist).
+    Torso(Skeleton),
 }
 
 impl Point {
-    fn name(self) -> &'static str {
+    fn name(&self) -> &'static str {
         match self {
             Self::Hip => "hip",
             Self::CenterOfMass => "com",
+            Self::Torso(_) => "torso",
         }
     }
 }
@@ -170,10 +183,18 @@ impl Analysis for Search {
         let mut progress = Progress::new("push recovery");
         progress.status(&format!("{} phases, both directions", self.phases.len()));
         let setup = push_setup(robot, controller, fixed, &self.phases, &config)?;
-        let limits = match self.point {
+        let limits = match &self.point {
             Point::Hip => push_limits(robot, controller, fixed, &self.phases, &setup, &|q| hip_jacobian(robot, q), &config),
             Point::CenterOfMass => {
                 push_limits(robot, controller, fixed, &self.phases, &setup, &|q| robot.center_of_mass_jacobian(q), &config)
+            }
+            Point::Torso(skeleton) => {
+                let torso = skeleton.torso().context("the model lost its torso")?;
+                let jacobian = |q: &SVector<f64, N>| {
+                    let rows = torso.center_of_mass_jacobian(q.as_slice());
+                    SMatrix::<f64, 2, N>::from_fn(|r, c| rows[r][c])
+                };
+                push_limits(robot, controller, fixed, &self.phases, &setup, &jacobian, &config)
             }
         };
         progress.finish();

@@ -1,13 +1,15 @@
 //! Kinematics of every point, then the Lagrange formalism: D, C, G, B, De, E2. Each step is a
 //! function named for the equation it implements; [`derive`] chains them.
 
-use super::{Limb, Matrix, Mechanics, Symbols, dot, limb_roles, lower, relabel};
+use super::{Limb, LimbRole, Matrix, Mechanics, Symbols, dot, limb_roles, lower, relabel};
 use crate::spec::{Expr, RobotSpec, SpecError};
 use crate::symbolic::{Poly, Pool, Symbol, SymbolKind};
 use std::ops::Range;
 
 /// A point mass (with rotational inertia) in world coordinates.
 struct MassPoint {
+    /// The body it belongs to.
+    body: usize,
     mass: Poly,
     position: [Poly; 2],
     inertia: Option<Poly>,
@@ -90,6 +92,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     let center_of_mass_jacobian = pool.jacobian(&center_of_mass, q);
     let center_of_mass_bias = velocity_bias(&mut pool, &center_of_mass_jacobian, q, &dq);
     let angular_momentum = Poly::sum(&angular);
+    let torso = torso_center_of_mass(&mut pool, &masses, &limbs, q);
     let hip = spec.hip.map(|p| point(p).to_vec());
     let hzd = match &spec.hzd {
         None => None,
@@ -129,6 +132,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         relabel: Vec::new(),
         hzd,
         limbs,
+        torso,
     };
     mechanics.relabel = relabel::relabel_matrix(spec, &mut mechanics, &angles)?;
     Ok(mechanics)
@@ -174,7 +178,7 @@ fn kinematics(spec: &RobotSpec, pool: &mut Pool, lowering: &Lowering<'_>) -> Res
                 Some(i) => Some(lowering.at(pool, i, mspan)?),
                 None => None,
             };
-            masses.push(MassPoint { mass: lowering.at(pool, &mass.mass, mspan)?, position, inertia, angle: angle.clone() });
+            masses.push(MassPoint { body: b, mass: lowering.at(pool, &mass.mass, mspan)?, position, inertia, angle: angle.clone() });
         }
         points.push(body_points);
         angles.push(angle);
@@ -253,6 +257,22 @@ fn mass_sums(pool: &mut Pool, masses: &[MassPoint], q: &[Symbol], dq: &[Poly], g
         }
     }
     sums
+}
+
+/// The centre of mass of the masses on bodies of neither leg, and its Jacobian; `None` when
+/// those bodies carry no mass.
+fn torso_center_of_mass(pool: &mut Pool, masses: &[MassPoint], limbs: &[Limb], q: &[Symbol]) -> Option<(Vec<Poly>, Matrix)> {
+    let upper: Vec<&MassPoint> = masses.iter().filter(|m| limbs[m.body].role == LimbRole::Upper).collect();
+    let mass = Poly::sum(upper.iter().map(|m| &m.mass));
+    let inverse = pool.div(&pool.constant(1.0), &mass)?;
+    let center: Vec<Poly> = (0..2)
+        .map(|a| {
+            let terms: Vec<Poly> = upper.iter().map(|m| pool.mul(&m.mass, &m.position[a])).collect();
+            pool.mul(&Poly::sum(&terms), &inverse)
+        })
+        .collect();
+    let jacobian = pool.jacobian(&center, q);
+    Some((center, jacobian))
 }
 
 /// A coordinate that moves no mass leaves a zero column in `D`, which is then singular.

@@ -4,7 +4,7 @@ pub(crate) fn biped(args: &[&str]) -> Result<String, String> {
     let mut out = Vec::new();
     let mut argv = vec!["biped"];
     argv.extend_from_slice(args);
-    biped_cli::run(argv, &mut out).map_err(|e| format!("{e:#}"))?;
+    biped_cli::run(argv, &mut out).map_err(|e| biped_cli::error_message(&e))?;
     Ok(String::from_utf8(out).expect("output is UTF-8"))
 }
 

@@ -187,6 +187,39 @@ fn an_impulse_changes_the_angular_momentum_about_the_foot_by_its_moment_and_the_
 }
 
 #[test]
+fn a_push_across_the_massless_torso_rod_turns_only_the_torso() {
+    let robot = ThreeLink::default();
+    let model = biped::Model::resolve("three_link").expect("built in");
+    let skeleton = biped::Skeleton::new(&model, &model.parameters(&[]).expect("defaults")).expect("skeleton");
+    let torso = skeleton.torso().expect("the three-link has a torso");
+    let gait = biped_tests::walking_gait();
+    let (q, dq) = three_link_fixed_point(&robot, &gait).post_impact;
+    let rows = torso.center_of_mass_jacobian(q.as_slice());
+    let jacobian = nalgebra::Matrix2x3::from_fn(|r, c| rows[r][c]);
+    let at = |q: &Vector3<f64>| Vector2::from(torso.center_of_mass(q.as_slice()));
+    for j in 0..3 {
+        let h = 1e-6;
+        let e = Vector3::ith(j, h);
+        assert!(((at(&(q + e)) - at(&(q - e))) / (2.0 * h) - jacobian.column(j)).norm() < 1e-8, "column {j}");
+    }
+    // The torso is a point mass mt on a massless rod hinged at the hip: across the rod an
+    // impulse P reaches nothing else, so only q3 turns, by |P| / (mt l), and the ground does
+    // no work.
+    let (center, hip) = (at(&q), robot.hip_position(&q));
+    let (mt, l) = (robot.params().mt, robot.params().l);
+    assert!(((center - hip).norm() - l).abs() < 1e-14);
+    let rod = (center - hip) / l;
+    let across = Vector2::new(-rod[1], rod[0]) * 2.0;
+    let change = apply_impulse(&robot, &q, &dq, &jacobian, &across, 0.7).expect("the foot feels nothing") - dq;
+    let turn = (center - hip).perp(&across) / (mt * l * l);
+    assert!((change - Vector3::new(0.0, 0.0, turn)).norm() < 1e-12 * turn.abs(), "{change} vs q3 by {turn}");
+    assert!((turn.abs() - 2.0 / (mt * l)).abs() < 1e-12);
+    let moment = center.perp(&across);
+    let gained = robot.angular_momentum(&q, &(dq + change)) - robot.angular_momentum(&q, &dq);
+    assert!((gained - moment).abs() < 1e-10 * moment.abs(), "{gained} vs {moment}");
+}
+
+#[test]
 fn small_pushes_are_survived_huge_ones_are_not_and_the_limit_is_bracketed() {
     let robot = ThreeLink::default();
     let gait = biped_tests::walking_gait();
@@ -315,6 +348,7 @@ fn biped_robustness_push_mfpt_and_model_error_write_their_results_and_refuse_bad
     assert_eq!(error["varied"], serde_json::json!(["m", "mh", "mt", "r", "l"]));
     for (args, expected) in [
         (vec!["push", "--gait", gait, "--at", "knee"], "--at"),
+        (vec!["push", "--passive", "--slope", "0.05", "--model", "compass_gait", "--at", "torso"], "no mass on a body other than its legs"),
         (vec!["push", "--gait", gait, "--phases", "0"], "--phases"),
         (vec!["mfpt", "--gait", gait, "--sigma", "-0.01"], "--sigma"),
         (vec!["mfpt", "--gait", gait, "--sigma", "x"], "not a number"),
@@ -327,6 +361,9 @@ fn biped_robustness_push_mfpt_and_model_error_write_their_results_and_refuse_bad
         let err = biped(&argv).expect_err("refused");
         assert!(err.contains(expected), "{argv:?}: {err}");
     }
+    // A missing file is named once, with its reason once.
+    let err = biped(&["robustness", "push", "--gait", "/nonexistent/gait.json"]).expect_err("no such file");
+    assert!(err.starts_with("reading /nonexistent/gait.json: ") && err.matches("os error").count() == 1, "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
