@@ -16,7 +16,7 @@ pub(crate) use biped::Skeleton;
 pub(crate) use figures::{cost_map_figure, sweep_figure};
 pub(crate) use passive_figures::{BranchCurve, bifurcation_figure, phase_portrait_figure};
 pub(crate) use record::Record;
-pub(crate) use robustness_figures::{PassagePoint, mfpt_figure, push_figure};
+pub(crate) use robustness_figures::{PassagePoint, PushPoint, mfpt_figure, push_figure};
 
 use anyhow::{Context, Result};
 use std::path::Path;

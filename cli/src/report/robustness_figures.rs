@@ -5,27 +5,26 @@ use super::chart::{Line, Panel, draw_log_panel, draw_panel};
 use super::figures::WIDTH;
 use super::style::{Canvas, series};
 use anyhow::Result;
-use biped_runtime::robustness::{FootLoss, PushLimit, PushVerdict};
 use plotters::prelude::*;
+
+/// One push search's result for the figure.
+pub(crate) struct PushPoint {
+    pub(crate) phase: f64,
+    /// `+1` forward, `-1` backward.
+    pub(crate) direction: f64,
+    pub(crate) survived: f64,
+    /// The ground could not hold the stance foot (it slipped or lifted off).
+    pub(crate) foot_lost: bool,
+}
 
 /// The largest impulse survived, forward and backward, against the phase of the push; phases
 /// where the ground cannot hold the stance foot through any impulse marked apart.
-pub(crate) fn push_figure(limits: &[PushLimit], title: &str) -> Result<Vec<u8>> {
+pub(crate) fn push_figure(points: &[PushPoint], title: &str) -> Result<Vec<u8>> {
     let curve =
-        |direction: f64| -> Vec<(f64, f64)> { limits.iter().filter(|l| l.direction == direction).map(|l| (l.phase, l.survived)).collect() };
-    let foot_lost = |direction: f64| -> Vec<(f64, f64)> {
-        limits
-            .iter()
-            .filter(|l| {
-                l.direction == direction
-                    && matches!(l.failed, Some((_, PushVerdict::FootLost(FootLoss::Slip { .. } | FootLoss::LiftOff { .. }))))
-            })
-            .map(|l| (l.phase, l.survived))
-            .collect()
-    };
+        |direction: f64| -> Vec<(f64, f64)> { points.iter().filter(|p| p.direction == direction).map(|p| (p.phase, p.survived)).collect() };
+    let lost: Vec<(f64, f64)> = points.iter().filter(|p| p.foot_lost).map(|p| (p.phase, p.survived)).collect();
     let marked = |name: &str, color, points| Line { marks: true, ..Line::solid(name, color, vec![points]) };
     let mut lines = vec![marked("forward push", series(0), curve(1.0)), marked("backward push", series(1), curve(-1.0))];
-    let lost: Vec<(f64, f64)> = foot_lost(1.0).into_iter().chain(foot_lost(-1.0)).collect();
     if !lost.is_empty() {
         lines.push(markers("the stance foot slips or lifts off whatever the impulse", RGBColor(90, 90, 90), lost));
     }

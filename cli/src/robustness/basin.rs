@@ -1,9 +1,8 @@
 //! `biped robustness basin`: a 2-D slice of the basin of attraction on the post-impact section,
 //! computed cell by cell into a result file that can be split, resumed and merged.
 
-use super::units::{Shard, UnitWriter, Units, parse_shard};
+use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{Analysis, GaitSource, write_file, write_json};
-use crate::progress::Progress;
 use crate::report::{MapCell, basin_figure};
 use crate::simulate::{outcome_json, state_index};
 use anyhow::{Context, Result, bail};
@@ -36,13 +35,9 @@ pub(crate) struct BasinArgs {
     /// Converged within this fraction of `1 + |x*|` of the fixed point.
     #[arg(long, default_value_t = 1e-3)]
     tolerance: f64,
-    /// Compute only shard `i` of `n` (the cells `u` with `u % n == i`, numbered row by row);
-    /// `biped robustness merge` joins the shards' result files.
-    #[arg(long, value_parser = parse_shard)]
-    shard: Option<Shard>,
-    /// Keep the finished cells of an interrupted run in --out and compute the rest.
-    #[arg(long)]
-    resume: bool,
+    /// The cells are the work units, numbered row by row.
+    #[command(flatten)]
+    split: RunSplit,
     /// The folder to write `basin.cells.jsonl` (every cell, as it is computed), `basin.png`,
     /// `basin.csv` and `basin.json` into.
     #[arg(long, default_value = "out")]
@@ -69,92 +64,41 @@ pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     let ranges = args.range.as_deref().map(parse_ranges).transpose()?;
     let mut config = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
     config.simulation.friction = args.source.mu;
-    let shard = args.shard.unwrap_or(Shard::WHOLE);
-    let gains = args.source.gains.gains()?;
-    let header = json!({
-        "analysis": "basin",
-        "model": resolved.model.name(),
-        "slope": resolved.slope,
-        "parameters": resolved.parameters,
-        "hzd": !args.source.passive,
-        "gains": if args.source.passive { Value::Null } else { json!({ "kp": gains.kp, "kd": gains.kd }) },
-        "mu": args.source.mu,
-        "axes": [first, second],
-        "grid": grid,
-        "steps": args.steps,
-        "tolerance": args.tolerance,
-        "units": grid[0] * grid[1],
-    });
-    let slice = Slice { axes, ranges, grid, config, header, shard, resume: args.resume, path: args.out.join(CELLS_FILE) };
+    let mut header = args.source.header(&resolved, "basin")?;
+    header["axes"] = json!([first, second]);
+    header["grid"] = json!(grid);
+    header["steps"] = args.steps.into();
+    header["tolerance"] = args.tolerance.into();
+    let slice = Slice { axes, ranges, grid, config, header, split: args.split, path: args.out.join(CELLS_FILE) };
     let clock = Instant::now();
     let computed = args.source.run(&resolved, config.simulation, slice)?;
     let seconds = clock.elapsed().as_secs_f64();
-    let rate = computed.steps as f64 / seconds.max(1e-9);
-    if shard != Shard::WHOLE {
-        let summary = json!({
-            "shard": [shard.index, shard.count],
-            "cells": computed.cells,
-            "resumed_cells": computed.resumed,
-            "steps_walked": computed.steps,
-            "seconds": seconds,
-            "steps_per_second": rate,
-            "files": [CELLS_FILE],
-        });
-        if args.json {
-            writeln!(out, "{}", serde_json::to_string(&summary)?)?;
-        } else {
-            writeln!(
-                out,
-                "shard {}/{}: {} cells computed ({} kept from before) into {}; join the shards with `biped robustness merge`",
-                shard.index,
-                shard.count,
-                computed.cells,
-                computed.resumed,
-                args.out.join(CELLS_FILE).display()
-            )?;
-        }
+    let rate = computed.1 as f64 / seconds.max(1e-9);
+    let (units, steps) = computed;
+    let extra = json!({
+        "cells": units.units,
+        "resumed_cells": units.resumed,
+        "steps_walked": steps,
+        "seconds": seconds,
+        "steps_per_second": rate,
+    });
+    if report_shard(args.split, units, &args.out.join(CELLS_FILE), args.json, extra, out)? {
         return Ok(());
     }
     let mut summary = finish(&[args.out.join(CELLS_FILE)], &args.out)?;
-    summary["resumed_cells"] = computed.resumed.into();
+    summary["resumed_cells"] = units.resumed.into();
     summary["seconds"] = seconds.into();
     summary["steps_per_second"] = rate.into();
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
         print_summary(&summary, out)?;
-        writeln!(out, "{} steps in {seconds:.2} s ({rate:.0} steps/s); wrote it into {}", computed.steps, args.out.display())?;
+        writeln!(out, "{steps} steps in {seconds:.2} s ({rate:.0} steps/s); wrote it into {}", args.out.display())?;
     }
     Ok(())
 }
 
-/// `biped robustness merge`: joins the result files of a run's shards.
-#[derive(clap::Args)]
-pub(crate) struct MergeArgs {
-    /// The shards' result files (`basin.cells.jsonl`), or the folders that hold them.
-    #[arg(required = true)]
-    files: Vec<PathBuf>,
-    /// The folder to write the joined result file and the run's outputs into.
-    #[arg(long, default_value = "out")]
-    out: PathBuf,
-    /// Print the summary as JSON.
-    #[arg(long)]
-    json: bool,
-}
-
-pub(crate) fn merge(args: &MergeArgs, out: &mut dyn Write) -> Result<()> {
-    let files: Vec<PathBuf> = args.files.iter().map(|f| if f.is_dir() { f.join(CELLS_FILE) } else { f.clone() }).collect();
-    let summary = finish(&files, &args.out)?;
-    if args.json {
-        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
-    } else {
-        print_summary(&summary, out)?;
-        writeln!(out, "merged {} files into {}", files.len(), args.out.display())?;
-    }
-    Ok(())
-}
-
-fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
+pub(crate) fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
     let range = |k: usize, e: usize| summary["ranges"][k][e].as_f64().unwrap_or(f64::NAN);
     let counts = &summary["counts"];
     writeln!(
@@ -185,40 +129,24 @@ fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
 
 /// Reads a whole run's cells from `files`, writes them joined into `out` (unless they are
 /// that file already), with the heat map, the CSV and the summary; returns the summary.
-fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
-    let joined = out.join(CELLS_FILE);
-    let copy = files != [joined.clone()];
-    if copy && files.iter().any(|f| same_file(f, &joined)) {
-        bail!("write the merged run into a folder that holds none of the shards (--out)");
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+    let (header, mut units) = JoinedUnits::open(files, out, CELLS_FILE, "basin")?;
     let create = |name: &str| -> Result<std::io::BufWriter<std::fs::File>> {
         let path = out.join(name);
         Ok(std::io::BufWriter::new(std::fs::File::create(&path).with_context(|| format!("writing {}", path.display()))?))
     };
-    // The joined file, the CSV and the map's cells grow as the units stream past; nothing else.
-    let mut merged = if copy { Some(create(&format!("{CELLS_FILE}.part"))?) } else { None };
+    // The CSV and the map's cells grow as the units stream past; nothing else.
     let mut csv = create("basin.csv")?;
     let mut cells = Vec::new();
     let mut counts: BTreeMap<&str, usize> = [("converged", 0), ("failed", 0), ("neither", 0)].into_iter().collect();
     let mut failures: BTreeMap<String, usize> = BTreeMap::new();
     let mut walked = 0usize;
     let number = |v: &Value| v.as_f64().context("a cell without its number");
-    let (header, mut units) = Units::open(files)?;
-    if header["analysis"] != "basin" {
-        bail!("{} is not a basin's result file", files[0].display());
-    }
     let label = |k: usize| header["axes"][k].as_str().unwrap_or("?").to_owned();
     let labels = [label(0), label(1)];
     let limit = header["steps"].as_u64().unwrap_or(0) as usize;
-    if let Some(file) = &mut merged {
-        writeln!(file, "{}", serde_json::to_string(&header)?)?;
-    }
     writeln!(csv, "i,j,{},{},class,steps,outcome", labels[0], labels[1])?;
     while let Some(unit) = units.next_unit()? {
-        if let Some(file) = &mut merged {
-            writeln!(file, "{}", serde_json::to_string(&unit)?)?;
-        }
         let (class, steps, outcome) = match unit["class"].as_str() {
             Some("converged") => (Class::Converged, unit["steps"].as_u64().unwrap_or(0) as usize, ""),
             Some("failed") => {
@@ -238,11 +166,7 @@ fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
         cells.push(MapCell { at, class, steps });
     }
     csv.flush()?;
-    if let Some(mut file) = merged {
-        file.flush()?;
-        drop(file);
-        std::fs::rename(out.join(format!("{CELLS_FILE}.part")), &joined).with_context(|| format!("writing {}", joined.display()))?;
-    }
+    units.close()?;
     let grid = [header["grid"][0].as_u64().unwrap_or(1) as usize, header["grid"][1].as_u64().unwrap_or(1) as usize];
     let ranges = [
         (number(&header["ranges"][0][0])?, number(&header["ranges"][0][1])?),
@@ -312,30 +236,20 @@ struct Slice {
     config: BasinConfig,
     /// The result file's header, without the ranges and fixed point (added once known).
     header: Value,
-    shard: Shard,
-    resume: bool,
+    split: RunSplit,
     path: PathBuf,
 }
 
-/// What a run computed.
-struct Computed {
-    cells: usize,
-    resumed: usize,
-    steps: usize,
-}
-
-/// Cells computed between two flushes of the result file, per core.
-const CHUNK_PER_CORE: usize = 64;
-
 impl Analysis for Slice {
-    type Output = Computed;
+    /// The cells computed, and the steps they walked.
+    type Output = (Computed, usize);
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
         controller: &C,
         fixed: &FixedPoint<N>,
-    ) -> Result<Computed> {
+    ) -> Result<Self::Output> {
         let (q, dq) = &fixed.post_impact;
         let value = |k: usize| if k < N { q[k] } else { dq[k - N] };
         let centre = (value(self.axes[0]), value(self.axes[1]));
@@ -347,28 +261,14 @@ impl Analysis for Slice {
         let mut header = self.header;
         header["ranges"] = json!([[ranges[0].0, ranges[0].1], [ranges[1].0, ranges[1].1]]);
         header["fixed_point"] = json!([centre.0, centre.1]);
-        if self.shard != Shard::WHOLE {
-            header["shard"] = json!([self.shard.index, self.shard.count]);
-        }
-        let (mut writer, done) = UnitWriter::open(&self.path, &header, self.resume)?;
-        let done: std::collections::BTreeSet<usize> = done.into_iter().collect();
         let total = self.grid[0] * self.grid[1];
-        let pending: Vec<usize> = (0..total).filter(|&u| self.shard.owns(u) && !done.contains(&u)).collect();
-        let chunk = CHUNK_PER_CORE * std::thread::available_parallelism().map_or(1, usize::from);
-        let mut progress = Progress::new("basin of attraction");
-        let clock = Instant::now();
         let mut steps = 0;
-        for (k, units) in pending.chunks(chunk).enumerate() {
-            progress.count("cells", k * chunk, pending.len(), clock.elapsed().as_secs_f64());
+        let computed = compute_units(&self.path, &header, self.split, total, ("basin of attraction", "cells"), |units| {
             let cells = basin_cells(robot, controller, fixed, self.axes, ranges, self.grid, units, &self.config)?;
-            for (&unit, cell) in units.iter().zip(&cells) {
-                steps += steps_walked(&cell.verdict, self.config.steps);
-                writer.write(unit, &cell_json(cell))?;
-            }
-            writer.flush()?;
-        }
-        progress.finish();
-        Ok(Computed { cells: pending.len(), resumed: done.len(), steps })
+            steps += cells.iter().map(|c| steps_walked(&c.verdict, self.config.steps)).sum::<usize>();
+            Ok(cells.iter().map(cell_json).collect())
+        })?;
+        Ok((computed, steps))
     }
 }
 
@@ -402,9 +302,4 @@ fn cell_json(cell: &BasinCell) -> Value {
         Verdict::Neither { distance } => json["distance"] = (*distance).into(),
     }
     json
-}
-
-/// Whether two paths name one file (both existing).
-fn same_file(a: &Path, b: &Path) -> bool {
-    matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
 }

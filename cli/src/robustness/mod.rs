@@ -2,6 +2,7 @@
 //! say. Every analysis runs for an HZD gait (any model) or for the passive gait on a slope.
 
 mod basin;
+mod merge;
 mod model_error;
 mod push;
 mod rough;
@@ -17,6 +18,7 @@ use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
 use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
 use biped_runtime::robustness::FixedPoint;
 use biped_runtime::{Controller, OnSlope, Robot, SimConfig, ZeroTorque};
+use serde_json::{Value, json};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -45,9 +47,9 @@ enum RobustnessCommand {
     /// ground's height, Hobbelen and Wisse) beside the largest eigenvalue and, with --sigma,
     /// the mean first passage time, for several controller gains: which predicts robustness.
     Sensitivity(sensitivity::SensitivityArgs),
-    /// Joins the result files of a basin computed in shards (`--shard i/n`) into the whole
-    /// run's outputs, identical to an unsplit run's.
-    Merge(basin::MergeArgs),
+    /// Joins the result files of a run computed in shards (`--shard i/n`: a basin, pushes,
+    /// rough-ground walks or plants) into the whole run's outputs, identical to an unsplit run's.
+    Merge(merge::MergeArgs),
 }
 
 pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
@@ -56,7 +58,7 @@ pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
         RobustnessCommand::Push(a) => push::run(a, out),
         RobustnessCommand::Mfpt(a) => rough::run(a, out),
         RobustnessCommand::ModelError(a) => model_error::run(a, out),
-        RobustnessCommand::Merge(a) => basin::merge(a, out),
+        RobustnessCommand::Merge(a) => merge::run(a, out),
         RobustnessCommand::Sensitivity(a) => sensitivity::run(a, out),
     }
 }
@@ -132,6 +134,23 @@ impl GaitSource {
         }
     }
 
+    /// The first keys of a run's result file: what was analyzed (the analysis, the model, its
+    /// parameters and slope, the gait and its controller's gains, the ground's friction), so
+    /// that shards and resumed runs of another run are told apart.
+    pub(crate) fn header(&self, resolved: &Resolved, analysis: &str) -> Result<Value> {
+        let gains = self.gains.gains()?;
+        Ok(json!({
+            "analysis": analysis,
+            "model": resolved.model.name(),
+            "slope": resolved.slope,
+            "parameters": resolved.parameters,
+            "hzd": resolved.gait.is_some(),
+            "gait": resolved.gait.as_ref().map(serde_json::to_value).transpose()?,
+            "gains": if resolved.gait.is_some() { json!({ "kp": gains.kp, "kd": gains.kd }) } else { Value::Null },
+            "mu": self.mu,
+        }))
+    }
+
     /// Runs `analysis` on the resolved gait with the walking settings `simulation`.
     pub(crate) fn run<A: Analysis>(&self, resolved: &Resolved, simulation: SimConfig, analysis: A) -> Result<A::Output> {
         self.run_with_gains(resolved, self.gains.gains()?, simulation, analysis)
@@ -200,7 +219,7 @@ pub(crate) fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
 }
 
 /// Writes `value` as pretty JSON to `dir/name`.
-pub(crate) fn write_json(dir: &Path, name: &str, value: &serde_json::Value) -> Result<()> {
+pub(crate) fn write_json(dir: &Path, name: &str, value: &Value) -> Result<()> {
     write_file(dir, name, (serde_json::to_string_pretty(value)? + "\n").as_bytes())
 }
 

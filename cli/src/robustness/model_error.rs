@@ -1,6 +1,7 @@
 //! `biped robustness model-error`: the plant's parameters drawn around the nominal ones while
 //! the controller keeps the nominal model.
 
+use super::units::{JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{GaitSource, write_json};
 use anyhow::{Result, bail};
 use biped::GaitFile;
@@ -11,7 +12,7 @@ use biped_runtime::robustness::{BasinConfig, FixedPoint, PlantTrial, draw_parame
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `biped robustness model-error`.
@@ -38,7 +39,11 @@ pub(crate) struct ModelErrorArgs {
     /// Settled when its last two steps end within this fraction of `1 + |x|` of each other.
     #[arg(long, default_value_t = 1e-3)]
     tolerance: f64,
-    /// The folder to write `model_error.json` into.
+    /// The plants are the work units.
+    #[command(flatten)]
+    split: RunSplit,
+    /// The folder to write `model_error.units.jsonl` (every plant, as it is walked) and
+    /// `model_error.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Print the summary as JSON.
@@ -74,69 +79,111 @@ pub(crate) fn run(args: &ModelErrorArgs, out: &mut dyn Write) -> Result<()> {
         }
     };
     let nominal = resolved.parameters.clone();
-    let mut sets = vec![nominal.clone()];
     for trial in 0..args.trials {
         let drawn = draw_parameters(&nominal, &vary, args.spread, args.seed, trial);
         spec.check_parameters(&drawn).map_err(|m| anyhow::anyhow!("plant {trial}'s parameters are not physical: {m}"))?;
-        sets.push(drawn);
     }
     let mut simulation = BasinConfig::default().simulation;
     simulation.friction = args.source.mu;
     let Some(file) = &resolved.gait else { bail!("model-error needs --gait") };
-    let visitor = Plants { file, gains: args.source.gains.gains()?, steps: args.steps, tolerance: args.tolerance, simulation };
-    let clock = Instant::now();
-    let trials = resolved.model.visit_fleet(&sets, resolved.slope, visitor)??;
-    let seconds = clock.elapsed().as_secs_f64();
-    let walked = trials.iter().filter(|t| t.failure.is_none()).count();
-    let settled = trials.iter().filter(|t| t.failure.is_none() && t.settled).count();
-    let mut failures: BTreeMap<&str, usize> = BTreeMap::new();
-    for t in &trials {
-        if let Some(outcome) = &t.failure {
-            *failures.entry(outcome.kind()).or_default() += 1;
-        }
-    }
-    let rate = walked as f64 / trials.len() as f64;
-    let (low, high) = wilson(walked, trials.len());
     let varied: Vec<&str> = names.iter().zip(&vary).filter(|(_, v)| **v).map(|(n, _)| *n).collect();
-    let mut summary = json!({
-        "model": resolved.model.name(),
-        "slope": resolved.slope,
-        "spread": args.spread,
-        "varied": varied,
-        "trials": trials.len(),
-        "steps": args.steps,
-        "seed": args.seed,
+    let mut header = args.source.header(&resolved, "model_error")?;
+    header["spread"] = args.spread.into();
+    header["varied"] = json!(varied);
+    header["trials"] = args.trials.into();
+    header["steps"] = args.steps.into();
+    header["seed"] = args.seed.into();
+    header["tolerance"] = args.tolerance.into();
+    let path = args.out.join(UNITS_FILE);
+    let gains = args.source.gains.gains()?;
+    let clock = Instant::now();
+    let computed = compute_units(&path, &header, args.split, args.trials, ("model error", "plants"), |units| {
+        let mut sets = vec![nominal.clone()];
+        sets.extend(units.iter().map(|&trial| draw_parameters(&nominal, &vary, args.spread, args.seed, trial)));
+        let visitor = Plants { file, gains, steps: args.steps, tolerance: args.tolerance, simulation };
+        let walks = resolved.model.visit_fleet(&sets, resolved.slope, visitor)??;
+        Ok(units.iter().zip(&walks).zip(&sets[1..]).map(|((&trial, walk), values)| plant_json(trial, walk, values, &names)).collect())
+    })?;
+    let seconds = clock.elapsed().as_secs_f64();
+    if report_shard(args.split, computed, &path, args.json, json!({ "seconds": seconds }), out)? {
+        return Ok(());
+    }
+    let mut summary = finish(&[path], &args.out)?;
+    summary["seconds"] = seconds.into();
+    summary["resumed_units"] = computed.resumed.into();
+    if args.json {
+        summary.as_object_mut().map(|s| s.remove("plants"));
+        summary["out"] = json!(args.out);
+        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+    } else {
+        print_summary(&summary, out)?;
+        writeln!(out, "{seconds:.2} s; wrote model_error.json into {}", args.out.display())?;
+    }
+    Ok(())
+}
+
+/// The result file of a model-error run: one unit per plant.
+pub(crate) const UNITS_FILE: &str = "model_error.units.jsonl";
+
+/// Reads every plant of a run from `files` and writes `model_error.json` (and the joined result
+/// file, when there are shards) into `out`; returns the summary (with every plant).
+pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+    let (header, mut units) = JoinedUnits::open(files, out, UNITS_FILE, "model_error")?;
+    let (mut plants, mut walked, mut settled) = (Vec::new(), 0, 0);
+    let mut failures: BTreeMap<String, usize> = BTreeMap::new();
+    while let Some(mut unit) = units.next_unit()? {
+        if unit["walked"] == true {
+            walked += 1;
+            settled += usize::from(unit["settled"] == true);
+        } else {
+            *failures.entry(unit["failure"]["kind"].as_str().unwrap_or("?").to_owned()).or_default() += 1;
+        }
+        unit.as_object_mut().map(|u| u.remove("unit"));
+        plants.push(unit);
+    }
+    units.close()?;
+    let rate = walked as f64 / plants.len().max(1) as f64;
+    let (low, high) = wilson(walked, plants.len());
+    let summary = json!({
+        "model": header["model"],
+        "slope": header["slope"],
+        "spread": header["spread"],
+        "varied": header["varied"],
+        "trials": plants.len(),
+        "steps": header["steps"],
+        "seed": header["seed"],
         "success_rate": rate,
         "success_interval": [low, high],
         "walked": walked,
         "settled": settled,
         "failures": failures,
         "success_rule": "a plant succeeds when it walks every step asked for under the nominal controller; settled: its last two steps also ended within the tolerance of each other",
-        "seconds": seconds,
-        "files": ["model_error.json"],
+        "files": ["model_error.json", UNITS_FILE],
+        "plants": plants,
     });
-    let mut full = summary.clone();
-    full["plants"] = trials.iter().zip(&sets[1..]).map(|(t, p)| plant_json(t, p, &names)).collect();
-    write_json(&args.out, "model_error.json", &full)?;
-    if args.json {
-        summary["out"] = json!(args.out);
-        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
-    } else {
-        writeln!(
-            out,
-            "{} with {} varied by up to +-{:.1} %: {walked} of {} plants walked {} steps ({:.1} %, 95 % interval [{:.1}, {:.1}] %), {settled} settled; failures: {}",
-            resolved.model.name(),
-            varied.join(", "),
-            100.0 * args.spread,
-            trials.len(),
-            args.steps,
-            100.0 * rate,
-            100.0 * low,
-            100.0 * high,
-            summary["failures"]
-        )?;
-        writeln!(out, "{seconds:.2} s; wrote model_error.json into {}", args.out.display())?;
-    }
+    write_json(out, "model_error.json", &summary)?;
+    Ok(summary)
+}
+
+/// The line of a model-error run's summary.
+pub(crate) fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
+    let percent = |v: &Value| 100.0 * v.as_f64().unwrap_or(f64::NAN);
+    let varied: Vec<&str> = summary["varied"].as_array().into_iter().flatten().filter_map(Value::as_str).collect();
+    writeln!(
+        out,
+        "{} with {} varied by up to +-{:.1} %: {} of {} plants walked {} steps ({:.1} %, 95 % interval [{:.1}, {:.1}] %), {} settled; failures: {}",
+        summary["model"].as_str().unwrap_or("?"),
+        varied.join(", "),
+        percent(&summary["spread"]),
+        summary["walked"],
+        summary["trials"],
+        summary["steps"],
+        percent(&summary["success_rate"]),
+        percent(&summary["success_interval"][0]),
+        percent(&summary["success_interval"][1]),
+        summary["settled"],
+        summary["failures"]
+    )?;
     Ok(())
 }
 
@@ -149,10 +196,10 @@ fn wilson(successes: usize, n: usize) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
-fn plant_json(trial: &PlantTrial, values: &[f64], names: &[&str]) -> Value {
+fn plant_json(unit: usize, trial: &PlantTrial, values: &[f64], names: &[&str]) -> Value {
     let parameters: serde_json::Map<String, Value> = names.iter().zip(values).map(|(n, v)| ((*n).to_owned(), json!(v))).collect();
     json!({
-        "trial": trial.trial,
+        "trial": unit,
         "parameters": parameters,
         "steps": trial.steps,
         "walked": trial.failure.is_none(),

@@ -1,18 +1,19 @@
 //! `biped robustness push`: the largest horizontal impulse survived at each phase of the step.
 
+use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{Analysis, GaitSource, write_file, write_json};
-use crate::progress::Progress;
-use crate::report::push_figure;
+use crate::report::{PushPoint, push_figure};
 use crate::simulate::outcome_json;
 use anyhow::{Context, Result, bail};
 use biped::Skeleton;
-use nalgebra::{SMatrix, SVector};
 use biped_runtime::robustness::{
     BasinConfig, FixedPoint, FootLoss, PushConfig, PushLimit, PushVerdict, Verdict, hip_jacobian, push_limits, push_setup,
 };
 use biped_runtime::{Controller, Robot};
+use nalgebra::{SMatrix, SVector};
 use serde_json::{Value, json};
 use std::io::Write;
+use std::path::Path;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -39,7 +40,12 @@ pub(crate) struct PushArgs {
     /// The largest impulse tried (N s); by default the robot's mass times 2 m/s.
     #[arg(long)]
     max_impulse: Option<f64>,
-    /// The folder to write `push.png` and `push.json` into.
+    /// The phases and directions are the work units: unit `2k` pushes forward at phase `k`,
+    /// `2k + 1` backward.
+    #[command(flatten)]
+    split: RunSplit,
+    /// The folder to write `push.units.jsonl` (every phase and direction, as computed),
+    /// `push.png` and `push.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Print the summary as JSON.
@@ -72,65 +78,116 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
     }
     let phases: Vec<f64> = (0..args.phases).map(|k| k as f64 / args.phases as f64).collect();
     let recovery = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
-    let name = point.name();
-    let search = Search { phases: phases.clone(), point, recovery, max_impulse: args.max_impulse, mu: args.source.mu };
+    let mut header = args.source.header(&resolved, "push")?;
+    header["point"] = point.name().into();
+    header["phases"] = json!(phases);
+    header["recovery_steps"] = args.steps.into();
+    header["tolerance"] = args.tolerance.into();
+    let path = args.out.join(UNITS_FILE);
+    let search = Search { phases, point, recovery, max_impulse: args.max_impulse, mu: args.source.mu, header, split: args.split, path };
     let clock = Instant::now();
-    let report = args.source.run(&resolved, recovery.simulation, search)?;
+    let computed = args.source.run(&resolved, recovery.simulation, search)?;
     let seconds = clock.elapsed().as_secs_f64();
-    let (model, slope) = (resolved.model.name(), resolved.slope);
-    let png = push_figure(&report.limits, &format!("{model} on slope {slope} rad, pushed at the {name}"))?;
-    write_file(&args.out, "push.png", &png)?;
-    let trials: usize = report.limits.iter().map(|l| l.trials).sum();
-    let limit = |direction: f64| -> Vec<Value> { report.limits.iter().filter(|l| l.direction == direction).map(limit_json).collect() };
-    let weakest = |direction: f64| {
-        report.limits.iter().filter(|l| l.direction == direction).map(|l| (l.survived, l.phase)).min_by(|a, b| a.0.total_cmp(&b.0))
-    };
-    let mut summary = json!({
-        "model": model,
-        "slope": slope,
-        "point": name,
-        "phases": phases,
-        "step_duration": report.step_duration,
-        "recovery_steps": args.steps,
-        "tolerance": args.tolerance,
-        "max_impulse": report.max_impulse,
-        "resolution": report.resolution,
-        "forward": limit(1.0),
-        "backward": limit(-1.0),
-        "weakest_forward": weakest(1.0).map(|(p, s)| json!({ "impulse": p, "phase": s })),
-        "weakest_backward": weakest(-1.0).map(|(p, s)| json!({ "impulse": p, "phase": s })),
-        "trials": trials,
-        "seconds": seconds,
-        "files": ["push.png", "push.json"],
-    });
-    write_json(&args.out, "push.json", &summary)?;
+    if report_shard(args.split, computed, &args.out.join(UNITS_FILE), args.json, json!({ "seconds": seconds }), out)? {
+        return Ok(());
+    }
+    let mut summary = finish(&[args.out.join(UNITS_FILE)], &args.out)?;
+    summary["seconds"] = seconds.into();
+    summary["resumed_units"] = computed.resumed.into();
     if args.json {
         summary["out"] = json!(args.out);
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
-        writeln!(
-            out,
-            "pushes at the {} of {model} on slope {slope} rad, {} phases of a {:.3} s step:",
-            name,
-            args.phases,
-            report.step_duration
-        )?;
-        writeln!(out, "{:>7} {:>14} {:>16} {:>14} {:>16}", "phase", "forward (N s)", "fails by", "backward (N s)", "fails by")?;
-        for pair in report.limits.chunks(2) {
-            let how = |l: &PushLimit| l.failed.as_ref().map_or("(none up to max)".to_owned(), |(_, v)| v.kind().to_owned());
-            writeln!(
-                out,
-                "{:>7.3} {:>14.4} {:>16} {:>14.4} {:>16}",
-                pair[0].phase,
-                pair[0].survived,
-                how(&pair[0]),
-                pair[1].survived,
-                how(&pair[1])
-            )?;
-        }
-        writeln!(out, "{trials} trials in {seconds:.2} s; wrote push.png and push.json into {}", args.out.display())?;
+        print_summary(&summary, out)?;
+        writeln!(out, "{seconds:.2} s; wrote them into {}", args.out.display())?;
     }
     Ok(())
+}
+
+/// The result file of a push search: one unit per phase and direction.
+pub(crate) const UNITS_FILE: &str = "push.units.jsonl";
+
+/// Reads a whole push search from `files` and writes `push.png`, `push.json` (and the joined
+/// result file, when there are shards) into `out`; returns the summary.
+pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+    let (header, mut units) = JoinedUnits::open(files, out, UNITS_FILE, "push")?;
+    let (mut forward, mut backward, mut points) = (Vec::new(), Vec::new(), Vec::new());
+    let mut trials = 0;
+    while let Some(mut unit) = units.next_unit()? {
+        let direction = unit["direction"].as_f64().context("a push without its direction")?;
+        let (phase, survived) = (number(&unit["phase"])?, number(&unit["survived"])?);
+        let lost = matches!(unit["failed"]["kind"].as_str(), Some("lift_off" | "slip"));
+        points.push(PushPoint { phase, direction, survived, foot_lost: lost });
+        trials += unit["trials"].as_u64().unwrap_or(0);
+        if let Value::Object(fields) = &mut unit {
+            fields.remove("unit");
+            fields.remove("direction");
+        }
+        if direction > 0.0 { forward.push(unit) } else { backward.push(unit) }
+    }
+    units.close()?;
+    let name = |key: &str| header[key].as_str().unwrap_or("?").to_owned();
+    let title = format!("{} on slope {} rad, pushed at the {}", name("model"), header["slope"], name("point"));
+    write_file(out, "push.png", &push_figure(&points, &title)?)?;
+    let weakest = |list: &[Value]| {
+        list.iter()
+            .filter_map(|l| Some((l["survived"].as_f64()?, l["phase"].as_f64()?)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(impulse, phase)| json!({ "impulse": impulse, "phase": phase }))
+    };
+    let summary = json!({
+        "model": header["model"],
+        "slope": header["slope"],
+        "point": header["point"],
+        "phases": header["phases"],
+        "step_duration": header["step_duration"],
+        "recovery_steps": header["recovery_steps"],
+        "tolerance": header["tolerance"],
+        "max_impulse": header["max_impulse"],
+        "resolution": header["resolution"],
+        "weakest_forward": weakest(&forward),
+        "weakest_backward": weakest(&backward),
+        "forward": forward,
+        "backward": backward,
+        "trials": trials,
+        "files": ["push.png", "push.json", UNITS_FILE],
+    });
+    write_json(out, "push.json", &summary)?;
+    Ok(summary)
+}
+
+/// The table of a push search's summary.
+pub(crate) fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
+    let phases = summary["phases"].as_array().map_or(0, Vec::len);
+    writeln!(
+        out,
+        "pushes at the {} of {} on slope {} rad, {phases} phases of a {:.3} s step:",
+        summary["point"].as_str().unwrap_or("?"),
+        summary["model"].as_str().unwrap_or("?"),
+        summary["slope"],
+        summary["step_duration"].as_f64().unwrap_or(f64::NAN)
+    )?;
+    writeln!(out, "{:>7} {:>14} {:>16} {:>14} {:>16}", "phase", "forward (N s)", "fails by", "backward (N s)", "fails by")?;
+    let rows = |key: &str| summary[key].as_array().cloned().unwrap_or_default();
+    let how = |l: &Value| l["failed"]["kind"].as_str().unwrap_or("(none up to max)").to_owned();
+    for (f, b) in rows("forward").iter().zip(&rows("backward")) {
+        let impulse = |l: &Value| l["survived"].as_f64().unwrap_or(f64::NAN);
+        writeln!(
+            out,
+            "{:>7.3} {:>14.4} {:>16} {:>14.4} {:>16}",
+            f["phase"].as_f64().unwrap_or(f64::NAN),
+            impulse(f),
+            how(f),
+            impulse(b),
+            how(b)
+        )?;
+    }
+    writeln!(out, "{} trials", summary["trials"])?;
+    Ok(())
+}
+
+fn number(value: &Value) -> Result<f64> {
+    value.as_f64().context("a push without its numbers")
 }
 
 enum Point {
@@ -156,49 +213,47 @@ struct Search {
     recovery: BasinConfig,
     max_impulse: Option<f64>,
     mu: f64,
-}
-
-struct Report {
-    limits: Vec<PushLimit>,
-    step_duration: f64,
-    max_impulse: f64,
-    resolution: f64,
+    /// The result file's header, without what the search finds out (step duration, impulses).
+    header: Value,
+    split: RunSplit,
+    path: PathBuf,
 }
 
 impl Analysis for Search {
-    type Output = Report;
+    type Output = Computed;
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
         controller: &C,
         fixed: &FixedPoint<N>,
-    ) -> Result<Report> {
+    ) -> Result<Computed> {
         let mut config = PushConfig::for_mass(robot.total_mass());
         config.recovery = self.recovery;
         config.recovery.simulation.friction = self.mu;
         if let Some(max) = self.max_impulse {
             config.max_impulse = max;
         }
-        let mut progress = Progress::new("push recovery");
-        progress.status(&format!("{} phases, both directions", self.phases.len()));
         let setup = push_setup(robot, controller, fixed, &self.phases, &config)?;
-        let limits = match &self.point {
-            Point::Hip => push_limits(robot, controller, fixed, &self.phases, &setup, &|q| hip_jacobian(robot, q), &config),
-            Point::CenterOfMass => {
-                push_limits(robot, controller, fixed, &self.phases, &setup, &|q| robot.center_of_mass_jacobian(q), &config)
-            }
-            Point::Torso(skeleton) => {
-                let torso = skeleton.torso().context("the model lost its torso")?;
-                let jacobian = |q: &SVector<f64, N>| {
-                    let rows = torso.center_of_mass_jacobian(q.as_slice());
-                    SMatrix::<f64, 2, N>::from_fn(|r, c| rows[r][c])
-                };
-                push_limits(robot, controller, fixed, &self.phases, &setup, &jacobian, &config)
-            }
+        let mut header = self.header;
+        header["step_duration"] = setup.step_duration.into();
+        header["max_impulse"] = config.max_impulse.into();
+        header["resolution"] = config.resolution.into();
+        let torso = match &self.point {
+            Point::Torso(skeleton) => Some(skeleton.torso().context("the model lost its torso")?),
+            Point::Hip | Point::CenterOfMass => None,
         };
-        progress.finish();
-        Ok(Report { limits, step_duration: setup.step_duration, max_impulse: config.max_impulse, resolution: config.resolution })
+        let jacobian = |q: &SVector<f64, N>| match (&self.point, &torso) {
+            (Point::Torso(_), Some(torso)) => {
+                let rows = torso.center_of_mass_jacobian(q.as_slice());
+                SMatrix::<f64, 2, N>::from_fn(|r, c| rows[r][c])
+            }
+            (Point::CenterOfMass, _) => robot.center_of_mass_jacobian(q),
+            _ => hip_jacobian(robot, q),
+        };
+        compute_units(&self.path, &header, self.split, 2 * self.phases.len(), ("push recovery", "phases and directions"), |units| {
+            Ok(push_limits(robot, controller, fixed, &setup, &jacobian, &config, units).iter().map(limit_json).collect())
+        })
     }
 }
 
@@ -225,5 +280,5 @@ fn limit_json(limit: &PushLimit) -> Value {
         }
         how
     });
-    json!({ "phase": limit.phase, "survived": limit.survived, "failed": failed, "trials": limit.trials })
+    json!({ "phase": limit.phase, "direction": limit.direction, "survived": limit.survived, "failed": failed, "trials": limit.trials })
 }

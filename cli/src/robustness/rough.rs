@@ -1,15 +1,16 @@
 //! `biped robustness mfpt`: walks on random rough ground until the first fall.
 
+use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{Analysis, GaitSource, WalkArgs, parse_list, write_file, write_json};
-use crate::progress::Progress;
 use crate::report::{PassagePoint, mfpt_figure};
-use anyhow::Result;
-use biped_runtime::robustness::{FirstPassage, FixedPoint, estimate_passage, first_passages};
-use biped_runtime::{Controller, Robot, SimConfig};
+use crate::simulate::outcome_json;
+use anyhow::{Context, Result, bail};
+use biped_runtime::robustness::{FixedPoint, estimate_passage, first_passages};
+use biped_runtime::{Controller, Outcome, Robot, SimConfig};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `biped robustness mfpt`.
@@ -22,7 +23,11 @@ pub(crate) struct MfptArgs {
     sigma: String,
     #[command(flatten)]
     walks: WalkArgs,
-    /// The folder to write `mfpt.png` and `mfpt.json` into.
+    /// The walks are the work units: unit `s * trials + k` is trial `k` at sigma `s`.
+    #[command(flatten)]
+    split: RunSplit,
+    /// The folder to write `mfpt.units.jsonl` (every walk, as it ends), `mfpt.png` and
+    /// `mfpt.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Print the summary as JSON.
@@ -37,23 +42,61 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
     let (trials, max_steps, seed) = (args.walks.trials, args.walks.max_steps, args.walks.seed);
     let mut simulation = biped_runtime::robustness::BasinConfig::default().simulation;
     simulation.friction = args.source.mu;
-    let walks = Walks { sigmas: sigmas.clone(), trials, seed, max_steps, simulation };
+    let mut header = args.source.header(&resolved, "mfpt")?;
+    header["sigmas"] = json!(sigmas);
+    header["trials"] = trials.into();
+    header["max_steps"] = max_steps.into();
+    header["seed"] = seed.into();
+    let path = args.out.join(UNITS_FILE);
+    let walks = Walks { sigmas, trials, seed, max_steps, simulation, header, split: args.split, path: path.clone() };
     let clock = Instant::now();
-    let passages = args.source.run(&resolved, simulation, walks)?;
+    let computed = args.source.run(&resolved, simulation, walks)?;
     let seconds = clock.elapsed().as_secs_f64();
-    let (model, slope) = (resolved.model.name(), resolved.slope);
-    let mut rows = Vec::new();
-    let mut points = Vec::new();
-    let mut steps_walked = 0usize;
-    for (sigma, walks) in sigmas.iter().zip(&passages) {
-        let estimate = estimate_passage(walks, max_steps);
-        steps_walked += walks.iter().map(|w| w.steps + usize::from(w.failure.is_some())).sum::<usize>();
-        let mut failures: BTreeMap<&str, usize> = BTreeMap::new();
-        for w in walks {
-            if let Some(outcome) = &w.failure {
-                *failures.entry(outcome.kind()).or_default() += 1;
-            }
+    if report_shard(args.split, computed, &path, args.json, json!({ "seconds": seconds }), out)? {
+        return Ok(());
+    }
+    let mut summary = finish(&[path], &args.out)?;
+    let walked = summary["steps_walked"].as_f64().unwrap_or(0.0);
+    summary["seconds"] = seconds.into();
+    summary["steps_per_second"] = (walked / seconds.max(1e-9)).into();
+    summary["resumed_units"] = computed.resumed.into();
+    if args.json {
+        if let Some(rows) = summary["estimates"].as_array_mut() {
+            rows.iter_mut().for_each(|r| r["steps"] = Value::Null);
         }
+        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+    } else {
+        print_summary(&summary, out)?;
+        writeln!(out, "{seconds:.2} s ({:.0} steps/s); wrote them into {}", walked / seconds.max(1e-9), args.out.display())?;
+    }
+    Ok(())
+}
+
+/// The result file of rough-ground walks: one unit per sigma and trial (`s * trials + k`).
+pub(crate) const UNITS_FILE: &str = "mfpt.units.jsonl";
+
+/// Reads every walk of a run from `files` and writes `mfpt.png`, `mfpt.json` (and the joined
+/// result file, when there are shards) into `out`; returns the summary.
+pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+    let (header, mut units) = JoinedUnits::open(files, out, UNITS_FILE, "mfpt")?;
+    let sigmas: Vec<f64> = header["sigmas"].as_array().into_iter().flatten().filter_map(Value::as_f64).collect();
+    let count = |key: &str| header[key].as_u64().map(|v| v as usize).with_context(|| format!("the header has no `{key}`"));
+    let (trials, max_steps) = (count("trials")?, count("max_steps")?);
+    let (mut rows, mut points, mut steps_walked) = (Vec::new(), Vec::new(), 0usize);
+    for &sigma in &sigmas {
+        let mut walks = Vec::with_capacity(trials);
+        let mut failures: BTreeMap<String, usize> = BTreeMap::new();
+        for _ in 0..trials {
+            let unit = units.next_unit()?.context("the result files end early")?;
+            let steps = unit["steps"].as_u64().context("a walk without its steps")? as usize;
+            let fell = unit["failure"].as_str();
+            if let Some(kind) = fell {
+                *failures.entry(kind.to_owned()).or_default() += 1;
+            }
+            walks.push((steps, fell.is_some()));
+        }
+        let estimate = estimate_passage(&walks, max_steps);
+        steps_walked += walks.iter().map(|&(steps, fell)| steps + usize::from(fell)).sum::<usize>();
         let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
         rows.push(json!({
             "sigma": sigma,
@@ -64,60 +107,62 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
             "mfpt_interval": [estimate.mean_interval.0, estimate.mean_interval.1],
             "mfpt_memoryless": finite(estimate.memoryless),
             "mfpt_memoryless_interval": [finite(estimate.memoryless_interval.0), finite(estimate.memoryless_interval.1)],
-            "steps": walks.iter().map(|w| w.steps).collect::<Vec<_>>(),
+            "steps": walks.iter().map(|w| w.0).collect::<Vec<_>>(),
         }));
         points.push(PassagePoint {
-            sigma: *sigma,
+            sigma,
             mean: (estimate.mean_steps, estimate.mean_interval.0, estimate.mean_interval.1),
             memoryless: (estimate.memoryless, estimate.memoryless_interval.0, estimate.memoryless_interval.1),
         });
     }
-    let png = mfpt_figure(&points, max_steps, &format!("{model} on slope {slope} rad, {} walks per sigma", trials))?;
-    write_file(&args.out, "mfpt.png", &png)?;
-    let mut summary = json!({
+    if units.next_unit()?.is_some() {
+        bail!("the result files hold more walks than the run's {} sigmas of {trials}", sigmas.len());
+    }
+    units.close()?;
+    let model = header["model"].as_str().unwrap_or("?");
+    let png = mfpt_figure(&points, max_steps, &format!("{model} on slope {} rad, {trials} walks per sigma", header["slope"]))?;
+    write_file(out, "mfpt.png", &png)?;
+    let summary = json!({
         "model": model,
-        "slope": slope,
-        "seed": seed,
+        "slope": header["slope"],
+        "seed": header["seed"],
         "trials": trials,
         "max_steps": max_steps,
         "estimates": rows,
         "estimator": "mfpt: the mean of the steps walked, each walk capped at max_steps (the MFPT when every walk falls, a lower bound otherwise), 95 % normal interval; mfpt_memoryless: steps at risk over falls (a constant fall rate per step), exact Poisson 95 % interval",
         "steps_walked": steps_walked,
-        "seconds": seconds,
-        "steps_per_second": steps_walked as f64 / seconds.max(1e-9),
-        "files": ["mfpt.png", "mfpt.json"],
+        "files": ["mfpt.png", "mfpt.json", UNITS_FILE],
     });
-    write_json(&args.out, "mfpt.json", &summary)?;
-    if args.json {
-        if let Some(rows) = summary["estimates"].as_array_mut() {
-            rows.iter_mut().for_each(|r| r["steps"] = Value::Null);
-        }
-        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
-    } else {
+    write_json(out, "mfpt.json", &summary)?;
+    Ok(summary)
+}
+
+/// The table of a rough-ground run's summary.
+pub(crate) fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> {
+    writeln!(
+        out,
+        "{} on rough ground (slope {} rad), {} walks of up to {} steps per sigma, seed {}:",
+        summary["model"].as_str().unwrap_or("?"),
+        summary["slope"],
+        summary["trials"],
+        summary["max_steps"],
+        summary["seed"]
+    )?;
+    writeln!(out, "{:>9} {:>8} {:>12} {:>22} {:>14}", "sigma (m)", "falls", "mfpt", "95 % interval", "memoryless")?;
+    let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    for row in summary["estimates"].as_array().into_iter().flatten() {
+        let memoryless = row["mfpt_memoryless"].as_f64().map_or("no fall".into(), |m| format!("{m:.4e}"));
         writeln!(
             out,
-            "{model} on rough ground (slope {slope} rad), {} walks of up to {} steps per sigma, seed {}:",
-            trials, max_steps, seed
-        )?;
-        writeln!(out, "{:>9} {:>8} {:>12} {:>22} {:>14}", "sigma (m)", "falls", "mfpt", "95 % interval", "memoryless")?;
-        for (row, p) in summary["estimates"].as_array().into_iter().flatten().zip(&points) {
-            writeln!(
-                out,
-                "{:>9} {:>8} {:>12.1} {:>22} {:>14}",
-                p.sigma,
-                row["failures"],
-                p.mean.0,
-                format!("[{:.1}, {:.1}]", p.mean.1, p.mean.2),
-                if p.memoryless.0.is_finite() { format!("{:.4e}", p.memoryless.0) } else { "no fall".into() }
-            )?;
-        }
-        writeln!(
-            out,
-            "{steps_walked} steps in {seconds:.2} s ({:.0} steps/s); wrote mfpt.png and mfpt.json into {}",
-            steps_walked as f64 / seconds.max(1e-9),
-            args.out.display()
+            "{:>9} {:>8} {:>12.1} {:>22} {:>14}",
+            number(&row["sigma"]),
+            row["failures"],
+            number(&row["mfpt"]),
+            format!("[{:.1}, {:.1}]", number(&row["mfpt_interval"][0]), number(&row["mfpt_interval"][1])),
+            memoryless
         )?;
     }
+    writeln!(out, "{} steps walked", summary["steps_walked"])?;
     Ok(())
 }
 
@@ -127,10 +172,13 @@ struct Walks {
     seed: u64,
     max_steps: usize,
     simulation: SimConfig,
+    header: Value,
+    split: RunSplit,
+    path: PathBuf,
 }
 
 impl Analysis for Walks {
-    type Output = Vec<Vec<FirstPassage>>;
+    type Output = Computed;
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
@@ -138,14 +186,24 @@ impl Analysis for Walks {
         controller: &C,
         fixed: &FixedPoint<N>,
     ) -> Result<Self::Output> {
-        let mut progress = Progress::new("rough ground");
-        let clock = Instant::now();
-        let mut all = Vec::new();
-        for (k, &sigma) in self.sigmas.iter().enumerate() {
-            progress.count("sigmas", k, self.sigmas.len(), clock.elapsed().as_secs_f64());
-            all.push(first_passages(robot, controller, fixed, sigma, 0..self.trials, self.seed, self.max_steps, &self.simulation)?);
-        }
-        progress.finish();
-        Ok(all)
+        let total = self.sigmas.len() * self.trials;
+        compute_units(&self.path, &self.header, self.split, total, ("rough ground", "walks"), |units| {
+            let mut results = Vec::with_capacity(units.len());
+            // The chunk's units, sigma by sigma (units run sigma-major).
+            for same_sigma in units.chunk_by(|a, b| a / self.trials == b / self.trials) {
+                let sigma = self.sigmas[same_sigma[0] / self.trials];
+                let trials: Vec<usize> = same_sigma.iter().map(|u| u % self.trials).collect();
+                for walk in first_passages(robot, controller, fixed, sigma, &trials, self.seed, self.max_steps, &self.simulation)? {
+                    results.push(json!({
+                        "sigma": sigma,
+                        "trial": walk.trial,
+                        "steps": walk.steps,
+                        "failure": walk.failure.as_ref().map(Outcome::kind),
+                        "outcome": walk.failure.as_ref().map(outcome_json),
+                    }));
+                }
+            }
+            Ok(results)
+        })
     }
 }

@@ -4,7 +4,7 @@
 use super::{Analysis, GaitSource, WalkArgs, parse_list, write_json};
 use anyhow::{Result, bail};
 use biped_runtime::hzd::Gains;
-use biped_runtime::robustness::{FixedPoint, estimate_passage, first_passages, linearize_step, sensitivity_norm};
+use biped_runtime::robustness::{FirstPassage, FixedPoint, estimate_passage, first_passages, linearize_step, sensitivity_norm};
 use biped_runtime::{Controller, Robot, SimConfig};
 use serde_json::{Value, json};
 use std::io::Write;
@@ -135,8 +135,9 @@ impl Analysis for Measure {
         if let Some(sigma) = self.sigma {
             let walking = biped_runtime::robustness::BasinConfig::default().simulation;
             let walking = SimConfig { friction: self.simulation.friction, ..walking };
-            let walks = first_passages(robot, controller, fixed, sigma, 0..self.trials, self.seed, self.max_steps, &walking)?;
-            let estimate = estimate_passage(&walks, self.max_steps);
+            let trials: Vec<usize> = (0..self.trials).collect();
+            let walks = first_passages(robot, controller, fixed, sigma, &trials, self.seed, self.max_steps, &walking)?;
+            let estimate = estimate_passage(&walks.iter().map(FirstPassage::walked).collect::<Vec<_>>(), self.max_steps);
             row["mfpt"] = estimate.mean_steps.into();
             row["mfpt_interval"] = json!([estimate.mean_interval.0, estimate.mean_interval.1]);
             row["mfpt_memoryless"] = finite(estimate.memoryless);

@@ -1,9 +1,11 @@
-//! Result files of independent work units (a basin's cells): a header line that says which
-//! run they belong to, then one JSON line per finished unit, in unit order. A run may be split
+//! Result files of independent work units (a basin's cells, a push's phases and directions, a
+//! rough-ground walk, a plant): a header line that says which run they belong to, then one JSON
+//! line per finished unit, in unit order. A run may be split
 //! into shards (`--shard i/n` takes the units `u` with `u % n == i`), resumed after an
 //! interruption (`--resume` keeps the finished units and computes the rest), and merged
 //! (`biped robustness merge`): the merged file equals the unsplit run's, byte for byte.
 
+use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use serde_json::Value;
 use std::fs::{File, OpenOptions};
@@ -37,6 +39,112 @@ pub(crate) fn parse_shard(text: &str) -> Result<Shard, String> {
         }
         None => Err(format!("a shard is `i/n` (0 <= i < n), got `{text}`")),
     }
+}
+
+/// How a run is split and whether it continues an interrupted one (`--shard`, `--resume`).
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub(crate) struct RunSplit {
+    /// Compute only shard `i` of `n` (the work units `u` with `u % n == i`);
+    /// `biped robustness merge` joins the shards' result files.
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<Shard>,
+    /// Keep the finished units of an interrupted run in --out and compute the rest.
+    #[arg(long)]
+    resume: bool,
+}
+
+impl RunSplit {
+    /// The shard computed.
+    pub(crate) fn shard(&self) -> Shard {
+        self.shard.unwrap_or(Shard::WHOLE)
+    }
+}
+
+/// What one process computed of a run.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Computed {
+    /// Units computed now.
+    pub(crate) units: usize,
+    /// Units kept from an interrupted run.
+    pub(crate) resumed: usize,
+}
+
+/// Units computed between two flushes of the result file, per core.
+const CHUNK_PER_CORE: usize = 64;
+
+/// Computes the units of `split`'s shard of a run of `total` units that the result file `path`
+/// does not hold yet, in chunks shared among the cores (`compute` returns a chunk's results in
+/// its order), each chunk on disk before the next starts: an interruption loses at most one.
+pub(crate) fn compute_units(
+    path: &Path,
+    header: &Value,
+    split: RunSplit,
+    total: usize,
+    (title, unit_name): (&'static str, &str),
+    mut compute: impl FnMut(&[usize]) -> Result<Vec<Value>>,
+) -> Result<Computed> {
+    let shard = split.shard();
+    let mut header = header.clone();
+    header["units"] = total.into();
+    if shard != Shard::WHOLE {
+        header["shard"] = serde_json::json!([shard.index, shard.count]);
+    }
+    let (mut writer, done) = UnitWriter::open(path, &header, split.resume)?;
+    let done: std::collections::BTreeSet<usize> = done.into_iter().collect();
+    let pending: Vec<usize> = (0..total).filter(|&u| shard.owns(u) && !done.contains(&u)).collect();
+    let chunk = CHUNK_PER_CORE * std::thread::available_parallelism().map_or(1, usize::from);
+    let mut progress = Progress::new(title);
+    let clock = std::time::Instant::now();
+    for (k, units) in pending.chunks(chunk).enumerate() {
+        progress.count(unit_name, k * chunk, pending.len(), clock.elapsed().as_secs_f64());
+        let results = compute(units)?;
+        for (&unit, result) in units.iter().zip(&results) {
+            writer.write(unit, result)?;
+        }
+        writer.flush()?;
+    }
+    progress.finish();
+    Ok(Computed { units: pending.len(), resumed: done.len() })
+}
+
+/// For a shard, prints what it computed and returns `true`: a shard's run ends there (the
+/// merge of every shard writes the run's outputs).
+/// `extra` adds keys to the JSON summary.
+pub(crate) fn report_shard(
+    split: RunSplit,
+    computed: Computed,
+    path: &Path,
+    json: bool,
+    extra: Value,
+    out: &mut dyn Write,
+) -> Result<bool> {
+    let shard = split.shard();
+    if shard == Shard::WHOLE {
+        return Ok(false);
+    }
+    if json {
+        let mut summary = serde_json::json!({
+            "shard": [shard.index, shard.count],
+            "units": computed.units,
+            "resumed_units": computed.resumed,
+            "files": [path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default()],
+        });
+        if let (Value::Object(fields), Value::Object(more)) = (&mut summary, extra) {
+            fields.extend(more);
+        }
+        writeln!(out, "{}", serde_json::to_string(&summary)?)?;
+    } else {
+        writeln!(
+            out,
+            "shard {}/{}: {} units computed ({} kept from before) into {}; join the shards with `biped robustness merge`",
+            shard.index,
+            shard.count,
+            computed.units,
+            computed.resumed,
+            path.display()
+        )?;
+    }
+    Ok(true)
 }
 
 /// Appends finished units to a result file.
@@ -205,4 +313,71 @@ impl Units {
         self.next += 1;
         Ok(Some(unit))
     }
+}
+
+/// A whole run's units read from its result files (one, or every shard's) in unit order; when
+/// they are shards, copied as they pass into the run's own result file in the output folder.
+pub(crate) struct JoinedUnits {
+    units: Units,
+    copy: Option<(BufWriter<File>, PathBuf, PathBuf)>,
+}
+
+impl JoinedUnits {
+    /// Opens the result files `files` of an `analysis` run whose result file is called `name`;
+    /// returns the run's header (without a shard) and its units.
+    pub(crate) fn open(files: &[PathBuf], out: &Path, name: &str, analysis: &str) -> Result<(Value, Self)> {
+        let joined = out.join(name);
+        let copy = files != [joined.clone()];
+        if copy && files.iter().any(|f| same_file(f, &joined)) {
+            bail!("write the merged run into a folder that holds none of the shards (--out)");
+        }
+        let (header, units) = Units::open(files)?;
+        if header["analysis"] != analysis {
+            bail!("{} is not the result file of a {analysis} run", files[0].display());
+        }
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let copy = match copy {
+            false => None,
+            true => {
+                let part = out.join(format!("{name}.part"));
+                let mut file = BufWriter::new(File::create(&part).with_context(|| format!("writing {}", part.display()))?);
+                writeln!(file, "{}", serde_json::to_string(&header)?)?;
+                Some((file, part, joined))
+            }
+        };
+        Ok((header, Self { units, copy }))
+    }
+
+    /// The next unit; `None` after the last.
+    pub(crate) fn next_unit(&mut self) -> Result<Option<Value>> {
+        let unit = self.units.next_unit()?;
+        if let (Some(unit), Some((file, _, _))) = (&unit, &mut self.copy) {
+            writeln!(file, "{}", serde_json::to_string(unit)?)?;
+        }
+        Ok(unit)
+    }
+
+    /// After the last unit: the joined result file is complete.
+    pub(crate) fn close(self) -> Result<()> {
+        if let Some((mut file, part, joined)) = self.copy {
+            file.flush()?;
+            drop(file);
+            std::fs::rename(&part, &joined).with_context(|| format!("writing {}", joined.display()))?;
+        }
+        Ok(())
+    }
+}
+
+/// Whether two paths name one file (both existing).
+fn same_file(a: &Path, b: &Path) -> bool {
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
+}
+
+/// The `"analysis"` of a result file's header.
+pub(crate) fn analysis_of(path: &Path) -> Result<String> {
+    use std::io::BufRead;
+    let file = File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let first = std::io::BufReader::new(file).lines().next().transpose()?.unwrap_or_default();
+    let header: Value = serde_json::from_str(&first).with_context(|| format!("{} has no header line", path.display()))?;
+    header["analysis"].as_str().map(str::to_owned).with_context(|| format!("{} does not say which analysis it holds", path.display()))
 }

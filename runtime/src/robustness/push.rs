@@ -175,6 +175,8 @@ pub enum PushError {
 
 /// The states of the nominal step at given phases, computed once and pushed many times.
 pub struct PushSetup<const N: usize> {
+    /// The phases pushed (fractions of the step's duration).
+    pub phases: Vec<f64>,
     /// The nominal step's duration (s).
     pub step_duration: f64,
     /// `(q, dq)` at each phase.
@@ -223,7 +225,7 @@ where
             }
         })
         .collect::<Result<_, _>>()?;
-    Ok(PushSetup { step_duration, states })
+    Ok(PushSetup { phases: phases.to_vec(), step_duration, states })
 }
 
 /// Pushes the state `(q, dq)` of the nominal step with `impulse` (N s, ground frame) at the
@@ -257,25 +259,28 @@ where
     }
 }
 
-/// For every phase of `setup` and both directions (forward first), the largest horizontal
-/// impulse survived: doubling from `max_impulse / 64` to the first failure, then bisection to
-/// `resolution`. It assumes survival is monotone in the impulse's size (islands of survival
-/// beyond the first failure are not searched). Shared among the cores; deterministic.
+/// The largest horizontal impulse survived, for each of `units`: unit `2k` pushes forward at
+/// phase `k` of `setup`, unit `2k + 1` backward (`0..2 * phases` is every one). Doubling from
+/// `max_impulse / 64` to the first failure, then bisection to `resolution`. It assumes survival
+/// is monotone in the impulse's size (islands of survival beyond the first failure are not
+/// searched). Shared among the cores; deterministic; a unit past the phases is skipped.
 pub fn push_limits<R, C, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     controller: &C,
     fixed_point: &FixedPoint<N>,
-    phases: &[f64],
     setup: &PushSetup<N>,
     jacobian: &PointJacobian<'_, N>,
     config: &PushConfig,
+    units: &[usize],
 ) -> Vec<PushLimit>
 where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
     let forward = horizontal(&robot.gravity_in_ground_frame());
-    crate::parallel::map_indices(2 * phases.len(), |unit| {
+    let units: Vec<usize> = units.iter().copied().filter(|u| u / 2 < setup.phases.len()).collect();
+    crate::parallel::map_indices(units.len(), |i| {
+        let unit = units[i];
         let (k, direction) = (unit / 2, if unit % 2 == 0 { 1.0 } else { -1.0 });
         let trial =
             |size: f64| push_trial(robot, controller, fixed_point, &setup.states[k], jacobian, &(forward * (direction * size)), config);
@@ -307,6 +312,6 @@ where
             }
             failed = Some((bad, how));
         }
-        PushLimit { phase: phases[k], direction, survived: lo, failed, trials }
+        PushLimit { phase: setup.phases[k], direction, survived: lo, failed, trials }
     })
 }

@@ -18,6 +18,13 @@ pub struct FirstPassage {
     pub failure: Option<Outcome>,
 }
 
+impl FirstPassage {
+    /// The steps walked and whether the walk then fell: what [`estimate_passage`] needs.
+    pub fn walked(&self) -> (usize, bool) {
+        (self.steps, self.failure.is_some())
+    }
+}
+
 /// The seed of trial `trial`'s terrain from the run's `seed` (SplitMix64 of both). Every
 /// sigma uses the same seeds, so trial `k`'s terrain has the same shape at every sigma, only
 /// scaled (common random numbers: the curve against sigma is not blurred by terrain luck).
@@ -58,7 +65,7 @@ pub fn first_passages<R, C, const N: usize, const M: usize, const NE: usize>(
     controller: &C,
     fixed_point: &FixedPoint<N>,
     sigma: f64,
-    trials: std::ops::Range<usize>,
+    trials: &[usize],
     seed: u64,
     max_steps: usize,
     simulation: &SimConfig,
@@ -68,9 +75,8 @@ where
     C: Controller<N, M, NE>,
 {
     RoughGround::new(sigma, 0)?;
-    let first = trials.start;
     Ok(crate::parallel::map_indices(trials.len(), |k| {
-        let trial = first + k;
+        let trial = trials[k];
         let terrain = RoughGround::new(sigma, trial_seed(seed, trial)).expect("sigma checked above");
         let (steps, failure) = walk_until_failure(robot, controller, &fixed_point.post_impact, &terrain, max_steps, simulation);
         FirstPassage { trial, steps, failure }
@@ -99,19 +105,20 @@ pub struct PassageEstimate {
     pub memoryless_interval: (f64, f64),
 }
 
-/// Estimates the MFPT from walks of at most `max_steps` steps.
-pub fn estimate_passage(passages: &[FirstPassage], max_steps: usize) -> PassageEstimate {
-    let n = passages.len().max(1) as f64;
-    let capped: Vec<f64> = passages.iter().map(|p| p.steps.min(max_steps) as f64).collect();
+/// Estimates the MFPT from walks of at most `max_steps` steps, each given as the steps it
+/// walked and whether it then fell.
+pub fn estimate_passage(walks: &[(usize, bool)], max_steps: usize) -> PassageEstimate {
+    let n = walks.len().max(1) as f64;
+    let capped: Vec<f64> = walks.iter().map(|&(steps, _)| steps.min(max_steps) as f64).collect();
     let mean = capped.iter().sum::<f64>() / n;
-    let variance = if passages.len() > 1 { capped.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+    let variance = if walks.len() > 1 { capped.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
     let half = 1.96 * (variance / n).sqrt();
-    let failures = passages.iter().filter(|p| p.failure.is_some()).count();
+    let failures = walks.iter().filter(|(_, fell)| *fell).count();
     // Steps at risk: a failing walk also took the step it failed in.
-    let exposure: f64 = passages.iter().map(|p| p.steps as f64 + if p.failure.is_some() { 1.0 } else { 0.0 }).sum();
+    let exposure: f64 = walks.iter().map(|&(steps, fell)| steps as f64 + if fell { 1.0 } else { 0.0 }).sum();
     let (low, high) = poisson_interval(failures, 0.05);
     PassageEstimate {
-        trials: passages.len(),
+        trials: walks.len(),
         failures,
         mean_steps: mean,
         mean_interval: (mean - half, mean + half),

@@ -6,9 +6,9 @@ use biped_model::three_link::ThreeLink;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
 use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
 use biped_runtime::robustness::{
-    BasinConfig, BasinError, Class, FixedPoint, FootLoss, PushConfig, PushVerdict, TorquesOnly, Verdict, apply_impulse, basin_slice,
-    classify, draw_parameters, estimate_passage, first_passages, hip_jacobian, horizontal, linearize_step, plant_trials, push_limits,
-    push_setup, push_trial, sensitivity_norm,
+    BasinConfig, BasinError, Class, FirstPassage, FixedPoint, FootLoss, PushConfig, PushVerdict, TorquesOnly, Verdict, apply_impulse,
+    basin_slice, classify, draw_parameters, estimate_passage, first_passages, hip_jacobian, horizontal, linearize_step, plant_trials,
+    push_limits, push_setup, push_trial, sensitivity_norm,
 };
 use biped_runtime::simulate::simulate_on;
 use biped_runtime::{OnSlope, Outcome, Robot, SimConfig, ZeroTorque, impact_map, simulate};
@@ -234,7 +234,7 @@ fn small_pushes_are_survived_huge_ones_are_not_and_the_limit_is_bracketed() {
     assert!(tiny.survived(), "{tiny:?}");
     let huge = push_trial(&robot, &controller, &fixed, &setup.states[1], &jacobian, &Vector2::new(1e3, 0.0), &config);
     assert!(!huge.survived(), "{huge:?}");
-    let limits = push_limits(&robot, &controller, &fixed, &phases, &setup, &jacobian, &config);
+    let limits = push_limits(&robot, &controller, &fixed, &setup, &jacobian, &config, &(0..2 * phases.len()).collect::<Vec<_>>());
     assert_eq!(limits.len(), 4);
     for limit in &limits {
         match &limit.failed {
@@ -271,11 +271,12 @@ fn mean_first_passage_reaches_the_step_limit_on_smooth_ground_falls_with_sigma_a
     let fixed = three_link_fixed_point(&robot, &gait);
     let simulation = BasinConfig::default().simulation;
     let (trials, limit) = (12, 60);
+    let every: Vec<usize> = (0..trials).collect();
     let estimates: Vec<_> = [0.0, 0.01, 0.03]
         .iter()
         .map(|&sigma| {
-            let walks = first_passages(&robot, &controller, &fixed, sigma, 0..trials, 7, limit, &simulation).expect("walks");
-            estimate_passage(&walks, limit)
+            let walks = first_passages(&robot, &controller, &fixed, sigma, &every, 7, limit, &simulation).expect("walks");
+            estimate_passage(&walks.iter().map(FirstPassage::walked).collect::<Vec<_>>(), limit)
         })
         .collect();
     assert_eq!(estimates[0].mean_steps, limit as f64);
@@ -284,11 +285,17 @@ fn mean_first_passage_reaches_the_step_limit_on_smooth_ground_falls_with_sigma_a
     assert!(estimates[1].mean_steps > estimates[2].mean_steps && estimates[2].failures == trials, "{estimates:?}");
     assert!(estimates[1].mean_interval.0 <= estimates[1].mean_steps && estimates[1].mean_steps <= estimates[1].mean_interval.1);
     // Trials split in two runs give the unsplit run's walks, bit for bit.
-    let all = first_passages(&robot, &controller, &fixed, 0.01, 0..trials, 7, limit, &simulation).expect("walks");
-    let mut parts = first_passages(&robot, &controller, &fixed, 0.01, 0..5, 7, limit, &simulation).expect("walks");
-    parts.extend(first_passages(&robot, &controller, &fixed, 0.01, 5..trials, 7, limit, &simulation).expect("walks"));
+    let all = first_passages(&robot, &controller, &fixed, 0.01, &every, 7, limit, &simulation).expect("walks");
+    let mut parts = first_passages(&robot, &controller, &fixed, 0.01, &every[..5], 7, limit, &simulation).expect("walks");
+    parts.extend(first_passages(&robot, &controller, &fixed, 0.01, &every[5..], 7, limit, &simulation).expect("walks"));
     assert_eq!(all, parts);
-    assert!(first_passages(&robot, &controller, &fixed, -0.01, 0..1, 7, limit, &simulation).is_err());
+    // So do the trials of two interleaved shards, put back in order.
+    let (even, odd): (Vec<usize>, Vec<usize>) = every.iter().partition(|&&k| k % 2 == 0);
+    let mut shards = first_passages(&robot, &controller, &fixed, 0.01, &odd, 7, limit, &simulation).expect("walks");
+    shards.extend(first_passages(&robot, &controller, &fixed, 0.01, &even, 7, limit, &simulation).expect("walks"));
+    shards.sort_by_key(|w| w.trial);
+    assert_eq!(all, shards);
+    assert!(first_passages(&robot, &controller, &fixed, -0.01, &every[..1], 7, limit, &simulation).is_err());
 }
 
 #[test]
@@ -430,6 +437,63 @@ fn a_basin_split_in_shards_and_merged_or_interrupted_and_resumed_equals_the_whol
     ];
     let refused = biped(&other).expect_err("another run");
     assert!(refused.contains("another run"), "{refused}");
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn pushes_rough_ground_walks_and_plants_split_in_shards_or_resumed_equal_the_whole_run_byte_for_byte() {
+    use crate::cli::{biped, json};
+    let root = std::env::temp_dir().join(format!("biped-unit-shards-{}", std::process::id()));
+    let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let gait = gait.to_str().expect("UTF-8");
+    let runs: [(&str, Vec<&str>, &str, &[&str]); 3] = [
+        ("push", vec!["--phases", "3", "--steps", "8"], "push.units.jsonl", &["push.json", "push.png"]),
+        ("mfpt", vec!["--sigma", "0.01,0.03", "--trials", "4", "--max-steps", "30"], "mfpt.units.jsonl", &["mfpt.json", "mfpt.png"]),
+        ("model-error", vec!["--spread", "0.1", "--trials", "5", "--steps", "8"], "model_error.units.jsonl", &["model_error.json"]),
+    ];
+    for (analysis, extra, units, outputs) in runs {
+        let dir = |name: &str| root.join(analysis).join(name).to_str().expect("UTF-8").to_owned();
+        let run = |more: &[&str]| {
+            let mut argv = vec!["robustness", analysis, "--gait", gait];
+            argv.extend(&extra);
+            argv.extend(more);
+            json(&argv)
+        };
+        run(&["--out", &dir("whole"), "--json"]);
+        for k in 0..2 {
+            let shard = format!("{k}/2");
+            let part = run(&["--shard", &shard, "--out", &dir(&format!("shard{k}")), "--json"]);
+            assert!(part["units"].as_u64().expect("units") >= 1, "{part}");
+        }
+        let missing = biped(&["robustness", "merge", &dir("shard0"), "--out", &dir("merged")]).expect_err("a shard is missing");
+        assert!(missing.contains("missing"), "{analysis}: {missing}");
+        json(&["robustness", "merge", &dir("shard0"), &dir("shard1"), "--out", &dir("merged"), "--json"]);
+        let read = |d: &str, f: &str| std::fs::read(root.join(analysis).join(d).join(f)).expect("a result file");
+        for file in std::iter::once(&units).chain(outputs) {
+            assert!(read("whole", file) == read("merged", file), "{analysis}: {file} differs");
+        }
+        // Interrupted in the middle of its second unit's line, then resumed.
+        let whole = read("whole", units);
+        let cut = whole.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(1).expect("two lines").0 + 5;
+        std::fs::create_dir_all(root.join(analysis).join("resumed")).expect("a folder");
+        std::fs::write(root.join(analysis).join("resumed").join(units), &whole[..cut]).expect("written");
+        let resumed = run(&["--resume", "--out", &dir("resumed"), "--json"]);
+        assert_eq!(resumed["resumed_units"], 1, "{analysis}: {resumed}");
+        for file in std::iter::once(&units).chain(outputs) {
+            assert!(read("whole", file) == read("resumed", file), "{analysis}: resumed {file} differs");
+        }
+    }
+    // A folder of one analysis is not merged as another's, nor shards of two runs.
+    let mixed = biped(&[
+        "robustness",
+        "merge",
+        root.join("push/shard0").to_str().expect("UTF-8"),
+        root.join("mfpt/shard1").to_str().expect("UTF-8"),
+        "--out",
+        root.join("mixed").to_str().expect("UTF-8"),
+    ])
+    .expect_err("two analyses");
+    assert!(mixed.contains("another run"), "{mixed}");
     std::fs::remove_dir_all(&root).ok();
 }
 
