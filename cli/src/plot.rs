@@ -62,6 +62,7 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
                 slope: args.slope,
                 terrain: None,
                 out: args.out.clone(),
+                robustness: false,
                 json: false,
             },
             out,
@@ -89,7 +90,7 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
                 ("steps".to_owned(), record.steps.len().to_string()),
             ];
             let title = format!("biped plot: {} from {}", record.model, csv.display());
-            let written = write_figures(&args.out, &record, &skeleton, &title, "figures redrawn from a saved trajectory", &table)?;
+            let written = write_figures(&args.out, &record, &skeleton, (&title, "figures redrawn from a saved trajectory", &table), &[])?;
             writeln!(out, "wrote {} files into {}: {}", written.files.len(), args.out.display(), written.files.join(", "))?;
             Ok(())
         }

@@ -34,15 +34,24 @@ pub(crate) struct Written {
     pub(crate) page_s: f64,
 }
 
+/// A figure written elsewhere that the page shows too.
+pub(crate) struct PageFigure {
+    /// The file, relative to the page's folder.
+    pub(crate) file: String,
+    /// What it shows.
+    pub(crate) caption: String,
+    /// The PNG.
+    pub(crate) bytes: Vec<u8>,
+}
+
 /// Writes every figure as PNG, `walk.gif` and `index.html` (headed by `title`, `verdict` and
-/// the `table` rows) into `dir`.
+/// the `table` rows, the `extra` figures after the run's own) into `dir`.
 pub(crate) fn write_figures(
     dir: &Path,
     record: &Record,
     skeleton: &Skeleton,
-    title: &str,
-    verdict: &str,
-    table: &[(String, String)],
+    (title, verdict, table): (&str, &str, &[(String, String)]),
+    extra: &[PageFigure],
 ) -> Result<Written> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let write = |name: &str, bytes: &[u8]| {
@@ -68,6 +77,7 @@ pub(crate) fn write_figures(
     files.push("walk.gif".into());
     let animation_caption = "The robot walking (stance leg blue, swing leg red, torso black), in real time.";
     images.insert(0, page::PageImage { file: "walk.gif", mime: "image/gif", caption: animation_caption, bytes: &gif });
+    images.extend(extra.iter().map(|f| page::PageImage { file: &f.file, mime: "image/png", caption: &f.caption, bytes: &f.bytes }));
     write("index.html", page::index_html(title, verdict, table, &images).as_bytes())?;
     files.push("index.html".into());
     Ok(Written { files, figures_s, animation_s, page_s: clock.elapsed().as_secs_f64() })

@@ -60,6 +60,11 @@ pub(crate) struct WalkArgs {
     /// The folder to write into.
     #[arg(long, default_value = "out")]
     pub(crate) out: PathBuf,
+    /// Also measure the gait's robustness (a basin slice, pushes at the hip, walks on rough
+    /// ground, as `biped robustness` computes them, into `robustness/`) and show the figures on
+    /// the page.
+    #[arg(long)]
+    pub(crate) robustness: bool,
     /// Print summary.json instead of the table.
     #[arg(long)]
     pub(crate) json: bool,
@@ -109,7 +114,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
             &format!("; but the perturbed run stopped after {} of {} steps: {}", run.record.steps.len(), args.steps, run.outcome_message);
     }
     let mut summary = Summary::new(&run, &skeleton, verdict.clone());
-    let table = summary.table();
+    let mut table = summary.table();
     let title = format!("biped walk: {} at {:.3} m/s", run.record.model, run.analysis.speed.unwrap_or(f64::NAN));
 
     let dir = &args.out;
@@ -118,8 +123,28 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         |name: &str, text: &str| std::fs::write(dir.join(name), text).with_context(|| format!("writing {}", dir.join(name).display()));
     write("gait.json", &(run.gait_file.to_json() + "\n"))?;
     write("trajectory.csv", &run.csv)?;
-    let written = write_figures(dir, &run.record, &skeleton, &title, &verdict, &table)?;
+    let clock_robustness = Instant::now();
+    let (robustness, extra) = match args.robustness {
+        false => (None, Vec::new()),
+        true => {
+            let gains = args.gains.gains()?;
+            let mut walk = vec!["--model".to_owned(), args.model.clone(), "--gait".to_owned()];
+            walk.push(dir.join("gait.json").to_string_lossy().into_owned());
+            for (flag, value) in [("--slope", slope), ("--kp", gains.kp), ("--kd", gains.kd), ("--mu", friction)] {
+                walk.extend([flag.to_owned(), value.to_string()]);
+            }
+            for (name, value) in &args.params {
+                walk.extend(["--param".to_owned(), format!("{name}={value}")]);
+            }
+            let (summaries, figures) = crate::robustness::walk_report(&walk, &dir.join("robustness"))?;
+            table.extend(robustness_rows(&summaries));
+            (Some(summaries), figures)
+        }
+    };
+    let robustness_s = clock_robustness.elapsed().as_secs_f64();
+    let written = write_figures(dir, &run.record, &skeleton, (&title, &verdict, &table), &extra)?;
     let mut files = vec!["gait.json".to_owned(), "trajectory.csv".to_owned(), "summary.json".to_owned()];
+    files.extend(extra.iter().map(|f| f.file.clone()));
     files.extend(written.files.iter().cloned());
     summary.files = files.clone();
     let timings = TimingsSummary {
@@ -129,10 +154,12 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         figures: written.figures_s,
         animation: written.animation_s,
         page_and_files: written.page_s,
+        robustness: args.robustness.then_some(robustness_s),
         total: clock.elapsed().as_secs_f64(),
     };
     let line = timing_line(&timings);
     summary.timings_s = Some(timings);
+    summary.robustness = robustness;
     write("summary.json", &(serde_json::to_string_pretty(&summary)? + "\n"))?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
@@ -281,6 +308,9 @@ struct Summary<'a> {
     simulation: SimulationSummary<'a>,
     files: Vec<String>,
     timings_s: Option<TimingsSummary>,
+    /// With `--robustness`: the summaries of `biped robustness basin`, `push` and `mfpt`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    robustness: Option<Value>,
 }
 
 /// What the perturbed run showed.
@@ -304,6 +334,8 @@ struct TimingsSummary {
     figures: f64,
     animation: f64,
     page_and_files: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    robustness: Option<f64>,
     total: f64,
 }
 
@@ -348,6 +380,7 @@ impl<'a> Summary<'a> {
             },
             files: Vec::new(),
             timings_s: None,
+            robustness: None,
         }
     }
 
@@ -393,13 +426,39 @@ impl<'a> Summary<'a> {
     }
 }
 
+/// The summary table's rows of `--robustness`.
+fn robustness_rows(summaries: &Value) -> Vec<(String, String)> {
+    let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let (basin, push) = (&summaries["basin"], &summaries["push"]);
+    let mut rows = vec![
+        ("basin of attraction (slice)".to_owned(), format!("{:.1} % of the starts converge", 100.0 * number(&basin["fraction"]))),
+        (
+            "weakest push survived (hip)".to_owned(),
+            format!(
+                "{:.2} N s forward, {:.2} N s backward",
+                number(&push["weakest_forward"]["impulse"]),
+                number(&push["weakest_backward"]["impulse"])
+            ),
+        ),
+    ];
+    for row in summaries["mfpt"]["estimates"].as_array().into_iter().flatten() {
+        let sigma = number(&row["sigma"]);
+        rows.push((
+            format!("MFPT at sigma = {} mm", 1e3 * sigma),
+            format!("{:.1} steps ({} falls)", number(&row["mfpt"]), row["failures"]),
+        ));
+    }
+    rows
+}
+
 fn timing_line(t: &TimingsSummary) -> String {
     let ms = |s: f64| format!("{:.0} ms", 1e3 * s);
     format!(
-        "time: design {}, analysis {}, simulation {}, figures {}, animation {}, page and files {}; total {}",
+        "time: design {}, analysis {}, simulation {}, {}figures {}, animation {}, page and files {}; total {}",
         ms(t.design),
         ms(t.analysis),
         ms(t.simulation),
+        t.robustness.map_or(String::new(), |r| format!("robustness {}, ", ms(r))),
         ms(t.figures),
         ms(t.animation),
         ms(t.page_and_files),

@@ -64,7 +64,9 @@ pub(crate) fn basin_figure(
             Rectangle::new([(x - 0.5 * dx, y - 0.5 * dy), (x + 0.5 * dx, y + 0.5 * dy)], colour.filled())
         }))?;
         // The legend's entries: empty series that only lend their swatches.
-        for (label, colour) in [("converged (darker: sooner)", CONVERGED), ("failed", FAILED), ("neither (another attractor)", NEITHER)] {
+        for (label, colour) in
+            [("converged (darker: sooner)", CONVERGED), ("failed", FAILED), ("neither: walked every step, not converged", NEITHER)]
+        {
             chart
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
                 .label(label)

@@ -11,6 +11,7 @@ mod units;
 
 use crate::gains_arg::GainArgs;
 use crate::numbers::{parse_assignment, parse_slope};
+use crate::report::PageFigure;
 use anyhow::{Context, Result, bail};
 use biped::{GaitFile, Model};
 use biped_model::{PassiveVisitor, RobotVisitor};
@@ -60,6 +61,67 @@ pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
         RobustnessCommand::ModelError(a) => model_error::run(a, out),
         RobustnessCommand::Merge(a) => merge::run(a, out),
         RobustnessCommand::Sensitivity(a) => sensitivity::run(a, out),
+    }
+}
+
+/// The robustness of a walked gait, for `biped walk --robustness`: a 40x40 basin slice, pushes
+/// at the hip at 10 phases and rough-ground walks at three sigmas, run as the `biped robustness`
+/// commands would run them (`gait` and `walk` hold the gait's arguments: `--model`, `--gait`,
+/// `--slope`, gains, `--mu`, `--param`) into `dir`. Returns each command's summary by name and
+/// the figures.
+pub(crate) fn walk_report(walk: &[String], dir: &Path) -> Result<(Value, Vec<PageFigure>)> {
+    #[derive(clap::Parser)]
+    struct Command {
+        #[command(subcommand)]
+        command: RobustnessCommand,
+    }
+    let runs: [(&str, &[&str], &str); 3] = [
+        ("basin", &["--grid", "40x40", "--steps", "30"], "basin.png"),
+        ("push", &["--phases", "10"], "push.png"),
+        ("mfpt", &["--sigma", "0.002,0.005,0.01,0.02", "--trials", "20", "--max-steps", "200"], "mfpt.png"),
+    ];
+    let mut summaries = serde_json::Map::new();
+    let mut figures = Vec::new();
+    let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    for (analysis, options, png) in runs {
+        let out = dir.join(analysis);
+        let mut argv: Vec<std::ffi::OsString> = vec!["robustness".into(), analysis.into()];
+        argv.extend(walk.iter().map(Into::into));
+        argv.extend(options.iter().map(Into::into));
+        argv.extend(["--json".into(), "--out".into(), out.clone().into_os_string()]);
+        let command = <Command as clap::Parser>::try_parse_from(argv)?;
+        let mut printed = Vec::new();
+        run(&RobustnessArgs { command: command.command }, &mut printed)?;
+        let summary: Value = serde_json::from_slice(&printed)?;
+        let bytes = std::fs::read(out.join(png)).with_context(|| format!("reading {}", out.join(png).display()))?;
+        let caption = walk_caption(analysis, &summary);
+        figures.push(PageFigure { file: format!("{folder}/{analysis}/{png}"), caption, bytes });
+        summaries.insert(analysis.to_owned(), summary);
+    }
+    Ok((Value::Object(summaries), figures))
+}
+
+/// The caption of one robustness figure on the walk's page.
+fn walk_caption(analysis: &str, summary: &Value) -> String {
+    let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    match analysis {
+        "basin" => format!(
+            "Basin of attraction, a slice of the post-impact section through the fixed point ({} against {}): {:.1} % of the starts converge.",
+            summary["axes"][0].as_str().unwrap_or("?"),
+            summary["axes"][1].as_str().unwrap_or("?"),
+            100.0 * number(&summary["fraction"])
+        ),
+        "push" => format!(
+            "The largest horizontal push at the hip survived at each phase of the step; weakest forward {:.2} N s, backward {:.2} N s.",
+            number(&summary["weakest_forward"]["impulse"]),
+            number(&summary["weakest_backward"]["impulse"])
+        ),
+        _ => {
+            let rows = summary["estimates"].as_array().cloned().unwrap_or_default();
+            let listed: Vec<String> =
+                rows.iter().map(|r| format!("{:.1} steps at sigma {} m", number(&r["mfpt"]), number(&r["sigma"]))).collect();
+            format!("Mean first passage time on rough ground (capped at the walks' limit): {}.", listed.join(", "))
+        }
     }
 }
 

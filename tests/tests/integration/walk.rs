@@ -322,3 +322,35 @@ fn a_walk_whose_perturbed_run_falls_says_so_beside_the_gaits_verdict() {
     let err = biped(&["walk", "--steps", "5000", "--out", dir.to_str().expect("UTF-8")]).expect_err("too many steps");
     assert!(err.contains("1..=1000"), "{err}");
 }
+
+#[test]
+fn walk_with_robustness_shows_the_basin_pushes_and_rough_ground_on_its_page() {
+    let (plain, _) = shipped_walk();
+    let dir = scratch("walk-robustness");
+    let gait = biped_tests::workspace_root().join(SHIPPED_GAIT);
+    let out = dir.to_str().expect("UTF-8 path");
+    let summary = json(&["walk", "--gait", gait.to_str().expect("UTF-8 path"), "--steps", "2", "--robustness", "--out", out, "--json"]);
+    let robustness = &summary["robustness"];
+    for (analysis, key) in [("basin", "fraction"), ("push", "weakest_forward"), ("mfpt", "steps_walked")] {
+        // The walk's numbers are the robustness command's own files.
+        let own: Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("robustness").join(analysis).join(format!("{analysis}.json"))).expect("its JSON"),
+        )
+        .expect("JSON");
+        assert_eq!(own[key], robustness[analysis][key], "{analysis}");
+        let png = format!("robustness/{analysis}/{analysis}.png");
+        assert!(summary["files"].as_array().expect("files").iter().any(|f| f == &Value::from(png.clone())), "{png} not listed");
+        decode_png(&dir.join(&png));
+    }
+    let cells = std::fs::read_to_string(dir.join("robustness/basin/basin.cells.jsonl")).expect("cells");
+    assert_eq!(cells.lines().count(), 1 + 40 * 40);
+    let fraction = robustness["basin"]["fraction"].as_f64().expect("a fraction");
+    assert!(fraction > 0.0 && fraction < 1.0, "{fraction}");
+    // The page shows three figures more than the plain walk's, with their numbers in the table.
+    let figures = |d: &Path| std::fs::read_to_string(d.join("index.html")).expect("index.html").matches("<figure>").count();
+    assert_eq!(figures(&dir), figures(plain) + 3);
+    let html = std::fs::read_to_string(dir.join("index.html")).expect("index.html");
+    assert!(html.contains(&format!("{:.1} % of the starts converge", 100.0 * fraction)), "the basin's fraction is not on the page");
+    assert!(html.contains("MFPT at sigma = 10 mm") && html.contains("weakest push survived"));
+    std::fs::remove_dir_all(&dir).ok();
+}
