@@ -221,7 +221,8 @@ pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
         | Outcome::NonFinite { t }
         | Outcome::ControllerFailed { t, .. }
         | Outcome::DynamicsFailed { t, .. }
-        | Outcome::IntegratorStalled { t, .. } => Some(*t),
+        | Outcome::IntegratorStalled { t, .. }
+        | Outcome::TorqueLimit { t, .. } => Some(*t),
     };
     json!({ "kind": outcome.kind(), "t": t, "message": outcome.to_string() })
 }

@@ -372,6 +372,10 @@ where
                     let _ = self.sample_up_to(&mut ode, t1, false);
                     return self.finish(Outcome::Fell { t: t1, reason: fall }, t1, *ode.x(), ode.stats());
                 }
+                if let Some(over) = self.torque_over_limit(t1, &x) {
+                    let _ = self.sample_up_to(&mut ode, t1, false);
+                    return self.finish(over, t1, x, ode.stats());
+                }
                 armed |= self.probe_start.is_some_and(|height| height > config.rearm_height);
             }
             if let Err(e) = self.sample_up_to(&mut ode, t1, false) {
@@ -444,6 +448,15 @@ where
         };
         let force = ground_force(self.robot(), &q, &dq, &ddq)[1];
         (force < self.config.min_normal_force).then_some(Fall::NormalForceLost { force })
+    }
+
+    /// With a torque limit, the first motor asked for more at `x` (time `t`).
+    fn torque_over_limit(&self, t: f64, x: &State<N>) -> Option<Outcome> {
+        let limit = self.config.torque_limit?;
+        let (q, dq) = split(x);
+        let u = self.flow.controller.torque(t, &q, &dq).ok()?;
+        let (actuator, torque) = u.iter().copied().enumerate().find(|(_, torque)| torque.abs() > limit)?;
+        Some(Outcome::TorqueLimit { t, actuator, torque, limit })
     }
 
     /// Records the grid samples with `t <= until`, and with `at_boundary` one at exactly

@@ -63,7 +63,7 @@ pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     super::check_walk(args.steps, args.tolerance)?;
     let ranges = args.range.as_deref().map(parse_ranges).transpose()?;
     let mut config = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
-    config.simulation.friction = args.source.mu;
+    config.simulation = args.source.simulation(config.simulation);
     let mut header = args.source.header(&resolved, "basin")?;
     header["axes"] = json!([first, second]);
     header["grid"] = json!(grid);
@@ -189,7 +189,7 @@ pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
         "fraction": fraction,
         "counts": counts,
         "failures": failures,
-        "failure_rule": "a step that does not end in a valid impact fails: the hip below half its height at the fixed point, the stance foot's normal force lost, an impact outside the friction cone or pulling the foot down or without lift-off, a start inside the ground, a controller or integrator failure",
+        "failure_rule": "a step that does not end in a valid impact fails: the hip below half its height at the fixed point, the stance foot's normal force lost, an impact outside the friction cone or pulling the foot down or without lift-off, a start inside the ground, a controller or integrator failure, a motor asked for more than the torque limit (when one is given)",
         "steps_walked": walked,
         "files": [CELLS_FILE, "basin.png", "basin.csv", "basin.json"],
     });

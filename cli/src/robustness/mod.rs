@@ -146,6 +146,10 @@ pub(crate) struct GaitSource {
     /// Friction coefficient of the ground (impacts and pushes).
     #[arg(long, default_value_t = biped_runtime::DEFAULT_FRICTION)]
     mu: f64,
+    /// The largest torque a motor can give (N m): a walk whose controller asks more fails
+    /// (`torque_limit`); no limit by default.
+    #[arg(long)]
+    torque_limit: Option<f64>,
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
     params: Vec<(String, f64)>,
@@ -177,6 +181,11 @@ impl GaitSource {
     pub(crate) fn resolve(&self) -> Result<Resolved> {
         if !(self.mu > 0.0 && self.mu.is_finite()) {
             bail!("--mu must be a positive friction coefficient, got {}", self.mu);
+        }
+        if let Some(limit) = self.torque_limit
+            && !(limit > 0.0 && limit.is_finite())
+        {
+            bail!("--torque-limit must be a positive number of N m, got {limit}");
         }
         let model = Model::resolve(&self.model)?;
         let parameters = model.parameters(&self.params)?;
@@ -210,7 +219,13 @@ impl GaitSource {
             "gait": resolved.gait.as_ref().map(serde_json::to_value).transpose()?,
             "gains": if resolved.gait.is_some() { json!({ "kp": gains.kp, "kd": gains.kd }) } else { Value::Null },
             "mu": self.mu,
+            "torque_limit": self.torque_limit,
         }))
+    }
+
+    /// `base` with the ground's friction and the motors' torque limit asked for.
+    pub(crate) fn simulation(&self, base: SimConfig) -> SimConfig {
+        SimConfig { friction: self.mu, torque_limit: self.torque_limit, ..base }
     }
 
     /// Runs `analysis` on the resolved gait with the walking settings `simulation`.
@@ -226,7 +241,7 @@ impl GaitSource {
         simulation: SimConfig,
         analysis: A,
     ) -> Result<A::Output> {
-        let simulation = SimConfig { friction: self.mu, ..simulation };
+        let simulation = self.simulation(simulation);
         match &resolved.gait {
             Some(file) => {
                 let visitor = Hzd { file, gains, analysis };

@@ -83,8 +83,7 @@ pub(crate) fn run(args: &ModelErrorArgs, out: &mut dyn Write) -> Result<()> {
         let drawn = draw_parameters(&nominal, &vary, args.spread, args.seed, trial);
         spec.check_parameters(&drawn).map_err(|m| anyhow::anyhow!("plant {trial}'s parameters are not physical: {m}"))?;
     }
-    let mut simulation = BasinConfig::default().simulation;
-    simulation.friction = args.source.mu;
+    let simulation = args.source.simulation(BasinConfig::default().simulation);
     let Some(file) = &resolved.gait else { bail!("model-error needs --gait") };
     let varied: Vec<&str> = names.iter().zip(&vary).filter(|(_, v)| **v).map(|(n, _)| *n).collect();
     let mut header = args.source.header(&resolved, "model_error")?;

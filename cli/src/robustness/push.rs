@@ -77,14 +77,15 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
         bail!("--max-impulse must be a positive number of N s, got {max}");
     }
     let phases: Vec<f64> = (0..args.phases).map(|k| k as f64 / args.phases as f64).collect();
-    let recovery = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
+    let mut recovery = BasinConfig { steps: args.steps, tolerance: args.tolerance, ..BasinConfig::default() };
+    recovery.simulation = args.source.simulation(recovery.simulation);
     let mut header = args.source.header(&resolved, "push")?;
     header["point"] = point.name().into();
     header["phases"] = json!(phases);
     header["recovery_steps"] = args.steps.into();
     header["tolerance"] = args.tolerance.into();
     let path = args.out.join(UNITS_FILE);
-    let search = Search { phases, point, recovery, max_impulse: args.max_impulse, mu: args.source.mu, header, split: args.split, path };
+    let search = Search { phases, point, recovery, max_impulse: args.max_impulse, header, split: args.split, path };
     let clock = Instant::now();
     let computed = args.source.run(&resolved, recovery.simulation, search)?;
     let seconds = clock.elapsed().as_secs_f64();
@@ -212,7 +213,6 @@ struct Search {
     point: Point,
     recovery: BasinConfig,
     max_impulse: Option<f64>,
-    mu: f64,
     /// The result file's header, without what the search finds out (step duration, impulses).
     header: Value,
     split: RunSplit,
@@ -230,7 +230,6 @@ impl Analysis for Search {
     ) -> Result<Computed> {
         let mut config = PushConfig::for_mass(robot.total_mass());
         config.recovery = self.recovery;
-        config.recovery.simulation.friction = self.mu;
         if let Some(max) = self.max_impulse {
             config.max_impulse = max;
         }

@@ -40,8 +40,7 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
     let sigmas = parse_list(&args.sigma, "--sigma (m, >= 0)", |s| s >= 0.0 && s.is_finite())?;
     args.walks.check()?;
     let (trials, max_steps, seed) = (args.walks.trials, args.walks.max_steps, args.walks.seed);
-    let mut simulation = biped_runtime::robustness::BasinConfig::default().simulation;
-    simulation.friction = args.source.mu;
+    let simulation = args.source.simulation(biped_runtime::robustness::BasinConfig::default().simulation);
     let mut header = args.source.header(&resolved, "mfpt")?;
     header["sigmas"] = json!(sigmas);
     header["trials"] = trials.into();

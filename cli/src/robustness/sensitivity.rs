@@ -45,7 +45,7 @@ pub(crate) fn run(args: &SensitivityArgs, out: &mut dyn Write) -> Result<()> {
         Some(list) => parse_list(list, "--compare-eps (s, > 0)", |e| e > 0.0 && e.is_finite())?.into_iter().map(Some).collect(),
         None => vec![None],
     };
-    let simulation = SimConfig { friction: args.source.mu, ..SimConfig::walking() };
+    let simulation = args.source.simulation(SimConfig::walking());
     let mut rows = Vec::new();
     for eps in &gains {
         let chosen = match eps {

@@ -28,6 +28,10 @@ pub struct SimConfig {
     /// legs pass each other with the swing foot at the ground exactly at `x = 0` (errata 9);
     /// that touch is not a step.
     pub min_step_length: f64,
+    /// The largest torque a motor can give (N m, the same for each): a run whose controller
+    /// asks more of any motor at an integration step stops there (`Outcome::TorqueLimit`).
+    /// `None`: no limit.
+    pub torque_limit: Option<f64>,
     /// Record a sample every this many seconds; `None` records none.
     pub sample_interval: Option<f64>,
     /// Never record more samples than this.
@@ -69,6 +73,7 @@ impl SimConfig {
             // A tenth of a millimetre: above rounding, below any real foot clearance.
             rearm_height: 1e-4,
             min_step_length: 1e-3,
+            torque_limit: None,
             sample_interval: None,
             max_samples: 0,
         }

@@ -88,6 +88,18 @@ pub enum Outcome {
         /// Why.
         error: DynamicsError,
     },
+    /// The controller asked a motor for more than [`super::SimConfig::torque_limit`].
+    #[error("motor {actuator} asked for {torque} N m at t = {t} s, past the limit of {limit} N m")]
+    TorqueLimit {
+        /// When (an integration step's end).
+        t: f64,
+        /// Which motor (its index in `u`).
+        actuator: usize,
+        /// The torque asked for (N m).
+        torque: f64,
+        /// The limit (N m).
+        limit: f64,
+    },
     /// The step size collapsed.
     #[error("integrator stalled at t = {t} s (step {h:e} s)")]
     IntegratorStalled {
@@ -112,6 +124,7 @@ impl Outcome {
             Outcome::ControllerFailed { .. } => "controller_failed",
             Outcome::DynamicsFailed { .. } => "dynamics_failed",
             Outcome::IntegratorStalled { .. } => "integrator_stalled",
+            Outcome::TorqueLimit { .. } => "torque_limit",
         }
     }
 }

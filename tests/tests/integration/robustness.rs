@@ -52,6 +52,31 @@ fn the_fixed_point_converges_a_push_back_falls_and_a_foot_in_the_ground_is_refus
 }
 
 #[test]
+fn a_torque_limit_below_the_gait_s_peak_torque_fails_the_fixed_point_and_one_above_it_does_not() {
+    let robot = ThreeLink::default();
+    let gait = biped_tests::walking_gait();
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let fixed = three_link_fixed_point(&robot, &gait);
+    let (q, dq) = fixed.post_impact;
+    // The nominal step's peak torque, sampled finely.
+    let sampled = SimConfig { max_steps: 1, ..SimConfig::walking() }.with_samples(1e-4, 100_000);
+    let peak = biped_runtime::simulate::peaks(&simulate(&robot, &controller, &q, &dq, &sampled).samples).torque.max();
+    assert!(peak > 1.0, "{peak}");
+    let limited = |limit: f64| {
+        let mut config = BasinConfig::default();
+        config.simulation.torque_limit = Some(limit);
+        classify(&robot, &controller, &q, &dq, &fixed, &config)
+    };
+    assert_eq!(limited(1.01 * peak), Verdict::Converged { steps: 1 });
+    match limited(0.9 * peak) {
+        Verdict::Failed { step: 0, outcome: Outcome::TorqueLimit { torque, limit, .. } } => {
+            assert!(torque.abs() > limit && torque.abs() <= peak * (1.0 + 1e-3), "{torque} vs {limit}, peak {peak}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
 fn the_passive_compass_gait_s_basin_holds_its_fixed_point_and_not_every_start() {
     let robot = CompassGait::default();
     let slope = 0.0525;
@@ -355,6 +380,7 @@ fn biped_robustness_push_mfpt_and_model_error_write_their_results_and_refuse_bad
     assert_eq!(error["varied"], serde_json::json!(["m", "mh", "mt", "r", "l"]));
     for (args, expected) in [
         (vec!["push", "--gait", gait, "--at", "knee"], "--at"),
+        (vec!["mfpt", "--gait", gait, "--torque-limit", "-1"], "--torque-limit"),
         (vec!["push", "--passive", "--slope", "0.05", "--model", "compass_gait", "--at", "torso"], "no mass on a body other than its legs"),
         (vec!["push", "--gait", gait, "--phases", "0"], "--phases"),
         (vec!["mfpt", "--gait", gait, "--sigma", "-0.01"], "--sigma"),
