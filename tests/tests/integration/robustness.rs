@@ -10,7 +10,7 @@ use biped_runtime::robustness::{
     basin_slice, classify, draw_parameters, estimate_passage, first_passages, hip_jacobian, horizontal, linearize_step, plant_trials,
     push_limits, push_setup, push_trial, sensitivity_norm,
 };
-use biped_runtime::simulate::simulate_on;
+use biped_runtime::simulate::{peaks, simulate_on};
 use biped_runtime::{OnSlope, Outcome, Robot, SimConfig, ZeroTorque, impact_map, simulate};
 use nalgebra::{Vector2, Vector3};
 
@@ -60,7 +60,7 @@ fn a_torque_limit_below_the_gait_s_peak_torque_fails_the_fixed_point_and_one_abo
     let (q, dq) = fixed.post_impact;
     // The nominal step's peak torque, sampled finely.
     let sampled = SimConfig { max_steps: 1, ..SimConfig::walking() }.with_samples(1e-4, 100_000);
-    let peak = biped_runtime::simulate::peaks(&simulate(&robot, &controller, &q, &dq, &sampled).samples).torque.max();
+    let peak = peaks(&simulate(&robot, &controller, &q, &dq, &sampled).samples).torque.max();
     assert!(peak > 1.0, "{peak}");
     let limited = |limit: f64| {
         let mut config = BasinConfig::default();
