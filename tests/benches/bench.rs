@@ -80,7 +80,14 @@ impl Runner {
             samples.push(start.elapsed().as_nanos() as f64 / batch as f64);
         }
         samples.sort_by(f64::total_cmp);
-        let m = Measurement { name: name.to_owned(), median_ns: samples[samples.len() / 2], min_ns: samples[0], ops, extra };
+        let median_ns = samples[samples.len() / 2];
+        let mut extra = extra;
+        // A run that counts its simulated steps also reports its throughput per core.
+        if let Some(&(_, steps)) = extra.iter().find(|(k, _)| *k == "steps") {
+            let cores = std::thread::available_parallelism().map_or(1, usize::from) as f64;
+            extra.push(("steps_per_second_per_core", (steps / (median_ns * 1e-9) / cores).round()));
+        }
+        let m = Measurement { name: name.to_owned(), median_ns, min_ns: samples[0], ops, extra };
         let ops = m.ops.map_or(String::new(), |o| format!("  ({o} ops)"));
         let extra: String = m.extra.iter().map(|(k, v)| format!("  {k} {v}")).collect();
         eprintln!("median {:>12}  min {:>12}{ops}{extra}", pretty(m.median_ns), pretty(m.min_ns));

@@ -81,6 +81,7 @@ pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
         "steps_walked": steps,
         "seconds": seconds,
         "steps_per_second": rate,
+        "steps_per_second_per_core": rate / super::cores(),
     });
     if report_shard(args.split, units, &args.out.join(CELLS_FILE), args.json, extra, out)? {
         return Ok(());
@@ -89,11 +90,17 @@ pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     summary["resumed_cells"] = units.resumed.into();
     summary["seconds"] = seconds.into();
     summary["steps_per_second"] = rate.into();
+    summary["steps_per_second_per_core"] = (rate / super::cores()).into();
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
         print_summary(&summary, out)?;
-        writeln!(out, "{steps} steps in {seconds:.2} s ({rate:.0} steps/s); wrote it into {}", args.out.display())?;
+        writeln!(
+            out,
+            "{steps} steps in {seconds:.2} s ({rate:.0} steps/s, {:.0} per core); wrote it into {}",
+            rate / super::cores(),
+            args.out.display()
+        )?;
     }
     Ok(())
 }

@@ -148,7 +148,7 @@ pub(crate) struct GaitSource {
     mu: f64,
     /// The largest torque a motor can give (N m): a walk whose controller asks more fails
     /// (`torque_limit`); no limit by default.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     torque_limit: Option<f64>,
     /// Override a parameter, as name=value; may be repeated.
     #[arg(long = "param", value_parser = parse_assignment)]
@@ -286,6 +286,11 @@ impl<A: Analysis> PassiveVisitor for Passive<A> {
         let fixed = FixedPoint::from_post_impact(&sloped, &ZeroTorque, gait.fixed_point(), &self.simulation)?;
         self.analysis.run(&sloped, &ZeroTorque, &fixed)
     }
+}
+
+/// The cores the work units are shared among.
+pub(crate) fn cores() -> f64 {
+    std::thread::available_parallelism().map_or(1, usize::from) as f64
 }
 
 /// Writes `bytes` to `dir/name`, creating `dir`.

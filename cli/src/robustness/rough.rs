@@ -57,7 +57,9 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
     let mut summary = finish(&[path], &args.out)?;
     let walked = summary["steps_walked"].as_f64().unwrap_or(0.0);
     summary["seconds"] = seconds.into();
-    summary["steps_per_second"] = (walked / seconds.max(1e-9)).into();
+    let rate = walked / seconds.max(1e-9);
+    summary["steps_per_second"] = rate.into();
+    summary["steps_per_second_per_core"] = (rate / super::cores()).into();
     summary["resumed_units"] = computed.resumed.into();
     if args.json {
         if let Some(rows) = summary["estimates"].as_array_mut() {
@@ -66,7 +68,7 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
         print_summary(&summary, out)?;
-        writeln!(out, "{seconds:.2} s ({:.0} steps/s); wrote them into {}", walked / seconds.max(1e-9), args.out.display())?;
+        writeln!(out, "{seconds:.2} s ({rate:.0} steps/s, {:.0} per core); wrote them into {}", rate / super::cores(), args.out.display())?;
     }
     Ok(())
 }
