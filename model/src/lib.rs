@@ -135,25 +135,25 @@ macro_rules! generated_robot {
             }
 
             #[inline]
-            fn output_jacobian(
+            fn output_jacobian<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                db: &$crate::__private::SVector<f64, { $generated::ACTUATORS }>,
-                inv_span: f64,
-            ) -> $crate::__private::SMatrix<f64, { $generated::ACTUATORS }, { $generated::DOF }> {
-                let bezier = $crate::bezier_inputs!($generated, db, &$crate::__private::SVector::<f64, { $generated::ACTUATORS }>::zeros(), inv_span);
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                db: &$crate::__private::SVector<T, { $generated::ACTUATORS }>,
+                inv_span: T,
+            ) -> $crate::__private::SMatrix<T, { $generated::ACTUATORS }, { $generated::DOF }> {
+                let bezier = $crate::bezier_inputs!($generated, db, &$crate::__private::SVector::<T, { $generated::ACTUATORS }>::zeros(), inv_span);
                 $generated::output_jacobian(&self.constants, q, &bezier)
             }
 
             #[inline]
-            fn output_velocity_term(
+            fn output_velocity_term<T: $crate::__private::Real>(
                 &self,
-                q: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                dq: &$crate::__private::SVector<f64, { $generated::DOF }>,
-                db: &$crate::__private::SVector<f64, { $generated::ACTUATORS }>,
-                ddb: &$crate::__private::SVector<f64, { $generated::ACTUATORS }>,
-                inv_span: f64,
-            ) -> $crate::__private::SVector<f64, { $generated::ACTUATORS }> {
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+                db: &$crate::__private::SVector<T, { $generated::ACTUATORS }>,
+                ddb: &$crate::__private::SVector<T, { $generated::ACTUATORS }>,
+                inv_span: T,
+            ) -> $crate::__private::SVector<T, { $generated::ACTUATORS }> {
                 let bezier = $crate::bezier_inputs!($generated, db, ddb, inv_span);
                 $generated::output_velocity_term(&self.constants, q, dq, &bezier)
             }
@@ -339,7 +339,7 @@ macro_rules! generated_robot {
 #[macro_export]
 macro_rules! bezier_inputs {
     ($generated:ident, $db:expr, $ddb:expr, $inv_span:expr) => {{
-        let mut bezier = $crate::__private::SVector::<f64, { 2 * $generated::ACTUATORS + 1 }>::zeros();
+        let mut bezier = $crate::__private::SVector::<_, { 2 * $generated::ACTUATORS + 1 }>::zeros();
         $crate::__private::pack_inputs($db.as_slice(), $ddb.as_slice(), $inv_span, bezier.as_mut_slice());
         bezier
     }};

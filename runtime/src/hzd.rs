@@ -39,16 +39,16 @@ pub trait VirtualConstraints<const N: usize, const M: usize, const NE: usize>: R
     /// `theta0`.
     fn phase_offset(&self) -> f64;
     /// `dh/dq` of `h = H0 q + y0 - b(s)` given `b'(s)` and `1 / (theta- - theta+)`.
-    fn output_jacobian(&self, q: &SVector<f64, N>, db: &SVector<f64, M>, inv_span: f64) -> SMatrix<f64, M, N>;
+    fn output_jacobian<T: Real>(&self, q: &SVector<T, N>, db: &SVector<T, M>, inv_span: T) -> SMatrix<T, M, N>;
     /// `d/dq (dh/dq dq) dq` given `b'(s)`, `b''(s)` and `1 / (theta- - theta+)`.
-    fn output_velocity_term(
+    fn output_velocity_term<T: Real>(
         &self,
-        q: &SVector<f64, N>,
-        dq: &SVector<f64, N>,
-        db: &SVector<f64, M>,
-        ddb: &SVector<f64, M>,
-        inv_span: f64,
-    ) -> SVector<f64, M>;
+        q: &SVector<T, N>,
+        dq: &SVector<T, N>,
+        db: &SVector<T, M>,
+        ddb: &SVector<T, M>,
+        inv_span: T,
+    ) -> SVector<T, M>;
 
     /// `theta(q)`.
     fn phase<T: Real>(&self, q: &SVector<T, N>) -> T {

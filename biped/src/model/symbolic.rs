@@ -148,22 +148,22 @@ impl<const N: usize, const M: usize, const NE: usize> VirtualConstraints<N, M, N
     fn phase_offset(&self) -> f64 {
         self.mech.hzd.as_ref().map_or(f64::NAN, |h| h.phase_offset)
     }
-    fn output_jacobian(&self, q: &SVector<f64, N>, db: &SVector<f64, M>, inv_span: f64) -> SMatrix<f64, M, N> {
-        let Some(h) = &self.mech.hzd else { return SMatrix::repeat(f64::NAN) };
-        let mut point = self.mech.point(&self.parameters, q.as_slice(), &[0.0; N]);
+    fn output_jacobian<T: Real>(&self, q: &SVector<T, N>, db: &SVector<T, M>, inv_span: T) -> SMatrix<T, M, N> {
+        let Some(h) = &self.mech.hzd else { return SMatrix::repeat(T::from(f64::NAN)) };
+        let mut point = self.mech.point(&self.parameters, q.as_slice(), &[T::zero(); N]);
         set_bezier(&mut point, &h.inputs, db, &SVector::zeros(), inv_span);
         let mut ev = Evaluator::new(&self.mech.pool, &point);
         SMatrix::from_fn(|i, j| ev.eval(&h.output_jacobian[i][j]))
     }
-    fn output_velocity_term(
+    fn output_velocity_term<T: Real>(
         &self,
-        q: &SVector<f64, N>,
-        dq: &SVector<f64, N>,
-        db: &SVector<f64, M>,
-        ddb: &SVector<f64, M>,
-        inv_span: f64,
-    ) -> SVector<f64, M> {
-        let Some(h) = &self.mech.hzd else { return SVector::repeat(f64::NAN) };
+        q: &SVector<T, N>,
+        dq: &SVector<T, N>,
+        db: &SVector<T, M>,
+        ddb: &SVector<T, M>,
+        inv_span: T,
+    ) -> SVector<T, M> {
+        let Some(h) = &self.mech.hzd else { return SVector::repeat(T::from(f64::NAN)) };
         let mut point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
         set_bezier(&mut point, &h.inputs, db, ddb, inv_span);
         let mut ev = Evaluator::new(&self.mech.pool, &point);
@@ -171,14 +171,14 @@ impl<const N: usize, const M: usize, const NE: usize> VirtualConstraints<N, M, N
     }
 }
 
-fn set_bezier<const M: usize>(
-    point: &mut [f64],
+fn set_bezier<T: Real, const M: usize>(
+    point: &mut [T],
     inputs: &[biped_codegen::symbolic::Symbol],
-    db: &SVector<f64, M>,
-    ddb: &SVector<f64, M>,
-    inv_span: f64,
+    db: &SVector<T, M>,
+    ddb: &SVector<T, M>,
+    inv_span: T,
 ) {
-    let mut packed = vec![0.0; 2 * M + 1];
+    let mut packed = vec![T::zero(); 2 * M + 1];
     biped_runtime::hzd::pack_inputs(db.as_slice(), ddb.as_slice(), inv_span, &mut packed);
     for (symbol, value) in inputs.iter().zip(packed) {
         point[symbol.index()] = value;

@@ -186,18 +186,18 @@ where
         self.robot.phase_offset()
     }
     #[inline]
-    fn output_jacobian(&self, q: &SVector<f64, N>, db: &SVector<f64, M>, inv_span: f64) -> SMatrix<f64, M, N> {
+    fn output_jacobian<T: Real>(&self, q: &SVector<T, N>, db: &SVector<T, M>, inv_span: T) -> SMatrix<T, M, N> {
         self.robot.output_jacobian(q, db, inv_span)
     }
     #[inline]
-    fn output_velocity_term(
+    fn output_velocity_term<T: Real>(
         &self,
-        q: &SVector<f64, N>,
-        dq: &SVector<f64, N>,
-        db: &SVector<f64, M>,
-        ddb: &SVector<f64, M>,
-        inv_span: f64,
-    ) -> SVector<f64, M> {
+        q: &SVector<T, N>,
+        dq: &SVector<T, N>,
+        db: &SVector<T, M>,
+        ddb: &SVector<T, M>,
+        inv_span: T,
+    ) -> SVector<T, M> {
         self.robot.output_velocity_term(q, dq, db, ddb, inv_span)
     }
 }

@@ -90,7 +90,7 @@ fn bernstein<T: Real>(s: T, n: usize, mut row: impl FnMut(usize, &[T])) -> [T; M
 /// of the generated Lie-derivative functions' `bezier` argument (codegen creates their input
 /// symbols in this order): `[b'_0 .. b'_{M-1}, b''_0 .. b''_{M-1}, 1 / span]`, `2M + 1` values.
 #[inline]
-pub fn pack_inputs(db: &[f64], ddb: &[f64], inv_span: f64, out: &mut [f64]) {
+pub fn pack_inputs<T: Real>(db: &[T], ddb: &[T], inv_span: T, out: &mut [T]) {
     let m = db.len();
     out[..m].copy_from_slice(db);
     out[m..2 * m].copy_from_slice(ddb);
@@ -124,16 +124,16 @@ impl<const M: usize> PowerForm<M> {
         Self { coefficients }
     }
 
-    /// `b`, `b'` and `b''` at `s`.
-    pub(crate) fn evaluate(&self, s: f64) -> BezierValues<M> {
+    /// `b`, `b'` and `b''` at `s` (of any scalar: jets carry derivatives in `s`).
+    pub(crate) fn evaluate<T: Real>(&self, s: T) -> BezierValues<M, T> {
         let c = &self.coefficients;
-        let mut value = SVector::zeros();
-        let mut first = SVector::zeros();
-        let mut second = SVector::zeros();
+        let mut value = SVector::<T, M>::zeros();
+        let mut first = SVector::<T, M>::zeros();
+        let mut second = SVector::<T, M>::zeros();
         for j in (0..c.len()).rev() {
-            second = second * s + first * 2.0;
+            second = second * s + first * T::from(2.0);
             first = first * s + value;
-            value = value * s + c[j];
+            value = value * s + c[j].map(T::from);
         }
         BezierValues { value, first, second }
     }

@@ -3,6 +3,7 @@
 
 use super::bezier::PowerForm;
 use super::{Gait, VirtualConstraints};
+use crate::Real;
 use crate::controller::{Actuation, ControlError, Controller};
 use crate::dynamics::DynamicsError;
 use crate::linalg::Ldlt;
@@ -31,29 +32,30 @@ impl Default for Gains {
     }
 }
 
-/// Every intermediate of the control law at one state.
+/// Every intermediate of the control law at one state (of any scalar: jets give the closed
+/// loop's exact derivatives).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HzdTerms<const N: usize, const M: usize> {
+pub struct HzdTerms<const N: usize, const M: usize, T = f64> {
     /// `s`, the normalized phase.
-    pub s: f64,
+    pub s: T,
     /// `h(q)`.
-    pub h: SVector<f64, M>,
+    pub h: SVector<T, M>,
     /// `dh/dq`.
-    pub dh_dq: SMatrix<f64, M, N>,
+    pub dh_dq: SMatrix<T, M, N>,
     /// `L_f h = dh/dq dq`.
-    pub lfh: SVector<f64, M>,
+    pub lfh: SVector<T, M>,
     /// The decoupling matrix `L_g L_f h = dh/dq D^-1 B`.
-    pub lglfh: SMatrix<f64, M, M>,
+    pub lglfh: SMatrix<T, M, M>,
     /// `L_f^2 h`.
-    pub lf2h: SVector<f64, M>,
+    pub lf2h: SVector<T, M>,
     /// `u*`, the torque that keeps the outputs' acceleration zero.
-    pub u_star: SVector<f64, M>,
+    pub u_star: SVector<T, M>,
     /// `v`, the PD correction.
-    pub v: SVector<f64, M>,
+    pub v: SVector<T, M>,
     /// `u = u* + v`.
-    pub u: SVector<f64, M>,
+    pub u: SVector<T, M>,
     /// The accelerations `ddq = D^-1 (B u - C dq - G)` that `u` produces.
-    pub ddq: SVector<f64, N>,
+    pub ddq: SVector<T, N>,
     /// 1-norm condition number of the decoupling matrix.
     pub condition: f64,
 }
@@ -89,46 +91,46 @@ where
         self.gains
     }
 
-    /// Every term of the control law at `(q, dq)`.
-    pub fn terms(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<HzdTerms<N, M>, ControlError> {
+    /// Every term of the control law at `(q, dq)`, for states of any scalar (`f64`, or jets for
+    /// the exact derivatives of the closed loop).
+    pub fn terms<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Result<HzdTerms<N, M, T>, ControlError> {
         let robot = self.robot;
         let gait = self.gait;
-        let s = gait.phase_fraction(robot.phase(q));
+        // As `Gait::phase_fraction`, on any scalar.
+        let s = (robot.phase(q) - gait.theta_plus) / gait.span();
         let b = self.curve.evaluate(s);
-        let inv_span = 1.0 / gait.span();
+        let inv_span = T::from(1.0 / gait.span());
         let h = robot.outputs(q) - b.value;
         let dh_dq = robot.output_jacobian(q, &b.first, inv_span);
         let velocity_term = robot.output_velocity_term(q, dq, &b.first, &b.second, inv_span);
         let terms = robot.dynamics_terms(q, dq);
-        let ldlt = Ldlt::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: q.iter().copied().collect() })?;
+        let values = |v: &SVector<T, N>| -> Vec<f64> { v.iter().map(|x| x.value()).collect() };
+        let ldlt = Ldlt::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: values(q) })?;
         let d_inv_b = ldlt.solve(&robot.input_matrix(q));
         let d_inv_f = ldlt.solve(&(-terms.coriolis_times_dq - terms.gravity_vector));
         let lfh = dh_dq * dq;
         let lglfh = dh_dq * d_inv_b;
         let lf2h = dh_dq * d_inv_f + velocity_term;
-        let singular = |condition: f64| ControlError::SingularDecoupling {
-            condition,
-            q: q.iter().copied().collect(),
-            dq: dq.iter().copied().collect(),
-        };
+        let singular = |condition: f64| ControlError::SingularDecoupling { condition, q: values(q), dq: values(dq) };
         let inverse = lglfh.try_inverse().ok_or_else(|| singular(f64::INFINITY))?;
         let condition = norm1(&lglfh) * norm1(&inverse);
         if !condition.is_finite() || condition > self.max_condition {
             return Err(singular(condition));
         }
         let u_star = -(inverse * lf2h);
-        let v = -(inverse * (lfh * self.gains.kd + h * self.gains.kp));
+        let v = -(inverse * (lfh * T::from(self.gains.kd) + h * T::from(self.gains.kp)));
         let u = u_star + v;
-        if !u.iter().all(|x| x.is_finite()) {
-            return Err(ControlError::NonFinite { q: q.iter().copied().collect() });
+        if !u.iter().all(|x| x.value().is_finite()) {
+            return Err(ControlError::NonFinite { q: values(q) });
         }
         let ddq = d_inv_b * u + d_inv_f;
         Ok(HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, ddq, condition })
     }
 }
 
-fn norm1<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> f64 {
-    (0..C).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max)
+/// The 1-norm of the values of `m` (a jet's derivatives do not count).
+fn norm1<T: Real, const R: usize, const C: usize>(m: &SMatrix<T, R, C>) -> f64 {
+    (0..C).map(|j| m.column(j).iter().map(|x| x.value().abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
 impl<R, const N: usize, const M: usize, const NE: usize> Controller<N, M, NE> for HzdController<'_, R, N, M, NE>

@@ -211,3 +211,35 @@ fn the_design_problem_is_feasible_for_periodicity_at_a_periodic_gait() {
     // The exact derivatives of the quadrature are finite everywhere here.
     assert!(e.gradient.iter().all(|g| g.is_finite()) && e.equality_jacobian.iter().all(|g| g.is_finite()));
 }
+
+#[test]
+fn the_closed_loop_on_jets_has_the_f64_values_and_the_central_differences_derivatives() {
+    use biped_runtime::scalar::{Jet, derivatives, seeded};
+    let (robot, gait) = (ThreeLink::default(), walking_gait());
+    let controller = HzdController::new(&robot, &gait, Gains::default());
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    // A state off the zero-dynamics surface, so that every term of the law matters.
+    let q = zd.q_minus + Vector3::new(-0.05, 0.03, -0.02);
+    let dq = zd.dq_minus + Vector3::new(0.2, -0.3, 0.1);
+    let seed = |x: &Vector3<f64>, first: usize| Vector3::<Jet<6>>::from_fn(|i, _| seeded(x[i], Some(first + i)));
+    let jets = controller.terms(&seed(&q, 0), &seed(&dq, 3)).expect("terms on jets");
+    let plain = controller.terms(&q, &dq).expect("terms");
+    // The same arithmetic: the jets' values are the f64 law's, bit for bit.
+    assert!(jets.ddq.iter().zip(plain.ddq.iter()).all(|(j, p)| j.re == *p));
+    assert!(jets.u.iter().zip(plain.u.iter()).all(|(j, p)| j.re == *p));
+    // Their derivatives are d ddq / d(q, dq), against central differences.
+    let ddq = |x: &nalgebra::SVector<f64, 6>| {
+        let t = controller.terms(&x.fixed_rows::<3>(0).into_owned(), &x.fixed_rows::<3>(3).into_owned()).expect("terms");
+        t.ddq
+    };
+    let x = nalgebra::SVector::<f64, 6>::from_fn(|i, _| if i < 3 { q[i] } else { dq[i - 3] });
+    for j in 0..6 {
+        let h = 1e-6 * (1.0 + x[j].abs());
+        let e = nalgebra::SVector::<f64, 6>::ith(j, h);
+        let column = (ddq(&(x + e)) - ddq(&(x - e))) / (2.0 * h);
+        for i in 0..3 {
+            let exact = derivatives(&jets.ddq[i])[j];
+            assert!((exact - column[i]).abs() < 1e-6 * (1.0 + exact.abs()), "d ddq{i}/dx{j}: {exact} vs {}", column[i]);
+        }
+    }
+}
