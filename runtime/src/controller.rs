@@ -1,5 +1,6 @@
 //! Feedback laws `u = k(t, q, dq)` for the swing phase.
 
+use crate::Real;
 use nalgebra::SVector;
 use std::sync::Arc;
 
@@ -86,6 +87,13 @@ pub trait Controller<const N: usize, const M: usize, const NE: usize>: Sync {
     ) -> Option<Result<Actuation<N, M>, ControlError>> {
         None
     }
+
+    /// The torques at a state of any scalar, for a controller whose law is written for any
+    /// (dual numbers then carry the closed loop's exact derivatives, which the step map's
+    /// Jacobian needs); `None` (the default) for a controller that runs on `f64` alone.
+    fn torque_on<T: Real>(&self, _t: f64, _q: &SVector<T, N>, _dq: &SVector<T, N>) -> Option<Result<SVector<T, M>, ControlError>> {
+        None
+    }
 }
 
 /// No torque at all: the passive robot.
@@ -95,5 +103,9 @@ pub struct ZeroTorque;
 impl<const N: usize, const M: usize, const NE: usize> Controller<N, M, NE> for ZeroTorque {
     fn torque(&self, _t: f64, _q: &SVector<f64, N>, _dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError> {
         Ok(SVector::zeros())
+    }
+
+    fn torque_on<T: Real>(&self, _t: f64, _q: &SVector<T, N>, _dq: &SVector<T, N>) -> Option<Result<SVector<T, M>, ControlError>> {
+        Some(Ok(SVector::zeros()))
     }
 }

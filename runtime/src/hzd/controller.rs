@@ -144,4 +144,8 @@ where
     fn torque_and_acceleration(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Option<Result<Actuation<N, M>, ControlError>> {
         Some(self.terms(q, dq).map(|t| (t.u, t.ddq)))
     }
+
+    fn torque_on<T: Real>(&self, _t: f64, q: &SVector<T, N>, dq: &SVector<T, N>) -> Option<Result<SVector<T, M>, ControlError>> {
+        Some(self.terms(q, dq).map(|t| t.u))
+    }
 }

@@ -179,6 +179,15 @@ impl<C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize> C
     fn torque(&self, t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, crate::ControlError> {
         self.0.torque(t, q, dq)
     }
+
+    fn torque_on<T: crate::Real>(
+        &self,
+        t: f64,
+        q: &SVector<T, N>,
+        dq: &SVector<T, N>,
+    ) -> Option<Result<SVector<T, M>, crate::ControlError>> {
+        self.0.torque_on(t, q, dq)
+    }
 }
 
 /// Draws trial `trial`'s parameters: each value with `vary[i]` multiplied by a factor uniform

@@ -227,6 +227,16 @@ fn the_closed_loop_on_jets_has_the_f64_values_and_the_central_differences_deriva
     // The same arithmetic: the jets' values are the f64 law's, bit for bit.
     assert!(jets.ddq.iter().zip(plain.ddq.iter()).all(|(j, p)| j.re == *p));
     assert!(jets.u.iter().zip(plain.u.iter()).all(|(j, p)| j.re == *p));
+    // The controller offers its law on jets, also when seen through its torques alone.
+    let torque = |c: &dyn Fn() -> Option<Result<Vector2<Jet<6>>, ControlError>>| c().expect("a law on jets").expect("torques");
+    let through = biped_runtime::robustness::TorquesOnly(&controller);
+    let direct = torque(&|| controller.torque_on(0.0, &seed(&q, 0), &seed(&dq, 3)));
+    let wrapped = torque(&|| through.torque_on(0.0, &seed(&q, 0), &seed(&dq, 3)));
+    assert_eq!(direct, jets.u);
+    assert_eq!(wrapped, jets.u);
+    let passive: Vector2<Jet<6>> =
+        torque(&|| Controller::<3, 2, 5>::torque_on(&biped_runtime::ZeroTorque, 0.0, &seed(&q, 0), &seed(&dq, 3)));
+    assert!(passive.iter().all(|u| u.re == 0.0 && derivatives(u).norm() == 0.0));
     // Their derivatives are d ddq / d(q, dq), against central differences.
     let ddq = |x: &nalgebra::SVector<f64, 6>| {
         let t = controller.terms(&x.fixed_rows::<3>(0).into_owned(), &x.fixed_rows::<3>(3).into_owned()).expect("terms");
