@@ -337,6 +337,10 @@ pub struct AnalysisRecord {
     /// Their largest modulus.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spectral_radius: Option<f64>,
+    /// How the map's Jacobian was found, `"exact"` (the variational equations) or
+    /// `"central_differences"`, when `biped analyze` says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jacobian: Option<String>,
     /// The gains.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gains: Option<GainsRecord>,
@@ -379,6 +383,7 @@ impl AnalysisRecord {
             }),
             poincare_eigenvalues: p.map(|p| p.eigenvalues.iter().map(|&(re, im)| [re, im]).collect()),
             spectral_radius: p.map(|p| p.spectral_radius()),
+            jacobian: None,
             gains: p.map(|_| a.gains.into()),
             exponentially_stable: p.map(|_| a.exponentially_stable()),
         }

@@ -7,7 +7,8 @@ use biped::GaitFile;
 use biped::Model;
 use biped::gait_file::AnalysisRecord;
 use biped_model::RobotVisitor;
-use biped_runtime::hzd::{Gains, VirtualConstraints, analyze_gait};
+use biped_runtime::hzd::poincare::{JacobianMethod, PoincareConfig};
+use biped_runtime::hzd::{Gains, VirtualConstraints, analyze_gait_with};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -28,9 +29,38 @@ pub(crate) struct AnalyzeArgs {
     /// Ground slope (rad; positive = downhill in the walking direction), within +-0.5.
     #[arg(long, value_parser = crate::numbers::parse_slope, allow_hyphen_values = true)]
     slope: Option<f64>,
+    /// How the full-order map's Jacobian is found: `exact` (the variational equations) or
+    /// `differences` (central differences, step 1e-5: the cross-check).
+    #[arg(long, value_enum, default_value_t = Jacobian::Exact)]
+    jacobian: Jacobian,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// `--jacobian`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Jacobian {
+    /// The variational equations.
+    Exact,
+    /// Central differences.
+    Differences,
+}
+
+impl Jacobian {
+    fn method(self) -> JacobianMethod {
+        match self {
+            Self::Exact => JacobianMethod::Exact,
+            Self::Differences => JacobianMethod::CentralDifferences(1e-5),
+        }
+    }
+
+    fn key(self) -> &'static str {
+        match self {
+            Self::Exact => "exact",
+            Self::Differences => "central_differences",
+        }
+    }
 }
 
 pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
@@ -40,7 +70,9 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
     file.check_model(model.name())?;
     let parameters = model.parameters(&args.params)?;
     let slope = file.slope_or(args.slope);
-    let report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains()?, slope })??;
+    let poincare = PoincareConfig { jacobian: args.jacobian.method(), ..PoincareConfig::default() };
+    let mut report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains()?, slope, poincare })??;
+    report.jacobian = report.poincare_eigenvalues.is_some().then(|| args.jacobian.key().to_owned());
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
@@ -53,13 +85,14 @@ struct Analyze<'a> {
     file: &'a GaitFile,
     gains: Gains,
     slope: f64,
+    poincare: PoincareConfig,
 }
 
 impl RobotVisitor for Analyze<'_> {
     type Output = Result<AnalysisRecord>;
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
-        let analysis = analyze_gait(robot, &self.file.gait::<M>()?, self.gains)?;
+        let analysis = analyze_gait_with(robot, &self.file.gait::<M>()?, self.gains, &self.poincare)?;
         Ok(AnalysisRecord::new(robot, &analysis, self.slope))
     }
 }

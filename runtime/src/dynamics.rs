@@ -1,7 +1,7 @@
 //! The swing-phase flow `D(q) ddq + C(q, dq) dq + G(q) = B(q) u` (paper eqs. 17, 22-24).
 
-use crate::Robot;
 use crate::linalg::solve_spd;
+use crate::{Real, Robot};
 use nalgebra::SVector;
 
 /// Why the flow could not be evaluated.
@@ -24,23 +24,24 @@ pub enum DynamicsError {
 }
 
 /// `ddq = D^-1 (B u - C dq - G)`, solved by the unrolled `LDL^T` factorization of `D`
-/// ([`crate::linalg::solve_spd`]).
-pub fn forward_dynamics<R, const N: usize, const M: usize, const NE: usize>(
+/// ([`crate::linalg::solve_spd`]); on any scalar, so that jets carry its derivatives.
+pub fn forward_dynamics<R, T: Real, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
-    q: &SVector<f64, N>,
-    dq: &SVector<f64, N>,
-    u: &SVector<f64, M>,
-) -> Result<SVector<f64, N>, DynamicsError>
+    q: &SVector<T, N>,
+    dq: &SVector<T, N>,
+    u: &SVector<T, M>,
+) -> Result<SVector<T, N>, DynamicsError>
 where
     R: Robot<N, M, NE> + ?Sized,
 {
     let terms = robot.dynamics_terms(q, dq);
     let rhs = robot.input_matrix(q) * u - terms.coriolis_times_dq - terms.gravity_vector;
     solve_spd(&terms.mass_matrix, &rhs).ok_or_else(|| {
-        if q.iter().chain(dq.iter()).chain(u.iter()).all(|x| x.is_finite()) {
-            DynamicsError::SingularMassMatrix { q: q.iter().copied().collect() }
+        let values = |v: &SVector<T, N>| v.iter().map(|x| x.value()).collect();
+        if q.iter().chain(dq.iter()).chain(u.iter()).all(|x| x.value().is_finite()) {
+            DynamicsError::SingularMassMatrix { q: values(q) }
         } else {
-            DynamicsError::NonFinite { q: q.iter().copied().collect(), dq: dq.iter().copied().collect() }
+            DynamicsError::NonFinite { q: values(q), dq: values(dq) }
         }
     })
 }

@@ -15,7 +15,7 @@ mod surface;
 mod zero_dynamics;
 
 pub use admissibility::{AdmissibilityError, check_admissible};
-pub use analysis::{AnalysisError, GaitAnalysis, analyze_gait};
+pub use analysis::{AnalysisError, GaitAnalysis, analyze_gait, analyze_gait_with};
 pub use bezier::{BezierValues, MAX_DEGREE, pack_inputs};
 pub use controller::{Gains, HzdController, HzdTerms};
 pub use gait::{Gait, GaitError, check_rows};

@@ -19,6 +19,7 @@ mod robot;
 pub mod robustness;
 pub mod scalar;
 pub mod simulate;
+pub mod variational;
 
 pub use controller::{ControlError, Controller, UserError, ZeroTorque};
 pub use dynamics::{DynamicsError, forward_dynamics};

@@ -8,6 +8,7 @@
 
 mod coefficients;
 
+use crate::Real;
 use coefficients::*;
 use nalgebra::SMatrix;
 
@@ -20,12 +21,18 @@ const MIN_SHRINK: f64 = 0.333;
 /// See [`SAFETY`].
 const MAX_GROWTH: f64 = 6.0;
 
+/// A tableau coefficient as the state's scalar.
+#[inline(always)]
+fn w<T: Real>(coefficient: f64) -> T {
+    T::from(coefficient)
+}
+
 /// A right-hand side `dx/dt = f(t, x)`.
-pub trait OdeSystem<const R: usize, const C: usize> {
+pub trait OdeSystem<const R: usize, const C: usize, T = f64> {
     /// Why `f` could not be evaluated.
     type Error;
     /// `f(t, x)`.
-    fn derivative(&mut self, t: f64, x: &SMatrix<f64, R, C>) -> Result<SMatrix<f64, R, C>, Self::Error>;
+    fn derivative(&mut self, t: f64, x: &SMatrix<T, R, C>) -> Result<SMatrix<T, R, C>, Self::Error>;
 }
 
 /// Error control and step limits.
@@ -78,59 +85,60 @@ pub enum OdeError<E> {
 /// The last accepted step: its ends, the stages its continuous extension is built from, and
 /// that extension once asked for (three more evaluations, so only when needed).
 #[derive(Debug, Clone, Copy)]
-struct LastStep<const R: usize, const C: usize> {
+struct LastStep<const R: usize, const C: usize, T> {
     t0: f64,
     h: f64,
-    x0: SMatrix<f64, R, C>,
-    x1: SMatrix<f64, R, C>,
+    x0: SMatrix<T, R, C>,
+    x1: SMatrix<T, R, C>,
     /// Stages 1 and 6 to 13 (stage 13 is the derivative at the step's end).
-    stages: [SMatrix<f64, R, C>; 9],
-    dense: Option<[SMatrix<f64, R, C>; 8]>,
+    stages: [SMatrix<T, R, C>; 9],
+    dense: Option<[SMatrix<T, R, C>; 8]>,
 }
 
-impl<const R: usize, const C: usize> LastStep<R, C> {
+impl<const R: usize, const C: usize, T: Real> LastStep<R, C, T> {
     /// A step of length zero at `(t, x)` (the start, or just after a restart).
-    fn at(t: f64, x: SMatrix<f64, R, C>, f: SMatrix<f64, R, C>) -> Self {
+    fn at(t: f64, x: SMatrix<T, R, C>, f: SMatrix<T, R, C>) -> Self {
         Self { t0: t, h: 0.0, x0: x, x1: x, stages: [f; 9], dense: Some([x; 8]) }
     }
 }
 
 /// The order-seven continuous extension of one step.
 #[derive(Debug, Clone, Copy)]
-pub struct Interpolant<'a, const R: usize, const C: usize> {
+pub struct Interpolant<'a, const R: usize, const C: usize, T = f64> {
     t0: f64,
     h: f64,
-    r: &'a [SMatrix<f64, R, C>; 8],
+    r: &'a [SMatrix<T, R, C>; 8],
 }
 
-impl<const R: usize, const C: usize> Interpolant<'_, R, C> {
+impl<const R: usize, const C: usize, T: Real> Interpolant<'_, R, C, T> {
     /// The state at `t` inside the step.
-    pub fn at(&self, t: f64) -> SMatrix<f64, R, C> {
+    pub fn at(&self, t: f64) -> SMatrix<T, R, C> {
         let r = self.r;
         if self.h == 0.0 {
             return r[0];
         }
         let s = (t - self.t0) / self.h;
         let s1 = 1.0 - s;
+        let (s, s1) = (w::<T>(s), w::<T>(s1));
         r[0] + (r[1] + (r[2] + (r[3] + (r[4] + (r[5] + (r[6] + r[7] * s) * s1) * s) * s1) * s) * s1) * s
     }
 }
 
 /// Both ends of the last accepted step: time, state and derivative.
 #[derive(Debug, Clone, Copy)]
-pub struct StepEnds<'a, const R: usize, const C: usize> {
+pub struct StepEnds<'a, const R: usize, const C: usize, T = f64> {
     /// Start time.
     pub t0: f64,
     /// End time.
     pub t1: f64,
     /// State at the start.
-    pub x0: &'a SMatrix<f64, R, C>,
+    pub x0: &'a SMatrix<T, R, C>,
     /// Derivative at the start.
-    pub f0: &'a SMatrix<f64, R, C>,
+    pub f0: &'a SMatrix<T, R, C>,
     /// State at the end.
-    pub x1: &'a SMatrix<f64, R, C>,
+    pub x1: &'a SMatrix<T, R, C>,
     /// Derivative at the end.
-    pub f1: &'a SMatrix<f64, R, C>,
+    pub f1: &'a SMatrix<T, R, C>,
 }
 
 /// Counters of one integration.
@@ -146,22 +154,22 @@ pub struct Stats {
 
 /// The integrator's state between steps.
 #[derive(Debug, Clone)]
-pub struct DormandPrince<const R: usize, const C: usize> {
+pub struct DormandPrince<const R: usize, const C: usize, T = f64> {
     config: IntegratorConfig,
     t: f64,
-    x: SMatrix<f64, R, C>,
-    f: SMatrix<f64, R, C>,
+    x: SMatrix<T, R, C>,
+    f: SMatrix<T, R, C>,
     h: f64,
-    last: LastStep<R, C>,
+    last: LastStep<R, C, T>,
     stats: Stats,
 }
 
-impl<const R: usize, const C: usize> DormandPrince<R, C> {
+impl<const R: usize, const C: usize, T: Real> DormandPrince<R, C, T> {
     /// Starts at `(t0, x0)`, choosing the first step from the local behaviour of `f`.
-    pub fn new<S: OdeSystem<R, C>>(
+    pub fn new<S: OdeSystem<R, C, T>>(
         system: &mut S,
         t0: f64,
-        x0: SMatrix<f64, R, C>,
+        x0: SMatrix<T, R, C>,
         config: IntegratorConfig,
     ) -> Result<Self, OdeError<S::Error>> {
         let mut stats = Stats::default();
@@ -172,7 +180,7 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
     }
 
     /// Restarts from a new state (after an impact), keeping the step size and counters.
-    pub fn restart<S: OdeSystem<R, C>>(&mut self, system: &mut S, t: f64, x: SMatrix<f64, R, C>) -> Result<(), OdeError<S::Error>> {
+    pub fn restart<S: OdeSystem<R, C, T>>(&mut self, system: &mut S, t: f64, x: SMatrix<T, R, C>) -> Result<(), OdeError<S::Error>> {
         self.f = Self::eval(system, t, &x, &mut self.stats)?;
         self.t = t;
         self.x = x;
@@ -186,12 +194,12 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
     }
 
     /// Current state.
-    pub fn x(&self) -> &SMatrix<f64, R, C> {
+    pub fn x(&self) -> &SMatrix<T, R, C> {
         &self.x
     }
 
     /// `f(t, x)` at the current state (kept for the next step: first same as last).
-    pub fn derivative(&self) -> &SMatrix<f64, R, C> {
+    pub fn derivative(&self) -> &SMatrix<T, R, C> {
         &self.f
     }
 
@@ -206,14 +214,14 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
     }
 
     /// Both ends of the last accepted step (no evaluations: for cheap interpolation).
-    pub fn step_ends(&self) -> StepEnds<'_, R, C> {
+    pub fn step_ends(&self) -> StepEnds<'_, R, C, T> {
         let last = &self.last;
         StepEnds { t0: last.t0, t1: last.t0 + last.h, x0: &last.x0, f0: &last.stages[0], x1: &last.x1, f1: &last.stages[8] }
     }
 
     /// The order-seven interpolant of the last accepted step, built on first use (three
     /// evaluations per step).
-    pub fn interpolant<S: OdeSystem<R, C>>(&mut self, system: &mut S) -> Result<Interpolant<'_, R, C>, OdeError<S::Error>> {
+    pub fn interpolant<S: OdeSystem<R, C, T>>(&mut self, system: &mut S) -> Result<Interpolant<'_, R, C, T>, OdeError<S::Error>> {
         if self.last.dense.is_none() {
             let r = Self::continuous_extension(system, &self.last, &mut self.stats)?;
             self.last.dense = Some(r);
@@ -223,34 +231,34 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
         Ok(Interpolant { t0: last.t0, h: last.h, r })
     }
 
-    fn eval<S: OdeSystem<R, C>>(
+    fn eval<S: OdeSystem<R, C, T>>(
         system: &mut S,
         t: f64,
-        x: &SMatrix<f64, R, C>,
+        x: &SMatrix<T, R, C>,
         stats: &mut Stats,
-    ) -> Result<SMatrix<f64, R, C>, OdeError<S::Error>> {
+    ) -> Result<SMatrix<T, R, C>, OdeError<S::Error>> {
         stats.evaluations += 1;
         system.derivative(t, x).map_err(|error| OdeError::System { t, error })
     }
 
-    fn scaled_norm(&self, v: &SMatrix<f64, R, C>, a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>) -> f64 {
+    fn scaled_norm(&self, v: &SMatrix<T, R, C>, a: &SMatrix<T, R, C>, b: &SMatrix<T, R, C>) -> f64 {
         let mut sum = 0.0;
         for i in 0..R * C {
-            let scale = self.config.atol + self.config.rtol * a[i].abs().max(b[i].abs());
-            sum += (v[i] / scale).powi(2);
+            let scale = self.config.atol + self.config.rtol * a[i].value().abs().max(b[i].value().abs());
+            sum += (v[i].value() / scale).powi(2);
         }
         (sum / (R * C) as f64).sqrt()
     }
 
     /// Hairer's starting step: an Euler probe of the second derivative (Hairer, Norsett and
     /// Wanner, Solving ODEs I, II.4, with DOP853's constants).
-    fn initial_step<S: OdeSystem<R, C>>(&mut self, system: &mut S) -> Result<f64, OdeError<S::Error>> {
+    fn initial_step<S: OdeSystem<R, C, T>>(&mut self, system: &mut S) -> Result<f64, OdeError<S::Error>> {
         let x0 = self.x;
         let d0 = self.scaled_norm(&x0, &x0, &x0);
         let d1 = self.scaled_norm(&self.f, &x0, &x0);
         let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
         let h0 = h0.min(self.config.max_step);
-        let x1 = x0 + self.f * h0;
+        let x1 = x0 + self.f * w::<T>(h0);
         let f1 = Self::eval(system, self.t + h0, &x1, &mut self.stats)?;
         let d2 = self.scaled_norm(&(f1 - self.f), &x0, &x0) / h0;
         let h1 = if d1.max(d2) <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / d1.max(d2)).powf(1.0 / 8.0) };
@@ -258,7 +266,7 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
     }
 
     /// Takes one accepted step, ending no later than `t_end`.
-    pub fn step<S: OdeSystem<R, C>>(&mut self, system: &mut S, t_end: f64) -> Result<(), OdeError<S::Error>> {
+    pub fn step<S: OdeSystem<R, C, T>>(&mut self, system: &mut S, t_end: f64) -> Result<(), OdeError<S::Error>> {
         let mut rejected_last = false;
         loop {
             let h = self.h.min(t_end - self.t).min(self.config.max_step);
@@ -267,25 +275,69 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
             }
             let (t, x, k1) = (self.t, self.x, self.f);
             let stats = &mut self.stats;
-            let mut stage = |c: f64, increment: SMatrix<f64, R, C>| Self::eval(system, t + c * h, &(x + increment * h), stats);
-            let k2 = stage(C2, k1 * A21)?;
-            let k3 = stage(C3, k1 * A31 + k2 * A32)?;
-            let k4 = stage(C4, k1 * A41 + k3 * A43)?;
-            let k5 = stage(C5, k1 * A51 + k3 * A53 + k4 * A54)?;
-            let k6 = stage(C6, k1 * A61 + k4 * A64 + k5 * A65)?;
-            let k7 = stage(C7, k1 * A71 + k4 * A74 + k5 * A75 + k6 * A76)?;
-            let k8 = stage(C8, k1 * A81 + k4 * A84 + k5 * A85 + k6 * A86 + k7 * A87)?;
-            let k9 = stage(C9, k1 * A91 + k4 * A94 + k5 * A95 + k6 * A96 + k7 * A97 + k8 * A98)?;
-            let k10 = stage(C10, k1 * A101 + k4 * A104 + k5 * A105 + k6 * A106 + k7 * A107 + k8 * A108 + k9 * A109)?;
-            let k11 = stage(C11, k1 * A111 + k4 * A114 + k5 * A115 + k6 * A116 + k7 * A117 + k8 * A118 + k9 * A119 + k10 * A1110)?;
-            let k12 =
-                stage(1.0, k1 * A121 + k4 * A124 + k5 * A125 + k6 * A126 + k7 * A127 + k8 * A128 + k9 * A129 + k10 * A1210 + k11 * A1211)?;
-            let slope = k1 * B1 + k6 * B6 + k7 * B7 + k8 * B8 + k9 * B9 + k10 * B10 + k11 * B11 + k12 * B12;
-            let x_new = x + slope * h;
+            let mut stage = |c: f64, increment: SMatrix<T, R, C>| Self::eval(system, t + c * h, &(x + increment * w::<T>(h)), stats);
+            let k2 = stage(C2, k1 * w::<T>(A21))?;
+            let k3 = stage(C3, k1 * w::<T>(A31) + k2 * w::<T>(A32))?;
+            let k4 = stage(C4, k1 * w::<T>(A41) + k3 * w::<T>(A43))?;
+            let k5 = stage(C5, k1 * w::<T>(A51) + k3 * w::<T>(A53) + k4 * w::<T>(A54))?;
+            let k6 = stage(C6, k1 * w::<T>(A61) + k4 * w::<T>(A64) + k5 * w::<T>(A65))?;
+            let k7 = stage(C7, k1 * w::<T>(A71) + k4 * w::<T>(A74) + k5 * w::<T>(A75) + k6 * w::<T>(A76))?;
+            let k8 = stage(C8, k1 * w::<T>(A81) + k4 * w::<T>(A84) + k5 * w::<T>(A85) + k6 * w::<T>(A86) + k7 * w::<T>(A87))?;
+            let k9 =
+                stage(C9, k1 * w::<T>(A91) + k4 * w::<T>(A94) + k5 * w::<T>(A95) + k6 * w::<T>(A96) + k7 * w::<T>(A97) + k8 * w::<T>(A98))?;
+            let k10 = stage(
+                C10,
+                k1 * w::<T>(A101)
+                    + k4 * w::<T>(A104)
+                    + k5 * w::<T>(A105)
+                    + k6 * w::<T>(A106)
+                    + k7 * w::<T>(A107)
+                    + k8 * w::<T>(A108)
+                    + k9 * w::<T>(A109),
+            )?;
+            let k11 = stage(
+                C11,
+                k1 * w::<T>(A111)
+                    + k4 * w::<T>(A114)
+                    + k5 * w::<T>(A115)
+                    + k6 * w::<T>(A116)
+                    + k7 * w::<T>(A117)
+                    + k8 * w::<T>(A118)
+                    + k9 * w::<T>(A119)
+                    + k10 * w::<T>(A1110),
+            )?;
+            let k12 = stage(
+                1.0,
+                k1 * w::<T>(A121)
+                    + k4 * w::<T>(A124)
+                    + k5 * w::<T>(A125)
+                    + k6 * w::<T>(A126)
+                    + k7 * w::<T>(A127)
+                    + k8 * w::<T>(A128)
+                    + k9 * w::<T>(A129)
+                    + k10 * w::<T>(A1210)
+                    + k11 * w::<T>(A1211),
+            )?;
+            let slope = k1 * w::<T>(B1)
+                + k6 * w::<T>(B6)
+                + k7 * w::<T>(B7)
+                + k8 * w::<T>(B8)
+                + k9 * w::<T>(B9)
+                + k10 * w::<T>(B10)
+                + k11 * w::<T>(B11)
+                + k12 * w::<T>(B12);
+            let x_new = x + slope * w::<T>(h);
             // The fifth-order estimate, damped by the third-order one where that is smaller
             // (Hairer's stretched error estimate).
-            let third = slope - k1 * BHH1 - k9 * BHH2 - k12 * BHH3;
-            let fifth = k1 * ER1 + k6 * ER6 + k7 * ER7 + k8 * ER8 + k9 * ER9 + k10 * ER10 + k11 * ER11 + k12 * ER12;
+            let third = slope - k1 * w::<T>(BHH1) - k9 * w::<T>(BHH2) - k12 * w::<T>(BHH3);
+            let fifth = k1 * w::<T>(ER1)
+                + k6 * w::<T>(ER6)
+                + k7 * w::<T>(ER7)
+                + k8 * w::<T>(ER8)
+                + k9 * w::<T>(ER9)
+                + k10 * w::<T>(ER10)
+                + k11 * w::<T>(ER11)
+                + k12 * w::<T>(ER12);
             let (e5, e3) = (self.scaled_sum(&fifth, &x, &x_new), self.scaled_sum(&third, &x, &x_new));
             let denominator = if e5 + 0.01 * e3 > 0.0 { e5 + 0.01 * e3 } else { 1.0 };
             let err = h * e5 / (denominator * (R * C) as f64).sqrt();
@@ -320,33 +372,63 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
     }
 
     /// `sum (v_i / scale_i)^2`, the scale from both ends of the step.
-    fn scaled_sum(&self, v: &SMatrix<f64, R, C>, a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>) -> f64 {
+    fn scaled_sum(&self, v: &SMatrix<T, R, C>, a: &SMatrix<T, R, C>, b: &SMatrix<T, R, C>) -> f64 {
         let mut sum = 0.0;
         for i in 0..R * C {
-            let scale = self.config.atol + self.config.rtol * a[i].abs().max(b[i].abs());
-            sum += (v[i] / scale).powi(2);
+            let scale = self.config.atol + self.config.rtol * a[i].value().abs().max(b[i].value().abs());
+            sum += (v[i].value() / scale).powi(2);
         }
         sum
     }
 
     /// The order-seven interpolant of a step, from its stages 1 and 6-13 and three more.
-    fn continuous_extension<S: OdeSystem<R, C>>(
+    fn continuous_extension<S: OdeSystem<R, C, T>>(
         system: &mut S,
-        last: &LastStep<R, C>,
+        last: &LastStep<R, C, T>,
         stats: &mut Stats,
-    ) -> Result<[SMatrix<f64, R, C>; 8], OdeError<S::Error>> {
+    ) -> Result<[SMatrix<T, R, C>; 8], OdeError<S::Error>> {
         let (t, h, x) = (last.t0, last.h, last.x0);
         let [k1, k6, k7, k8, k9, k10, k11, k12, k13] = last.stages;
-        let mut stage = |c: f64, increment: SMatrix<f64, R, C>| Self::eval(system, t + c * h, &(x + increment * h), stats);
-        let k14 = stage(C14, k1 * A141 + k7 * A147 + k8 * A148 + k9 * A149 + k10 * A1410 + k11 * A1411 + k12 * A1412 + k13 * A1413)?;
-        let k15 = stage(C15, k1 * A151 + k6 * A156 + k7 * A157 + k8 * A158 + k11 * A1511 + k12 * A1512 + k13 * A1513 + k14 * A1514)?;
-        let k16 = stage(C16, k1 * A161 + k6 * A166 + k7 * A167 + k8 * A168 + k9 * A169 + k13 * A1613 + k14 * A1614 + k15 * A1615)?;
+        let mut stage = |c: f64, increment: SMatrix<T, R, C>| Self::eval(system, t + c * h, &(x + increment * w::<T>(h)), stats);
+        let k14 = stage(
+            C14,
+            k1 * w::<T>(A141)
+                + k7 * w::<T>(A147)
+                + k8 * w::<T>(A148)
+                + k9 * w::<T>(A149)
+                + k10 * w::<T>(A1410)
+                + k11 * w::<T>(A1411)
+                + k12 * w::<T>(A1412)
+                + k13 * w::<T>(A1413),
+        )?;
+        let k15 = stage(
+            C15,
+            k1 * w::<T>(A151)
+                + k6 * w::<T>(A156)
+                + k7 * w::<T>(A157)
+                + k8 * w::<T>(A158)
+                + k11 * w::<T>(A1511)
+                + k12 * w::<T>(A1512)
+                + k13 * w::<T>(A1513)
+                + k14 * w::<T>(A1514),
+        )?;
+        let k16 = stage(
+            C16,
+            k1 * w::<T>(A161)
+                + k6 * w::<T>(A166)
+                + k7 * w::<T>(A167)
+                + k8 * w::<T>(A168)
+                + k9 * w::<T>(A169)
+                + k13 * w::<T>(A1613)
+                + k14 * w::<T>(A1614)
+                + k15 * w::<T>(A1615),
+        )?;
         let stages = [k1, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16];
         let difference = last.x1 - x;
-        let bspl = k1 * h - difference;
-        let mut r = [x, difference, bspl, difference - k13 * h - bspl, x, x, x, x];
+        let bspl = k1 * w::<T>(h) - difference;
+        let mut r = [x, difference, bspl, difference - k13 * w::<T>(h) - bspl, x, x, x, x];
         for (row, weights) in DENSE.iter().enumerate() {
-            r[4 + row] = stages.iter().zip(weights).fold(SMatrix::zeros(), |sum, (k, w)| sum + k * *w) * h;
+            r[4 + row] = stages.iter().zip(weights).fold(SMatrix::zeros(), |sum, (k, &weight)| sum + k * w::<T>(weight)) * w::<T>(h);
         }
         Ok(r)
     }
@@ -354,17 +436,17 @@ impl<const R: usize, const C: usize> DormandPrince<R, C> {
 
 /// One classical fourth-order Runge-Kutta step of size `h` (fixed-step baseline for
 /// benchmarks and for users who want a fixed grid).
-pub fn rk4_step<S: OdeSystem<R, C>, const R: usize, const C: usize>(
+pub fn rk4_step<S: OdeSystem<R, C, T>, const R: usize, const C: usize, T: Real>(
     system: &mut S,
     t: f64,
-    x: &SMatrix<f64, R, C>,
+    x: &SMatrix<T, R, C>,
     h: f64,
-) -> Result<SMatrix<f64, R, C>, S::Error> {
+) -> Result<SMatrix<T, R, C>, S::Error> {
     let k1 = system.derivative(t, x)?;
-    let k2 = system.derivative(t + 0.5 * h, &(x + k1 * (0.5 * h)))?;
-    let k3 = system.derivative(t + 0.5 * h, &(x + k2 * (0.5 * h)))?;
-    let k4 = system.derivative(t + h, &(x + k3 * h))?;
-    Ok(x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0))
+    let k2 = system.derivative(t + 0.5 * h, &(x + k1 * w::<T>(0.5 * h)))?;
+    let k3 = system.derivative(t + 0.5 * h, &(x + k2 * w::<T>(0.5 * h)))?;
+    let k4 = system.derivative(t + h, &(x + k3 * w::<T>(h)))?;
+    Ok(x + (k1 + (k2 + k3) * w::<T>(2.0) + k4) * w::<T>(h / 6.0))
 }
 
 /// Finds `t` in `[a, b]` with `f(t) = 0` given `f(a)` and `f(b)` of opposite signs, by the

@@ -17,8 +17,9 @@ pub use continuation::{
 };
 pub use start::{StartSearch, find_start};
 
-use crate::hzd::poincare::{eigenvalues, jacobian as difference_jacobian};
-use crate::simulate::{Outcome, SimConfig, State, simulate, split, state};
+use crate::hzd::poincare::{JacobianMethod, eigenvalues, jacobian as difference_jacobian};
+use crate::simulate::{Outcome, SimConfig, State, StepRecord, simulate, split, state};
+use crate::variational::{DerivativeError, StepDerivatives, step_derivatives};
 use crate::{Robot, ZeroTorque};
 use nalgebra::{DMatrix, DVector, SVector};
 
@@ -27,8 +28,8 @@ use nalgebra::{DMatrix, DVector, SVector};
 pub struct PassiveConfig {
     /// The simulation of one step: its tolerances set the map's accuracy.
     pub simulation: SimConfig,
-    /// Central-difference step of the Jacobian, relative to `1 + |x_j|`.
-    pub difference_step: f64,
+    /// How the Jacobian is found.
+    pub jacobian: JacobianMethod,
     /// Newton stops when `|P^p(x) - x|` (2-norm over `[q; dq]`) is below this.
     pub tolerance: f64,
     /// At most this many Newton iterations.
@@ -36,14 +37,14 @@ pub struct PassiveConfig {
 }
 
 impl Default for PassiveConfig {
-    /// `rtol = atol = 1e-12` (so the map is accurate to about `1e-12`), residual `1e-11`,
-    /// difference step `1e-5` (the Jacobian to about `1e-7`: truncation `h^2` against the map's
-    /// `1e-12 / h`).
+    /// `rtol = atol = 1e-12` (so the map is accurate to about `1e-12`), residual `1e-11`, the
+    /// exact Jacobian (central differences at `1e-5` would give it to about `1e-7`: truncation
+    /// `h^2` against the map's `1e-12 / h`).
     fn default() -> Self {
         let mut simulation = SimConfig { max_steps: 1, duration: 10.0, ..SimConfig::walking() };
         simulation.integrator.rtol = 1e-12;
         simulation.integrator.atol = 1e-12;
-        Self { simulation, difference_step: 1e-5, tolerance: 1e-11, max_iterations: 25 }
+        Self { simulation, jacobian: JacobianMethod::Exact, tolerance: 1e-11, max_iterations: 25 }
     }
 }
 
@@ -75,7 +76,7 @@ pub struct PassiveGait<const N: usize> {
     pub residual: f64,
     /// Newton iterations taken.
     pub iterations: usize,
-    /// `dP^p/dx` at the fixed point (`2N x 2N`, over `[q; dq]`), by central differences.
+    /// `dP^p/dx` at the fixed point (`2N x 2N`, over `[q; dq]`), by the configuration's method.
     pub jacobian: DMatrix<f64>,
     /// All `2N` eigenvalues of the Jacobian as `(re, im)`, largest modulus first. The trivial
     /// one is included: a shift along the orbit does not change the next post-impact state, so
@@ -186,9 +187,42 @@ pub enum PassiveError {
     /// The eigenvalue solver failed.
     #[error("the eigenvalue problem failed")]
     Eigenvalues,
+    /// A step's exact derivatives could not be found.
+    #[error("the step map's exact Jacobian: {0}")]
+    Derivatives(DerivativeError),
     /// The slope was refused.
     #[error(transparent)]
     Slope(#[from] crate::ground::SlopeError),
+}
+
+/// `(q, dq)` of a `[q; dq]` vector, refused unless it has `2N` finite entries.
+fn checked_state<const N: usize>(x: &DVector<f64>) -> Result<(SVector<f64, N>, SVector<f64, N>), PassiveError> {
+    if x.len() != 2 * N || !x.iter().all(|v| v.is_finite()) {
+        return Err(PassiveError::BadState { expected: 2 * N, got: x.iter().copied().collect() });
+    }
+    Ok(split(&State::<N>::from_fn(|i, j| x[j * N + i])))
+}
+
+/// The next post-impact state and the orbit's record of the step `record` from `(q, dq)`.
+fn orbit_step<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    (q, dq): (SVector<f64, N>, SVector<f64, N>),
+    step: &StepRecord<N>,
+) -> (DVector<f64>, OrbitStep<N>)
+where
+    R: Robot<N, M, NE>,
+{
+    let next = DVector::from_iterator(2 * N, step.q_plus.iter().chain(step.dq_plus.iter()).copied());
+    let record = OrbitStep {
+        q_plus: q,
+        dq_plus: dq,
+        duration: step.t_impact - step.t_start,
+        step_length: step.step_length,
+        impact_loss: robot.kinetic_energy(&step.q_minus, &step.dq_minus) - robot.kinetic_energy(&step.q_plus, &step.dq_plus),
+        potential_released: robot.potential_energy(&q) - robot.potential_energy(&step.q_minus),
+        inter_leg_angle: inter_leg_angle(robot, &step.q_minus),
+    };
+    (next, record)
 }
 
 /// One passive step from the post-impact state `x = [q; dq]`: the next post-impact state and
@@ -201,25 +235,58 @@ pub fn passive_step<R, const N: usize, const M: usize, const NE: usize>(
 where
     R: Robot<N, M, NE>,
 {
-    if x.len() != 2 * N || !x.iter().all(|v| v.is_finite()) {
-        return Err(PassiveError::BadState { expected: 2 * N, got: x.iter().copied().collect() });
-    }
-    let (q, dq) = split(&State::<N>::from_fn(|i, j| x[j * N + i]));
+    let (q, dq) = checked_state(x)?;
     let sim = simulate(robot, &ZeroTorque, &q, &dq, &SimConfig { max_steps: 1, ..config.simulation });
     let (Some(step), Outcome::StepLimit { .. }) = (sim.steps.first(), &sim.outcome) else {
         return Err(PassiveError::Step { step: 0, outcome: sim.outcome });
     };
-    let next = DVector::from_iterator(2 * N, step.q_plus.iter().chain(step.dq_plus.iter()).copied());
-    let record = OrbitStep {
-        q_plus: q,
-        dq_plus: dq,
-        duration: step.t_impact - step.t_start,
-        step_length: step.step_length,
-        impact_loss: robot.kinetic_energy(&step.q_minus, &step.dq_minus) - robot.kinetic_energy(&step.q_plus, &step.dq_plus),
-        potential_released: robot.potential_energy(&q) - robot.potential_energy(&step.q_minus),
-        inter_leg_angle: inter_leg_angle(robot, &step.q_minus),
-    };
-    Ok((next, record))
+    Ok(orbit_step(robot, (q, dq), step))
+}
+
+/// `P^p(x)`, the records of its `p` steps, and when asked for its exact Jacobian.
+struct Stride<const N: usize> {
+    next: DVector<f64>,
+    steps: Vec<OrbitStep<N>>,
+    /// `dP^p/dx`, the product of the steps' from the variational equations.
+    jacobian: Option<DMatrix<f64>>,
+}
+
+/// [`Stride`] from `x`, with its Jacobian when `jacobian` is set.
+fn stride<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    x: &DVector<f64>,
+    period_steps: usize,
+    config: &PassiveConfig,
+    jacobian: bool,
+) -> Result<Stride<N>, PassiveError>
+where
+    R: Robot<N, M, NE>,
+{
+    let mut x = x.clone();
+    let mut steps = Vec::with_capacity(period_steps);
+    let mut product = jacobian.then(|| DMatrix::identity(2 * N, 2 * N));
+    for k in 0..period_steps.max(1) {
+        let at_step = |outcome| PassiveError::Step { step: k, outcome };
+        let (next, record) = match product.as_mut() {
+            None => passive_step(robot, &x, config).map_err(|e| match e {
+                PassiveError::Step { outcome, .. } => at_step(outcome),
+                other => other,
+            })?,
+            Some(product) => {
+                let start = checked_state(&x)?;
+                let derivatives =
+                    step_derivatives(robot, &ZeroTorque, (&start.0, &start.1), 0.0, &config.simulation).map_err(|e| match e {
+                        DerivativeError::Step(outcome) => at_step(outcome),
+                        other => PassiveError::Derivatives(other),
+                    })?;
+                *product = StepDerivatives::<N>::with_respect_to_start(&derivatives.post_impact) * &*product;
+                orbit_step(robot, start, &derivatives.record)
+            }
+        };
+        steps.push(record);
+        x = next;
+    }
+    Ok(Stride { next: x, steps, jacobian: product })
 }
 
 /// `P^p(x)` and the records of its `p` steps.
@@ -232,21 +299,30 @@ pub fn stride_map<R, const N: usize, const M: usize, const NE: usize>(
 where
     R: Robot<N, M, NE>,
 {
-    let mut x = x.clone();
-    let mut steps = Vec::with_capacity(period_steps);
-    for k in 0..period_steps.max(1) {
-        let (next, record) = passive_step(robot, &x, config).map_err(|e| match e {
-            PassiveError::Step { outcome, .. } => PassiveError::Step { step: k, outcome },
-            other => other,
-        })?;
-        steps.push(record);
-        x = next;
+    stride(robot, x, period_steps, config, false).map(|stride| (stride.next, stride.steps))
+}
+
+/// `dP^p/dx` at `x`, by the configuration's method.
+fn stride_jacobian<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    x: &DVector<f64>,
+    period_steps: usize,
+    config: &PassiveConfig,
+) -> Result<DMatrix<f64>, PassiveError>
+where
+    R: Robot<N, M, NE>,
+{
+    match config.jacobian {
+        JacobianMethod::Exact => Ok(stride(robot, x, period_steps, config, true)?.jacobian.expect("asked for")),
+        JacobianMethod::CentralDifferences(step) => {
+            let map = |x: &DVector<f64>| stride_map(robot, x, period_steps, config).map(|(next, steps)| (next, steps[0].duration));
+            difference_jacobian(&map, x, step)
+        }
     }
-    Ok((x, steps))
 }
 
 /// The passive gait of period `period_steps` nearest `guess` (a post-impact `[q; dq]`), by
-/// Newton's method on `P^p(x) - x` with a central-difference Jacobian and a backtracking line
+/// Newton's method on `P^p(x) - x` (the Jacobian by the configuration's method) and a backtracking line
 /// search on the residual. The slope is the robot's ([`crate::ground::OnSlope`]).
 pub fn passive_gait<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
@@ -262,12 +338,11 @@ where
         return Err(PassiveError::NotDownhill { gravity_along });
     }
     let p = period_steps.max(1);
-    let map = |x: &DVector<f64>| stride_map(robot, x, p, config).map(|(next, steps)| (next, steps[0].duration));
     let mut x = guess.clone();
     let (mut image, mut steps) = stride_map(robot, &x, p, config)?;
     let mut residual = (&image - &x).norm();
     let mut iterations = 0;
-    let mut jacobian = difference_jacobian(&map, &x, config.difference_step)?;
+    let mut jacobian = stride_jacobian(robot, &x, p, config)?;
     while residual > config.tolerance {
         if iterations >= config.max_iterations {
             return Err(PassiveError::NotConverged { residual, iterations });
@@ -295,7 +370,7 @@ where
         if !residual.is_finite() {
             return Err(PassiveError::NotConverged { residual, iterations });
         }
-        jacobian = difference_jacobian(&map, &x, config.difference_step)?;
+        jacobian = stride_jacobian(robot, &x, p, config)?;
     }
     let eigenvalues = eigenvalues(&jacobian).ok_or(PassiveError::Eigenvalues)?;
     Ok(PassiveGait { steps, residual, iterations, jacobian, eigenvalues })

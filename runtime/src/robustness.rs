@@ -17,4 +17,4 @@ pub use rough::{
     FirstPassage, PassageEstimate, PlantTrial, TorquesOnly, draw_parameters, estimate_passage, first_passages, plant_trials, trial_seed,
     walk_until_failure,
 };
-pub use sensitivity::{LinearizedStep, SensitivityError, SensitivityNorm, linearize_step, sensitivity_norm};
+pub use sensitivity::{LinearizedStep, SensitivityNorm, linearize_step, sensitivity_norm};

@@ -292,6 +292,11 @@ fn hzd_benches(runner: &mut Runner) {
     runner.bench("three_link/full_poincare", None, |_| {
         black_box(full_order_poincare(&robot, &fast, black_box(&zd.q_minus), &zd.dq_minus, &poincare).ok());
     });
+    // The cross-check's cost: the same with central differences (13 simulations a Jacobian).
+    let differences = PoincareConfig { jacobian: biped_runtime::hzd::poincare::JacobianMethod::CentralDifferences(1e-5), ..poincare };
+    runner.bench("three_link/full_poincare_differences", None, |_| {
+        black_box(full_order_poincare(&robot, &fast, black_box(&zd.q_minus), &zd.dq_minus, &differences).ok());
+    });
 }
 
 /// One closed-loop step from just after the impact of a pre-impact state (slightly different

@@ -55,11 +55,26 @@ impl<const N: usize, const M: usize> GaitAnalysis<N, M> {
 }
 
 /// Analyzes `gait` on `robot` under the output `gains`: the zero dynamics on [`DEFAULT_NODES`]
-/// intervals, then, when the orbit exists, its metrics and the full-order map from its fixed point.
+/// intervals, then, when the orbit exists, its metrics and the full-order map from its fixed point
+/// (with the exact Jacobian).
 pub fn analyze_gait<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     gait: &Gait<M>,
     gains: Gains,
+) -> Result<GaitAnalysis<N, M>, AnalysisError>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    analyze_gait_with(robot, gait, gains, &PoincareConfig::default())
+}
+
+/// [`analyze_gait`] with the full-order map's settings (central differences as a cross-check,
+/// other tolerances).
+pub fn analyze_gait_with<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    gait: &Gait<M>,
+    gains: Gains,
+    poincare: &PoincareConfig,
 ) -> Result<GaitAnalysis<N, M>, AnalysisError>
 where
     R: VirtualConstraints<N, M, NE>,
@@ -70,6 +85,6 @@ where
     }
     let metrics = zero_dynamics.metrics(robot);
     let controller = HzdController::new(robot, gait, gains);
-    let full_order = full_order_poincare(robot, &controller, &zero_dynamics.q_minus, &zero_dynamics.dq_minus, &PoincareConfig::default())?;
+    let full_order = full_order_poincare(robot, &controller, &zero_dynamics.q_minus, &zero_dynamics.dq_minus, poincare)?;
     Ok(GaitAnalysis { zero_dynamics, metrics, full_order: Some(full_order), gains })
 }

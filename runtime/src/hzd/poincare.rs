@@ -1,19 +1,32 @@
 //! The full-order Poincare map on the section just before impact: its fixed point by Newton's
-//! method and the eigenvalues of its Jacobian (central differences; faer for the spectrum).
+//! method and the eigenvalues of its Jacobian (exact from the variational equations, or central
+//! differences as a cross-check; faer for the spectrum).
 
 use crate::Robot;
 use crate::controller::Controller;
 use crate::impact::impact_map;
 use crate::simulate::{Outcome, SimConfig, simulate};
+use crate::variational::{DerivativeError, impact_jacobian, step_derivatives};
 use nalgebra::{DMatrix, DVector, SVector};
+
+/// How a step map's Jacobian is found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JacobianMethod {
+    /// From the variational equations ([`crate::variational`]): exact to the integrator's
+    /// tolerance, at the cost of about two simulations.
+    Exact,
+    /// Central differences, the step relative to each coordinate's `1 + |x_j|`: `2N + 1`
+    /// simulations, and the differences' error (about `1e-8` at `1e-5`). The cross-check.
+    CentralDifferences(f64),
+}
 
 /// Settings of the fixed-point search.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoincareConfig {
     /// The simulation of one step (its tolerances set the map's accuracy).
     pub simulation: SimConfig,
-    /// Central-difference step for the Jacobian, relative to each coordinate's scale.
-    pub difference_step: f64,
+    /// How the Jacobian is found.
+    pub jacobian: JacobianMethod,
     /// Newton stops when `|P(x) - x|` is below this.
     pub tolerance: f64,
     /// At most this many Newton iterations.
@@ -21,12 +34,12 @@ pub struct PoincareConfig {
 }
 
 impl Default for PoincareConfig {
-    /// `rtol = 1e-12`, difference step `1e-5`: the Jacobian to about `1e-8`.
+    /// `rtol = 1e-12`, the exact Jacobian.
     fn default() -> Self {
         let mut simulation = SimConfig { max_steps: 1, duration: 10.0, ..SimConfig::walking() };
         simulation.integrator.rtol = 1e-12;
         simulation.integrator.atol = 1e-12;
-        Self { simulation, difference_step: 1e-5, tolerance: 1e-10, max_iterations: 20 }
+        Self { simulation, jacobian: JacobianMethod::Exact, tolerance: 1e-10, max_iterations: 20 }
     }
 }
 
@@ -39,6 +52,8 @@ pub struct FullOrderPoincare<const N: usize> {
     pub dq_minus: SVector<f64, N>,
     /// `|P(x*) - x*|` at the end.
     pub residual: f64,
+    /// `|P(x) - x|` at every Newton iterate, the start first.
+    pub residuals: Vec<f64>,
     /// Newton iterations taken.
     pub iterations: usize,
     /// Step period of the orbit (s).
@@ -83,6 +98,20 @@ pub enum PoincareError {
     /// The eigenvalue solver failed.
     #[error("the eigenvalue problem failed")]
     Eigenvalues,
+    /// The step's exact derivatives could not be found.
+    #[error("the step map's exact Jacobian: {0}")]
+    Derivatives(DerivativeError),
+}
+
+impl From<DerivativeError> for PoincareError {
+    fn from(error: DerivativeError) -> Self {
+        match error {
+            DerivativeError::Step(Outcome::InvalidImpact { t, reason }) => Self::InvalidImpact { t, reason },
+            DerivativeError::Step(outcome) => Self::Step(outcome),
+            DerivativeError::Impact(error) => Self::Impact(error),
+            other => Self::Derivatives(other),
+        }
+    }
 }
 
 /// `P(x-)`: impact, then one closed-loop swing phase to the next impact. Returns the next
@@ -112,6 +141,28 @@ where
     }
 }
 
+/// `P(x-)` with its exact Jacobian `dP/dx-`: the impact map's Jacobian, then the swing
+/// phase's from the variational equations ([`crate::variational`]).
+pub fn step_map_with_jacobian<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    x: &DVector<f64>,
+    config: &SimConfig,
+) -> Result<(DVector<f64>, f64, DMatrix<f64>), PoincareError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
+    let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
+    let impact = impact_map(robot, &q, &dq, f64::INFINITY)?;
+    let step = step_derivatives(robot, controller, (&impact.q_plus, &impact.dq_plus), 0.0, config)?;
+    let jacobian = step.pre_impact.columns(0, 2 * N) * impact_jacobian(robot, &q, &dq)?;
+    let record = &step.record;
+    let next = DVector::from_iterator(2 * N, record.q_minus.iter().chain(record.dq_minus.iter()).copied());
+    Ok((next, record.t_impact - record.t_start, jacobian))
+}
+
 /// Finds the fixed point of the step map from `(q0, dq0)` and the eigenvalues of its Jacobian.
 pub fn full_order_poincare<R, C, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
@@ -124,38 +175,39 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let map = |x: &DVector<f64>| step_map(robot, controller, x, &config.simulation);
+    let evaluate = |x: &DVector<f64>| match config.jacobian {
+        JacobianMethod::Exact => step_map_with_jacobian(robot, controller, x, &config.simulation),
+        JacobianMethod::CentralDifferences(step) => {
+            let map = |x: &DVector<f64>| step_map(robot, controller, x, &config.simulation);
+            let (image, period) = map(x)?;
+            Ok((image, period, jacobian(&map, x, step)?))
+        }
+    };
     let mut x = DVector::from_iterator(2 * N, q0.iter().chain(dq0.iter()).copied());
-    let mut iterations = 0;
-    let (mut image, mut period) = map(&x)?;
-    let mut residual = (&image - &x).norm();
-    let mut jacobian = jacobian(&map, &x, config.difference_step)?;
-    while residual > config.tolerance {
-        if iterations >= config.max_iterations {
+    let mut residuals = Vec::new();
+    loop {
+        let (image, period, jacobian) = evaluate(&x)?;
+        let residual = (&image - &x).norm();
+        residuals.push(residual);
+        let iterations = residuals.len() - 1;
+        if residual <= config.tolerance {
+            let eigenvalues = eigenvalues(&jacobian).ok_or(PoincareError::Eigenvalues)?;
+            return Ok(FullOrderPoincare {
+                q_minus: SVector::from_fn(|i, _| x[i]),
+                dq_minus: SVector::from_fn(|i, _| x[N + i]),
+                residual,
+                residuals,
+                iterations,
+                period,
+                eigenvalues,
+            });
+        }
+        if iterations >= config.max_iterations || !residual.is_finite() {
             return Err(PoincareError::NotConverged { residual, iterations });
         }
-        let shifted = &jacobian - DMatrix::identity(2 * N, 2 * N);
-        let step = shifted.lu().solve(&(&x - &image)).ok_or(PoincareError::NotConverged { residual, iterations })?;
-        x += step;
-        iterations += 1;
-        (image, period) = map(&x)?;
-        residual = (&image - &x).norm();
-        if residual > config.tolerance {
-            jacobian = self::jacobian(&map, &x, config.difference_step)?;
-        }
+        let shifted = jacobian - DMatrix::identity(2 * N, 2 * N);
+        x += shifted.lu().solve(&(&x - &image)).ok_or(PoincareError::NotConverged { residual, iterations })?;
     }
-    if iterations > 0 {
-        jacobian = self::jacobian(&map, &x, config.difference_step)?;
-    }
-    let eigenvalues = eigenvalues(&jacobian).ok_or(PoincareError::Eigenvalues)?;
-    Ok(FullOrderPoincare {
-        q_minus: SVector::from_fn(|i, _| x[i]),
-        dq_minus: SVector::from_fn(|i, _| x[N + i]),
-        residual,
-        iterations,
-        period,
-        eigenvalues,
-    })
 }
 
 /// The eigenvalues of a square matrix as `(re, im)`, largest modulus first (faer's dense

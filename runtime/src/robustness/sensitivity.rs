@@ -2,8 +2,8 @@
 //! length answer a change of the ground's height, over all the steps that follow.
 
 use super::FixedPoint;
-use crate::ground::{StepHeights, Terrain};
-use crate::simulate::{Outcome, SimConfig, StepRecord, simulate_on};
+use crate::simulate::SimConfig;
+use crate::variational::{DerivativeError, step_derivatives};
 use crate::{Controller, Robot};
 use nalgebra::{DMatrix, DVector};
 
@@ -22,84 +22,28 @@ pub struct LinearizedStep {
     pub d: DVector<f64>,
 }
 
-/// Why the step map could not be linearized.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SensitivityError {
-    /// A perturbed step did not end in a valid impact.
-    #[error("a perturbed step (input {input}) did not end in a valid impact: {outcome}")]
-    Step {
-        /// The input perturbed (`2N` is the height).
-        input: usize,
-        /// How it ended.
-        outcome: Outcome,
-    },
-}
-
-/// One step from `x` (post-impact `[q; dq]`) landing at height `e`: the next post-impact state
-/// and the indicators.
-fn step<R, C, const N: usize, const M: usize, const NE: usize>(
-    robot: &R,
-    controller: &C,
-    x: &DVector<f64>,
-    e: f64,
-    simulation: &SimConfig,
-) -> Result<(DVector<f64>, [f64; 2]), Outcome>
-where
-    R: Robot<N, M, NE>,
-    C: Controller<N, M, NE>,
-{
-    let q = nalgebra::SVector::<f64, N>::from_fn(|i, _| x[i]);
-    let dq = nalgebra::SVector::<f64, N>::from_fn(|i, _| x[N + i]);
-    let ground = StepHeights::new(vec![e]).map_err(|_| Outcome::NonFinite { t: 0.0 })?;
-    let terrain: &dyn Terrain = &ground;
-    let walk = simulate_on(robot, controller, &q, &dq, &SimConfig { max_steps: 1, ..*simulation }, terrain);
-    match (walk.outcome, walk.steps.first()) {
-        (Outcome::StepLimit { .. }, Some(StepRecord { t_start, t_impact, q_plus, dq_plus, step_length, .. })) => {
-            let next = DVector::from_iterator(2 * N, q_plus.iter().chain(dq_plus.iter()).copied());
-            Ok((next, [t_impact - t_start, *step_length]))
-        }
-        (outcome, _) => Err(outcome),
-    }
-}
-
-/// `A, B, C, D` by central differences of one step (steps `1e-5 (1 + |x_i|)` and `1e-5` m: large enough that the adaptive integrator's noise, about rtol / h, stays near 1e-5 of a derivative),
-/// the columns shared among the cores. `simulation` should integrate tightly (rtol 1e-10).
+/// `A, B, C, D` exactly, from the variational equations of one step
+/// ([`crate::variational::step_derivatives`]). `simulation` should integrate tightly (rtol
+/// 1e-10 or below): the derivatives are those of its map.
 pub fn linearize_step<R, C, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     controller: &C,
     fixed_point: &FixedPoint<N>,
     simulation: &SimConfig,
-) -> Result<LinearizedStep, SensitivityError>
+) -> Result<LinearizedStep, DerivativeError>
 where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
     let (q, dq) = &fixed_point.post_impact;
-    let x0 = DVector::from_iterator(2 * N, q.iter().chain(dq.iter()).copied());
-    let columns = crate::parallel::map_indices(2 * N + 1, |input| {
-        let h = if input < 2 * N { 1e-5 * (1.0 + x0[input].abs()) } else { 1e-5 };
-        let at = |sign: f64| {
-            let mut x = x0.clone();
-            let mut e = 0.0;
-            if input < 2 * N {
-                x[input] += sign * h
-            } else {
-                e = sign * h
-            }
-            step(robot, controller, &x, e, simulation).map_err(|outcome| SensitivityError::Step { input, outcome })
-        };
-        let ((x_plus, y_plus), (x_minus, y_minus)) = (at(1.0)?, at(-1.0)?);
-        let dx = (x_plus - x_minus) / (2.0 * h);
-        let dy = DVector::from_fn(2, |r, _| (y_plus[r] - y_minus[r]) / (2.0 * h));
-        Ok((dx, dy))
-    });
-    let columns: Vec<(DVector<f64>, DVector<f64>)> = columns.into_iter().collect::<Result<_, _>>()?;
+    let step = step_derivatives(robot, controller, (q, dq), 0.0, simulation)?;
     let n = 2 * N;
+    let indicators = DMatrix::from_rows(&[step.duration.clone(), step.step_length.clone()]);
     Ok(LinearizedStep {
-        a: DMatrix::from_fn(n, n, |r, c| columns[c].0[r]),
-        b: columns[n].0.clone(),
-        c: DMatrix::from_fn(2, n, |r, c| columns[c].1[r]),
-        d: columns[n].1.clone(),
+        a: step.post_impact.columns(0, n).into_owned(),
+        b: step.post_impact.column(n).into_owned(),
+        c: indicators.columns(0, n).into_owned(),
+        d: indicators.column(n).into_owned(),
     })
 }
 

@@ -199,8 +199,18 @@ fn analyze_reports_the_zero_dynamics_and_the_full_order_map() {
     assert_eq!(v["stable"], true);
     let delta = v["delta_zero_sq"].as_f64().expect("f64");
     let dominant = &v["poincare_eigenvalues"][0];
-    assert!((dominant[0].as_f64().expect("f64") - delta).abs() < 1e-6, "dominant eigenvalue {dominant} vs delta^2 {delta}");
+    assert!((dominant[0].as_f64().expect("f64") - delta).abs() < 1e-9, "dominant eigenvalue {dominant} vs delta^2 {delta}");
     assert_eq!(numbers(&v["fixed_point"]["q_minus"]).len(), 3);
+    assert_eq!(v["jacobian"], "exact");
+    // The cross-check: central differences give the same spectrum to their own error (1e-8 or so).
+    let differences = json(&["analyze", "--gait", path.to_str().expect("UTF-8"), "--eps", "0.05", "--jacobian", "differences", "--json"]);
+    assert_eq!(differences["jacobian"], "central_differences");
+    for (a, b) in
+        v["poincare_eigenvalues"].as_array().expect("a list").iter().zip(differences["poincare_eigenvalues"].as_array().expect("a list"))
+    {
+        let (a, b) = (numbers(a), numbers(b));
+        assert!((a[0] - b[0]).abs() + (a[1] - b[1]).abs() < 1e-6, "{a:?} vs {b:?}");
+    }
 }
 
 #[test]

@@ -143,7 +143,7 @@ fn the_dominant_full_order_eigenvalue_is_delta_squared_on_the_surface() {
         "the full-order fixed point is the zero-dynamics one"
     );
     let (re, im) = poincare.eigenvalues[0];
-    assert!(im.abs() < 1e-9 && (re - zd.delta_zero_sq).abs() < 1e-6, "dominant eigenvalue {re} + {im}i vs delta^2 = {}", zd.delta_zero_sq);
+    assert!(im.abs() < 1e-9 && (re - zd.delta_zero_sq).abs() < 1e-9, "dominant eigenvalue {re} + {im}i vs delta^2 = {}", zd.delta_zero_sq);
     // A faster controller shrinks the others.
     let fast = HzdController::new(&robot, &gait, Gains::from_epsilon(0.02));
     let quick = full_order_poincare(&robot, &fast, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default()).expect("fixed point");

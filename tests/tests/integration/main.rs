@@ -14,4 +14,5 @@ mod model_files;
 mod other_robots;
 mod passive;
 mod robustness;
+mod variational;
 mod walk;

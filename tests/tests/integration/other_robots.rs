@@ -42,7 +42,7 @@ fn verify<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const
     }
     let poincare = full_order_poincare(robot, &controller, &zd.q_minus, &zd.dq_minus, &PoincareConfig::default()).expect("fixed point");
     let (re, im) = poincare.eigenvalues[0];
-    assert!(im.abs() < 1e-9 && (re - zd.delta_zero_sq).abs() < 1e-6, "dominant eigenvalue {re}{im:+}i, delta^2 {}", zd.delta_zero_sq);
+    assert!(im.abs() < 1e-9 && (re - zd.delta_zero_sq).abs() < 1e-9, "dominant eigenvalue {re}{im:+}i, delta^2 {}", zd.delta_zero_sq);
     assert!(poincare.spectral_radius() < 1.0);
     (zd, sim)
 }

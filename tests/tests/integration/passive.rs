@@ -56,8 +56,8 @@ fn the_step_maps_jacobian_predicts_how_a_small_perturbation_evolves() {
         assert!((&actual - &linear).norm() < 1e-3 * deviation.norm() + 1e-10, "step {step}: {actual} vs {linear}");
         (deviation, state) = (actual, next);
     }
-    // The same spectrum from twice the difference step (its error, O(h^2), is about 1e-7).
-    let coarse = PassiveConfig { difference_step: 2e-5, ..config };
+    // The same spectrum from central differences (their error, O(h^2) at h = 1e-5, is about 1e-7).
+    let coarse = PassiveConfig { jacobian: biped_runtime::hzd::poincare::JacobianMethod::CentralDifferences(1e-5), ..config };
     let other = passive_gait(&sloped, &x, 1, &coarse).expect("a passive gait");
     for (a, b) in gait.eigenvalues.iter().zip(&other.eigenvalues) {
         assert!((a.0 - b.0).abs() + (a.1 - b.1).abs() < 1e-6, "{a:?} vs {b:?}");

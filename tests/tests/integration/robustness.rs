@@ -535,13 +535,13 @@ fn the_linearized_step_predicts_a_walk_over_a_small_step_and_its_norm_sums_the_r
     assert!(norm.spectral_radius < 1.0 && norm.norm.is_finite() && norm.norm > 0.0, "{norm:?}");
     assert!((norm.norm.powi(2) - norm.step_time.powi(2) - norm.step_length.powi(2)).abs() < 1e-12 * norm.norm.powi(2));
     // The post-impact map is conjugate to the pre-impact one that `analyze` differentiates: the
-    // same dominant eigenvalue (both by central differences, steps 1e-5 and 1e-6).
+    // same dominant eigenvalue (both exact).
     let (q_minus, dq_minus) = fixed.pre_impact;
     let config = biped_runtime::hzd::poincare::PoincareConfig::default();
     let poincare =
         biped_runtime::hzd::poincare::full_order_poincare(&robot, &controller, &q_minus, &dq_minus, &config).expect("fixed point");
     let radius = poincare.eigenvalues.iter().map(|(re, im)| re.hypot(*im)).fold(0.0, f64::max);
-    assert!((radius - norm.spectral_radius).abs() < 1e-5, "{radius} vs {}", norm.spectral_radius);
+    assert!((radius - norm.spectral_radius).abs() < 1e-9, "{radius} vs {}", norm.spectral_radius);
     // A real walk over a 0.1 mm step down at step 0, then flat: the step times and lengths
     // deviate from the gait's by y_k e to first order.
     let e = -1e-4;

@@ -1,0 +1,254 @@
+//! Exact first derivatives of one step of the hybrid system: the swing phase's variational
+//! equations integrated as forward-mode jets, the saltation at the guard, and the impact map's
+//! Jacobian.
+//!
+//! The jets run through the Dormand-Prince steps that their values choose (the step sizes are
+//! not differentiated), so what they give is the derivative of the integrator's own map, exact
+//! to its tolerance, with none of a difference quotient's truncation or cancellation. The step
+//! ends where the values' simulation found the impact, at `t*`. Moving the start moves `t*`
+//! too: with `g = y_swing(q) - e` the foot's height above the landing, `dt* = -dg / g'` (`g'`
+//! the foot's vertical speed), and the state at impact moves by `dx + f(x) dt*` (the saltation
+//! of a guard crossing). Both are done in jet arithmetic, so the impact map then carries the
+//! derivatives on to the next step's start.
+
+use crate::controller::{ControlError, Controller};
+use crate::dynamics::{DynamicsError, forward_dynamics};
+use crate::ground::StepHeights;
+use crate::impact::{ImpactError, impact_map};
+use crate::ode::{DormandPrince, IntegratorConfig, OdeError, OdeSystem};
+use crate::scalar::{Jet, derivatives, seeded};
+use crate::simulate::{Outcome, SimConfig, State, StepRecord, simulate_on};
+use crate::{Real, Robot};
+use nalgebra::{DMatrix, RowDVector, SMatrix, SVector};
+
+/// Directions one jet pass carries. The `2N + 1` inputs (the state and the landing height) are
+/// split into passes of this many, run on all cores: four keeps a three-link step's two passes
+/// on two cores, and the jet arithmetic per direction near its cheapest.
+const LANES: usize = 4;
+
+/// One step's exact first derivatives with respect to its start `x+ = [q+; dq+]` (columns
+/// `0..2N`) and the height `e` of its landing above the stance foot (column `2N`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepDerivatives<const N: usize> {
+    /// The step as its values' simulation ran it.
+    pub record: StepRecord<N>,
+    /// `d [q-; dq-]`, the state just before the impact (`2N x (2N + 1)`).
+    pub pre_impact: DMatrix<f64>,
+    /// `d [q+; dq+]` of the next step's start, after the impact and the leg swap
+    /// (`2N x (2N + 1)`).
+    pub post_impact: DMatrix<f64>,
+    /// `d (t_impact - t_start)` (s).
+    pub duration: RowDVector<f64>,
+    /// `d step_length` (m).
+    pub step_length: RowDVector<f64>,
+}
+
+impl<const N: usize> StepDerivatives<N> {
+    /// The columns with respect to the start alone (`2N` of them).
+    pub fn with_respect_to_start(matrix: &DMatrix<f64>) -> DMatrix<f64> {
+        matrix.columns(0, 2 * N).into_owned()
+    }
+}
+
+/// Why a step has no exact derivatives.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DerivativeError {
+    /// The step itself did not end in a valid impact.
+    #[error("the step did not end in a valid impact: {0}")]
+    Step(Outcome),
+    /// The landing height is not a finite number.
+    #[error("the landing height must be a finite number of metres, got {0}")]
+    LandingHeight(f64),
+    /// The controller computes its torques in `f64` only ([`Controller::torque_on`] is `None`).
+    #[error("the controller gives its torques in f64 only, so its step has no exact derivatives (central differences still work)")]
+    NotDifferentiable,
+    /// The swing foot meets the ground without coming down through it: the impact time has no
+    /// derivative there.
+    #[error("the swing foot meets the ground at vertical speed {speed} m/s, not coming down through it: the impact time has no derivative")]
+    Grazing {
+        /// The foot's vertical speed at impact (m/s).
+        speed: f64,
+    },
+    /// The controller failed on the jets where it did not on the values.
+    #[error("the controller failed on the derivatives at t = {t} s: {error}")]
+    Control {
+        /// When.
+        t: f64,
+        /// Why.
+        error: ControlError,
+    },
+    /// The dynamics failed on the jets.
+    #[error("the dynamics failed on the derivatives at t = {t} s: {error}")]
+    Dynamics {
+        /// When.
+        t: f64,
+        /// Why.
+        error: DynamicsError,
+    },
+    /// The integration of the jets stopped (a non-finite derivative, or a stalled step).
+    #[error("the integration of the derivatives stopped at t = {t} s")]
+    Integration {
+        /// When.
+        t: f64,
+    },
+    /// The impact map failed on the jets.
+    #[error(transparent)]
+    Impact(#[from] ImpactError),
+}
+
+/// One step from `(q+, dq+)`, landing at height `e` above the stance foot, with its exact first
+/// derivatives. `simulation` sets the tolerances (and the checks of the step); its
+/// `max_steps` is taken as one.
+pub fn step_derivatives<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    (q_plus, dq_plus): (&SVector<f64, N>, &SVector<f64, N>),
+    landing_height: f64,
+    simulation: &SimConfig,
+) -> Result<StepDerivatives<N>, DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    let ground = StepHeights::new(vec![landing_height]).map_err(|_| DerivativeError::LandingHeight(landing_height))?;
+    let walk = simulate_on(robot, controller, q_plus, dq_plus, &SimConfig { max_steps: 1, ..*simulation }, &ground);
+    let record = match (walk.outcome, walk.steps.first()) {
+        (Outcome::StepLimit { .. }, Some(record)) => *record,
+        (outcome, _) => return Err(DerivativeError::Step(outcome)),
+    };
+    let start = State::<N>::from_columns(&[*q_plus, *dq_plus]);
+    let inputs = 2 * N + 1;
+    let pass = |index: usize| {
+        let first = index * LANES;
+        let ends = jet_step::<R, C, N, M, NE, LANES>(robot, controller, &start, landing_height, first, &record, &simulation.integrator)?;
+        Ok::<_, DerivativeError>((first, ends))
+    };
+    let mut result = StepDerivatives {
+        record,
+        pre_impact: DMatrix::zeros(2 * N, inputs),
+        post_impact: DMatrix::zeros(2 * N, inputs),
+        duration: RowDVector::zeros(inputs),
+        step_length: RowDVector::zeros(inputs),
+    };
+    for outcome in crate::parallel::map_indices(inputs.div_ceil(LANES), pass) {
+        let (first, ends): (usize, JetEnds<N, LANES>) = outcome?;
+        for lane in 0..LANES.min(inputs - first) {
+            let column = first + lane;
+            for i in 0..2 * N {
+                result.pre_impact[(i, column)] = derivatives(&ends.pre_impact[i])[lane];
+                result.post_impact[(i, column)] = derivatives(&ends.post_impact[i])[lane];
+            }
+            result.duration[column] = derivatives(&ends.duration)[lane];
+            result.step_length[column] = derivatives(&ends.step_length)[lane];
+        }
+    }
+    Ok(result)
+}
+
+/// `d [q+; dq+] / d [q-; dq-]`, the impact map's Jacobian (with the leg swap).
+pub fn impact_jacobian<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    q_minus: &SVector<f64, N>,
+    dq_minus: &SVector<f64, N>,
+) -> Result<DMatrix<f64>, ImpactError>
+where
+    R: Robot<N, M, NE> + ?Sized,
+{
+    let mut jacobian = DMatrix::zeros(2 * N, 2 * N);
+    for first in (0..2 * N).step_by(LANES) {
+        let x = seed::<N, LANES>(&State::from_columns(&[*q_minus, *dq_minus]), first);
+        let impact = impact_map(robot, &x.column(0).into_owned(), &x.column(1).into_owned(), f64::INFINITY)?;
+        for lane in 0..LANES.min(2 * N - first) {
+            for i in 0..N {
+                jacobian[(i, first + lane)] = derivatives(&impact.q_plus[i])[lane];
+                jacobian[(N + i, first + lane)] = derivatives(&impact.dq_plus[i])[lane];
+            }
+        }
+    }
+    Ok(jacobian)
+}
+
+/// The jets at the ends of one step, as `[q; dq]` vectors.
+struct JetEnds<const N: usize, const K: usize> {
+    pre_impact: Vec<Jet<K>>,
+    post_impact: Vec<Jet<K>>,
+    duration: Jet<K>,
+    step_length: Jet<K>,
+}
+
+/// `x` as jets, input `first + k` (in `[q; dq]` order) seeded in direction `k`.
+fn seed<const N: usize, const K: usize>(x: &State<N>, first: usize) -> SMatrix<Jet<K>, N, 2> {
+    SMatrix::from_fn(|i, c| seeded(x[(i, c)], (c * N + i).checked_sub(first).filter(|&k| k < K)))
+}
+
+/// One jet pass: the step from `start` to the impact at `record.t_impact`, with the inputs
+/// `first..first + K` seeded (input `2N` is the landing height).
+fn jet_step<R, C, const N: usize, const M: usize, const NE: usize, const K: usize>(
+    robot: &R,
+    controller: &C,
+    start: &State<N>,
+    landing_height: f64,
+    first: usize,
+    record: &StepRecord<N>,
+    integrator: &IntegratorConfig,
+) -> Result<JetEnds<N, K>, DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    let height = seeded::<K>(landing_height, (2 * N).checked_sub(first).filter(|&k| k < K));
+    let mut flow = JetFlow::<R, C, M, NE> { robot, controller };
+    let integration = |error: OdeError<DerivativeError>| match error {
+        OdeError::System { error, .. } => error,
+        OdeError::NonFinite { t } | OdeError::StepTooSmall { t, .. } => DerivativeError::Integration { t },
+    };
+    let t_end = record.t_impact - record.t_start;
+    let mut ode = DormandPrince::new(&mut flow, 0.0, seed::<N, K>(start, first), *integrator).map_err(integration)?;
+    // The last step ends on `t_end` itself; a gap of a few ulps is the end.
+    while t_end - ode.t() > 4.0 * f64::EPSILON * t_end {
+        ode.step(&mut flow, t_end).map_err(integration)?;
+    }
+    let (x, f) = (*ode.x(), *ode.derivative());
+    let (q, dq) = (x.column(0).into_owned(), x.column(1).into_owned());
+    let foot = robot.swing_foot(&q)[1] - height;
+    let speed = (robot.swing_foot_jacobian(&q.map(Real::value)) * dq.map(Real::value))[1];
+    if speed.is_nan() || speed >= 0.0 {
+        return Err(DerivativeError::Grazing { speed });
+    }
+    // dt* = -dg / g', with no value part: the values stay where the integration ended.
+    let shift = (foot - foot.value()) * (-1.0 / speed);
+    let x_minus = x + f * shift;
+    let (q_minus, dq_minus) = (x_minus.column(0).into_owned(), x_minus.column(1).into_owned());
+    let impact = impact_map(robot, &q_minus, &dq_minus, f64::INFINITY)?;
+    Ok(JetEnds {
+        pre_impact: x_minus.iter().copied().collect(),
+        post_impact: impact.q_plus.iter().chain(impact.dq_plus.iter()).copied().collect(),
+        duration: shift + t_end,
+        step_length: robot.swing_foot(&q_minus)[0],
+    })
+}
+
+/// The closed-loop swing-phase flow on jets, the torques from [`Controller::torque_on`].
+struct JetFlow<'a, R, C, const M: usize, const NE: usize> {
+    robot: &'a R,
+    controller: &'a C,
+}
+
+impl<R, C, const N: usize, const M: usize, const NE: usize, const K: usize> OdeSystem<N, 2, Jet<K>> for JetFlow<'_, R, C, M, NE>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    type Error = DerivativeError;
+
+    fn derivative(&mut self, t: f64, x: &SMatrix<Jet<K>, N, 2>) -> Result<SMatrix<Jet<K>, N, 2>, DerivativeError> {
+        let (q, dq) = (x.column(0).into_owned(), x.column(1).into_owned());
+        let u = self
+            .controller
+            .torque_on(t, &q, &dq)
+            .ok_or(DerivativeError::NotDifferentiable)?
+            .map_err(|error| DerivativeError::Control { t, error })?;
+        let ddq = forward_dynamics(self.robot, &q, &dq, &u).map_err(|error| DerivativeError::Dynamics { t, error })?;
+        Ok(SMatrix::from_columns(&[dq, ddq]))
+    }
+}
