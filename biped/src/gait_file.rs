@@ -337,8 +337,8 @@ pub struct AnalysisRecord {
     /// Their largest modulus.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spectral_radius: Option<f64>,
-    /// How the map's Jacobian was found, `"exact"` (the variational equations) or
-    /// `"central_differences"`, when `biped analyze` says.
+    /// How the map's Jacobian was found: `"exact"` (the variational equations) or
+    /// `"central_differences"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub jacobian: Option<String>,
     /// The gains.
@@ -383,7 +383,7 @@ impl AnalysisRecord {
             }),
             poincare_eigenvalues: p.map(|p| p.eigenvalues.iter().map(|&(re, im)| [re, im]).collect()),
             spectral_radius: p.map(|p| p.spectral_radius()),
-            jacobian: None,
+            jacobian: p.map(|p| p.jacobian.name().to_owned()),
             gains: p.map(|_| a.gains.into()),
             exponentially_stable: p.map(|_| a.exponentially_stable()),
         }

@@ -54,13 +54,6 @@ impl Jacobian {
             Self::Differences => JacobianMethod::CentralDifferences(1e-5),
         }
     }
-
-    fn key(self) -> &'static str {
-        match self {
-            Self::Exact => "exact",
-            Self::Differences => "central_differences",
-        }
-    }
 }
 
 pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
@@ -71,8 +64,7 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
     let parameters = model.parameters(&args.params)?;
     let slope = file.slope_or(args.slope);
     let poincare = PoincareConfig { jacobian: args.jacobian.method(), ..PoincareConfig::default() };
-    let mut report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains()?, slope, poincare })??;
-    report.jacobian = report.poincare_eigenvalues.is_some().then(|| args.jacobian.key().to_owned());
+    let report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains()?, slope, poincare })??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {

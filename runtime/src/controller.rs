@@ -62,7 +62,7 @@ impl std::error::Error for UserError {
 }
 
 /// Torques `u` and the accelerations `ddq` they produce.
-pub type Actuation<const N: usize, const M: usize> = (SVector<f64, M>, SVector<f64, N>);
+pub type Actuation<const N: usize, const M: usize, T = f64> = (SVector<T, M>, SVector<T, N>);
 
 /// A state feedback for a robot with `N` coordinates, `M` actuators and extended dimension
 /// `NE = N + 2` (the robot's [`crate::Robot`] parameters). Like a robot it is shared across
@@ -92,6 +92,16 @@ pub trait Controller<const N: usize, const M: usize, const NE: usize>: Sync {
     /// (dual numbers then carry the closed loop's exact derivatives, which the step map's
     /// Jacobian needs); `None` (the default) for a controller that runs on `f64` alone.
     fn torque_on<T: Real>(&self, _t: f64, _q: &SVector<T, N>, _dq: &SVector<T, N>) -> Option<Result<SVector<T, M>, ControlError>> {
+        None
+    }
+
+    /// [`Self::torque_and_acceleration`] at a state of any scalar.
+    fn torque_and_acceleration_on<T: Real>(
+        &self,
+        _t: f64,
+        _q: &SVector<T, N>,
+        _dq: &SVector<T, N>,
+    ) -> Option<Result<Actuation<N, M, T>, ControlError>> {
         None
     }
 }

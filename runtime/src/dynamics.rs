@@ -1,6 +1,6 @@
 //! The swing-phase flow `D(q) ddq + C(q, dq) dq + G(q) = B(q) u` (paper eqs. 17, 22-24).
 
-use crate::linalg::solve_spd;
+use crate::linalg::{product, solve_spd};
 use crate::{Real, Robot};
 use nalgebra::SVector;
 
@@ -35,7 +35,7 @@ where
     R: Robot<N, M, NE> + ?Sized,
 {
     let terms = robot.dynamics_terms(q, dq);
-    let rhs = robot.input_matrix(q) * u - terms.coriolis_times_dq - terms.gravity_vector;
+    let rhs = product(&robot.input_matrix(q), u) - terms.coriolis_times_dq - terms.gravity_vector;
     solve_spd(&terms.mass_matrix, &rhs).ok_or_else(|| {
         let values = |v: &SVector<T, N>| v.iter().map(|x| x.value()).collect();
         if q.iter().chain(dq.iter()).chain(u.iter()).all(|x| x.value().is_finite()) {

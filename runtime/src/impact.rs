@@ -1,7 +1,7 @@
 //! The rigid impact map (paper eqs. 25-38): post-impact velocities, the impulse on the swing
 //! foot, the leg swap, and whether the impact is physically possible.
 
-use crate::linalg::solve_spd;
+use crate::linalg::{product, solve_spd};
 use crate::{Real, Robot};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
@@ -88,14 +88,14 @@ where
     let values = || q_minus.iter().map(|x| x.value()).collect();
     let de_inv_e2t: SMatrix<T, NE, 2> =
         solve_spd(&de, &e2.transpose()).ok_or_else(|| ImpactError::SingularExtendedMassMatrix { q: values() })?;
-    let schur: Matrix2<T> = e2 * de_inv_e2t;
+    let schur: Matrix2<T> = product(&e2, &de_inv_e2t);
     let dqe_minus = SVector::<T, NE>::from_fn(|i, _| if i < N { dq_minus[i] } else { T::zero() });
     let impulse = -schur
         .try_inverse()
         .filter(|inv| inv.iter().all(|x| x.value().is_finite()))
         .ok_or_else(|| ImpactError::DegenerateConstraint { q: values() })?
-        * (e2 * dqe_minus);
-    let dqe_plus = dqe_minus + de_inv_e2t * impulse;
+        * product(&e2, &dqe_minus);
+    let dqe_plus = dqe_minus + product(&de_inv_e2t, &impulse);
     let dq_extended = SVector::<T, N>::from_fn(|i, _| dqe_plus[i]);
     let old_stance_foot_velocity = Vector2::new(dqe_plus[N], dqe_plus[N + 1]);
     let relabel = robot.relabel_matrix().map(T::from);

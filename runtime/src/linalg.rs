@@ -1,53 +1,58 @@
 //! Small fixed-size linear algebra on the hot path.
 //!
-//! nalgebra's general Cholesky costs about 80 ns on a 3 x 3 mass matrix; this unrolled
-//! `LDL^T` (no square roots) costs a few, which is most of the difference between a
-//! forward-dynamics call of 140 ns and one under 40.
+//! nalgebra's general Cholesky costs about 80 ns on a 3 x 3 mass matrix; the adjugate (up to
+//! 3 x 3) and the unrolled `LDL^T` (above) of [`SpdSolver`] cost a few, which is most of the
+//! difference between a forward-dynamics call of 140 ns and one under 40.
 
 use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
-/// An `LDL^T` factorization (no square roots) of a symmetric positive definite matrix.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Ldlt<const N: usize, T = f64> {
-    l: [[T; N]; N],
-    d_inv: [T; N],
+/// `a b` for small fixed-size matrices of any scalar, summed in the order nalgebra's product
+/// sums (so `f64` results are the same), without the general product's overhead per element,
+/// which on jets is most of a closed-loop evaluation's cost.
+#[inline]
+pub fn product<T: Real, const R: usize, const K: usize, const C: usize>(a: &SMatrix<T, R, K>, b: &SMatrix<T, K, C>) -> SMatrix<T, R, C> {
+    SMatrix::from_fn(|i, j| (0..K).fold(T::zero(), |sum, k| sum + a[(i, k)] * b[(k, j)]))
 }
 
-impl<const N: usize, T: Real> Ldlt<N, T> {
-    /// Factors `a`; `None` when a pivot is not positive (so `a` is not positive definite, or
-    /// holds a NaN), relative to the size of `a`'s diagonal.
+/// A symmetric positive definite matrix made ready to solve with. Up to `3 x 3` it holds the
+/// explicit inverse from the adjugate: one division, and the cofactors all independent of
+/// each other, where `LDL^T` takes one division per pivot, each waiting for the one before (on
+/// a three-link mass matrix that chain is most of the solve). Larger matrices keep the
+/// unrolled `LDL^T` factors (no square roots).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpdSolver<const N: usize, T = f64> {
+    factors: Factors<N, T>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Factors<const N: usize, T> {
+    Inverse(SMatrix<T, N, N>),
+    Ldlt { l: [[T; N]; N], d_inv: [T; N] },
+}
+
+impl<const N: usize, T: Real> SpdSolver<N, T> {
+    /// Prepares `a`; `None` when a pivot `d_j` of its `LDL^T` is not positive (so `a` is not
+    /// positive definite, or holds a NaN), relative to the size of `a`'s diagonal. Up to `3 x 3`
+    /// the pivots are ratios of leading principal minors (Sylvester's criterion), checked
+    /// without dividing.
     #[inline]
     pub fn new(a: &SMatrix<T, N, N>) -> Option<Self> {
-        let mut l = [[T::zero(); N]; N];
-        let mut d = [T::zero(); N];
-        let mut d_inv = [T::zero(); N];
         let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].value().abs()).fold(0.0, f64::max);
-        for j in 0..N {
-            let mut dj = a[(j, j)];
-            for k in 0..j {
-                dj -= l[j][k] * l[j][k] * d[k];
-            }
-            if dj.value().is_nan() || dj.value() <= tiny {
-                return None;
-            }
-            d[j] = dj;
-            d_inv[j] = T::one() / dj;
-            for i in j + 1..N {
-                let mut s = a[(i, j)];
-                for k in 0..j {
-                    s -= l[i][k] * l[j][k] * d[k];
-                }
-                l[i][j] = s * d_inv[j];
-            }
-        }
-        Some(Self { l, d_inv })
+        let factors = match N {
+            1 | 2 | 3 => Factors::Inverse(small_inverse(a, tiny)?),
+            _ => ldlt(a, tiny)?,
+        };
+        Some(Self { factors })
     }
 
     /// `A^-1 b`, column by column.
     #[inline]
     pub fn solve<const C: usize>(&self, b: &SMatrix<T, N, C>) -> SMatrix<T, N, C> {
-        let l = &self.l;
+        let (l, d_inv) = match &self.factors {
+            Factors::Inverse(inverse) => return product(inverse, b),
+            Factors::Ldlt { l, d_inv } => (l, d_inv),
+        };
         let mut x = *b;
         for c in 0..C {
             // L y = b, then D z = y, then L^T x = z.
@@ -59,7 +64,7 @@ impl<const N: usize, T: Real> Ldlt<N, T> {
                 x[(i, c)] = s;
             }
             for i in 0..N {
-                x[(i, c)] *= self.d_inv[i];
+                x[(i, c)] *= d_inv[i];
             }
             for i in (0..N).rev() {
                 let mut s = x[(i, c)];
@@ -73,11 +78,82 @@ impl<const N: usize, T: Real> Ldlt<N, T> {
     }
 }
 
+/// `a^-1` for `N <= 3` as the adjugate over the determinant, `None` unless every pivot
+/// `minor_j / minor_(j-1)` exceeds `tiny`.
+#[inline]
+fn small_inverse<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<SMatrix<T, N, N>> {
+    let positive = |minor: T, previous: T| {
+        let (minor, previous) = (minor.value(), previous.value());
+        minor > tiny * previous
+    };
+    let a00 = a[(0, 0)];
+    if !positive(a00, T::one()) {
+        return None;
+    }
+    if N == 1 {
+        return Some(SMatrix::from_element(T::one() / a00));
+    }
+    let a01 = a[(0, 1)];
+    let a11 = a[(1, 1)];
+    let minor2 = a00 * a11 - a01 * a01;
+    if !positive(minor2, a00) {
+        return None;
+    }
+    if N == 2 {
+        let r = T::one() / minor2;
+        return Some(SMatrix::from_fn(|i, j| match (i, j) {
+            (0, 0) => a11 * r,
+            (1, 1) => a00 * r,
+            _ => -a01 * r,
+        }));
+    }
+    let (a02, a12, a22) = (a[(0, 2)], a[(1, 2)], a[(2, 2)]);
+    let c00 = a11 * a22 - a12 * a12;
+    let c01 = a02 * a12 - a01 * a22;
+    let c02 = a01 * a12 - a02 * a11;
+    let c11 = a00 * a22 - a02 * a02;
+    let c12 = a01 * a02 - a00 * a12;
+    let det = a00 * c00 + a01 * c01 + a02 * c02;
+    if !positive(det, minor2) {
+        return None;
+    }
+    let r = T::one() / det;
+    let cofactors = [[c00, c01, c02], [c01, c11, c12], [c02, c12, minor2]];
+    Some(SMatrix::from_fn(|i, j| cofactors[i][j] * r))
+}
+
+/// The unrolled `LDL^T` factors of `a`, `None` when a pivot is not above `tiny`.
+#[inline]
+fn ldlt<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<Factors<N, T>> {
+    let mut l = [[T::zero(); N]; N];
+    let mut d = [T::zero(); N];
+    let mut d_inv = [T::zero(); N];
+    for j in 0..N {
+        let mut dj = a[(j, j)];
+        for k in 0..j {
+            dj -= l[j][k] * l[j][k] * d[k];
+        }
+        if dj.value().is_nan() || dj.value() <= tiny {
+            return None;
+        }
+        d[j] = dj;
+        d_inv[j] = T::one() / dj;
+        for i in j + 1..N {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = s * d_inv[j];
+        }
+    }
+    Some(Factors::Ldlt { l, d_inv })
+}
+
 /// Solves `A X = B` for symmetric positive definite `A`; `None` when `A` is not, or when the
 /// solution is not finite.
 #[inline]
 pub fn solve_spd<T: Real, const N: usize, const C: usize>(a: &SMatrix<T, N, N>, b: &SMatrix<T, N, C>) -> Option<SMatrix<T, N, C>> {
-    let x = Ldlt::new(a)?.solve(b);
+    let x = SpdSolver::new(a)?.solve(b);
     x.iter().all(|v| v.value().is_finite()).then_some(x)
 }
 
@@ -141,6 +217,7 @@ mod tests {
     #[test]
     fn solves_symmetric_positive_definite_systems_of_several_sizes() {
         solves::<1>();
+        solves::<2>();
         solves::<3>();
         solves::<5>();
         solves::<8>();
@@ -163,5 +240,15 @@ mod tests {
         assert!(solve_spd(&SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 1.0), &b).is_none());
         assert!(solve_spd(&SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, f64::NAN), &b).is_none());
         assert!(solve_spd(&SMatrix::<f64, 2, 2>::zeros(), &b).is_none());
+        // A positive diagonal and positive leading 2 x 2 minor, but a negative determinant: the
+        // last pivot is what refuses it.
+        let indefinite = SMatrix::<f64, 3, 3>::new(2.0, 1.0, 1.9, 1.0, 2.0, 1.9, 1.9, 1.9, 2.0);
+        assert!(indefinite.determinant() < 0.0);
+        assert!(solve_spd(&indefinite, &SVector::<f64, 3>::new(1.0, 0.0, 0.0)).is_none());
+        // A NaN anywhere is refused too, not only on the diagonal.
+        let mut nan = SMatrix::<f64, 3, 3>::identity();
+        nan[(1, 2)] = f64::NAN;
+        nan[(2, 1)] = f64::NAN;
+        assert!(solve_spd(&nan, &SVector::<f64, 3>::new(1.0, 0.0, 0.0)).is_none());
     }
 }

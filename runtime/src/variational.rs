@@ -228,7 +228,8 @@ where
     })
 }
 
-/// The closed-loop swing-phase flow on jets, the torques from [`Controller::torque_on`].
+/// The closed-loop swing-phase flow on jets, from [`Controller::torque_and_acceleration_on`] or
+/// [`Controller::torque_on`] and the dynamics.
 struct JetFlow<'a, R, C, const M: usize, const NE: usize> {
     robot: &'a R,
     controller: &'a C,
@@ -243,6 +244,10 @@ where
 
     fn derivative(&mut self, t: f64, x: &SMatrix<Jet<K>, N, 2>) -> Result<SMatrix<Jet<K>, N, 2>, DerivativeError> {
         let (q, dq) = (x.column(0).into_owned(), x.column(1).into_owned());
+        if let Some(closed_loop) = self.controller.torque_and_acceleration_on(t, &q, &dq) {
+            let (_, ddq) = closed_loop.map_err(|error| DerivativeError::Control { t, error })?;
+            return Ok(SMatrix::from_columns(&[dq, ddq]));
+        }
         let u = self
             .controller
             .torque_on(t, &q, &dq)

@@ -294,7 +294,7 @@ fn hzd_benches(runner: &mut Runner) {
     });
     // The cross-check's cost: the same with central differences (13 simulations a Jacobian).
     let differences = PoincareConfig { jacobian: biped_runtime::hzd::poincare::JacobianMethod::CentralDifferences(1e-5), ..poincare };
-    runner.bench("three_link/full_poincare_differences", None, |_| {
+    runner.bench("three_link/poincare_by_differences", None, |_| {
         black_box(full_order_poincare(&robot, &fast, black_box(&zd.q_minus), &zd.dq_minus, &differences).ok());
     });
 }
@@ -321,6 +321,13 @@ fn walking_step<R, C, const N: usize, const M: usize, const NE: usize>(
     runner.bench_with(name, None, vec![("rhs_evaluations", first.stats.evaluations as f64)], |i| {
         let (q, dq) = &starts[i % RING];
         black_box(simulate(robot, controller, black_box(q), black_box(dq), &config).steps.len());
+    });
+    // The same step with its exact derivatives in the start and the landing height (the
+    // variational equations on jets): the ratio to the step alone is their price.
+    let name = name.replace("walking_step", "step_derivatives");
+    runner.bench(&name, None, |i| {
+        let (q, dq) = &starts[i % RING];
+        black_box(biped_runtime::variational::step_derivatives(robot, controller, (black_box(q), black_box(dq)), 0.0, &config).is_ok());
     });
 }
 
@@ -380,7 +387,11 @@ fn basin_benches(runner: &mut Runner) {
 fn rabbit_benches(runner: &mut Runner) {
     use biped_runtime::hzd::design::design_gait;
     use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
-    if runner.filter.as_deref().is_some_and(|f| !"rabbit/walking_step rabbit/gait_optimization rabbit/walk".contains(f)) {
+    if runner
+        .filter
+        .as_deref()
+        .is_some_and(|f| !"rabbit/walking_step rabbit/step_derivatives rabbit/gait_optimization rabbit/walk".contains(f))
+    {
         return;
     }
     let robot = biped_model::rabbit::Rabbit::default();

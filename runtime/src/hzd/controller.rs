@@ -6,7 +6,7 @@ use super::{Gait, VirtualConstraints};
 use crate::Real;
 use crate::controller::{Actuation, ControlError, Controller};
 use crate::dynamics::DynamicsError;
-use crate::linalg::Ldlt;
+use crate::linalg::{SpdSolver, product};
 use nalgebra::{SMatrix, SVector};
 
 /// PD gains of the output dynamics `y'' = -KD y' - KP y`.
@@ -105,25 +105,25 @@ where
         let velocity_term = robot.output_velocity_term(q, dq, &b.first, &b.second, inv_span);
         let terms = robot.dynamics_terms(q, dq);
         let values = |v: &SVector<T, N>| -> Vec<f64> { v.iter().map(|x| x.value()).collect() };
-        let ldlt = Ldlt::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: values(q) })?;
-        let d_inv_b = ldlt.solve(&robot.input_matrix(q));
-        let d_inv_f = ldlt.solve(&(-terms.coriolis_times_dq - terms.gravity_vector));
-        let lfh = dh_dq * dq;
-        let lglfh = dh_dq * d_inv_b;
-        let lf2h = dh_dq * d_inv_f + velocity_term;
+        let mass = SpdSolver::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: values(q) })?;
+        let d_inv_b = mass.solve(&robot.input_matrix(q));
+        let d_inv_f = mass.solve(&(-terms.coriolis_times_dq - terms.gravity_vector));
+        let lfh = product(&dh_dq, dq);
+        let lglfh = product(&dh_dq, &d_inv_b);
+        let lf2h = product(&dh_dq, &d_inv_f) + velocity_term;
         let singular = |condition: f64| ControlError::SingularDecoupling { condition, q: values(q), dq: values(dq) };
         let inverse = lglfh.try_inverse().ok_or_else(|| singular(f64::INFINITY))?;
         let condition = norm1(&lglfh) * norm1(&inverse);
         if !condition.is_finite() || condition > self.max_condition {
             return Err(singular(condition));
         }
-        let u_star = -(inverse * lf2h);
-        let v = -(inverse * (lfh * T::from(self.gains.kd) + h * T::from(self.gains.kp)));
+        let u_star = -product(&inverse, &lf2h);
+        let v = -product(&inverse, &(lfh * T::from(self.gains.kd) + h * T::from(self.gains.kp)));
         let u = u_star + v;
         if !u.iter().all(|x| x.value().is_finite()) {
             return Err(ControlError::NonFinite { q: values(q) });
         }
-        let ddq = d_inv_b * u + d_inv_f;
+        let ddq = product(&d_inv_b, &u) + d_inv_f;
         Ok(HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, ddq, condition })
     }
 }
@@ -147,5 +147,14 @@ where
 
     fn torque_on<T: Real>(&self, _t: f64, q: &SVector<T, N>, dq: &SVector<T, N>) -> Option<Result<SVector<T, M>, ControlError>> {
         Some(self.terms(q, dq).map(|t| t.u))
+    }
+
+    fn torque_and_acceleration_on<T: Real>(
+        &self,
+        _t: f64,
+        q: &SVector<T, N>,
+        dq: &SVector<T, N>,
+    ) -> Option<Result<Actuation<N, M, T>, ControlError>> {
+        Some(self.terms(q, dq).map(|t| (t.u, t.ddq)))
     }
 }

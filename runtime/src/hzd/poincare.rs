@@ -20,6 +20,16 @@ pub enum JacobianMethod {
     CentralDifferences(f64),
 }
 
+impl JacobianMethod {
+    /// `"exact"` or `"central_differences"`, as reports name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Exact => "exact",
+            Self::CentralDifferences(_) => "central_differences",
+        }
+    }
+}
+
 /// Settings of the fixed-point search.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoincareConfig {
@@ -60,6 +70,8 @@ pub struct FullOrderPoincare<const N: usize> {
     pub period: f64,
     /// Eigenvalues of `dP/dx` at the fixed point as `(re, im)`, largest modulus first.
     pub eigenvalues: Vec<(f64, f64)>,
+    /// How `dP/dx` was found.
+    pub jacobian: JacobianMethod,
 }
 
 impl<const N: usize> FullOrderPoincare<N> {
@@ -200,6 +212,7 @@ where
                 iterations,
                 period,
                 eigenvalues,
+                jacobian: config.jacobian,
             });
         }
         if iterations >= config.max_iterations || !residual.is_finite() {
