@@ -40,7 +40,7 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
     pub fn new(a: &SMatrix<T, N, N>) -> Option<Self> {
         let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].value().abs()).fold(0.0, f64::max);
         let factors = match N {
-            1 | 2 | 3 => Factors::Inverse(small_inverse(a, tiny)?),
+            1..=3 => Factors::Inverse(small_inverse(a, tiny)?),
             _ => ldlt(a, tiny)?,
         };
         Some(Self { factors })

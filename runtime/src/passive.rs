@@ -19,7 +19,7 @@ pub use start::{StartSearch, find_start};
 
 use crate::hzd::poincare::{JacobianMethod, eigenvalues, jacobian as difference_jacobian};
 use crate::simulate::{Outcome, SimConfig, State, StepRecord, simulate, split, state};
-use crate::variational::{DerivativeError, StepDerivatives, step_derivatives};
+use crate::variational::{DerivativeError, StepDerivatives, start_derivatives};
 use crate::{Robot, ZeroTorque};
 use nalgebra::{DMatrix, DVector, SVector};
 
@@ -274,11 +274,10 @@ where
             })?,
             Some(product) => {
                 let start = checked_state(&x)?;
-                let derivatives =
-                    step_derivatives(robot, &ZeroTorque, (&start.0, &start.1), 0.0, &config.simulation).map_err(|e| match e {
-                        DerivativeError::Step(outcome) => at_step(outcome),
-                        other => PassiveError::Derivatives(other),
-                    })?;
+                let derivatives = start_derivatives(robot, &ZeroTorque, (&start.0, &start.1), &config.simulation).map_err(|e| match e {
+                    DerivativeError::Step(outcome) => at_step(outcome),
+                    other => PassiveError::Derivatives(other),
+                })?;
                 *product = StepDerivatives::<N>::with_respect_to_start(&derivatives.post_impact) * &*product;
                 orbit_step(robot, start, &derivatives.record)
             }

@@ -22,9 +22,11 @@ use crate::{Real, Robot};
 use nalgebra::{DMatrix, RowDVector, SMatrix, SVector};
 
 /// Directions one jet pass carries. The `2N + 1` inputs (the state and the landing height) are
-/// split into passes of this many, run on all cores: four keeps a three-link step's two passes
-/// on two cores, and the jet arithmetic per direction near its cheapest.
-const LANES: usize = 4;
+/// split into passes of this many, run on all cores. Measured on two cores: six takes RABBIT's
+/// eleven inputs in two passes at once (9.6 ms a step against 13-15 ms in three passes of
+/// four), and the three-link's seven as fast as four does; a jet's cost per pass grows more
+/// slowly than its directions (eight in one pass: 1.45 times four's time).
+const LANES: usize = 6;
 
 /// One step's exact first derivatives with respect to its start `x+ = [q+; dq+]` (columns
 /// `0..2N`) and the height `e` of its landing above the stance foot (column `2N`).
@@ -102,9 +104,40 @@ pub enum DerivativeError {
 pub fn step_derivatives<R, C, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     controller: &C,
+    start: (&SVector<f64, N>, &SVector<f64, N>),
+    landing_height: f64,
+    simulation: &SimConfig,
+) -> Result<StepDerivatives<N>, DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    derivatives_in(robot, controller, start, landing_height, simulation, 2 * N + 1)
+}
+
+/// [`step_derivatives`] in the start alone: the landing height's column is left zero, and a
+/// jet pass is saved where `2N` fills one ([`LANES`]).
+pub(crate) fn start_derivatives<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    start: (&SVector<f64, N>, &SVector<f64, N>),
+    simulation: &SimConfig,
+) -> Result<StepDerivatives<N>, DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    derivatives_in(robot, controller, start, 0.0, simulation, 2 * N)
+}
+
+/// The step's derivatives in its first `inputs` inputs (`[q+; dq+; e]` in that order).
+fn derivatives_in<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
     (q_plus, dq_plus): (&SVector<f64, N>, &SVector<f64, N>),
     landing_height: f64,
     simulation: &SimConfig,
+    inputs: usize,
 ) -> Result<StepDerivatives<N>, DerivativeError>
 where
     R: Robot<N, M, NE>,
@@ -117,18 +150,18 @@ where
         (outcome, _) => return Err(DerivativeError::Step(outcome)),
     };
     let start = State::<N>::from_columns(&[*q_plus, *dq_plus]);
-    let inputs = 2 * N + 1;
     let pass = |index: usize| {
         let first = index * LANES;
         let ends = jet_step::<R, C, N, M, NE, LANES>(robot, controller, &start, landing_height, first, &record, &simulation.integrator)?;
         Ok::<_, DerivativeError>((first, ends))
     };
+    let columns = 2 * N + 1;
     let mut result = StepDerivatives {
         record,
-        pre_impact: DMatrix::zeros(2 * N, inputs),
-        post_impact: DMatrix::zeros(2 * N, inputs),
-        duration: RowDVector::zeros(inputs),
-        step_length: RowDVector::zeros(inputs),
+        pre_impact: DMatrix::zeros(2 * N, columns),
+        post_impact: DMatrix::zeros(2 * N, columns),
+        duration: RowDVector::zeros(columns),
+        step_length: RowDVector::zeros(columns),
     };
     for outcome in crate::parallel::map_indices(inputs.div_ceil(LANES), pass) {
         let (first, ends): (usize, JetEnds<N, LANES>) = outcome?;

@@ -4,9 +4,9 @@
 
 use crate::Robot;
 use crate::controller::Controller;
-use crate::impact::impact_map;
+use crate::impact::{Impact, impact_map};
 use crate::simulate::{Outcome, SimConfig, simulate};
-use crate::variational::{DerivativeError, impact_jacobian, step_derivatives};
+use crate::variational::{DerivativeError, impact_jacobian, start_derivatives};
 use nalgebra::{DMatrix, DVector, SVector};
 
 /// How a step map's Jacobian is found.
@@ -126,6 +126,24 @@ impl From<DerivativeError> for PoincareError {
     }
 }
 
+/// `(q-, dq-)`.
+type PreImpact<const N: usize> = (SVector<f64, N>, SVector<f64, N>);
+
+/// `(q-, dq-)` of `x = [q-; dq-]` and the impact there (its validity is the next step's
+/// business: the map is defined off the ground too).
+fn impact_at<R, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    x: &DVector<f64>,
+) -> Result<(PreImpact<N>, Impact<N>), PoincareError>
+where
+    R: Robot<N, M, NE>,
+{
+    let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
+    let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
+    let impact = impact_map(robot, &q, &dq, f64::INFINITY)?;
+    Ok(((q, dq), impact))
+}
+
 /// `P(x-)`: impact, then one closed-loop swing phase to the next impact. Returns the next
 /// pre-impact state as one vector `[q; dq]` and the step's duration.
 pub fn step_map<R, C, const N: usize, const M: usize, const NE: usize>(
@@ -138,9 +156,7 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
-    let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
-    let impact = impact_map(robot, &q, &dq, f64::INFINITY)?;
+    let (_, impact) = impact_at(robot, x)?;
     let config = SimConfig { max_steps: 1, ..*config };
     let sim = simulate(robot, controller, &impact.q_plus, &impact.dq_plus, &config);
     match (sim.steps.first(), &sim.outcome) {
@@ -165,10 +181,8 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
-    let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
-    let impact = impact_map(robot, &q, &dq, f64::INFINITY)?;
-    let step = step_derivatives(robot, controller, (&impact.q_plus, &impact.dq_plus), 0.0, config)?;
+    let ((q, dq), impact) = impact_at(robot, x)?;
+    let step = start_derivatives(robot, controller, (&impact.q_plus, &impact.dq_plus), config)?;
     let jacobian = step.pre_impact.columns(0, 2 * N) * impact_jacobian(robot, &q, &dq)?;
     let record = &step.record;
     let next = DVector::from_iterator(2 * N, record.q_minus.iter().chain(record.dq_minus.iter()).copied());

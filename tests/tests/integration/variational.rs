@@ -96,23 +96,25 @@ fn rabbit_gait() -> Gait<4> {
     biped_runtime::hzd::design::design_gait(&Rabbit::default(), &p.problem, &initial, &Default::default()).expect("designs").gait
 }
 
+/// [`check_step`] at an HZD gait's fixed point under `eps = 0.1`.
+fn check_hzd_gait<R, const N: usize, const M: usize, const NE: usize>(robot: &R, gait: &Gait<M>) -> f64
+where
+    R: biped_runtime::hzd::VirtualConstraints<N, M, NE>,
+{
+    let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(robot, gait, Gains::from_epsilon(0.1));
+    check_step(robot, &controller, (&zd.q_minus, &zd.dq_minus))
+}
+
 #[test]
 fn the_three_link_step_s_exact_derivatives_equal_richardson_s_differences() {
-    let robot = ThreeLink::default();
-    let gait = biped_tests::walking_gait();
-    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
-    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
-    let worst = check_step(&robot, &controller, (&zd.q_minus, &zd.dq_minus));
+    let worst = check_hzd_gait(&ThreeLink::default(), &biped_tests::walking_gait());
     assert!(worst < 1e-8, "worst {worst:e}");
 }
 
 #[test]
 fn rabbit_s_exact_derivatives_equal_richardson_s_differences() {
-    let robot = Rabbit::default();
-    let gait = rabbit_gait();
-    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
-    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
-    let worst = check_step(&robot, &controller, (&zd.q_minus, &zd.dq_minus));
+    let worst = check_hzd_gait(&Rabbit::default(), &rabbit_gait());
     assert!(worst < 1e-8, "worst {worst:e}");
 }
 
