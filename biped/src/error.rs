@@ -83,6 +83,9 @@ pub enum Error {
     /// A gait's coefficients are wrong.
     #[error(transparent)]
     Gait(#[from] GaitError),
+    /// A design gave no stable gait.
+    #[error(transparent)]
+    Design(#[from] crate::design::DesignFailure),
 }
 
 /// Why a model cannot walk under HZD control.

@@ -43,9 +43,13 @@ pub struct GaitFile {
     /// `delta_zero^2`, the restricted Poincare map's slope.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub delta_zero_sq: Option<f64>,
-    /// The zero dynamics' orbit exists and `delta_zero^2 < 1`.
+    /// Stable in full order under `gains`: `hzd_stable` and every full-order eigenvalue inside
+    /// the unit circle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stable: Option<bool>,
+    /// The zero dynamics' orbit exists and `delta_zero^2 < 1` (necessary for `stable`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hzd_stable: Option<bool>,
     /// Peak torque per motor on the orbit (N m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub peak_torque: Option<Vec<f64>>,
@@ -65,13 +69,14 @@ pub struct GaitFile {
     /// Their largest modulus.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spectral_radius: Option<f64>,
-    /// `stable` and every full-order eigenvalue inside the unit circle.
+    /// The same as `stable` (its older name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exponentially_stable: Option<bool>,
     /// The analysis in one sentence.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub verdict: Option<String>,
-    /// The output gains of the analysis.
+    /// The output gains of the analysis, which `walk`, `simulate` and `analyze` use unless told
+    /// otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gains: Option<GainsRecord>,
 }
@@ -116,10 +121,21 @@ pub struct GainsRecord {
     pub kp: f64,
     /// Derivative gain (1/s).
     pub kd: f64,
+    /// The time constant (s) when the gains are critically damped (`kp = 1/eps^2`, `kd = 2/eps`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps: Option<f64>,
 }
 
 impl From<Gains> for GainsRecord {
     fn from(g: Gains) -> Self {
+        let eps = 2.0 / g.kd;
+        let critical = (g.kp * eps * eps - 1.0).abs() < 1e-9;
+        Self { kp: g.kp, kd: g.kd, eps: critical.then_some(eps) }
+    }
+}
+
+impl From<GainsRecord> for Gains {
+    fn from(g: GainsRecord) -> Self {
         Self { kp: g.kp, kd: g.kd }
     }
 }
@@ -166,6 +182,7 @@ impl GaitFile {
             period: None,
             delta_zero_sq: None,
             stable: None,
+            hzd_stable: None,
             peak_torque: None,
             fixed_point: None,
             constraint_margins: None,
@@ -202,7 +219,8 @@ impl GaitFile {
             step_length: Some(zd.step_length),
             period: zd.period,
             delta_zero_sq: Some(zd.delta_zero_sq),
-            stable: Some(zd.stable),
+            stable: Some(analysis.stable()),
+            hzd_stable: Some(analysis.hzd_stable()),
             peak_torque: analysed.peak_torque,
             fixed_point: Some(FixedPoint {
                 q_minus: zd.q_minus.iter().copied().collect(),
@@ -295,8 +313,12 @@ pub struct AnalysisRecord {
     pub v_zero_max: f64,
     /// The orbit exists.
     pub exists: bool,
-    /// It exists and `delta_zero^2 < 1`.
+    /// Stable in full order under `gains`: `hzd_stable` and every full-order eigenvalue inside
+    /// the unit circle.
     pub stable: bool,
+    /// The zero dynamics' orbit exists and `delta_zero^2 < 1`.
+    #[serde(default)]
+    pub hzd_stable: bool,
     /// Step length (m).
     pub step_length: f64,
     /// Period (s).
@@ -344,7 +366,7 @@ pub struct AnalysisRecord {
     /// The gains.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gains: Option<GainsRecord>,
-    /// `stable` and every full-order eigenvalue inside the unit circle.
+    /// The same as `stable` (its older name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exponentially_stable: Option<bool>,
 }
@@ -363,7 +385,8 @@ impl AnalysisRecord {
             v_zero_minus: zd.v_zero_minus,
             v_zero_max: zd.v_zero_max,
             exists: zd.exists,
-            stable: zd.stable,
+            stable: a.stable(),
+            hzd_stable: a.hzd_stable(),
             step_length: zd.step_length,
             period: zd.period,
             speed: zd.speed,

@@ -8,7 +8,7 @@ use biped_codegen::mechanics::linear_in_coordinates;
 use biped_model::PROBLEM_FILES;
 use biped_runtime::ground::check_slope;
 use biped_runtime::hzd::design::{Clearance, ConfigurationBound, DesignStart, GaitProblem};
-use biped_runtime::hzd::{GaitError, check_rows};
+use biped_runtime::hzd::{GainSearch, GaitError, check_rows};
 use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
@@ -111,6 +111,17 @@ struct RawProblem {
     #[serde(default)]
     bounds: Vec<RawBound>,
     initial: RawInitial,
+    gains: Option<RawGains>,
+}
+
+/// `[gains]`: the range of output time constants the design may choose from, and the margin.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGains {
+    eps_min: Option<f64>,
+    eps_max: Option<f64>,
+    margin: Option<f64>,
+    max_transverse: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -151,6 +162,8 @@ pub struct Problem {
     pub initial: InitialGuess,
     /// The ground slope to design on (rad, positive downhill).
     pub slope: f64,
+    /// How the design chooses its output gains (`[gains]`).
+    pub gains: GainSearch,
 }
 
 /// A problem file's `[initial]`, before the robot's number of outputs is known.
@@ -166,6 +179,12 @@ pub struct InitialGuess {
 }
 
 impl InitialGuess {
+    /// The guess a design start makes, as rows.
+    pub fn from_start<const M: usize>(start: &DesignStart<M>) -> Self {
+        let columns = (0..M).map(|i| start.columns.iter().map(|c| c[i]).collect()).collect();
+        Self { columns, theta_minus: start.theta_minus, dtheta_minus: start.dtheta_minus }
+    }
+
     /// The typed design start for a robot of `M` outputs.
     pub fn start<const M: usize>(&self) -> Result<DesignStart<M>, GaitError> {
         DesignStart::from_rows(&self.columns, self.theta_minus, self.dtheta_minus)
@@ -253,6 +272,22 @@ impl Problem {
         }
         let slope = raw.slope.unwrap_or(0.0);
         check_slope(slope).map_err(|_| out_of_range("slope", "a finite number of radians within +-0.5", slope))?;
-        Ok(Self { problem, initial, slope })
+        let mut gains = GainSearch::default();
+        if let Some(raw) = raw.gains {
+            gains.eps_min = positive("gains eps_min", raw.eps_min.unwrap_or(gains.eps_min))?;
+            gains.eps_max = positive("gains eps_max", raw.eps_max.unwrap_or(gains.eps_max))?;
+            gains.margin = raw.margin.unwrap_or(gains.margin);
+            gains.max_transverse = raw.max_transverse.unwrap_or(gains.max_transverse);
+            if !(gains.max_transverse > 0.0 && gains.max_transverse < 1.0) {
+                return Err(out_of_range("gains max_transverse", "in (0, 1)", gains.max_transverse).into());
+            }
+            if !(0.0..1.0).contains(&gains.margin) {
+                return Err(out_of_range("gains margin", "in [0, 1)", gains.margin).into());
+            }
+            if gains.eps_min > gains.eps_max {
+                return Err(out_of_range("gains eps_min", "at most eps_max", gains.eps_min).into());
+            }
+        }
+        Ok(Self { problem, initial, slope, gains })
     }
 }

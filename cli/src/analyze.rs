@@ -64,7 +64,7 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
     let parameters = model.parameters(&args.params)?;
     let slope = file.slope_or(args.slope);
     let poincare = PoincareConfig { jacobian: args.jacobian.method(), ..PoincareConfig::default() };
-    let report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains()?, slope, poincare })??;
+    let report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains_for(&file)?, slope, poincare })??;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {

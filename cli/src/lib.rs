@@ -3,6 +3,7 @@
 
 mod analyze;
 mod eval;
+pub mod exit;
 mod gains_arg;
 mod numbers;
 mod optimize;

@@ -11,6 +11,6 @@ fn main() {
             std::process::exit(0);
         }
         eprintln!("error: {}", biped_cli::error_message(&e));
-        std::process::exit(1);
+        std::process::exit(biped_cli::exit::code(&e));
     }
 }

@@ -1,15 +1,17 @@
 //! `biped optimize`: the energy-optimal gait at a speed, from the paper's initial guess.
 
+use crate::gains_arg::GainArgs;
 use crate::progress::Progress;
 use anyhow::{Result, bail};
 use biped::GaitFile;
+use biped::InitialGuess;
 use biped::Model;
 use biped::Problem;
 use biped::ProblemError;
-use biped::design::{DesignFailure, design_speeds, marching_order, nearest};
+use biped::design::{DesignFailure, GainChoice, Target, design_speeds, marching_order, nearest};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::design::DesignStart;
-use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, VirtualConstraints, analyze_zero_dynamics};
+use biped_runtime::hzd::{DEFAULT_NODES, Gait, VirtualConstraints, analyze_zero_dynamics};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -56,20 +58,99 @@ pub(crate) struct OptimizeArgs {
     /// with --sweep, every speed at every slope: a gait library.
     #[arg(long, value_parser = parse_slope_sweep, allow_hyphen_values = true)]
     sweep_slope: Option<Sweep>,
+    #[command(flatten)]
+    gains: GainArgs,
+    /// Write the gait even when no output gains make it stable in full order (exit 0).
+    #[arg(long)]
+    allow_unstable: bool,
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
 }
 
+/// A gait designed at a target: its file and notes on how it was reached.
+pub(crate) struct DesignedFile {
+    pub(crate) file: GaitFile,
+    /// How it was reached (continuation) and what to be aware of (an unstable gait allowed).
+    pub(crate) notes: Vec<String>,
+}
+
+/// Designs the gait at `target` from `init` (else the problem's guess), by continuation from
+/// the problem's own speed and slope when the start alone does not converge, the gains by
+/// `choice`. A gait no gains stabilize fails (exit code 3) unless `allow_unstable`.
+pub(crate) fn design_target(
+    model: &Model,
+    parameters: &[f64],
+    problem: &Problem,
+    init: Option<&GaitFile>,
+    target: Target,
+    choice: &GainChoice,
+    allow_unstable: bool,
+) -> Result<DesignedFile> {
+    let start = match init {
+        Some(file) => Some(model.visit(parameters, target.slope, StartOf { problem, init: file })??),
+        None => None,
+    };
+    let mut progress = Progress::new("designing the gait");
+    let result = biped::design::design_toward(model, parameters, problem, start.as_ref(), target, choice, &mut |stats, cost| {
+        progress.iteration(stats, cost)
+    });
+    progress.finish();
+    match result {
+        Ok(continued) => Ok(DesignedFile { notes: continued.explanation().into_iter().collect(), file: continued.file }),
+        Err(biped::Error::Design(DesignFailure::Unstable { error, gait })) if allow_unstable => {
+            Ok(DesignedFile { file: *gait, notes: vec![format!("--allow-unstable: {error}")] })
+        }
+        Err(e @ biped::Error::Design(DesignFailure::Unstable { .. })) => Err(anyhow::Error::new(e)
+            .context("no gait written (pass --allow-unstable to write it anyway, or widen [gains] in the problem file)")),
+        Err(e @ biped::Error::Design(DesignFailure::Design(_))) => Err(anyhow::anyhow!("{e}{}", next_to_try(problem, target))),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// What to try after a design that did not converge.
+fn next_to_try(problem: &Problem, target: Target) -> String {
+    let at_anchor = (problem.problem.speed - target.speed).abs() < 1e-12 && (problem.slope - target.slope).abs() < 1e-12;
+    let continuation = if at_anchor {
+        "the target is the problem's own speed and slope, so there was nothing to continue from".to_owned()
+    } else {
+        format!(
+            "continuation from the problem's own {} m/s on {} rad toward {} m/s on {} rad failed too",
+            problem.problem.speed, problem.slope, target.speed, target.slope
+        )
+    };
+    format!(
+        " ({continuation}). A violation `by X unit` is how far the constraint is from holding, in the unit named (scaled as the solver \
+         sees it). Next to try: --init a gait designed at a nearby speed; looser limits on the constraints named; more phase \
+         intervals or another initial guess in the problem file"
+    )
+}
+
+/// The design start a gait file gives, for the robot it is visited on.
+struct StartOf<'a> {
+    problem: &'a Problem,
+    init: &'a GaitFile,
+}
+
+impl RobotVisitor for StartOf<'_> {
+    type Output = Result<InitialGuess>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
+        Ok(InitialGuess::from_start(&design_start(robot, self.problem, Some(self.init))?))
+    }
+}
+
 /// The design problem of `model`: the problem file's (or the built-in one's), with the
-/// command line's overrides.
+/// command line's overrides, and the speed to design at (`speed`, else the problem's). The
+/// problem keeps its own speed: continuation starts there when the target does not design
+/// from the guess.
 pub(crate) fn load_problem(
     model: &Model,
     file: Option<&PathBuf>,
     speed: Option<f64>,
     max_torque: Option<f64>,
     mu: Option<f64>,
-) -> Result<Problem> {
+) -> Result<(Problem, f64)> {
     model.require_hzd()?;
     let mut problem = match file {
         Some(path) => Problem::read(model.spec(), path)?,
@@ -80,21 +161,19 @@ pub(crate) fn load_problem(
     };
     let check =
         |flag: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(v) } else { Err(anyhow::anyhow!("{flag} must be positive, got {v}")) };
-    if let Some(v) = speed {
-        problem.problem.speed = check("--speed", v)?;
-    }
+    let speed = speed.map(|v| check("--speed", v)).transpose()?.unwrap_or(problem.problem.speed);
     if let Some(v) = max_torque {
         problem.problem.max_torque = check("--max-torque", v)?;
     }
     if let Some(v) = mu {
         problem.problem.friction = check("--mu", v)?;
     }
-    Ok(problem)
+    Ok((problem, speed))
 }
 
 pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     let model = Model::resolve(&args.model)?;
-    let mut problem = load_problem(&model, args.problem.as_ref(), args.speed, args.max_torque, args.mu)?;
+    let (mut problem, speed) = load_problem(&model, args.problem.as_ref(), args.speed, args.max_torque, args.mu)?;
     if let Some(lean) = args.torso_lean {
         if !(lean > 0.0 && lean.is_finite()) {
             bail!("--torso-lean must be positive, got {lean}");
@@ -116,18 +195,18 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     };
     let slope = args.slope.unwrap_or(problem.slope);
     if args.sweep.is_some() || args.sweep_slope.is_some() {
-        let speeds = args.sweep.as_ref().map_or_else(|| vec![problem.problem.speed], |s| s.0.clone());
+        let speeds = args.sweep.as_ref().map_or_else(|| vec![speed], |s| s.0.clone());
+        // A sweep marches outwards from the speed asked for.
+        problem.problem.speed = speed;
         let slopes = args.sweep_slope.as_ref().map_or_else(|| vec![slope], |s| s.0.clone());
         let grid = Grid { speeds, slopes, anchor_slope: slope };
-        return run_sweep(&model, &parameters, &problem, init.as_ref(), &grid, &args.out, args.json, out);
+        let choice = args.gains.choice(problem.gains)?;
+        return run_sweep(&model, &parameters, &problem, init.as_ref(), &grid, &choice, &args.out, args.json, out);
     }
-    let speeds = vec![problem.problem.speed];
-    let cells = model.visit(&parameters, slope, Optimize { problem: &problem, init: init.as_ref(), speeds, slope })??;
-    let report = match cells.into_iter().next() {
-        Some(Ok(file)) => file,
-        Some(Err(e)) => return Err(e.into()),
-        None => bail!("no speed to design at"),
-    };
+    let target = Target { speed, slope };
+    let choice = args.gains.choice(problem.gains)?;
+    let DesignedFile { file: report, notes } =
+        design_target(&model, &parameters, &problem, init.as_ref(), target, &choice, args.allow_unstable)?;
     report.write(&args.out)?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
@@ -144,6 +223,9 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
             report.solver.as_ref().map_or(0, |s| s.iterations),
             args.out.display()
         )?;
+        for note in &notes {
+            writeln!(out, "{note}")?;
+        }
         writeln!(out, "{}", report.verdict.as_deref().unwrap_or("no full-order verdict"))?;
     }
     Ok(())
@@ -206,6 +288,7 @@ fn run_sweep(
     problem: &Problem,
     init: Option<&GaitFile>,
     grid: &Grid,
+    choice: &GainChoice,
     dir: &std::path::Path,
     json_output: bool,
     out: &mut dyn Write,
@@ -218,7 +301,7 @@ fn run_sweep(
         let warm = neighbour.and_then(|n| reports[n].get(anchor_speed)?.as_ref().ok().cloned());
         let start = warm.as_ref().or(init);
         let slope = grid.slopes[j];
-        reports[j] = model.visit(parameters, slope, Optimize { problem, init: start, speeds: grid.speeds.clone(), slope })??;
+        reports[j] = model.visit(parameters, slope, Optimize { problem, init: start, speeds: grid.speeds.clone(), slope, choice })??;
     }
     let seconds = clock.elapsed().as_secs_f64();
     std::fs::create_dir_all(dir)?;
@@ -226,8 +309,8 @@ fn run_sweep(
     let mut rows = Vec::new();
     let mut cells = Vec::new();
     let mut text = format!(
-        "{:>7} {:>8} {:>12} {:>9} {:>9} {:>12} {:>12} {:>6}\n",
-        "speed", "slope", "cost J", "step", "period", "peak torque", "delta0^2", "iters"
+        "{:>7} {:>8} {:>12} {:>9} {:>9} {:>12} {:>12} {:>10} {:>7} {:>6}\n",
+        "speed", "slope", "cost J", "step", "period", "peak torque", "delta0^2", "max |eig|", "stable", "iters"
     );
     for (j, slope) in grid.slopes.iter().enumerate() {
         for (i, speed) in grid.speeds.iter().enumerate() {
@@ -250,18 +333,20 @@ fn run_sweep(
             let number = |v: Option<f64>| v.unwrap_or(f64::NAN);
             let peak = report.peak_torque.as_ref().map_or(f64::NAN, |p| p.iter().copied().fold(0.0, f64::max));
             text += &format!(
-                "{speed:>7.3} {slope:>8.4} {:>12.4} {:>9.4} {:>9.4} {peak:>12.2} {:>12.6} {:>6}\n",
+                "{speed:>7.3} {slope:>8.4} {:>12.4} {:>9.4} {:>9.4} {peak:>12.2} {:>12.6} {:>10.6} {:>7} {:>6}\n",
                 number(report.cost),
                 number(report.step_length),
                 number(report.period),
                 number(report.delta_zero_sq),
+                number(report.spectral_radius),
+                if report.stable == Some(true) { "yes" } else { "no" },
                 report.solver.as_ref().map_or(0, |s| s.iterations)
             );
             let x = if by_slope { *slope } else { *speed };
-            rows.push((x, number(report.cost), number(report.delta_zero_sq)));
+            rows.push((x, number(report.cost), number(report.delta_zero_sq), number(report.spectral_radius)));
             cells.push(json!({
                 "speed": speed, "slope": slope, "file": file, "cost": number(report.cost), "delta_zero_sq": number(report.delta_zero_sq),
-                "spectral_radius": report.spectral_radius, "step_length": number(report.step_length), "period": number(report.period),
+                "spectral_radius": report.spectral_radius, "stable": report.stable, "hzd_stable": report.hzd_stable, "step_length": number(report.step_length), "period": number(report.period),
             }));
         }
     }
@@ -318,6 +403,8 @@ struct Optimize<'a> {
     speeds: Vec<f64>,
     /// The slope the robot stands on (written into each gait file).
     slope: f64,
+    /// How each gait's gains are chosen.
+    choice: &'a GainChoice,
 }
 
 impl RobotVisitor for Optimize<'_> {
@@ -326,12 +413,19 @@ impl RobotVisitor for Optimize<'_> {
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
         let start = design_start(robot, self.problem, self.init)?;
         let mut progress = Progress::new("designing the gait");
-        let designs =
-            design_speeds(robot, &self.problem.problem, &start, &self.speeds, self.slope, Gains::default(), &mut |stats, cost| {
-                progress.iteration(stats, cost)
-            });
+        let designs = design_speeds(robot, &self.problem.problem, &start, &self.speeds, self.slope, self.choice, &mut |stats, cost| {
+            progress.iteration(stats, cost)
+        });
         progress.finish();
-        Ok(designs.into_iter().map(|d| d.map(|d| d.file)).collect())
+        // A sweep explores: a gait no gains stabilize is kept, its file saying `stable: false`.
+        Ok(designs
+            .into_iter()
+            .map(|d| match d {
+                Ok(d) => Ok(d.file),
+                Err(DesignFailure::Unstable { gait, .. }) => Ok(*gait),
+                Err(e) => Err(e),
+            })
+            .collect())
     }
 }
 

@@ -6,16 +6,17 @@ use crate::numbers::parse_assignment;
 use crate::report::{Record, Skeleton, write_figures};
 use crate::walk::{WalkArgs, run as walk};
 use anyhow::{Context, Result, bail};
-use biped::Model;
+use biped::{GaitFile, Model};
 use std::io::Write;
 use std::path::PathBuf;
 
 /// Arguments of `biped plot`.
 #[derive(clap::Args)]
 pub(crate) struct PlotArgs {
-    /// A built-in robot or a path to a model file.
-    #[arg(long, default_value = "three_link")]
-    model: String,
+    /// A built-in robot or a path to a model file; the gait file's robot by default (for
+    /// --csv, three_link).
+    #[arg(long)]
+    model: Option<String>,
     /// A gait file: analyze it, simulate it and draw everything `biped walk` draws.
     #[arg(long, conflicts_with = "csv")]
     gait: Option<PathBuf>,
@@ -50,10 +51,16 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
     match (&args.gait, &args.csv) {
         (Some(gait), None) => walk(
             &WalkArgs {
-                model: args.model.clone(),
+                model: match &args.model {
+                    Some(model) => model.clone(),
+                    None => model_of_gait(gait)?,
+                },
                 speed: None,
                 problem: None,
                 gait: Some(gait.clone()),
+                init: None,
+                // A redraw draws what the file holds, stable or not.
+                allow_unstable: true,
                 steps: args.steps,
                 perturb: args.perturb.clone(),
                 gains: args.gains.clone(),
@@ -68,7 +75,7 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
             out,
         ),
         (None, Some(csv)) => {
-            let model = Model::resolve(&args.model)?;
+            let model = Model::resolve(args.model.as_deref().unwrap_or("three_link"))?;
             let parameters = model.parameters(&args.params)?;
             let skeleton = Skeleton::new(&model, &parameters)?;
             let text = std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
@@ -80,7 +87,14 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
                 model.unactuated_coordinate()?.unwrap_or(0),
                 args.mu,
             )
-            .with_context(|| format!("reading {}", csv.display()))?;
+            .with_context(|| {
+                let given = if args.model.is_some() { "the model given" } else { "the default model three_link" };
+                format!(
+                    "reading {} as a trajectory of {given} (`{}`); pass --model for the robot it was simulated with",
+                    csv.display(),
+                    model.name()
+                )
+            })?;
             record.actuators = model.spec().actuators.iter().map(|a| a.name.clone()).collect();
             record.slope = args.slope.unwrap_or(0.0);
             let (t0, t1) = (record.rows[0].t, record.rows[record.rows.len() - 1].t);
@@ -96,4 +110,18 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
         }
         _ => bail!("give --gait FILE or --csv FILE"),
     }
+}
+
+/// The model a gait file names, when it is a built-in robot; else an error asking for --model.
+fn model_of_gait(path: &std::path::Path) -> Result<String> {
+    let file = GaitFile::read(path)?;
+    if Model::built_in(&file.model).is_some() {
+        return Ok(file.model);
+    }
+    bail!(
+        "{} is a gait of `{}`, which is not a built-in robot: pass --model with its model file (--model path/to/{}.toml)",
+        path.display(),
+        file.model,
+        file.model
+    )
 }

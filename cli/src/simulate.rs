@@ -107,7 +107,8 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
                 None => Vec::new(),
                 Some(text) => parse_perturbation(text, &model.spec().coordinates)?,
             };
-            Some(Control { file, gains: args.gains.gains()?, perturbation })
+            let gains = args.gains.gains_for(&file)?;
+            Some(Control { file, gains, perturbation })
         }
     };
     let parameters = model.parameters(&args.params)?;

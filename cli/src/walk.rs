@@ -1,15 +1,16 @@
 //! `biped walk`: design the optimal gait, prove it stable, simulate it from a perturbed start,
 //! print a summary and write the figures, the animation and a page that shows them.
 
+use crate::exit::Failure;
 use crate::gains_arg::GainArgs;
 use crate::numbers::parse_assignment;
-use crate::optimize::{design_start, load_problem};
-use crate::progress::Progress;
+use crate::optimize::{design_target, load_problem};
 use crate::report::{Record, Skeleton, write_figures};
 use crate::simulate::{outcome_json, parse_perturbation, trajectory_csv};
 use anyhow::{Context, Result, bail};
+use biped::design::Target;
 use biped::gait_file::AnalysisRecord;
-use biped::{GaitFile, Model, Problem};
+use biped::{GaitFile, Model};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints, analyze_gait};
 use biped_runtime::simulate::{Perturbation, observed_contraction, peaks, perturb, simulate_on};
@@ -35,6 +36,14 @@ pub(crate) struct WalkArgs {
     /// Walk this gait file instead of designing one.
     #[arg(long)]
     pub(crate) gait: Option<PathBuf>,
+    /// Start the design from this gait file (its columns 2 and up, theta_minus, dtheta_minus)
+    /// instead of the problem file's guess.
+    #[arg(long, conflicts_with = "gait")]
+    pub(crate) init: Option<PathBuf>,
+    /// Walk and draw a gait that is not stable in full order (exit 0 when the walk itself
+    /// finishes); without it such a gait stops the run with exit code 3.
+    #[arg(long)]
+    pub(crate) allow_unstable: bool,
     /// Steps to simulate.
     #[arg(long, default_value_t = 20)]
     pub(crate) steps: usize,
@@ -81,7 +90,9 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         Some(text) => parse_perturbation(text, &model.spec().coordinates)?,
         None => parse_perturbation(&format!("d{}=+10%", model.spec().coordinates[0]), &model.spec().coordinates)?,
     };
-    let (gait, friction, slope) = match &args.gait {
+    let parameters = model.parameters(&args.params)?;
+    let clock_design = Instant::now();
+    let (gait_file, friction, slope, notes) = match &args.gait {
         Some(path) => {
             let file = GaitFile::read(path)?;
             file.check_model(model.name())?;
@@ -90,28 +101,50 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
                 bail!("--mu must be a positive friction coefficient");
             }
             let slope = file.slope_or(args.slope);
-            (Source::File(Box::new(file)), friction, slope)
+            (file, friction, slope, Vec::new())
         }
         None => {
-            let problem = load_problem(&model, args.problem.as_ref(), args.speed, None, args.mu)?;
-            let friction = problem.problem.friction;
+            let (problem, speed) = load_problem(&model, args.problem.as_ref(), args.speed, None, args.mu)?;
+            let init = args.init.as_ref().map(GaitFile::read).transpose()?;
+            if let Some(file) = &init {
+                file.check_model(model.name())?;
+            }
             let slope = args.slope.unwrap_or(problem.slope);
-            (Source::Design(Box::new(problem)), friction, slope)
+            let target = Target { speed, slope };
+            let choice = args.gains.choice(problem.gains)?;
+            let designed = design_target(&model, &parameters, &problem, init.as_ref(), target, &choice, args.allow_unstable)?;
+            (designed.file, problem.problem.friction, slope, designed.notes)
         }
     };
-    let parameters = model.parameters(&args.params)?;
+    let design_s = clock_design.elapsed().as_secs_f64();
     let terrain = args.terrain.clone().unwrap_or_default();
-    let visitor = Walk { gait, gains: args.gains.gains()?, perturbation, steps: args.steps, friction, slope, terrain: &terrain };
+    let gains = args.gains.gains_for(&gait_file)?;
+    let visitor = Walk { gait_file, gains, perturbation, steps: args.steps, friction, slope, terrain: &terrain };
     let mut run = model.visit(&parameters, slope, visitor)??;
+    run.timings.design = design_s;
+    if !run.analysis.stable && !args.allow_unstable {
+        return Err(Failure::Unstable(format!(
+            "the gait is not stable, so it was not walked: {} (pass --allow-unstable to walk and draw it anyway, or other gains: --eps)",
+            run.analysis.verdict
+        ))
+        .into());
+    }
     run.record.slope = slope;
     run.terrain = terrain.describe();
     let skeleton = Skeleton::new(&model, &parameters)?;
     run.record.actuators = model.spec().actuators.iter().map(|a| a.name.clone()).collect();
     // The gait's verdict, and whether the perturbed run bore it out.
     let mut verdict = run.analysis.verdict.clone();
-    if run.record.steps.len() < args.steps {
-        verdict +=
-            &format!("; but the perturbed run stopped after {} of {} steps: {}", run.record.steps.len(), args.steps, run.outcome_message);
+    let walk_failure = (run.record.steps.len() < args.steps).then(|| {
+        format!(
+            "the walk failed: the perturbed run stopped after {} of {} steps: {}",
+            run.record.steps.len(),
+            args.steps,
+            run.outcome_message
+        )
+    });
+    if let Some(failure) = &walk_failure {
+        verdict += &format!("; but {failure}");
     }
     let mut summary = Summary::new(&run, &skeleton, verdict.clone());
     let mut table = summary.table();
@@ -127,7 +160,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let (robustness, extra) = match args.robustness {
         false => (None, Vec::new()),
         true => {
-            let gains = args.gains.gains()?;
+            let gains = run.gains;
             let mut walk = vec!["--model".to_owned(), args.model.clone(), "--gait".to_owned()];
             walk.push(dir.join("gait.json").to_string_lossy().into_owned());
             for (flag, value) in [("--slope", slope), ("--kp", gains.kp), ("--kd", gains.kd), ("--mu", friction)] {
@@ -165,6 +198,9 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(out, "{}", serde_json::to_string(&summary)?)?;
     } else {
         writeln!(out, "{title}")?;
+        for note in &notes {
+            writeln!(out, "{note}")?;
+        }
         let width = table.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
         for (name, value) in &table {
             writeln!(out, "  {name:<width$}  {value}")?;
@@ -174,7 +210,10 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(out, "{line}")?;
         writeln!(out, "open {} to see them all", Path::new(dir).join("index.html").display())?;
     }
-    Ok(())
+    match walk_failure {
+        Some(failure) => Err(Failure::WalkFailed(failure).into()),
+        None => Ok(()),
+    }
 }
 
 /// The most steps one walk simulates.
@@ -182,16 +221,8 @@ const MAX_STEPS: usize = 1000;
 /// The most trajectory samples one walk keeps.
 const MAX_SAMPLES: usize = 2_000_000;
 
-/// Where the gait comes from.
-enum Source {
-    /// A gait file.
-    File(Box<GaitFile>),
-    /// The design problem to solve, from its initial guess.
-    Design(Box<Problem>),
-}
-
 struct Walk<'a> {
-    gait: Source,
+    gait_file: GaitFile,
     gains: Gains,
     perturbation: Vec<Perturbation>,
     steps: usize,
@@ -211,6 +242,7 @@ struct Timings {
 /// The robot-independent results of the run.
 struct WalkRun {
     gait_file: GaitFile,
+    gains: Gains,
     analysis: AnalysisRecord,
     record: Record,
     csv: String,
@@ -228,21 +260,7 @@ impl RobotVisitor for Walk<'_> {
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<WalkRun> {
         let mut timings = Timings::default();
-        let clock = Instant::now();
-        let (gait, gait_file) = match &self.gait {
-            Source::File(file) => (file.gait::<M>()?, (**file).clone()),
-            Source::Design(problem) => {
-                let start = design_start(robot, problem, None)?;
-                let mut progress = Progress::new("designing the gait");
-                let design = biped::design::design(robot, &problem.problem, &start, self.slope, Gains::default(), &mut |stats, cost| {
-                    progress.iteration(stats, cost)
-                });
-                progress.finish();
-                let design = design?;
-                (design.designed.gait, design.file)
-            }
-        };
-        timings.design = clock.elapsed().as_secs_f64();
+        let gait = self.gait_file.gait::<M>()?;
         let clock = Instant::now();
         let analyzed = analyze_gait(robot, &gait, self.gains)?;
         let analysis = AnalysisRecord::new(robot, &analyzed, self.slope);
@@ -267,7 +285,8 @@ impl RobotVisitor for Walk<'_> {
         let peaks = peaks(&sim.samples);
         timings.simulation = clock.elapsed().as_secs_f64();
         Ok(WalkRun {
-            gait_file,
+            gait_file: self.gait_file,
+            gains: self.gains,
             analysis,
             record,
             csv,
@@ -301,6 +320,7 @@ struct Summary<'a> {
     poincare_eigenvalues: &'a Option<Vec<[f64; 2]>>,
     spectral_radius: Option<f64>,
     stable: bool,
+    hzd_stable: bool,
     verdict: &'a str,
     walk_verdict: String,
     analysis: &'a AnalysisRecord,
@@ -364,7 +384,8 @@ impl<'a> Summary<'a> {
             delta_zero_sq: a.delta_zero_sq,
             poincare_eigenvalues: &a.poincare_eigenvalues,
             spectral_radius: a.spectral_radius,
-            stable: a.exponentially_stable == Some(true),
+            stable: a.stable,
+            hzd_stable: a.hzd_stable,
             verdict: &a.verdict,
             walk_verdict,
             analysis: a,

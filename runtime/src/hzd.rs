@@ -9,6 +9,7 @@ mod bezier;
 mod chebyshev;
 mod controller;
 pub mod design;
+mod gain_search;
 mod gait;
 pub mod poincare;
 mod surface;
@@ -18,6 +19,7 @@ pub use admissibility::{AdmissibilityError, check_admissible};
 pub use analysis::{AnalysisError, GaitAnalysis, analyze_gait, analyze_gait_with};
 pub use bezier::{BezierValues, MAX_DEGREE, pack_inputs};
 pub use controller::{Gains, HzdController, HzdTerms};
+pub use gain_search::{GainSearch, GainSearchError, stabilizing_gains, transverse_radius};
 pub use gait::{Gait, GaitError, check_rows};
 pub use surface::{SurfacePoint, impact_invariant_gait};
 pub use zero_dynamics::{

@@ -355,10 +355,10 @@ fn step_strip(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
     })
 }
 
-/// `biped optimize --sweep`: the optimal cost and delta_zero^2 against speed, as a PNG.
-/// Cost and delta_zero^2 of a sweep's gaits against its axis (`x_label`, `axis` for titles).
-pub(crate) fn sweep_figure(rows: &[(f64, f64, f64)], x_label: &str, axis: &str) -> Result<Vec<u8>> {
-    let line = |name: &str, color, f: fn(&(f64, f64, f64)) -> f64| Line {
+/// `biped optimize --sweep`: cost, delta_zero^2 and the full-order spectral radius of a sweep's
+/// gaits (rows `(x, cost, delta_zero^2, radius)`) against its axis (`x_label`, `axis` for titles).
+pub(crate) fn sweep_figure(rows: &[(f64, f64, f64, f64)], x_label: &str, axis: &str) -> Result<Vec<u8>> {
+    let line = |name: &str, color, f: fn(&(f64, f64, f64, f64)) -> f64| Line {
         marks: true,
         ..Line::solid(name, color, vec![rows.iter().map(|r| (r.0, f(r))).collect()])
     };
@@ -372,8 +372,11 @@ pub(crate) fn sweep_figure(rows: &[(f64, f64, f64)], x_label: &str, axis: &str) 
     let stability = Panel {
         title: "Stability of the optimal gaits".into(),
         x_label: x_label.into(),
-        y_label: "delta_zero^2".into(),
-        lines: vec![line("delta_zero^2 (stable below 1)", series(1), |r| r.2)],
+        y_label: "largest |eigenvalue|".into(),
+        lines: vec![
+            line("full order, under the gait's gains (stable below 1)", series(1), |r| r.3),
+            line("delta_zero^2 (the zero dynamics alone)", series(2), |r| r.2),
+        ],
         legend: SeriesLabelPosition::UpperRight,
     };
     Canvas::draw(WIDTH, 900, |area| {

@@ -209,7 +209,7 @@ impl GaitSource {
     /// parameters and slope, the gait and its controller's gains, the ground's friction), so
     /// that shards and resumed runs of another run are told apart.
     pub(crate) fn header(&self, resolved: &Resolved, analysis: &str) -> Result<Value> {
-        let gains = self.gains.gains()?;
+        let gains = self.gains_for(resolved)?;
         Ok(json!({
             "analysis": analysis,
             "model": resolved.model.name(),
@@ -230,7 +230,15 @@ impl GaitSource {
 
     /// Runs `analysis` on the resolved gait with the walking settings `simulation`.
     pub(crate) fn run<A: Analysis>(&self, resolved: &Resolved, simulation: SimConfig, analysis: A) -> Result<A::Output> {
-        self.run_with_gains(resolved, self.gains.gains()?, simulation, analysis)
+        self.run_with_gains(resolved, self.gains_for(resolved)?, simulation, analysis)
+    }
+
+    /// The gains asked for, else the gait file's, else the default.
+    pub(crate) fn gains_for(&self, resolved: &Resolved) -> Result<Gains> {
+        match &resolved.gait {
+            Some(file) => self.gains.gains_for(file),
+            None => self.gains.gains(),
+        }
     }
 
     /// [`Self::run`] with the HZD controller's gains `gains`.

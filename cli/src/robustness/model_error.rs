@@ -94,7 +94,7 @@ pub(crate) fn run(args: &ModelErrorArgs, out: &mut dyn Write) -> Result<()> {
     header["seed"] = args.seed.into();
     header["tolerance"] = args.tolerance.into();
     let path = args.out.join(UNITS_FILE);
-    let gains = args.source.gains.gains()?;
+    let gains = args.source.gains_for(&resolved)?;
     let clock = Instant::now();
     let computed = compute_units(&path, &header, args.split, args.trials, ("model error", "plants"), |units| {
         let mut sets = vec![nominal.clone()];

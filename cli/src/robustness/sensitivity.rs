@@ -50,7 +50,7 @@ pub(crate) fn run(args: &SensitivityArgs, out: &mut dyn Write) -> Result<()> {
     for eps in &gains {
         let chosen = match eps {
             Some(e) => Gains::from_epsilon(*e),
-            None => args.source.gains.gains()?,
+            None => args.source.gains_for(&resolved)?,
         };
         let measure =
             Measure { simulation, sigma: args.sigma, trials: args.walks.trials, max_steps: args.walks.max_steps, seed: args.walks.seed };

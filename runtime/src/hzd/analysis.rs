@@ -30,10 +30,27 @@ pub enum AnalysisError {
 }
 
 impl<const N: usize, const M: usize> GaitAnalysis<N, M> {
-    /// Exponentially stable: `delta_zero^2 < 1` (with a periodic orbit) and every full-order
-    /// eigenvalue inside the unit circle.
+    /// Stable in full order (the one meaning of "stable" in every report): `delta_zero^2 < 1`
+    /// with a periodic orbit, and every full-order eigenvalue inside the unit circle under the
+    /// gains analyzed.
+    pub fn stable(&self) -> bool {
+        self.hzd_stable() && self.spectral_radius().is_some_and(|r| r < 1.0)
+    }
+
+    /// The zero dynamics alone are stable: a periodic orbit with `delta_zero^2 < 1`. Necessary
+    /// for [`Self::stable`], not sufficient (the gains matter too).
+    pub fn hzd_stable(&self) -> bool {
+        self.zero_dynamics.stable
+    }
+
+    /// The largest modulus of the full-order eigenvalues, when the orbit exists.
+    pub fn spectral_radius(&self) -> Option<f64> {
+        self.full_order.as_ref().map(|p| p.spectral_radius())
+    }
+
+    /// The same as [`Self::stable`] (its older name).
     pub fn exponentially_stable(&self) -> bool {
-        self.zero_dynamics.stable && self.full_order.as_ref().is_some_and(|p| p.spectral_radius() < 1.0)
+        self.stable()
     }
 
     /// The verdict in one sentence.
@@ -43,13 +60,19 @@ impl<const N: usize, const M: usize> GaitAnalysis<N, M> {
             return "no periodic orbit: zeta does not stay positive along the step".to_owned();
         };
         let radius = poincare.spectral_radius();
-        if self.exponentially_stable() {
+        let (kp, kd) = (self.gains.kp, self.gains.kd);
+        if self.stable() {
             format!(
-                "exponentially stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {radius:.6})",
+                "stable: delta_zero^2 = {:.6} and every full-order eigenvalue inside the unit circle (largest {radius:.6}, kp = {kp:.4}, kd = {kd:.4})",
+                zd.delta_zero_sq
+            )
+        } else if self.hzd_stable() {
+            format!(
+                "not stable: the zero dynamics are (delta_zero^2 = {:.6}), but under kp = {kp:.4}, kd = {kd:.4} the largest full-order eigenvalue modulus is {radius:.6}",
                 zd.delta_zero_sq
             )
         } else {
-            format!("not exponentially stable: delta_zero^2 = {:.6}, largest full-order eigenvalue modulus {radius:.6}", zd.delta_zero_sq)
+            format!("not stable: delta_zero^2 = {:.6} is not below 1, largest full-order eigenvalue modulus {radius:.6}", zd.delta_zero_sq)
         }
     }
 }
