@@ -204,6 +204,8 @@ pub struct Continued {
     pub path: Vec<Waypoint>,
     /// Why the direct design failed, when continuation was needed.
     pub direct_failure: Option<DesignFailure>,
+    /// The optional limits were left out on the way and imposed at the target last.
+    pub limits_last: bool,
 }
 
 impl Continued {
@@ -213,9 +215,10 @@ impl Continued {
         let first = self.path.first()?.at;
         let steps: Vec<String> = self.path.iter().skip(1).map(|w| format!("{:.4} m/s on {:+.4} rad", w.at.speed, w.at.slope)).collect();
         Some(format!(
-            "continuation: the design from the start did not converge at the target ({failure}); so it started from the problem's own {:.4} m/s on {:+.4} rad, where the guess converges, and went on through {} ({} designs)",
+            "continuation: the design from the start did not converge at the target ({failure}); so it started from the problem's own {:.4} m/s on {:+.4} rad, where the guess converges{}, and went on through {} ({} designs)",
             first.speed,
             first.slope,
+            if self.limits_last { " without the optional limits (imposed last, at the target)" } else { "" },
             steps.join(", "),
             self.path.len()
         ))
@@ -229,7 +232,10 @@ const MAX_HALVINGS: usize = 6;
 /// (the optimizer does not converge), designs from the guess at the problem's own speed and
 /// slope instead, then steps toward the target along the straight line between them, each
 /// design warm-started from the last, halving the step when one fails and doubling it after a
-/// success (homotopy). The final design's gains are chosen by `gains`; the others skip that.
+/// success (homotopy). A problem with optional limits (joint speeds, the foot's speed at
+/// impact, a step length or period, a hip height) marches without them and imposes them last,
+/// at the target, from the gait without them. The final design's gains are chosen by `gains`;
+/// the others skip that.
 pub fn design_toward(
     model: &Model,
     parameters: &[f64],
@@ -240,22 +246,30 @@ pub fn design_toward(
     observe: &mut dyn FnMut(&SqpStats, f64),
 ) -> Result<Continued, crate::Error> {
     let guess = start.unwrap_or(&problem.initial);
+    let relaxed = problem.problem.without_optional_limits();
+    let limited = relaxed != problem.problem;
+    // One design; `last` is the target's with every limit and its gains chosen.
     let at = |t: Target, from: &InitialGuess, last: bool, observe: &mut dyn FnMut(&SqpStats, f64)| {
-        let problem = GaitProblem { speed: t.speed, ..problem.problem.clone() };
+        let base = if last || !limited { &problem.problem } else { &relaxed };
+        let problem = GaitProblem { speed: t.speed, ..base.clone() };
         let visitor = DesignAt { problem: &problem, start: from, slope: t.slope, gains: last.then_some(gains), observe };
         model.visit(parameters, t.slope, visitor)
     };
-    let direct = at(target, guess, true, observe)?;
-    let direct_failure = match direct {
+    let done = |reached: Reached, path, direct_failure| match reached.file {
+        Some(file) => Ok(Continued { file, path, direct_failure, limits_last: limited }),
+        None => unreachable!("the last design writes its file"),
+    };
+    let direct_failure = match at(target, guess, true, observe)? {
         Ok(reached) => {
-            let file = reached.file.expect("the last design has its file");
-            return Ok(Continued { file, path: vec![Waypoint { at: target, iterations: reached.iterations }], direct_failure: None });
+            let path = vec![Waypoint { at: target, iterations: reached.iterations }];
+            return done(reached, path, None);
         }
         Err(failure) if failure.is_optimizer() => failure,
         Err(failure) => return Err(failure.into()),
     };
     let anchor = Target { speed: problem.problem.speed, slope: problem.slope };
-    if (anchor.speed - target.speed).abs() < 1e-12 && (anchor.slope - target.slope).abs() < 1e-12 {
+    let at_anchor = (anchor.speed - target.speed).abs() < 1e-12 && (anchor.slope - target.slope).abs() < 1e-12;
+    if at_anchor && !limited {
         return Err(direct_failure.into());
     }
     let first = match at(anchor, &problem.initial, false, observe)? {
@@ -265,24 +279,23 @@ pub fn design_toward(
     };
     let mut path = vec![Waypoint { at: anchor, iterations: first.iterations }];
     let mut from = first.next;
-    let (mut done, mut step) = (0.0_f64, 1.0_f64);
+    let (mut reached_fraction, mut step) = (if at_anchor { 1.0 } else { 0.0_f64 }, 1.0_f64);
     let mut halvings = 0;
-    loop {
-        let next = (done + step).min(1.0);
+    while reached_fraction < 1.0 {
+        let next = (reached_fraction + step).min(1.0);
         let point = Target {
             speed: anchor.speed + next * (target.speed - anchor.speed),
             slope: anchor.slope + next * (target.slope - anchor.slope),
         };
-        let last = next >= 1.0;
+        let last = next >= 1.0 && !limited;
         match at(point, &from, last, observe)? {
             Ok(reached) => {
                 path.push(Waypoint { at: point, iterations: reached.iterations });
                 if last {
-                    let file = reached.file.expect("the last design has its file");
-                    return Ok(Continued { file, path, direct_failure: Some(direct_failure) });
+                    return done(reached, path, Some(direct_failure));
                 }
                 from = reached.next;
-                done = next;
+                reached_fraction = next;
                 step *= 2.0;
             }
             Err(failure) if failure.is_optimizer() && halvings < MAX_HALVINGS => {
@@ -292,6 +305,10 @@ pub fn design_toward(
             Err(failure) => return Err(failure.into()),
         }
     }
+    // At the target without the optional limits: now with them.
+    let reached = at(target, &from, true, observe)??;
+    path.push(Waypoint { at: target, iterations: reached.iterations });
+    done(reached, path, Some(direct_failure))
 }
 
 /// What one design on the way hands on.

@@ -5,11 +5,13 @@
 use crate::error::Error;
 use biped_codegen::RobotSpec;
 use biped_codegen::mechanics::linear_in_coordinates;
+use biped_codegen::spec::SourceMap;
 use biped_model::PROBLEM_FILES;
 use biped_runtime::ground::check_slope;
-use biped_runtime::hzd::design::{Clearance, ConfigurationBound, DesignStart, GaitProblem};
+use biped_runtime::hzd::design::{Clearance, ConfigurationBound, DesignStart, GaitProblem, Interval, JointSpeedLimit};
 use biped_runtime::hzd::{GainSearch, GaitError, check_rows};
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::Path;
 use toml::Spanned;
 
@@ -107,7 +109,14 @@ struct RawProblem {
     max_delta_zero_sq: Option<f64>,
     intervals: Option<usize>,
     slope: Option<f64>,
-    clearance: RawClearance,
+    max_joint_speed: Option<f64>,
+    #[serde(default)]
+    joint_speed: BTreeMap<Spanned<String>, f64>,
+    max_impact_foot_speed: Option<f64>,
+    step_length: Option<RawRange>,
+    period: Option<RawRange>,
+    min_hip_height: Option<f64>,
+    clearance: Option<RawClearance>,
     #[serde(default)]
     bounds: Vec<RawBound>,
     initial: RawInitial,
@@ -122,6 +131,14 @@ struct RawGains {
     eps_max: Option<f64>,
     margin: Option<f64>,
     max_transverse: Option<f64>,
+}
+
+/// `0.3` or `[0.25, 0.35]`.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawRange {
+    Value(f64),
+    Range([f64; 2]),
 }
 
 #[derive(Deserialize)]
@@ -237,7 +254,11 @@ impl Problem {
         if !(4..=256).contains(&problem.intervals) {
             return Err(out_of_range("intervals", "in 4..=256", problem.intervals as f64).into());
         }
-        problem.clearance = match raw.clearance {
+        let Some(clearance) = raw.clearance else {
+            let message = "missing key `clearance`: \"ahead\" for straight legs, or { peak = 0.05, power = 2.0 } for legs with knees";
+            return Err(SourceMap::new(file, text).error_at(0, message).into());
+        };
+        problem.clearance = match clearance {
             RawClearance::Named(name) if name == "ahead" => Clearance::Ahead,
             RawClearance::Named(found) => return Err(ProblemError::Clearance { file: file.to_owned(), found }.into()),
             RawClearance::Profile { peak, power } => {
@@ -261,6 +282,44 @@ impl Problem {
                 from_vertical: b.from_vertical,
             });
         }
+        let n = spec.coordinates.len();
+        let mut speeds: Vec<Option<f64>> = vec![raw.max_joint_speed; n];
+        if let Some(v) = raw.max_joint_speed {
+            positive("max_joint_speed", v)?;
+        }
+        for (name, &limit) in &raw.joint_speed {
+            let Some(i) = spec.coordinates.iter().position(|c| c == name.get_ref()) else {
+                let message = format!(
+                    "joint_speed: `{}` is not a coordinate (the coordinates are {}){}",
+                    name.get_ref(),
+                    spec.coordinates.join(", "),
+                    biped_codegen::did_you_mean(name.get_ref(), spec.coordinates.iter().map(String::as_str))
+                );
+                return Err(SourceMap::new(file, text).error(&name.span(), message).into());
+            };
+            speeds[i] = Some(positive(&format!("joint_speed.{}", name.get_ref()), limit)?);
+        }
+        problem.joint_speed_limits = speeds
+            .iter()
+            .enumerate()
+            .filter_map(|(i, l)| l.map(|limit| JointSpeedLimit { name: spec.coordinates[i].clone(), coordinate: i, limit }))
+            .collect();
+        problem.max_impact_foot_speed = raw.max_impact_foot_speed.map(|v| positive("max_impact_foot_speed", v)).transpose()?;
+        problem.min_hip_height = raw.min_hip_height.map(|v| positive("min_hip_height", v)).transpose()?;
+        let range = |key: &str, raw: RawRange| -> Result<Interval, ProblemError> {
+            let (lower, upper) = match raw {
+                RawRange::Value(v) => (v, v),
+                RawRange::Range([a, b]) => (a, b),
+            };
+            positive(key, lower)?;
+            positive(key, upper)?;
+            if lower > upper {
+                return Err(out_of_range(key, "a range [lower, upper] with lower <= upper", lower));
+            }
+            Ok(Interval { lower, upper })
+        };
+        problem.step_length = raw.step_length.map(|r| range("step_length", r)).transpose()?;
+        problem.period = raw.period.map(|r| range("period", r)).transpose()?;
         let initial =
             InitialGuess { columns: raw.initial.columns, theta_minus: raw.initial.theta_minus, dtheta_minus: raw.initial.dtheta_minus };
         // The shape and finiteness checks of the typed start, for the number of outputs the model has.

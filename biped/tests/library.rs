@@ -1,8 +1,9 @@
 //! The library as a program uses it: models derived once and shared, gait files that round
 //! trip, a symbolic robot equal to the generated one, typed errors, and a speed sweep.
 
+use biped::design::{GainChoice, design_speeds};
 use biped::prelude::*;
-use biped::{ProblemError, design::design_speeds, gait_file::GaitFileError};
+use biped::{ProblemError, gait_file::GaitFileError};
 use nalgebra::SVector;
 use std::sync::Arc;
 
@@ -84,12 +85,15 @@ fn a_speed_sweep_marches_out_from_the_problem_speed() {
     let problem = Problem::for_built_in("three_link").expect("the problem");
     let start = problem.initial.start::<2>().expect("two outputs");
     let speeds = [0.7, 0.8, 0.9];
-    let designs = design_speeds(&ThreeLink::default(), &problem.problem, &start, &speeds, 0.0, Gains::default(), &mut |_, _| {});
+    let designs = design_speeds(&ThreeLink::default(), &problem.problem, &start, &speeds, 0.0, &GainChoice::default(), &mut |_, _| {});
     assert_eq!(designs.len(), 3);
     for (design, speed) in designs.iter().zip(speeds) {
         let design = design.as_ref().expect("each speed designs");
         assert!((design.analysis.zero_dynamics.speed.expect("a speed") - speed).abs() < 1e-6);
         assert_eq!(design.file.speed, design.analysis.zero_dynamics.speed);
-        assert!(design.analysis.exponentially_stable(), "{}", design.analysis.verdict());
+        assert!(design.analysis.stable(), "{}", design.analysis.verdict());
+        // The gains chosen are those the file records.
+        let recorded = design.file.gains.expect("the gains");
+        assert_eq!((recorded.kp, recorded.kd), (design.analysis.gains.kp, design.analysis.gains.kd));
     }
 }

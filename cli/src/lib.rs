@@ -5,6 +5,7 @@ mod analyze;
 mod eval;
 pub mod exit;
 mod gains_arg;
+mod limits_arg;
 mod numbers;
 mod optimize;
 mod passive;

@@ -1,6 +1,7 @@
 //! `biped optimize`: the energy-optimal gait at a speed, from the paper's initial guess.
 
 use crate::gains_arg::GainArgs;
+use crate::limits_arg::LimitArgs;
 use crate::progress::Progress;
 use anyhow::{Result, bail};
 use biped::GaitFile;
@@ -60,6 +61,8 @@ pub(crate) struct OptimizeArgs {
     sweep_slope: Option<Sweep>,
     #[command(flatten)]
     gains: GainArgs,
+    #[command(flatten)]
+    limits: LimitArgs,
     /// Write the gait even when no output gains make it stable in full order (exit 0).
     #[arg(long)]
     allow_unstable: bool,
@@ -174,6 +177,7 @@ pub(crate) fn load_problem(
 pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
     let model = Model::resolve(&args.model)?;
     let (mut problem, speed) = load_problem(&model, args.problem.as_ref(), args.speed, args.max_torque, args.mu)?;
+    args.limits.apply(&mut problem, &model.spec().coordinates)?;
     if let Some(lean) = args.torso_lean {
         if !(lean > 0.0 && lean.is_finite()) {
             bail!("--torso-lean must be positive, got {lean}");

@@ -2,6 +2,7 @@
 //! re-simulated) or a trajectory CSV (drawn as it is).
 
 use crate::gains_arg::GainArgs;
+use crate::limits_arg::LimitArgs;
 use crate::numbers::parse_assignment;
 use crate::report::{Record, Skeleton, write_figures};
 use crate::walk::{WalkArgs, run as walk};
@@ -64,6 +65,7 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
                 steps: args.steps,
                 perturb: args.perturb.clone(),
                 gains: args.gains.clone(),
+                limits: LimitArgs::default(),
                 mu: Some(args.mu),
                 params: args.params.clone(),
                 slope: args.slope,

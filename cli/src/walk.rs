@@ -3,6 +3,7 @@
 
 use crate::exit::Failure;
 use crate::gains_arg::GainArgs;
+use crate::limits_arg::LimitArgs;
 use crate::numbers::parse_assignment;
 use crate::optimize::{design_target, load_problem};
 use crate::report::{Record, Skeleton, write_figures};
@@ -53,6 +54,8 @@ pub(crate) struct WalkArgs {
     pub(crate) perturb: Option<String>,
     #[command(flatten)]
     pub(crate) gains: GainArgs,
+    #[command(flatten)]
+    pub(crate) limits: LimitArgs,
     /// Friction coefficient (design and impact checks); the problem file's, else 0.7.
     #[arg(long)]
     pub(crate) mu: Option<f64>,
@@ -104,7 +107,8 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
             (file, friction, slope, Vec::new())
         }
         None => {
-            let (problem, speed) = load_problem(&model, args.problem.as_ref(), args.speed, None, args.mu)?;
+            let (mut problem, speed) = load_problem(&model, args.problem.as_ref(), args.speed, None, args.mu)?;
+            args.limits.apply(&mut problem, &model.spec().coordinates)?;
             let init = args.init.as_ref().map(GaitFile::read).transpose()?;
             if let Some(file) = &init {
                 file.check_model(model.name())?;

@@ -11,7 +11,7 @@ pub mod symbolic;
 pub mod tape;
 
 pub use emit::{FunctionReport, Generated};
-pub use spec::{RobotSpec, SpecError};
+pub use spec::{RobotSpec, SpecError, did_you_mean};
 
 /// Parses, derives and emits a model file in one call (what `build.rs` scripts use).
 /// `file` names the model in error messages and in the generated header, which says that the

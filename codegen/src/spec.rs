@@ -6,10 +6,12 @@
 mod error;
 mod expr;
 mod raw;
+mod suggest;
 mod validate;
 
 pub use error::{SourceMap, SpecError};
 pub use expr::{BinaryOp, Expr, Function};
+pub use suggest::did_you_mean;
 
 use std::ops::Range;
 

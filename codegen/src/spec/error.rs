@@ -25,7 +25,8 @@ pub struct SourceMap {
 }
 
 impl SourceMap {
-    pub(crate) fn new(file: &str, text: &str) -> Self {
+    /// The map of `text`, read from `file`.
+    pub fn new(file: &str, text: &str) -> Self {
         Self { file: file.to_owned(), text: text.to_owned() }
     }
 

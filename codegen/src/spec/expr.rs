@@ -140,7 +140,12 @@ fn convert(e: &syn::Expr, scope: &Scope<'_>, fail: &Fail<'_>) -> Result<Expr, Sp
             }
             Err(fail(
                 ident,
-                format!("unknown name `{name}` (parameters: {}; coordinates: {})", list(scope.parameters), list(scope.coordinates)),
+                format!(
+                    "unknown name `{name}` (parameters: {}; coordinates: {}){}",
+                    list(scope.parameters),
+                    list(scope.coordinates),
+                    super::did_you_mean(&name, scope.parameters.iter().chain(scope.coordinates).map(|s| s.as_ref()))
+                ),
             ))
         }
         syn::Expr::Paren(p) => convert(&p.expr, scope, fail),

@@ -190,10 +190,12 @@ impl Checker {
                 return Err(self.err(&b.parent, format!("parent `{text}` must be \"ground\" or \"<body>.<point>\"")));
             };
             let Some(&p) = index.get(body) else {
-                return Err(self.err(&b.parent, format!("parent `{text}`: no body is named `{body}`")));
+                let hint = super::did_you_mean(body, index.keys().map(String::as_str));
+                return Err(self.err(&b.parent, format!("parent `{text}`: no body is named `{body}`{hint}")));
             };
             if !list[p].points.keys().any(|k| k.get_ref() == point) {
-                return Err(self.err(&b.parent, format!("parent `{text}`: body `{body}` has no point `{point}`")));
+                let hint = super::did_you_mean(point, list[p].points.keys().map(|k| k.get_ref().as_str()));
+                return Err(self.err(&b.parent, format!("parent `{text}`: body `{body}` has no point `{point}`{hint}")));
             }
             parents.push(Some((p, point.to_owned())));
         }
@@ -281,10 +283,12 @@ impl Checker {
             return Err(self.err(t, format!("`{text}` must be \"<body>.<point>\"")));
         };
         let Some(&b) = names.get(body) else {
-            return Err(self.err(t, format!("`{text}`: no body is named `{body}`")));
+            let hint = super::did_you_mean(body, names.keys().copied());
+            return Err(self.err(t, format!("`{text}`: no body is named `{body}`{hint}")));
         };
         let Some(p) = bodies[b].points.iter().position(|x| x.name == point) else {
-            return Err(self.err(t, format!("`{text}`: body `{body}` has no point `{point}`")));
+            let hint = super::did_you_mean(point, bodies[b].points.iter().map(|x| x.name.as_str()));
+            return Err(self.err(t, format!("`{text}`: body `{body}` has no point `{point}`{hint}")));
         };
         Ok(PointRef { body: b, point: p })
     }
@@ -300,7 +304,10 @@ impl Checker {
                         return Err(self.source.error(&pair.span(), "each swap is a pair of body names [\"a\", \"b\"]"));
                     };
                     let find = |t: &Text| {
-                        names.get(t.get_ref().as_str()).copied().ok_or_else(|| self.err(t, format!("no body is named `{}`", t.get_ref())))
+                        names.get(t.get_ref().as_str()).copied().ok_or_else(|| {
+                            let hint = super::did_you_mean(t.get_ref(), names.keys().copied());
+                            self.err(t, format!("no body is named `{}`{hint}", t.get_ref()))
+                        })
                     };
                     let (ia, ib) = (find(a)?, find(b)?);
                     if ia == ib || seen.contains(&ia) || seen.contains(&ib) {

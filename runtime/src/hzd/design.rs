@@ -15,8 +15,8 @@ mod minimizers;
 mod problem;
 mod start;
 
-pub use constraint::{Constraint, Margin, Place};
-pub use problem::{Clearance, ConfigurationBound, GaitProblem};
+pub use constraint::{Constraint, Limit, Margin, Place};
+pub use problem::{Clearance, ConfigurationBound, GaitProblem, Interval, JointSpeedLimit};
 pub use start::DesignStart;
 
 use super::chebyshev::points;
@@ -244,6 +244,13 @@ where
         eq.push(Constraint::FootOnGround, foot[1]);
         eq.push(Constraint::PeriodicOrbit, (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (zeta_minus + 1.0));
         eq.push(Constraint::AverageSpeed, zd.step_length / period - p.speed);
+        // Targets given as one value are equalities; ranges are two inequalities, below.
+        let targets = [(p.step_length, zd.step_length, Limit::StepLength), (p.period, period, Limit::Period)];
+        for (range, value, limit) in targets.iter().filter_map(|(r, v, l)| r.map(|r| (r, *v, *l))) {
+            if range.is_point() {
+                eq.push(Constraint::Target { limit }, value - range.lower);
+            }
+        }
         // Constraints are scaled to order one (torques by the limit, forces by the weight) so
         // that their multipliers, and the merit function's penalty, stay moderate.
         let weight = self.robot.total_mass() * self.robot.gravity();
@@ -252,6 +259,12 @@ where
         let direction = (gait.theta_minus - gait.theta_plus).value().signum();
         ineq.push(Constraint::PhaseRunsForward, dtheta_minus * direction);
         ineq.push(Constraint::ExponentialStability, -zd.delta_zero_sq + p.max_delta_zero_sq);
+        for (range, value, limit) in targets.iter().filter_map(|(r, v, l)| r.map(|r| (r, *v, *l))) {
+            if !range.is_point() {
+                ineq.push(Constraint::AtLeast { limit }, value - range.lower);
+                ineq.push(Constraint::AtMost { limit }, -value + range.upper);
+            }
+        }
         // Each configuration bound is a scalar Bezier polynomial of s along the surface.
         let gravity = self.robot.gravity_in_ground_frame();
         let slope = gravity[0].atan2(-gravity[1]);
@@ -263,6 +276,11 @@ where
             for i in 0..M {
                 ineq.push(Constraint::TorqueUpper { actuator: i, node: k }, -(node.u[i] / p.max_torque) + 1.0);
                 ineq.push(Constraint::TorqueLower { actuator: i, node: k }, node.u[i] / p.max_torque + 1.0);
+            }
+            for (j, speed) in p.joint_speed_limits.iter().enumerate() {
+                let rate = node.dq[speed.coordinate] / speed.limit;
+                ineq.push(Constraint::JointSpeedUpper { limit: j, node: k }, -rate + 1.0);
+                ineq.push(Constraint::JointSpeedLower { limit: j, node: k }, rate + 1.0);
             }
             let f = node.ground_force;
             ineq.push(Constraint::NormalForce { node: k }, (f[1] - p.min_normal_force) / weight);
@@ -276,6 +294,10 @@ where
                 let highest = at.polynomial_minimum(curve, -1.0, bound.upper, fractions[k], next);
                 ineq.push(Constraint::BoundLower { bound: b, node: k }, lowest);
                 ineq.push(Constraint::BoundUpper { bound: b, node: k }, highest);
+            }
+            if let Some(height) = p.min_hip_height {
+                let above = |s: T| self.robot.hip_position(&surface.configuration(gait.phase_at(s.value())))[1] - height;
+                ineq.push(Constraint::HipHeight { node: k }, at.minimum(above, fractions[k], next));
             }
         }
         match &p.clearance {
@@ -292,6 +314,9 @@ where
         let lift_off = self.robot.swing_foot_jacobian(&impact.q_plus) * impact.dq_plus;
         ineq.push(Constraint::SwingFootComesDown, -touchdown[1] - p.min_foot_speed);
         ineq.push(Constraint::SwingFootLiftsOff, lift_off[1] - p.min_foot_speed);
+        if let Some(max) = p.max_impact_foot_speed {
+            ineq.push(Constraint::ImpactFootSpeed, -touchdown.norm() + max);
+        }
         Ok(Point { cost: cost / COST_SCALE, equalities: eq, inequalities: ineq })
     }
 

@@ -86,12 +86,73 @@ pub enum Constraint {
     SwingFootComesDown,
     /// The new swing foot lifts off after impact at least at the minimum speed.
     SwingFootLiftsOff,
+    /// Equality: the step length or period is the value asked for.
+    Target {
+        /// Which.
+        limit: Limit,
+    },
+    /// The step length or period at least the range's lower end.
+    AtLeast {
+        /// Which.
+        limit: Limit,
+    },
+    /// The step length or period at most the range's upper end.
+    AtMost {
+        /// Which.
+        limit: Limit,
+    },
+    /// A coordinate's speed at most its limit at a node.
+    JointSpeedUpper {
+        /// The limit's index in [`GaitProblem::joint_speed_limits`].
+        limit: usize,
+        /// The node.
+        node: usize,
+    },
+    /// A coordinate's speed at least minus its limit at a node.
+    JointSpeedLower {
+        /// The limit's index in [`GaitProblem::joint_speed_limits`].
+        limit: usize,
+        /// The node.
+        node: usize,
+    },
+    /// The hip at least the minimum height, from a node to the next.
+    HipHeight {
+        /// The node.
+        node: usize,
+    },
+    /// The swing foot's speed at impact at most the maximum.
+    ImpactFootSpeed,
+}
+
+/// A quantity of the whole step a problem may ask a range or a value of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Limit {
+    /// The step length (m).
+    StepLength,
+    /// The step period (s).
+    Period,
+}
+
+impl Limit {
+    fn name(self) -> &'static str {
+        match self {
+            Self::StepLength => "step length",
+            Self::Period => "period",
+        }
+    }
+
+    fn unit(self) -> &'static str {
+        match self {
+            Self::StepLength => "m",
+            Self::Period => "s",
+        }
+    }
 }
 
 impl Constraint {
     /// Whether it is an equality.
     pub fn is_equality(self) -> bool {
-        matches!(self, Self::FootOnGround | Self::PeriodicOrbit | Self::AverageSpeed)
+        matches!(self, Self::FootOnGround | Self::PeriodicOrbit | Self::AverageSpeed | Self::Target { .. })
     }
 
     /// The node or piece it applies to, if it applies along the step.
@@ -104,7 +165,10 @@ impl Constraint {
             | Self::FrictionForward { node }
             | Self::FrictionBackward { node }
             | Self::BoundLower { node, .. }
-            | Self::BoundUpper { node, .. } => Some(Place::Node(node)),
+            | Self::BoundUpper { node, .. }
+            | Self::JointSpeedUpper { node, .. }
+            | Self::JointSpeedLower { node, .. }
+            | Self::HipHeight { node } => Some(Place::Node(node)),
             Self::ClearanceAhead { piece } | Self::ClearanceProfile { piece } => Some(Place::Piece(piece)),
             _ => None,
         }
@@ -113,6 +177,7 @@ impl Constraint {
     /// The family's name (the constraint without its node or piece), as reports key margins.
     pub fn family(self, problem: &GaitProblem) -> String {
         let bound = |b: usize| problem.bounds.get(b).map_or_else(|| format!("bound {b}"), |b| b.name.clone());
+        let speed = |j: usize| problem.joint_speed_limits.get(j).map_or_else(|| format!("coordinate {j}"), |s| s.name.clone());
         match self {
             Self::FootOnGround => "swing foot on the ground at theta-".into(),
             Self::PeriodicOrbit => "periodic orbit (zeta- maps onto itself)".into(),
@@ -135,6 +200,13 @@ impl Constraint {
             Self::ImpulseFrictionBackward => "impact impulse in the friction cone (-)".into(),
             Self::SwingFootComesDown => "swing foot comes down at impact".into(),
             Self::SwingFootLiftsOff => "new swing foot lifts off".into(),
+            Self::Target { limit } => format!("{} target", limit.name()),
+            Self::AtLeast { limit } => format!("{} >= lower", limit.name()),
+            Self::AtMost { limit } => format!("{} <= upper", limit.name()),
+            Self::JointSpeedUpper { limit, .. } => format!("speed of {} <= max", speed(limit)),
+            Self::JointSpeedLower { limit, .. } => format!("speed of {} >= -max", speed(limit)),
+            Self::HipHeight { .. } => "hip height >= min".into(),
+            Self::ImpactFootSpeed => "swing foot speed at impact <= max".into(),
         }
     }
 
@@ -161,7 +233,10 @@ impl Constraint {
             Self::BoundLower { .. } | Self::BoundUpper { .. } => "the bound's unit (rad for angles)",
             Self::ClearanceAhead { .. } | Self::ClearanceProfile { .. } => "m per fraction of the step",
             Self::ImpulseUpward | Self::ImpulseFrictionForward | Self::ImpulseFrictionBackward => "m/s (impulse over mass)",
-            Self::SwingFootComesDown | Self::SwingFootLiftsOff => "m/s",
+            Self::SwingFootComesDown | Self::SwingFootLiftsOff | Self::ImpactFootSpeed => "m/s",
+            Self::Target { limit } | Self::AtLeast { limit } | Self::AtMost { limit } => limit.unit(),
+            Self::JointSpeedUpper { .. } | Self::JointSpeedLower { .. } => "fractions of the speed limit",
+            Self::HipHeight { .. } => "m",
         }
     }
 }

@@ -36,6 +36,39 @@ pub enum Clearance {
     },
 }
 
+/// A closed range `[lower, upper]`; a point when they are equal (the target is then an
+/// equality).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    /// Lower end.
+    pub lower: f64,
+    /// Upper end.
+    pub upper: f64,
+}
+
+impl Interval {
+    /// The one value `v`.
+    pub fn point(v: f64) -> Self {
+        Self { lower: v, upper: v }
+    }
+
+    /// Both ends equal.
+    pub fn is_point(&self) -> bool {
+        self.lower == self.upper
+    }
+}
+
+/// `|dq_i| <= limit` on the orbit for one coordinate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointSpeedLimit {
+    /// The coordinate's name, for reports.
+    pub name: String,
+    /// Its index in `q`.
+    pub coordinate: usize,
+    /// The largest speed (rad/s, or m/s for a length).
+    pub limit: f64,
+}
+
 /// The design problem's data; every bound is a field (problem files give them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaitProblem {
@@ -57,6 +90,17 @@ pub struct GaitProblem {
     pub clearance: Clearance,
     /// Configuration bounds along the step.
     pub bounds: Vec<ConfigurationBound>,
+    /// Speed limits of coordinates on the orbit (at every node of the phase grid).
+    pub joint_speed_limits: Vec<JointSpeedLimit>,
+    /// The largest speed of the swing foot at impact, `|J dq-|` (m/s).
+    pub max_impact_foot_speed: Option<f64>,
+    /// The step length asked for (m): a range, or a value.
+    pub step_length: Option<Interval>,
+    /// The step period asked for (s): a range, or a value.
+    pub period: Option<Interval>,
+    /// The smallest height of the hip above the ground all along the step (m), the robot's hip
+    /// point (or its centre of mass when it names none).
+    pub min_hip_height: Option<f64>,
     /// Chebyshev intervals of the phase quadrature.
     pub intervals: usize,
 }
@@ -65,7 +109,8 @@ impl GaitProblem {
     /// The defaults at `speed` (the problem-file format's, `model/problems/README.md`): torques
     /// 150 N m, friction [`crate::DEFAULT_FRICTION`], normal force 1 N, foot speeds 0.02 m/s,
     /// steps of at least 1 cm, `delta_zero^2 <= 0.999`, the foot above the ground ahead of the
-    /// stance foot, no configuration bounds, 32 phase intervals.
+    /// stance foot, no configuration bounds and none of the optional limits (joint speeds, the
+    /// foot's speed at impact, step length, period, hip height), 32 phase intervals.
     pub fn new(speed: f64) -> Self {
         Self {
             speed,
@@ -77,7 +122,25 @@ impl GaitProblem {
             max_delta_zero_sq: 0.999,
             clearance: Clearance::Ahead,
             bounds: Vec::new(),
+            joint_speed_limits: Vec::new(),
+            max_impact_foot_speed: None,
+            step_length: None,
+            period: None,
+            min_hip_height: None,
             intervals: 32,
+        }
+    }
+
+    /// The problem without the optional limits (joint speeds, the foot's speed at impact, step
+    /// length, period, hip height): an easier one whose optimum starts the full one.
+    pub fn without_optional_limits(&self) -> Self {
+        Self {
+            joint_speed_limits: Vec::new(),
+            max_impact_foot_speed: None,
+            step_length: None,
+            period: None,
+            min_hip_height: None,
+            ..self.clone()
         }
     }
 }
