@@ -2,6 +2,7 @@
 //! stable in full order, then the gait file; a sweep over speeds, each design warm-started
 //! from its neighbour's; and continuation, for a target the problem's guess does not reach.
 
+use crate::gait_file::WaypointRecord;
 use crate::{GaitFile, InitialGuess, Model, Problem};
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::design::{DesignError, DesignStart, DesignedGait, GaitProblem, design_gait_observed};
@@ -255,8 +256,14 @@ pub fn design_toward(
         let visitor = DesignAt { problem: &problem, start: from, slope: t.slope, gains: last.then_some(gains), observe };
         model.visit(parameters, t.slope, visitor)
     };
-    let done = |reached: Reached, path, direct_failure| match reached.file {
-        Some(file) => Ok(Continued { file, path, direct_failure, limits_last: limited }),
+    let done = |reached: Reached, path: Vec<Waypoint>, direct_failure: Option<DesignFailure>| match reached.file {
+        Some(mut file) => {
+            if direct_failure.is_some() {
+                let record = |w: &Waypoint| WaypointRecord { speed: w.at.speed, slope: w.at.slope, iterations: w.iterations };
+                file.continuation = Some(path.iter().map(record).collect());
+            }
+            Ok(Continued { file, path, direct_failure, limits_last: limited })
+        }
         None => unreachable!("the last design writes its file"),
     };
     let direct_failure = match at(target, guess, true, observe)? {

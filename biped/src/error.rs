@@ -31,7 +31,7 @@ pub enum Error {
         available: String,
     },
     /// A parameter override names no parameter of the model.
-    #[error("model `{model}` has no parameter `{name}` (it has {available})")]
+    #[error("model `{model}` has no parameter `{name}` (it has {available}){hint}")]
     UnknownParameter {
         /// The model.
         model: String,
@@ -39,6 +39,8 @@ pub enum Error {
         name: String,
         /// Its parameters.
         available: String,
+        /// "; did you mean `...`?" when a parameter is close, else empty.
+        hint: String,
     },
     /// Parameter values the model cannot take (a non-finite value, a mass not positive, ...).
     #[error("model `{model}`: {message}")]

@@ -79,6 +79,20 @@ pub struct GaitFile {
     /// otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gains: Option<GainsRecord>,
+    /// When the design took continuation: each design on the way, the target's last.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuation: Option<Vec<WaypointRecord>>,
+}
+
+/// One design on a continuation path.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WaypointRecord {
+    /// m/s.
+    pub speed: f64,
+    /// rad.
+    pub slope: f64,
+    /// SQP iterations.
+    pub iterations: usize,
 }
 
 /// A pre-impact state.
@@ -192,6 +206,7 @@ impl GaitFile {
             exponentially_stable: None,
             verdict: None,
             gains: None,
+            continuation: None,
         }
     }
 

@@ -85,7 +85,13 @@ impl Model {
         for (name, value) in overrides {
             let Some(i) = self.spec.parameters.iter().position(|p| p.name == *name) else {
                 let available: Vec<_> = self.spec.parameters.iter().map(|p| p.name.as_str()).collect();
-                return Err(Error::UnknownParameter { model: self.spec.name.clone(), name: name.clone(), available: available.join(", ") });
+                let hint = biped_codegen::did_you_mean(name, available.iter().copied());
+                return Err(Error::UnknownParameter {
+                    model: self.spec.name.clone(),
+                    name: name.clone(),
+                    available: available.join(", "),
+                    hint,
+                });
             };
             values[i] = *value;
         }
@@ -170,12 +176,10 @@ impl Model {
     pub fn check_state(&self, what: &str, values: &[f64]) -> Result<(), StateError> {
         let n = self.spec.coordinates.len();
         if values.len() != n {
-            return Err(StateError::Length {
-                what: what.to_owned(),
-                expected: n,
-                coordinates: self.spec.coordinates.join(", "),
-                got: values.len(),
-            });
+            // Velocities are named after their coordinates: dq1, dq2, ...
+            let prefix = if what.trim_start_matches('-').starts_with("dq") { "d" } else { "" };
+            let names: Vec<String> = self.spec.coordinates.iter().map(|c| format!("{prefix}{c}")).collect();
+            return Err(StateError::Length { what: what.to_owned(), expected: n, coordinates: names.join(", "), got: values.len() });
         }
         if let Some(index) = values.iter().position(|v| !v.is_finite()) {
             return Err(StateError::NonFinite { what: what.to_owned(), index, value: values[index] });

@@ -3,6 +3,7 @@
 use crate::gains_arg::GainArgs;
 use crate::limits_arg::LimitArgs;
 use crate::progress::Progress;
+use crate::report::{Formats, parse_formats, save_figure};
 use anyhow::{Result, bail};
 use biped::GaitFile;
 use biped::InitialGuess;
@@ -63,6 +64,9 @@ pub(crate) struct OptimizeArgs {
     gains: GainArgs,
     #[command(flatten)]
     limits: LimitArgs,
+    /// Figure formats of a sweep: `png` (always written) and `svg`, as `png,svg`.
+    #[arg(long, value_parser = parse_formats, default_value = "png")]
+    format: Formats,
     /// Write the gait even when no output gains make it stable in full order (exit 0).
     #[arg(long)]
     allow_unstable: bool,
@@ -205,7 +209,7 @@ pub(crate) fn run(args: &OptimizeArgs, out: &mut dyn Write) -> Result<()> {
         let slopes = args.sweep_slope.as_ref().map_or_else(|| vec![slope], |s| s.0.clone());
         let grid = Grid { speeds, slopes, anchor_slope: slope };
         let choice = args.gains.choice(problem.gains)?;
-        return run_sweep(&model, &parameters, &problem, init.as_ref(), &grid, &choice, &args.out, args.json, out);
+        return run_sweep(&model, &parameters, &problem, init.as_ref(), &grid, &choice, args.format, &args.out, args.json, out);
     }
     let target = Target { speed, slope };
     let choice = args.gains.choice(problem.gains)?;
@@ -293,6 +297,7 @@ fn run_sweep(
     init: Option<&GaitFile>,
     grid: &Grid,
     choice: &GainChoice,
+    formats: Formats,
     dir: &std::path::Path,
     json_output: bool,
     out: &mut dyn Write,
@@ -370,20 +375,18 @@ fn run_sweep(
         Ok(gaits)
     };
     let (summary, index, figure) = if by_speed {
-        std::fs::write(dir.join("cost_vs_speed.png"), crate::report::sweep_figure(&rows, "average speed (m/s)", "speed")?)?;
+        save_figure(dir, "cost_vs_speed", &crate::report::sweep_figure(&rows, "average speed (m/s)", "speed")?, formats)?;
         let gaits = gaits(&reports)?;
         (json!({ "speeds": grid.speeds, "slope": grid.slopes[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_speed.png")
     } else if by_slope {
-        std::fs::write(
-            dir.join("cost_vs_slope.png"),
-            crate::report::sweep_figure(&rows, "ground slope (rad, downhill positive)", "slope")?,
-        )?;
+        let figure = crate::report::sweep_figure(&rows, "ground slope (rad, downhill positive)", "slope")?;
+        save_figure(dir, "cost_vs_slope", &figure, formats)?;
         let gaits = gaits(&reports)?;
         (json!({ "slopes": grid.slopes, "speed": grid.speeds[0], "gaits": gaits, "seconds": seconds }), "sweep.json", "cost_vs_slope.png")
     } else {
         let costs: Vec<Vec<f64>> =
             reports.iter().map(|row| row.iter().map(|r| r.as_ref().ok().and_then(|f| f.cost).unwrap_or(f64::NAN)).collect()).collect();
-        std::fs::write(dir.join("cost_map.png"), crate::report::cost_map_figure(&grid.speeds, &grid.slopes, &costs)?)?;
+        save_figure(dir, "cost_map", &crate::report::cost_map_figure(&grid.speeds, &grid.slopes, &costs)?, formats)?;
         (json!({ "speeds": grid.speeds, "slopes": grid.slopes, "cells": cells, "seconds": seconds }), "library.json", "cost_map.png")
     };
     std::fs::write(dir.join(index), serde_json::to_string_pretty(&summary)? + "\n")?;

@@ -3,7 +3,7 @@
 
 use crate::numbers::{parse_assignment, parse_list};
 use crate::progress::Progress;
-use crate::report::{BranchCurve, bifurcation_figure, phase_portrait_figure};
+use crate::report::{BranchCurve, Formats, bifurcation_figure, parse_formats, phase_portrait_figure, save_figure};
 use anyhow::{Context, Result, bail};
 use biped::Model;
 use biped_model::PassiveVisitor;
@@ -54,6 +54,9 @@ pub(crate) struct PassiveArgs {
     /// The folder to write into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Figure formats: `png` (always written) and `svg`, as `png,svg`.
+    #[arg(long, value_parser = parse_formats, default_value = "png")]
+    format: Formats,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -117,7 +120,8 @@ pub(crate) fn run(args: &PassiveArgs, out: &mut dyn Write) -> Result<()> {
         Some(text) => Some(read_guess(text, n, &model.spec().coordinates)?),
     };
     let parameters = model.parameters(&args.params)?;
-    let visitor = Passive { slopes, guess, diagram: args.diagram, max_period: args.max_period, mu: args.mu, dir: &args.out };
+    let visitor =
+        Passive { slopes, guess, diagram: args.diagram, max_period: args.max_period, mu: args.mu, dir: &args.out, formats: args.format };
     let report = model.visit_passive(&parameters, visitor)??;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let name = if args.sweep.is_some() { "continuation.json" } else { "passive.json" };
@@ -164,6 +168,7 @@ struct Passive<'a> {
     max_period: usize,
     mu: f64,
     dir: &'a Path,
+    formats: Formats,
 }
 
 struct PassiveReport {
@@ -362,7 +367,7 @@ impl Passive<'_> {
             })
             .collect();
         std::fs::create_dir_all(self.dir)?;
-        std::fs::write(self.dir.join("bifurcation.png"), bifurcation_figure(&points, &curves)?)?;
+        save_figure(self.dir, "bifurcation", &bifurcation_figure(&points, &curves)?, self.formats)?;
         let mut files = vec!["bifurcation.png".to_owned(), "bifurcation.json".to_owned()];
         let column_json = |c: &DiagramColumn| {
             json!({
@@ -387,7 +392,7 @@ impl Passive<'_> {
             let (q, dq) = p.gait.fixed_point();
             let pieces = portrait(robot, p.slope, &q, &dq, 0, 8)?;
             let title = format!("A period-2 passive gait at slope {:.4} rad", p.slope);
-            std::fs::write(self.dir.join("period2_phase.png"), phase_portrait_figure(&title, &names, &pieces)?)?;
+            save_figure(self.dir, "period2_phase", &phase_portrait_figure(&title, &names, &pieces)?, self.formats)?;
             files.push("period2_phase.png".into());
             text += &format!("period-2 phase portrait at slope {:.5} rad\n", p.slope);
         }
@@ -397,7 +402,7 @@ impl Passive<'_> {
             let pieces = portrait(robot, c.slope, &q, &dq, diagram_config.transient_steps, 40)?;
             let title =
                 format!("A chaotic passive gait at slope {:.4} rad ({} distinct step periods in 64 steps)", c.slope, c.distinct_periods());
-            std::fs::write(self.dir.join("chaos_phase.png"), phase_portrait_figure(&title, &names, &pieces)?)?;
+            save_figure(self.dir, "chaos_phase", &phase_portrait_figure(&title, &names, &pieces)?, self.formats)?;
             files.push("chaos_phase.png".into());
             text += &format!("chaotic phase portrait at slope {:.5} rad ({} distinct step periods)\n", c.slope, c.distinct_periods());
         }

@@ -46,6 +46,9 @@ pub(crate) struct PlotArgs {
     /// The folder to write into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Figure formats: `png` (always written) and `svg`, as `png,svg`.
+    #[arg(long, value_parser = crate::report::parse_formats, default_value = "png")]
+    format: crate::report::Formats,
 }
 
 pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
@@ -72,6 +75,7 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
                 terrain: None,
                 out: args.out.clone(),
                 robustness: false,
+                format: args.format,
                 json: false,
             },
             out,
@@ -106,7 +110,14 @@ pub(crate) fn run(args: &PlotArgs, out: &mut dyn Write) -> Result<()> {
                 ("steps".to_owned(), record.steps.len().to_string()),
             ];
             let title = format!("biped plot: {} from {}", record.model, csv.display());
-            let written = write_figures(&args.out, &record, &skeleton, (&title, "figures redrawn from a saved trajectory", &table), &[])?;
+            let written = write_figures(
+                &args.out,
+                &record,
+                &skeleton,
+                (&title, "figures redrawn from a saved trajectory", &table),
+                &[],
+                args.format,
+            )?;
             writeln!(out, "wrote {} files into {}: {}", written.files.len(), args.out.display(), written.files.join(", "))?;
             Ok(())
         }

@@ -2,6 +2,7 @@
 //! [`Record`]: what `biped walk` and `biped plot` write.
 
 mod animation;
+mod backend;
 mod basin_figure;
 mod chart;
 mod figures;
@@ -21,6 +22,42 @@ pub(crate) use robustness_figures::{PassagePoint, PushPoint, mfpt_figure, push_f
 use anyhow::{Context, Result};
 use std::path::Path;
 use std::time::Instant;
+use style::Canvas;
+
+/// The file formats of the still figures: PNG always (the page shows it), SVG when asked
+/// (`--format png,svg`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct Formats {
+    /// Also write each still figure as SVG.
+    pub(crate) svg: bool,
+}
+
+/// `png`, `svg` or `png,svg`.
+pub(crate) fn parse_formats(text: &str) -> Result<Formats, String> {
+    let mut formats = Formats::default();
+    for part in text.split(',').map(str::trim) {
+        match part {
+            "png" => {}
+            "svg" => formats.svg = true,
+            other => return Err(format!("`{other}` is not a figure format (png, svg)")),
+        }
+    }
+    Ok(formats)
+}
+
+/// Writes `canvas` as `<stem>.png` (and `<stem>.svg` when asked) into `dir`; the names written.
+pub(crate) fn save_figure(dir: &Path, stem: &str, canvas: &Canvas, formats: Formats) -> Result<Vec<String>> {
+    let write = |name: String, bytes: &[u8]| -> Result<String> {
+        let path = dir.join(&name);
+        std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))?;
+        Ok(name)
+    };
+    let mut names = vec![write(format!("{stem}.png"), &canvas.png()?)?];
+    if formats.svg {
+        names.push(write(format!("{stem}.svg"), canvas.svg.as_bytes())?);
+    }
+    Ok(names)
+}
 
 /// What [`write_figures`] wrote and how long each part took.
 pub(crate) struct Written {
@@ -52,6 +89,7 @@ pub(crate) fn write_figures(
     skeleton: &Skeleton,
     (title, verdict, table): (&str, &str, &[(String, String)]),
     extra: &[PageFigure],
+    formats: Formats,
 ) -> Result<Written> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let write = |name: &str, bytes: &[u8]| {
@@ -71,6 +109,11 @@ pub(crate) fn write_figures(
     for (figure, png) in figures.iter().zip(&pngs) {
         write(figure.file, png)?;
         files.push(figure.file.to_owned());
+        if formats.svg {
+            let svg = figure.file.replace(".png", ".svg");
+            write(&svg, figure.canvas.svg.as_bytes())?;
+            files.push(svg);
+        }
         images.push(page::PageImage { file: figure.file, mime: "image/png", caption: &figure.caption, bytes: png });
     }
     write("walk.gif", &gif)?;

@@ -157,7 +157,11 @@ pub(crate) fn state_index(name: &str, coordinates: &[String]) -> Result<usize> {
     }
     match name.strip_prefix('d').and_then(|n| coordinates.iter().position(|c| c == n)) {
         Some(i) => Ok(coordinates.len() + i),
-        None => bail!("`{name}` is neither a coordinate ({}) nor d<coordinate>", coordinates.join(", ")),
+        None => {
+            let names = coordinates.iter().cloned().chain(coordinates.iter().map(|c| format!("d{c}"))).collect::<Vec<_>>();
+            let hint = biped_codegen::did_you_mean(name, names.iter().map(String::as_str));
+            bail!("`{name}` is neither a coordinate ({}) nor d<coordinate>{hint}", coordinates.join(", "))
+        }
     }
 }
 

@@ -77,6 +77,9 @@ pub(crate) struct WalkArgs {
     /// the page.
     #[arg(long)]
     pub(crate) robustness: bool,
+    /// Figure formats: `png` (always written; the page shows it) and `svg`, as `png,svg`.
+    #[arg(long, value_parser = crate::report::parse_formats, default_value = "png")]
+    pub(crate) format: crate::report::Formats,
     /// Print summary.json instead of the table.
     #[arg(long)]
     pub(crate) json: bool,
@@ -179,7 +182,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         }
     };
     let robustness_s = clock_robustness.elapsed().as_secs_f64();
-    let written = write_figures(dir, &run.record, &skeleton, (&title, &verdict, &table), &extra)?;
+    let written = write_figures(dir, &run.record, &skeleton, (&title, &verdict, &table), &extra, args.format)?;
     let mut files = vec!["gait.json".to_owned(), "trajectory.csv".to_owned(), "summary.json".to_owned()];
     files.extend(extra.iter().map(|f| f.file.clone()));
     files.extend(written.files.iter().cloned());
@@ -426,13 +429,14 @@ impl<'a> Summary<'a> {
         };
         let sim = &self.simulation;
         let kind = sim.outcome["kind"].as_str().unwrap_or("-");
-        vec![
+        // Rows that do not apply to the robot (a torso lean without a torso) are left out.
+        let torso = self.torso_lean_range.map(|r| ("torso lean range".to_owned(), format!("{} rad", list(Some(&r[..]), 4))));
+        let mut rows = vec![
             ("speed".into(), number(self.speed, 4, " m/s")),
             ("step length".into(), number(Some(self.step_length), 4, " m")),
             ("period".into(), number(self.period, 4, " s")),
             ("cost J".into(), number(self.cost, 3, " N^2 m s")),
             (format!("peak torque ({})", self.actuators.join(", ")), format!("{} N m", list(self.peak_torque.as_deref(), 2))),
-            ("torso lean range".into(), format!("{} rad", list(self.torso_lean_range.as_ref().map(|r| &r[..]), 4))),
             ("peak friction ratio".into(), number(self.peak_friction_ratio, 4, "")),
             ("min normal force".into(), number(self.min_normal_force, 2, " N")),
             ("impact impulse".into(), format!("{} N s", list(self.impact_impulse.as_deref(), 3))),
@@ -447,7 +451,11 @@ impl<'a> Summary<'a> {
                     number(Some(self.delta_zero_sq), 4, "")
                 ),
             ),
-        ]
+        ];
+        if let Some(row) = torso {
+            rows.insert(5, row);
+        }
+        rows
     }
 }
 

@@ -49,7 +49,7 @@ fn frame(record: &Record, skeleton: &Skeleton, row: &Row, footprints: &[(f64, f6
     let at = |p: &[f64; 2]| record.placed(row.step, p);
     let (centre, foot_y) = (at(&skeleton.hip(&row.q)).0, at(&[0.0, 0.0]).1);
     let top = pose.iter().flat_map(|l| l.ends.iter().chain(&l.masses).map(|p| at(p).1)).fold(foot_y, f64::max);
-    Canvas::draw(WIDTH, HEIGHT, |area| {
+    Canvas::frame(WIDTH, HEIGHT, |area| {
         let mut chart = world_view(area, "", (centre - 1.2)..(centre + 1.2), (foot_y - 0.15)..(top + 0.2), false, ground)?;
         chart.draw_series(footprints.iter().map(|&p| Circle::new(p, 3, GROUND.filled())))?;
         draw_pose(&mut chart, &pose, &at, 0.0, 4)?;

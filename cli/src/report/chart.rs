@@ -1,6 +1,6 @@
 //! Chart building blocks: a panel of line series, a log-scale panel, and the stick figure.
 
-use super::style::{Area, GROUND, STANCE, SWING, UPPER, blend, font, padded_range, range_with_margin};
+use super::style::{Area, Backend, GROUND, STANCE, SWING, UPPER, blend, font, padded_range, range_with_margin};
 use anyhow::Result;
 use biped::LimbPose;
 use biped_codegen::mechanics::LimbRole;
@@ -54,7 +54,7 @@ pub(crate) struct Panel {
     pub(crate) legend: SeriesLabelPosition,
 }
 
-type Chart<'a, 'b, Y> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, Y>>;
+type Chart<'a, 'b, Y> = ChartContext<'a, Backend<'b>, Cartesian2d<RangedCoordf64, Y>>;
 
 fn points(lines: &[Line]) -> impl Iterator<Item = &(f64, f64)> {
     lines.iter().flat_map(|l| l.pieces.iter().flatten())
@@ -126,7 +126,7 @@ fn tidy(v: f64) -> String {
 }
 
 /// A chart on `area` with the panels' title, margin and room for tick labels.
-fn titled<'a, 'b>(area: &'a Area<'b>, title: &str) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
+fn titled<'a, 'b>(area: &'a Area<'b>, title: &str) -> ChartBuilder<'a, 'b, Backend<'b>> {
     let mut builder = ChartBuilder::on(area);
     builder.caption(title, font(20)).margin(12).x_label_area_size(46).y_label_area_size(72);
     builder

@@ -346,7 +346,7 @@ fn step_strip(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
                   0.45 m further on than it really was so that they do not overlap."
             .into(),
         canvas: Canvas::draw(WIDTH, 420, |area| {
-            let mut chart = world_view(area, &title, x, y, false, &ground)?;
+            let mut chart = world_view(area, &title, x.clone(), y.clone(), false, &ground)?;
             for (k, pose) in poses.iter().enumerate() {
                 draw_pose(&mut chart, &skeleton.pose(pose.2), &|p| place(record, pose, p), 0.7 * (1.0 - k as f64 / 8.0), 3)?;
             }
@@ -357,7 +357,7 @@ fn step_strip(record: &Record, skeleton: &Skeleton) -> Result<Figure> {
 
 /// `biped optimize --sweep`: cost, delta_zero^2 and the full-order spectral radius of a sweep's
 /// gaits (rows `(x, cost, delta_zero^2, radius)`) against its axis (`x_label`, `axis` for titles).
-pub(crate) fn sweep_figure(rows: &[(f64, f64, f64, f64)], x_label: &str, axis: &str) -> Result<Vec<u8>> {
+pub(crate) fn sweep_figure(rows: &[(f64, f64, f64, f64)], x_label: &str, axis: &str) -> Result<Canvas> {
     let line = |name: &str, color, f: fn(&(f64, f64, f64, f64)) -> f64| Line {
         marks: true,
         ..Line::solid(name, color, vec![rows.iter().map(|r| (r.0, f(r))).collect()])
@@ -383,13 +383,12 @@ pub(crate) fn sweep_figure(rows: &[(f64, f64, f64, f64)], x_label: &str, axis: &
         let halves = area.split_evenly((2, 1));
         draw_panel(&halves[0], &cost)?;
         draw_panel(&halves[1], &stability)
-    })?
-    .png()
+    })
 }
 
 /// The gait library's cost over speed and slope as a heat map (log colour scale, cells with no
 /// gait left grey), with a colour bar.
-pub(crate) fn cost_map_figure(speeds: &[f64], slopes: &[f64], costs: &[Vec<f64>]) -> Result<Vec<u8>> {
+pub(crate) fn cost_map_figure(speeds: &[f64], slopes: &[f64], costs: &[Vec<f64>]) -> Result<Canvas> {
     let finite: Vec<f64> = costs.iter().flatten().copied().filter(|c| c.is_finite() && *c > 0.0).collect();
     let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| (a.min(c), b.max(c)));
     let (lo, hi) = if lo < hi { (lo.ln(), hi.ln()) } else { (lo.ln() - 1.0, lo.ln() + 1.0) };
@@ -449,6 +448,5 @@ pub(crate) fn cost_map_figure(speeds: &[f64], slopes: &[f64], costs: &[Vec<f64>]
             Rectangle::new([(0.0, a.exp()), (1.0, b.exp())], colour((0.5 * (a + b)).exp()).filled())
         }))?;
         Ok(())
-    })?
-    .png()
+    })
 }

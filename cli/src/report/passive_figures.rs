@@ -24,7 +24,7 @@ pub(crate) type DiagramPoint = (f64, f64, f64);
 
 /// Goswami et al.'s diagram: each slope's attractor (its recorded steps' periods and inter-leg
 /// angles) as dots, the continued branches over it, solid where stable and dashed where not.
-pub(crate) fn bifurcation_figure(points: &[DiagramPoint], branches: &[BranchCurve]) -> Result<Vec<u8>> {
+pub(crate) fn bifurcation_figure(points: &[DiagramPoint], branches: &[BranchCurve]) -> Result<Canvas> {
     let panel = |title: &str, y_label: &str, value: fn(&DiagramPoint) -> f64, pick: fn(&BranchPoint) -> &Vec<f64>| {
         let mut lines =
             vec![Line::dots("attractor (64 steps per slope)", RGBColor(40, 40, 40), points.iter().map(|p| (p.0, value(p))).collect())];
@@ -63,12 +63,11 @@ pub(crate) fn bifurcation_figure(points: &[DiagramPoint], branches: &[BranchCurv
         let halves = area.split_evenly((2, 1));
         draw_panel(&halves[0], &periods)?;
         draw_panel(&halves[1], &angles)
-    })?
-    .png()
+    })
 }
 
 /// A phase portrait: each coordinate's velocity against its angle, one piece per step.
-pub(crate) fn phase_portrait_figure(title: &str, coordinates: &[String], pieces: &[Vec<Vec<(f64, f64)>>]) -> Result<Vec<u8>> {
+pub(crate) fn phase_portrait_figure(title: &str, coordinates: &[String], pieces: &[Vec<Vec<(f64, f64)>>]) -> Result<Canvas> {
     let lines = coordinates
         .iter()
         .zip(pieces)
@@ -82,5 +81,5 @@ pub(crate) fn phase_portrait_figure(title: &str, coordinates: &[String], pieces:
         lines,
         legend: SeriesLabelPosition::UpperRight,
     };
-    Canvas::draw(WIDTH, 700, |area| draw_panel(area, &panel))?.png()
+    Canvas::draw(WIDTH, 700, |area| draw_panel(area, &panel))
 }

@@ -6,6 +6,8 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::sync::OnceLock;
 
+pub(crate) use super::backend::Backend;
+
 /// DejaVu Sans, shipped so that rendering needs no system font library (licence beside it).
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
@@ -50,7 +52,7 @@ pub(crate) fn blend(a: RGBColor, b: RGBColor, t: f64) -> RGBColor {
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
-/// An RGB image drawn by plotters.
+/// An RGB image drawn by plotters, and the same figure as SVG when it is a still figure.
 pub(crate) struct Canvas {
     /// Width (px).
     pub(crate) width: u32,
@@ -58,23 +60,45 @@ pub(crate) struct Canvas {
     pub(crate) height: u32,
     /// RGB8 pixels, row-major.
     pub(crate) pixels: Vec<u8>,
+    /// The SVG document (empty for animation frames).
+    pub(crate) svg: String,
 }
 
-/// The drawing area figures draw on.
-pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+/// The drawing area figures draw on: a bitmap or an SVG document ([`Backend`]).
+pub(crate) type Area<'a> = DrawingArea<Backend<'a>, Shift>;
 
 impl Canvas {
-    /// Draws a `width` x `height` image on a white background.
-    pub(crate) fn draw(width: u32, height: u32, paint: impl FnOnce(&Area<'_>) -> Result<()>) -> Result<Self> {
+    /// Draws a `width` x `height` figure on a white background, as a bitmap and as SVG (the
+    /// same drawing calls, so the two agree).
+    pub(crate) fn draw(width: u32, height: u32, paint: impl Fn(&Area<'_>) -> Result<()>) -> Result<Self> {
+        let mut canvas = Self::raster(width, height, true, &paint)?;
+        {
+            let area = Backend::Svg(SVGBackend::with_string(&mut canvas.svg, (width, height))).into_drawing_area();
+            area.fill(&WHITE)?;
+            paint(&area)?;
+            area.present()?;
+        }
+        // The shipped font by name, then look-alikes, for viewers without it.
+        canvas.svg = canvas.svg.replace(&format!("font-family=\"{FAMILY}\""), "font-family=\"DejaVu Sans, Verdana, sans-serif\"");
+        Ok(canvas)
+    }
+
+    /// Draws the bitmap alone, without antialiasing (an animation frame: few colours keep the
+    /// GIF small and its palette exact).
+    pub(crate) fn frame(width: u32, height: u32, paint: impl FnOnce(&Area<'_>) -> Result<()>) -> Result<Self> {
+        Self::raster(width, height, false, paint)
+    }
+
+    fn raster(width: u32, height: u32, smooth: bool, paint: impl FnOnce(&Area<'_>) -> Result<()>) -> Result<Self> {
         fonts()?;
         let mut pixels = vec![255_u8; 3 * width as usize * height as usize];
         {
             let backend = BitMapBackend::<plotters::backend::RGBPixel>::with_buffer_and_format(&mut pixels, (width, height))?;
-            let area = backend.into_drawing_area();
+            let area = if smooth { Backend::Bitmap(backend) } else { Backend::Pixels(backend) }.into_drawing_area();
             paint(&area)?;
             area.present()?;
         }
-        Ok(Self { width, height, pixels })
+        Ok(Self { width, height, pixels, svg: String::new() })
     }
 
     /// The image as a PNG file.

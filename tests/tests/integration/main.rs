@@ -3,6 +3,7 @@
 mod architecture;
 mod cli;
 mod design;
+mod gait_design;
 mod generated_code;
 mod ground;
 mod ground_cli;

@@ -309,15 +309,45 @@ fn a_users_model_file_walks_from_its_own_problem_file() {
 }
 
 #[test]
+fn figures_are_written_as_svg_too_with_the_same_size_text_and_colours() {
+    let gait = biped_tests::workspace_root().join(SHIPPED_GAIT);
+    let dir = scratch("walk-svg");
+    let out = dir.to_str().expect("UTF-8");
+    let summary = json(&["walk", "--gait", gait.to_str().expect("UTF-8"), "--steps", "2", "--format", "png,svg", "--out", out, "--json"]);
+    let files: Vec<&str> = summary["files"].as_array().expect("files").iter().filter_map(Value::as_str).collect();
+    let pngs: Vec<&&str> = files.iter().filter(|f| f.ends_with(".png")).collect();
+    assert!(pngs.len() >= 7, "{files:?}");
+    for png in pngs {
+        let svg = png.replace(".png", ".svg");
+        assert!(files.contains(&svg.as_str()), "{svg} listed");
+        let text = std::fs::read_to_string(dir.join(&svg)).expect("the SVG");
+        let (width, height, _) = decode_png(&dir.join(png));
+        assert!(text.contains(&format!("width=\"{width}\"")) && text.contains(&format!("height=\"{height}\"")), "{svg}: its size");
+        assert!(text.trim_end().ends_with("</svg>"), "{svg} is complete");
+        assert!(text.contains("font-family=\"DejaVu Sans"), "{svg}: the shipped font by name");
+    }
+    // The same series colours as the PNGs (the first series, #0072B2).
+    let joints = std::fs::read_to_string(dir.join("joints.svg")).expect("joints.svg");
+    assert!(joints.contains("#0072B2") && joints.contains("Joint angles"), "joints.svg");
+    let error = biped(&["walk", "--format", "pdf", "--out", out]).expect_err("no such format");
+    assert!(error.contains("`pdf` is not a figure format"), "{error}");
+}
+
+#[test]
 fn a_walk_whose_perturbed_run_falls_says_so_beside_the_gaits_verdict() {
     let gait = biped_tests::workspace_root().join(SHIPPED_GAIT);
     let dir = scratch("walk-fall");
     let args =
         ["walk", "--gait", gait.to_str().expect("UTF-8"), "--perturb", "dq1=+300%", "--steps", "5", "--out", dir.to_str().expect("UTF-8")];
-    let summary = json(&[&args[..], &["--json"]].concat());
+    // The summary is printed and written, then the run fails with the walk's exit code.
+    let mut out = Vec::new();
+    let error = biped_cli::run([&["biped"][..], &args[..], &["--json"]].concat(), &mut out).expect_err("the walk fails");
+    assert_eq!(biped_cli::exit::code(&error), biped_cli::exit::WALK_FAILED);
+    assert!(biped_cli::error_message(&error).starts_with("the walk failed: the perturbed run stopped after 0 of 5 steps"));
+    let summary: Value = serde_json::from_slice(&out).expect("the summary");
     assert_eq!(summary["simulation"]["outcome"]["kind"], "fell", "{}", summary["simulation"]);
     let verdict = summary["walk_verdict"].as_str().expect("a verdict");
-    assert!(verdict.starts_with("exponentially stable") && verdict.contains("stopped after 0 of 5 steps"), "{verdict}");
+    assert!(verdict.starts_with("stable") && verdict.contains("stopped after 0 of 5 steps"), "{verdict}");
     assert!(dir.join("index.html").is_file(), "the figures of the short run are still drawn");
     let err = biped(&["walk", "--steps", "5000", "--out", dir.to_str().expect("UTF-8")]).expect_err("too many steps");
     assert!(err.contains("1..=1000"), "{err}");
