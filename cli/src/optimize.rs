@@ -3,7 +3,7 @@
 use crate::gains_arg::GainArgs;
 use crate::limits_arg::LimitArgs;
 use crate::progress::Progress;
-use crate::report::{Formats, parse_formats, save_figure};
+use crate::report::{Formats, save_figure};
 use anyhow::{Result, bail};
 use biped::GaitFile;
 use biped::InitialGuess;
@@ -64,8 +64,7 @@ pub(crate) struct OptimizeArgs {
     gains: GainArgs,
     #[command(flatten)]
     limits: LimitArgs,
-    /// Figure formats of a sweep: `png` (always written) and `svg`, as `png,svg`.
-    #[arg(long, value_parser = parse_formats, default_value = "png")]
+    #[command(flatten)]
     format: Formats,
     /// Write the gait even when no output gains make it stable in full order (exit 0).
     #[arg(long)]

@@ -3,7 +3,7 @@
 
 use crate::numbers::{parse_assignment, parse_list};
 use crate::progress::Progress;
-use crate::report::{BranchCurve, Formats, bifurcation_figure, parse_formats, phase_portrait_figure, save_figure};
+use crate::report::{BranchCurve, Formats, bifurcation_figure, phase_portrait_figure, save_figure};
 use anyhow::{Context, Result, bail};
 use biped::Model;
 use biped_model::PassiveVisitor;
@@ -54,8 +54,7 @@ pub(crate) struct PassiveArgs {
     /// The folder to write into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Figure formats: `png` (always written) and `svg`, as `png,svg`.
-    #[arg(long, value_parser = parse_formats, default_value = "png")]
+    #[command(flatten)]
     format: Formats,
     /// Print one JSON object.
     #[arg(long)]

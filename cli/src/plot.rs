@@ -46,8 +46,7 @@ pub(crate) struct PlotArgs {
     /// The folder to write into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Figure formats: `png` (always written) and `svg`, as `png,svg`.
-    #[arg(long, value_parser = crate::report::parse_formats, default_value = "png")]
+    #[command(flatten)]
     format: crate::report::Formats,
 }
 

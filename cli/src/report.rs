@@ -25,36 +25,50 @@ use std::time::Instant;
 use style::Canvas;
 
 /// The file formats of the still figures: PNG always (the page shows it), SVG when asked
-/// (`--format png,svg`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// (`--format png,svg`). Flattened into every command that draws figures.
+#[derive(clap::Args, Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) struct Formats {
-    /// Also write each still figure as SVG.
+    /// Figure formats: `png` (always written) and `svg`, as `png,svg`.
+    #[arg(long = "format", value_name = "FORMATS", action = clap::ArgAction::Set, value_parser = wants_svg, default_value = "png")]
     pub(crate) svg: bool,
 }
 
-/// `png`, `svg` or `png,svg`.
-pub(crate) fn parse_formats(text: &str) -> Result<Formats, String> {
-    let mut formats = Formats::default();
+impl Formats {
+    /// The files a figure named `<stem>.png` is written as.
+    pub(crate) fn files(self, png: &str) -> Vec<String> {
+        let mut files = vec![png.to_owned()];
+        if self.svg {
+            files.push(format!("{}.svg", png.strip_suffix(".png").unwrap_or(png)));
+        }
+        files
+    }
+}
+
+/// Whether `png`, `svg` or `png,svg` asks for SVG.
+fn wants_svg(text: &str) -> Result<bool, String> {
+    let mut svg = false;
     for part in text.split(',').map(str::trim) {
         match part {
             "png" => {}
-            "svg" => formats.svg = true,
+            "svg" => svg = true,
             other => return Err(format!("`{other}` is not a figure format (png, svg)")),
         }
     }
-    Ok(formats)
+    Ok(svg)
 }
 
 /// Writes `canvas` as `<stem>.png` (and `<stem>.svg` when asked) into `dir`; the names written.
 pub(crate) fn save_figure(dir: &Path, stem: &str, canvas: &Canvas, formats: Formats) -> Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let write = |name: String, bytes: &[u8]| -> Result<String> {
         let path = dir.join(&name);
         std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))?;
         Ok(name)
     };
-    let mut names = vec![write(format!("{stem}.png"), &canvas.png()?)?];
-    if formats.svg {
-        names.push(write(format!("{stem}.svg"), canvas.svg.as_bytes())?);
+    let names = formats.files(&format!("{stem}.png"));
+    write(names[0].clone(), &canvas.png()?)?;
+    if let Some(svg) = names.get(1) {
+        write(svg.clone(), canvas.svg.as_bytes())?;
     }
     Ok(names)
 }
@@ -107,13 +121,12 @@ pub(crate) fn write_figures(
     let mut files = Vec::new();
     let mut images = Vec::new();
     for (figure, png) in figures.iter().zip(&pngs) {
-        write(figure.file, png)?;
-        files.push(figure.file.to_owned());
-        if formats.svg {
-            let svg = figure.file.replace(".png", ".svg");
-            write(&svg, figure.canvas.svg.as_bytes())?;
-            files.push(svg);
+        let names = formats.files(figure.file);
+        write(&names[0], png)?;
+        if let Some(svg) = names.get(1) {
+            write(svg, figure.canvas.svg.as_bytes())?;
         }
+        files.extend(names);
         images.push(page::PageImage { file: figure.file, mime: "image/png", caption: &figure.caption, bytes: png });
     }
     write("walk.gif", &gif)?;

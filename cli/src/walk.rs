@@ -77,8 +77,7 @@ pub(crate) struct WalkArgs {
     /// the page.
     #[arg(long)]
     pub(crate) robustness: bool,
-    /// Figure formats: `png` (always written; the page shows it) and `svg`, as `png,svg`.
-    #[arg(long, value_parser = crate::report::parse_formats, default_value = "png")]
+    #[command(flatten)]
     pub(crate) format: crate::report::Formats,
     /// Print summary.json instead of the table.
     #[arg(long)]
@@ -176,7 +175,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
             for (name, value) in &args.params {
                 walk.extend(["--param".to_owned(), format!("{name}={value}")]);
             }
-            let (summaries, figures) = crate::robustness::walk_report(&walk, &dir.join("robustness"))?;
+            let (summaries, figures) = crate::robustness::walk_report(&walk, &dir.join("robustness"), args.format)?;
             table.extend(robustness_rows(&summaries));
             (Some(summaries), figures)
         }
@@ -184,7 +183,7 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let robustness_s = clock_robustness.elapsed().as_secs_f64();
     let written = write_figures(dir, &run.record, &skeleton, (&title, &verdict, &table), &extra, args.format)?;
     let mut files = vec!["gait.json".to_owned(), "trajectory.csv".to_owned(), "summary.json".to_owned()];
-    files.extend(extra.iter().map(|f| f.file.clone()));
+    files.extend(extra.iter().flat_map(|f| args.format.files(&f.file)));
     files.extend(written.files.iter().cloned());
     summary.files = files.clone();
     let timings = TimingsSummary {

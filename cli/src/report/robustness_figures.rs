@@ -19,7 +19,7 @@ pub(crate) struct PushPoint {
 
 /// The largest impulse survived, forward and backward, against the phase of the push; phases
 /// where the ground cannot hold the stance foot through any impulse marked apart.
-pub(crate) fn push_figure(points: &[PushPoint], title: &str) -> Result<Vec<u8>> {
+pub(crate) fn push_figure(points: &[PushPoint], title: &str) -> Result<Canvas> {
     let curve =
         |direction: f64| -> Vec<(f64, f64)> { points.iter().filter(|p| p.direction == direction).map(|p| (p.phase, p.survived)).collect() };
     let lost: Vec<(f64, f64)> = points.iter().filter(|p| p.foot_lost).map(|p| (p.phase, p.survived)).collect();
@@ -35,7 +35,7 @@ pub(crate) fn push_figure(points: &[PushPoint], title: &str) -> Result<Vec<u8>> 
         lines,
         legend: SeriesLabelPosition::UpperRight,
     };
-    Canvas::draw(WIDTH, 700, |area| draw_panel(area, &panel))?.png()
+    Canvas::draw(WIDTH, 700, |area| draw_panel(area, &panel))
 }
 
 /// One sigma's estimate for the figure: the capped mean with its interval, and the
@@ -47,7 +47,7 @@ pub(crate) struct PassagePoint {
 }
 
 /// The mean first passage time (steps) against sigma, on a log scale, with 95 % intervals.
-pub(crate) fn mfpt_figure(points: &[PassagePoint], max_steps: usize, title: &str) -> Result<Vec<u8>> {
+pub(crate) fn mfpt_figure(points: &[PassagePoint], max_steps: usize, title: &str) -> Result<Canvas> {
     let whiskers = |f: fn(&PassagePoint) -> (f64, f64, f64)| -> Vec<Vec<(f64, f64)>> {
         points
             .iter()
@@ -78,7 +78,7 @@ pub(crate) fn mfpt_figure(points: &[PassagePoint], max_steps: usize, title: &str
         ],
         legend: SeriesLabelPosition::UpperRight,
     };
-    Canvas::draw(WIDTH, 700, |area| draw_log_panel(area, &panel))?.png()
+    Canvas::draw(WIDTH, 700, |area| draw_log_panel(area, &panel))
 }
 
 /// Marks at `points`, unconnected.

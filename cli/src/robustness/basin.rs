@@ -2,8 +2,8 @@
 //! computed cell by cell into a result file that can be split, resumed and merged.
 
 use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
-use super::{Analysis, GaitSource, write_file, write_json};
-use crate::report::{MapCell, basin_figure};
+use super::{Analysis, GaitSource, write_json};
+use crate::report::{Formats, MapCell, basin_figure, save_figure};
 use crate::simulate::{outcome_json, state_index};
 use anyhow::{Context, Result, bail};
 use biped_runtime::robustness::{BasinCell, BasinConfig, Class, FixedPoint, Verdict, basin_cells};
@@ -38,10 +38,13 @@ pub(crate) struct BasinArgs {
     /// The cells are the work units, numbered row by row.
     #[command(flatten)]
     split: RunSplit,
-    /// The folder to write `basin.cells.jsonl` (every cell, as it is computed), `basin.png`,
-    /// `basin.csv` and `basin.json` into.
+    /// The folder to write `basin.cells.jsonl` (every cell, as it is computed), `basin.png`
+    /// (and `.svg`), `basin.csv` and `basin.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// The figure's formats.
+    #[command(flatten)]
+    format: Formats,
     /// Print the summary (`basin.json`) as JSON.
     #[arg(long)]
     json: bool,
@@ -86,7 +89,7 @@ pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     if report_shard(args.split, units, &args.out.join(CELLS_FILE), args.json, extra, out)? {
         return Ok(());
     }
-    let mut summary = finish(&[args.out.join(CELLS_FILE)], &args.out)?;
+    let mut summary = finish(&[args.out.join(CELLS_FILE)], &args.out, args.format)?;
     summary["resumed_cells"] = units.resumed.into();
     summary["seconds"] = seconds.into();
     summary["steps_per_second"] = rate.into();
@@ -136,7 +139,7 @@ pub(crate) fn print_summary(summary: &Value, out: &mut dyn Write) -> Result<()> 
 
 /// Reads a whole run's cells from `files`, writes them joined into `out` (unless they are
 /// that file already), with the heat map, the CSV and the summary; returns the summary.
-pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+pub(crate) fn finish(files: &[PathBuf], out: &Path, formats: Formats) -> Result<Value> {
     let (header, mut units) = JoinedUnits::open(files, out, CELLS_FILE, "basin")?;
     let create = |name: &str| -> Result<std::io::BufWriter<std::fs::File>> {
         let path = out.join(name);
@@ -182,8 +185,10 @@ pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
     let centre = (number(&header["fixed_point"][0])?, number(&header["fixed_point"][1])?);
     let fraction = counts["converged"] as f64 / cells.len().max(1) as f64;
     let title = format!("{} on slope {} rad", header["model"].as_str().unwrap_or("?"), header["slope"]);
-    let png = basin_figure(&cells, fraction, &ranges, grid, [&labels[0], &labels[1]], centre, &title)?;
-    write_file(out, "basin.png", &png)?;
+    let figure = basin_figure(&cells, fraction, &ranges, grid, [&labels[0], &labels[1]], centre, &title)?;
+    let mut files = vec![CELLS_FILE.to_owned()];
+    files.extend(save_figure(out, "basin", &figure, formats)?);
+    files.extend(["basin.csv".to_owned(), "basin.json".to_owned()]);
     let summary = json!({
         "model": header["model"],
         "slope": header["slope"],
@@ -198,7 +203,7 @@ pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
         "failures": failures,
         "failure_rule": "a step that does not end in a valid impact fails: the hip below half its height at the fixed point, the stance foot's normal force lost, an impact outside the friction cone or pulling the foot down or without lift-off, a start inside the ground, a controller or integrator failure, a motor asked for more than the torque limit (when one is given)",
         "steps_walked": walked,
-        "files": [CELLS_FILE, "basin.png", "basin.csv", "basin.json"],
+        "files": files,
     });
     write_json(out, "basin.json", &summary)?;
     Ok(summary)

@@ -3,6 +3,7 @@
 
 use super::units::analysis_of;
 use super::{basin, model_error, push, rough};
+use crate::report::Formats;
 use anyhow::{Result, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -16,6 +17,9 @@ pub(crate) struct MergeArgs {
     /// The folder to write the joined result file and the run's outputs into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// The figure's formats (a basin, pushes or rough-ground walks).
+    #[command(flatten)]
+    format: Formats,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
@@ -31,9 +35,9 @@ pub(crate) fn run(args: &MergeArgs, out: &mut dyn Write) -> Result<()> {
     let files: Vec<PathBuf> = args.files.iter().map(|f| result_file(f)).collect::<Result<_>>()?;
     let analysis = analysis_of(&files[0])?;
     let (summary, print): (_, PrintSummary) = match analysis.as_str() {
-        "basin" => (basin::finish(&files, &args.out)?, basin::print_summary),
-        "push" => (push::finish(&files, &args.out)?, push::print_summary),
-        "mfpt" => (rough::finish(&files, &args.out)?, rough::print_summary),
+        "basin" => (basin::finish(&files, &args.out, args.format)?, basin::print_summary),
+        "push" => (push::finish(&files, &args.out, args.format)?, push::print_summary),
+        "mfpt" => (rough::finish(&files, &args.out, args.format)?, rough::print_summary),
         "model_error" => (model_error::finish(&files, &args.out)?, model_error::print_summary),
         other => bail!("{} holds a `{other}` run, which has no shards to merge", files[0].display()),
     };

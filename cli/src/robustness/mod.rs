@@ -11,7 +11,7 @@ mod units;
 
 use crate::gains_arg::GainArgs;
 use crate::numbers::{parse_assignment, parse_slope};
-use crate::report::PageFigure;
+use crate::report::{Formats, PageFigure};
 use anyhow::{Context, Result, bail};
 use biped::{GaitFile, Model};
 use biped_model::{PassiveVisitor, RobotVisitor};
@@ -67,9 +67,9 @@ pub(crate) fn run(args: &RobustnessArgs, out: &mut dyn Write) -> Result<()> {
 /// The robustness of a walked gait, for `biped walk --robustness`: a 40x40 basin slice, pushes
 /// at the hip at 10 phases and rough-ground walks at three sigmas, run as the `biped robustness`
 /// commands would run them (`gait` and `walk` hold the gait's arguments: `--model`, `--gait`,
-/// `--slope`, gains, `--mu`, `--param`) into `dir`. Returns each command's summary by name and
-/// the figures.
-pub(crate) fn walk_report(walk: &[String], dir: &Path) -> Result<(Value, Vec<PageFigure>)> {
+/// `--slope`, gains, `--mu`, `--param`) into `dir`, the figures in `formats`. Returns each
+/// command's summary by name and the figures.
+pub(crate) fn walk_report(walk: &[String], dir: &Path, formats: Formats) -> Result<(Value, Vec<PageFigure>)> {
     #[derive(clap::Parser)]
     struct Command {
         #[command(subcommand)]
@@ -89,6 +89,9 @@ pub(crate) fn walk_report(walk: &[String], dir: &Path) -> Result<(Value, Vec<Pag
         argv.extend(walk.iter().map(Into::into));
         argv.extend(options.iter().map(Into::into));
         argv.extend(["--json".into(), "--out".into(), out.clone().into_os_string()]);
+        if formats.svg {
+            argv.extend(["--format".into(), "png,svg".into()]);
+        }
         let command = <Command as clap::Parser>::try_parse_from(argv)?;
         let mut printed = Vec::new();
         run(&RobustnessArgs { command: command.command }, &mut printed)?;
@@ -302,7 +305,7 @@ pub(crate) fn cores() -> f64 {
 }
 
 /// Writes `bytes` to `dir/name`, creating `dir`.
-pub(crate) fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
+fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join(name);
     std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))

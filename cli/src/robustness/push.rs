@@ -1,8 +1,8 @@
 //! `biped robustness push`: the largest horizontal impulse survived at each phase of the step.
 
 use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
-use super::{Analysis, GaitSource, write_file, write_json};
-use crate::report::{PushPoint, push_figure};
+use super::{Analysis, GaitSource, write_json};
+use crate::report::{Formats, PushPoint, push_figure, save_figure};
 use crate::simulate::outcome_json;
 use anyhow::{Context, Result, bail};
 use biped::Skeleton;
@@ -45,9 +45,12 @@ pub(crate) struct PushArgs {
     #[command(flatten)]
     split: RunSplit,
     /// The folder to write `push.units.jsonl` (every phase and direction, as computed),
-    /// `push.png` and `push.json` into.
+    /// `push.png` (and `.svg`) and `push.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// The figure's formats.
+    #[command(flatten)]
+    format: Formats,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
@@ -92,7 +95,7 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
     if report_shard(args.split, computed, &args.out.join(UNITS_FILE), args.json, json!({ "seconds": seconds }), out)? {
         return Ok(());
     }
-    let mut summary = finish(&[args.out.join(UNITS_FILE)], &args.out)?;
+    let mut summary = finish(&[args.out.join(UNITS_FILE)], &args.out, args.format)?;
     summary["seconds"] = seconds.into();
     summary["resumed_units"] = computed.resumed.into();
     if args.json {
@@ -110,7 +113,7 @@ pub(crate) const UNITS_FILE: &str = "push.units.jsonl";
 
 /// Reads a whole push search from `files` and writes `push.png`, `push.json` (and the joined
 /// result file, when there are shards) into `out`; returns the summary.
-pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+pub(crate) fn finish(files: &[PathBuf], out: &Path, formats: Formats) -> Result<Value> {
     let (header, mut units) = JoinedUnits::open(files, out, UNITS_FILE, "push")?;
     let (mut forward, mut backward, mut points) = (Vec::new(), Vec::new(), Vec::new());
     let mut trials = 0;
@@ -129,7 +132,8 @@ pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
     units.close()?;
     let name = |key: &str| header[key].as_str().unwrap_or("?").to_owned();
     let title = format!("{} on slope {} rad, pushed at the {}", name("model"), header["slope"], name("point"));
-    write_file(out, "push.png", &push_figure(&points, &title)?)?;
+    let mut files = save_figure(out, "push", &push_figure(&points, &title)?, formats)?;
+    files.extend(["push.json".to_owned(), UNITS_FILE.to_owned()]);
     let weakest = |list: &[Value]| {
         list.iter()
             .filter_map(|l| Some((l["survived"].as_f64()?, l["phase"].as_f64()?)))
@@ -151,7 +155,7 @@ pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
         "forward": forward,
         "backward": backward,
         "trials": trials,
-        "files": ["push.png", "push.json", UNITS_FILE],
+        "files": files,
     });
     write_json(out, "push.json", &summary)?;
     Ok(summary)

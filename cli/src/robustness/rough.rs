@@ -1,8 +1,8 @@
 //! `biped robustness mfpt`: walks on random rough ground until the first fall.
 
 use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
-use super::{Analysis, GaitSource, WalkArgs, parse_list, write_file, write_json};
-use crate::report::{PassagePoint, mfpt_figure};
+use super::{Analysis, GaitSource, WalkArgs, parse_list, write_json};
+use crate::report::{Formats, PassagePoint, mfpt_figure, save_figure};
 use crate::simulate::outcome_json;
 use anyhow::{Context, Result, bail};
 use biped_runtime::robustness::{FixedPoint, estimate_passage, first_passages};
@@ -26,10 +26,13 @@ pub(crate) struct MfptArgs {
     /// The walks are the work units: unit `s * trials + k` is trial `k` at sigma `s`.
     #[command(flatten)]
     split: RunSplit,
-    /// The folder to write `mfpt.units.jsonl` (every walk, as it ends), `mfpt.png` and
-    /// `mfpt.json` into.
+    /// The folder to write `mfpt.units.jsonl` (every walk, as it ends), `mfpt.png` (and
+    /// `.svg`) and `mfpt.json` into.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// The figure's formats.
+    #[command(flatten)]
+    format: Formats,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
@@ -54,7 +57,7 @@ pub(crate) fn run(args: &MfptArgs, out: &mut dyn Write) -> Result<()> {
     if report_shard(args.split, computed, &path, args.json, json!({ "seconds": seconds }), out)? {
         return Ok(());
     }
-    let mut summary = finish(&[path], &args.out)?;
+    let mut summary = finish(&[path], &args.out, args.format)?;
     let walked = summary["steps_walked"].as_f64().unwrap_or(0.0);
     summary["seconds"] = seconds.into();
     let rate = walked / seconds.max(1e-9);
@@ -78,7 +81,7 @@ pub(crate) const UNITS_FILE: &str = "mfpt.units.jsonl";
 
 /// Reads every walk of a run from `files` and writes `mfpt.png`, `mfpt.json` (and the joined
 /// result file, when there are shards) into `out`; returns the summary.
-pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
+pub(crate) fn finish(files: &[PathBuf], out: &Path, formats: Formats) -> Result<Value> {
     let (header, mut units) = JoinedUnits::open(files, out, UNITS_FILE, "mfpt")?;
     let sigmas: Vec<f64> = header["sigmas"].as_array().into_iter().flatten().filter_map(Value::as_f64).collect();
     let count = |key: &str| header[key].as_u64().map(|v| v as usize).with_context(|| format!("the header has no `{key}`"));
@@ -121,8 +124,9 @@ pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
     }
     units.close()?;
     let model = header["model"].as_str().unwrap_or("?");
-    let png = mfpt_figure(&points, max_steps, &format!("{model} on slope {} rad, {trials} walks per sigma", header["slope"]))?;
-    write_file(out, "mfpt.png", &png)?;
+    let figure = mfpt_figure(&points, max_steps, &format!("{model} on slope {} rad, {trials} walks per sigma", header["slope"]))?;
+    let mut files = save_figure(out, "mfpt", &figure, formats)?;
+    files.extend(["mfpt.json".to_owned(), UNITS_FILE.to_owned()]);
     let summary = json!({
         "model": model,
         "slope": header["slope"],
@@ -132,7 +136,7 @@ pub(crate) fn finish(files: &[PathBuf], out: &Path) -> Result<Value> {
         "estimates": rows,
         "estimator": "mfpt: the mean of the steps walked, each walk capped at max_steps (the MFPT when every walk falls, a lower bound otherwise), 95 % normal interval; mfpt_memoryless: steps at risk over falls (a constant fall rate per step), exact Poisson 95 % interval",
         "steps_walked": steps_walked,
-        "files": ["mfpt.png", "mfpt.json", UNITS_FILE],
+        "files": files,
     });
     write_json(out, "mfpt.json", &summary)?;
     Ok(summary)

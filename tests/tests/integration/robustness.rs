@@ -411,10 +411,26 @@ fn a_basin_split_in_shards_and_merged_or_interrupted_and_resumed_equals_the_whol
     use crate::cli::{biped, json};
     let root = std::env::temp_dir().join(format!("biped-shards-{}", std::process::id()));
     let dir = |name: &str| root.join(name).to_str().expect("UTF-8").to_owned();
-    let run = ["robustness", "basin", "--model", "compass_gait", "--passive", "--slope", "0.0525", "--grid", "7x5", "--steps", "15"];
+    let run = [
+        "robustness",
+        "basin",
+        "--model",
+        "compass_gait",
+        "--passive",
+        "--slope",
+        "0.0525",
+        "--grid",
+        "7x5",
+        "--steps",
+        "15",
+        "--format",
+        "png,svg",
+    ];
     let with = |extra: &[&str]| -> Vec<String> { run.iter().chain(extra).map(|s| (*s).to_owned()).collect() };
     let call = |args: Vec<String>| json(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let whole = call(with(&["--out", &dir("whole"), "--json"]));
+    let listed: Vec<&str> = whole["files"].as_array().expect("files").iter().filter_map(serde_json::Value::as_str).collect();
+    assert_eq!(listed, ["basin.cells.jsonl", "basin.png", "basin.svg", "basin.csv", "basin.json"]);
     let (a, b, c) = (dir("a"), dir("b"), dir("c"));
     for (k, out) in [&a, &b, &c].into_iter().enumerate() {
         let shard = format!("{k}/3");
@@ -429,10 +445,10 @@ fn a_basin_split_in_shards_and_merged_or_interrupted_and_resumed_equals_the_whol
     assert!(twice.contains("twice"), "{twice}");
     let into_a_shard = biped(&["robustness", "merge", &a, &b, &c, "--out", &a]).expect_err("would overwrite a shard");
     assert!(into_a_shard.contains("none of the shards"), "{into_a_shard}");
-    let merged = json(&["robustness", "merge", &a, &b, &c, "--out", &dir("merged"), "--json"]);
+    let merged = json(&["robustness", "merge", &a, &b, &c, "--format", "png,svg", "--out", &dir("merged"), "--json"]);
     assert_eq!(merged["fraction"], whole["fraction"]);
     let read = |d: &str, f: &str| std::fs::read(root.join(d).join(f)).expect("a result file");
-    for file in ["basin.cells.jsonl", "basin.json", "basin.csv", "basin.png"] {
+    for file in ["basin.cells.jsonl", "basin.json", "basin.csv", "basin.png", "basin.svg"] {
         assert!(read("whole", file) == read("merged", file), "{file} differs");
     }
     // An interruption: the file cut in the middle of a line, resumed.
@@ -473,8 +489,13 @@ fn pushes_rough_ground_walks_and_plants_split_in_shards_or_resumed_equal_the_who
     let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
     let gait = gait.to_str().expect("UTF-8");
     let runs: [(&str, Vec<&str>, &str, &[&str]); 3] = [
-        ("push", vec!["--phases", "3", "--steps", "8"], "push.units.jsonl", &["push.json", "push.png"]),
-        ("mfpt", vec!["--sigma", "0.01,0.03", "--trials", "4", "--max-steps", "30"], "mfpt.units.jsonl", &["mfpt.json", "mfpt.png"]),
+        ("push", vec!["--phases", "3", "--steps", "8", "--format", "png,svg"], "push.units.jsonl", &["push.json", "push.png", "push.svg"]),
+        (
+            "mfpt",
+            vec!["--sigma", "0.01,0.03", "--trials", "4", "--max-steps", "30", "--format", "png,svg"],
+            "mfpt.units.jsonl",
+            &["mfpt.json", "mfpt.png", "mfpt.svg"],
+        ),
         ("model-error", vec!["--spread", "0.1", "--trials", "5", "--steps", "8"], "model_error.units.jsonl", &["model_error.json"]),
     ];
     for (analysis, extra, units, outputs) in runs {
@@ -493,7 +514,7 @@ fn pushes_rough_ground_walks_and_plants_split_in_shards_or_resumed_equal_the_who
         }
         let missing = biped(&["robustness", "merge", &dir("shard0"), "--out", &dir("merged")]).expect_err("a shard is missing");
         assert!(missing.contains("missing"), "{analysis}: {missing}");
-        json(&["robustness", "merge", &dir("shard0"), &dir("shard1"), "--out", &dir("merged"), "--json"]);
+        json(&["robustness", "merge", &dir("shard0"), &dir("shard1"), "--format", "png,svg", "--out", &dir("merged"), "--json"]);
         let read = |d: &str, f: &str| std::fs::read(root.join(analysis).join(d).join(f)).expect("a result file");
         for file in std::iter::once(&units).chain(outputs) {
             assert!(read("whole", file) == read("merged", file), "{analysis}: {file} differs");

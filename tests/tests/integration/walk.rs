@@ -359,7 +359,8 @@ fn walk_with_robustness_shows_the_basin_pushes_and_rough_ground_on_its_page() {
     let dir = scratch("walk-robustness");
     let gait = biped_tests::workspace_root().join(SHIPPED_GAIT);
     let out = dir.to_str().expect("UTF-8 path");
-    let summary = json(&["walk", "--gait", gait.to_str().expect("UTF-8 path"), "--steps", "2", "--robustness", "--out", out, "--json"]);
+    let walk = ["walk", "--gait", gait.to_str().expect("UTF-8 path"), "--steps", "2", "--robustness", "--format", "png,svg"];
+    let summary = json(&[&walk[..], &["--out", out, "--json"]].concat());
     let robustness = &summary["robustness"];
     for (analysis, key) in [("basin", "fraction"), ("push", "weakest_forward"), ("mfpt", "steps_walked")] {
         // The walk's numbers are the robustness command's own files.
@@ -369,8 +370,13 @@ fn walk_with_robustness_shows_the_basin_pushes_and_rough_ground_on_its_page() {
         .expect("JSON");
         assert_eq!(own[key], robustness[analysis][key], "{analysis}");
         let png = format!("robustness/{analysis}/{analysis}.png");
-        assert!(summary["files"].as_array().expect("files").iter().any(|f| f == &Value::from(png.clone())), "{png} not listed");
-        decode_png(&dir.join(&png));
+        let svg = png.replace(".png", ".svg");
+        for file in [&png, &svg] {
+            assert!(summary["files"].as_array().expect("files").iter().any(|f| f == &Value::from(file.clone())), "{file} not listed");
+        }
+        let (width, height, _) = decode_png(&dir.join(&png));
+        let text = std::fs::read_to_string(dir.join(&svg)).expect("the SVG");
+        assert!(text.contains(&format!("width=\"{width}\"")) && text.trim_end().ends_with("</svg>"), "{svg}");
     }
     let cells = std::fs::read_to_string(dir.join("robustness/basin/basin.cells.jsonl")).expect("cells");
     assert_eq!(cells.lines().count(), 1 + 40 * 40);
