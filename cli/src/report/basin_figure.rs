@@ -58,7 +58,7 @@ pub(crate) fn basin_figure(
             .axis_desc_style(font(16))
             .disable_mesh()
             .draw()?;
-        chart.draw_series(runs(cells, ranges, [dx, dy], &colour).into_iter().map(|(from, to, shade)| {
+        chart.draw_series(runs(cells, ranges, [dx, dy], colour).into_iter().map(|(from, to, shade)| {
             Rectangle::new([(from.0 - 0.5 * dx, from.1 - 0.5 * dy), (to.0 + 0.5 * dx, to.1 + 0.5 * dy)], shade.filled())
         }))?;
         // The legend's entries: empty series that only lend their swatches.
@@ -85,19 +85,16 @@ pub(crate) fn basin_figure(
     })
 }
 
-/// The cells as runs along each row of neighbours of one colour, `(first centre, last centre,
-/// colour)`: the same picture with far fewer shapes (a fine grid's SVG stays small, and no seams
-/// show between the cells of a run).
-fn runs(
-    cells: &[MapCell],
-    ranges: &[(f64, f64); 2],
-    step: [f64; 2],
-    colour: impl Fn(&MapCell) -> RGBColor,
-) -> Vec<((f64, f64), (f64, f64), RGBColor)> {
+/// Neighbouring cells of one colour along a row: the first cell's centre, the last's, the colour.
+type Run = ((f64, f64), (f64, f64), RGBColor);
+
+/// The cells as runs: the same picture with far fewer shapes (a fine grid's SVG stays small, and
+/// no seams show between the cells of a run).
+fn runs(cells: &[MapCell], ranges: &[(f64, f64); 2], step: [f64; 2], colour: impl Fn(&MapCell) -> RGBColor) -> Vec<Run> {
     let index = |v: f64, k: usize| ((v - ranges[k].0) / step[k]).floor() as i64;
     let mut sorted: Vec<(i64, i64, &MapCell)> = cells.iter().map(|c| (index(c.at.1, 1), index(c.at.0, 0), c)).collect();
     sorted.sort_by_key(|&(row, column, _)| (row, column));
-    let mut runs: Vec<((f64, f64), (f64, f64), RGBColor)> = Vec::new();
+    let mut runs: Vec<Run> = Vec::new();
     let mut last: Option<(i64, i64)> = None;
     for (row, column, cell) in sorted {
         let shade = colour(cell);
