@@ -7,6 +7,7 @@ use crate::error::Error;
 use biped_runtime::Robot;
 use biped_runtime::hzd::design::{DesignStart, DesignedGait, FINE_GRID};
 use biped_runtime::hzd::{Gains, Gait, GaitAnalysis, GaitError};
+use biped_runtime::variational::FixedPointSensitivity;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -384,6 +385,42 @@ pub struct AnalysisRecord {
     /// The same as `stable` (its older name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exponentially_stable: Option<bool>,
+    /// How the gait moves per radian more slope (downhill), exactly: `biped analyze` fills it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slope_sensitivity: Option<SensitivityRecord>,
+    /// How the gait moves per unit of each model parameter (by name; the controller's model
+    /// moves with the robot's), exactly: `biped analyze --parameter-sensitivity` fills it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameter_sensitivity: Option<BTreeMap<String, SensitivityRecord>>,
+}
+
+/// How a gait moves per unit of one quantity of the model (the keys of `slope_sensitivity`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensitivityRecord {
+    /// `d [q+; dq+]` of the full-order fixed point just after impact.
+    pub fixed_point_post_impact: Vec<f64>,
+    /// `d [q-; dq-]` just before that impact (`fixed_point`'s `q_minus`, `dq_minus`).
+    pub fixed_point_pre_impact: Vec<f64>,
+    /// `d` step length (m) of the full-order orbit.
+    pub step_length: f64,
+    /// `d` step duration (s) of the full-order orbit.
+    pub period: f64,
+    /// `d` average speed (m/s) of the full-order orbit. Where the change leaves the impact map
+    /// (the masses, the lengths) the gait's zero dynamics are no longer impact invariant, the
+    /// full-order orbit leaves them, and its speed is not the zero dynamics' `speed`.
+    pub speed: f64,
+}
+
+impl From<&FixedPointSensitivity> for SensitivityRecord {
+    fn from(s: &FixedPointSensitivity) -> Self {
+        Self {
+            fixed_point_post_impact: s.fixed_point.as_slice().to_vec(),
+            fixed_point_pre_impact: s.pre_impact.as_slice().to_vec(),
+            step_length: s.step_length,
+            period: s.duration,
+            speed: s.speed,
+        }
+    }
 }
 
 impl AnalysisRecord {
@@ -424,6 +461,8 @@ impl AnalysisRecord {
             jacobian: p.map(|p| p.jacobian.name().to_owned()),
             gains: p.map(|_| a.gains.into()),
             exponentially_stable: p.map(|_| a.exponentially_stable()),
+            slope_sensitivity: None,
+            parameter_sensitivity: None,
         }
     }
 }

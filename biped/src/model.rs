@@ -143,6 +143,14 @@ impl Model {
         Ok(output?)
     }
 
+    /// Runs `visitor` with this robot's symbolic model (generated code has no parameter
+    /// derivatives) on ground of slope `slope`: first at `parameters`, then carrying the
+    /// derivative in each parameter in turn (jet direction 0), in model-file order.
+    pub fn visit_differentiated<V: FleetVisitor>(&self, parameters: &[f64], slope: f64, visitor: V) -> Result<V::Output, Error> {
+        let visitor = SlopedFleet { slope, inner: visitor };
+        Ok(symbolic::visit_differentiated(self.mechanics()?, parameters, &self.spec, visitor)??)
+    }
+
     /// Runs a passive `visitor` with this robot on level ground (it applies slopes itself);
     /// model files without motors qualify.
     pub fn visit_passive<V: PassiveVisitor>(&self, parameters: &[f64], visitor: V) -> Result<V::Output, Error> {

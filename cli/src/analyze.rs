@@ -5,10 +5,13 @@ use crate::numbers::parse_assignment;
 use anyhow::Result;
 use biped::GaitFile;
 use biped::Model;
-use biped::gait_file::AnalysisRecord;
-use biped_model::RobotVisitor;
+use biped::gait_file::{AnalysisRecord, SensitivityRecord};
+use biped_model::{FleetVisitor, RobotVisitor};
+use biped_runtime::OnSlope;
 use biped_runtime::hzd::poincare::{JacobianMethod, PoincareConfig};
-use biped_runtime::hzd::{Gains, VirtualConstraints, analyze_gait_with};
+use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints, analyze_gait_with, slope_sensitivity};
+use biped_runtime::variational::fixed_point_sensitivity;
+use nalgebra::SVector;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -33,6 +36,11 @@ pub(crate) struct AnalyzeArgs {
     /// `differences` (central differences, step 1e-5: the cross-check).
     #[arg(long, value_enum, default_value_t = Jacobian::Exact)]
     jacobian: Jacobian,
+    /// Also report how the gait moves with each model parameter (`parameter_sensitivity`):
+    /// exact derivatives through the model's symbolic expressions, the controller's model moving
+    /// with the robot.
+    #[arg(long)]
+    parameter_sensitivity: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -64,7 +72,16 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
     let parameters = model.parameters(&args.params)?;
     let slope = file.slope_or(args.slope);
     let poincare = PoincareConfig { jacobian: args.jacobian.method(), ..PoincareConfig::default() };
-    let report = model.visit(&parameters, slope, Analyze { file: &file, gains: args.gains.gains_for(&file)?, slope, poincare })??;
+    // Visited on level ground: the slope is applied here, so that its derivative can be taken.
+    let gains = args.gains.gains_for(&file)?;
+    let mut report = model.visit(&parameters, 0.0, Analyze { file: &file, gains, slope, poincare })??;
+    if let (true, Some(fixed)) = (args.parameter_sensitivity, &report.fixed_point) {
+        let fixed = (fixed.q_minus.clone(), fixed.dq_minus.clone());
+        let per_parameter =
+            model.visit_differentiated(&parameters, slope, ParameterSensitivity { file: &file, gains, fixed, poincare })??;
+        let names = model.spec().parameters.iter().map(|p| p.name.clone());
+        report.parameter_sensitivity = Some(names.zip(per_parameter).collect());
+    }
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&report)?)?;
     } else {
@@ -83,9 +100,51 @@ struct Analyze<'a> {
 impl RobotVisitor for Analyze<'_> {
     type Output = Result<AnalysisRecord>;
 
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
-        let analysis = analyze_gait_with(robot, &self.file.gait::<M>()?, self.gains, &self.poincare)?;
-        Ok(AnalysisRecord::new(robot, &analysis, self.slope))
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, level: &R) -> Self::Output {
+        let gait = self.file.gait::<M>()?;
+        let analysis = analyze_gait_with(&OnSlope::new(level, self.slope)?, &gait, self.gains, &self.poincare)?;
+        let mut record = AnalysisRecord::new(level, &analysis, self.slope);
+        if let Some(fixed) = &analysis.full_order {
+            let sensitivity =
+                slope_sensitivity(level, &gait, self.gains, self.slope, (&fixed.q_minus, &fixed.dq_minus), &self.poincare.simulation)?;
+            record.slope_sensitivity = Some((&sensitivity).into());
+        }
+        Ok(record)
+    }
+}
+
+/// The gait's sensitivity to each parameter: the first robot is the model, the others carry
+/// one parameter's derivative each.
+struct ParameterSensitivity<'a> {
+    file: &'a GaitFile,
+    gains: Gains,
+    /// The full-order fixed point before impact.
+    fixed: (Vec<f64>, Vec<f64>),
+    poincare: PoincareConfig,
+}
+
+impl FleetVisitor for ParameterSensitivity<'_> {
+    type Output = Result<Vec<SensitivityRecord>>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robots: &[R]) -> Self::Output {
+        let gait = self.file.gait::<M>()?;
+        let [model, differentiated @ ..] = robots else { return Ok(Vec::new()) };
+        let (q_minus, dq_minus) = (SVector::from_column_slice(&self.fixed.0), SVector::from_column_slice(&self.fixed.1));
+        let start = biped_runtime::impact_map(model, &q_minus, &dq_minus, f64::INFINITY)?;
+        let controller = HzdController::new(model, &gait, self.gains);
+        differentiated
+            .iter()
+            .map(|robot| {
+                let plain = (model, &controller);
+                let sensitivity = fixed_point_sensitivity(
+                    plain,
+                    (robot, &HzdController::new(robot, &gait, self.gains)),
+                    (&start.q_plus, &start.dq_plus),
+                    &self.poincare.simulation,
+                )?;
+                Ok(SensitivityRecord::from(&sensitivity))
+            })
+            .collect()
     }
 }
 
@@ -115,6 +174,17 @@ fn text(report: &AnalysisRecord) -> String {
     if let Some(eigenvalues) = &report.poincare_eigenvalues {
         let list: Vec<String> = eigenvalues.iter().map(|[re, im]| format!("{re:.6}{im:+.6}i")).collect();
         out += &format!("full-order Poincare eigenvalues: {}", list.join(", "));
+    }
+    if let Some(s) = &report.slope_sensitivity {
+        out += &format!(
+            "\nper 0.01 rad more downhill slope: speed {:+.5} m/s, step length {:+.5} m, period {:+.5} s",
+            0.01 * s.speed,
+            0.01 * s.step_length,
+            0.01 * s.period
+        );
+    }
+    for (name, s) in report.parameter_sensitivity.iter().flatten() {
+        out += &format!("\nper unit of {name}: speed {:+.5} m/s, step length {:+.5} m, period {:+.5} s", s.speed, s.step_length, s.period);
     }
     out
 }

@@ -12,6 +12,7 @@ pub mod design;
 mod gain_search;
 mod gait;
 pub mod poincare;
+mod slope_sensitivity;
 mod surface;
 mod zero_dynamics;
 
@@ -21,6 +22,7 @@ pub use bezier::{BezierValues, MAX_DEGREE, pack_inputs};
 pub use controller::{Gains, HzdController, HzdTerms};
 pub use gain_search::{GainSearch, GainSearchError, stabilizing_gains, transverse_radius};
 pub use gait::{Gait, GaitError, check_rows};
+pub use slope_sensitivity::slope_sensitivity;
 pub use surface::{SurfacePoint, impact_invariant_gait};
 pub use zero_dynamics::{
     DEFAULT_NODES, OrbitMetrics, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics, zero_dynamics_along,

@@ -24,6 +24,10 @@ pub trait Real:
     fn cosine(self) -> Self {
         self.sin_and_cos().1
     }
+    /// A model quantity (a parameter, the slope's sine) worth `value` whose derivative along
+    /// direction `lane` is `derivative`: how jets differentiate with respect to the model, not
+    /// the state. `f64` (or a jet with fewer than `lane + 1` directions) keeps the value alone.
+    fn with_derivative(value: f64, derivative: f64, lane: usize) -> Self;
 }
 
 impl Real for f64 {
@@ -43,6 +47,10 @@ impl Real for f64 {
     fn cosine(self) -> Self {
         libm::cos(self)
     }
+    #[inline(always)]
+    fn with_derivative(value: f64, _: f64, _: usize) -> Self {
+        value
+    }
 }
 
 /// A value with its derivatives in `K` directions (forward-mode automatic differentiation).
@@ -57,6 +65,10 @@ impl<const K: usize> Real for Jet<K> {
     fn sin_and_cos(self) -> (Self, Self) {
         let (s, c) = libm::sincos(self.re);
         (Jet::new(s, self.eps * c), Jet::new(c, self.eps * -s))
+    }
+    #[inline]
+    fn with_derivative(value: f64, derivative: f64, lane: usize) -> Self {
+        if lane < K { Jet::new(value, Jet::from_re(0.0).derivative(lane).eps * derivative) } else { Jet::from_re(value) }
     }
 }
 
@@ -111,5 +123,14 @@ mod tests {
         assert!((derivatives(&c) - SVector::<f64, 2>::new(0.0, -3.0 * 2.1_f64.sin())).norm() < 1e-14);
         let root = sqrt(x + 0.3);
         assert!((derivatives(&root)[1] - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_model_quantity_keeps_its_value_and_carries_its_derivative_in_its_lane_alone() {
+        let jet = <Jet<3> as Real>::with_derivative(0.3, -2.5, 1);
+        assert_eq!(jet.re, 0.3);
+        assert_eq!(derivatives(&jet), SVector::<f64, 3>::new(0.0, -2.5, 0.0));
+        assert_eq!(derivatives(&<Jet<3> as Real>::with_derivative(0.3, 1.0, 3)), SVector::<f64, 3>::zeros());
+        assert_eq!(<f64 as Real>::with_derivative(0.3, 1.0, 0), 0.3);
     }
 }

@@ -19,7 +19,7 @@ use crate::ode::{DormandPrince, IntegratorConfig, OdeError, OdeSystem};
 use crate::scalar::{Jet, derivatives, seeded};
 use crate::simulate::{Outcome, SimConfig, State, StepRecord, simulate_on};
 use crate::{Real, Robot};
-use nalgebra::{DMatrix, RowDVector, SMatrix, SVector};
+use nalgebra::{DMatrix, DVector, RowDVector, SMatrix, SVector};
 
 /// Directions one jet pass carries. The `2N + 1` inputs (the state and the landing height) are
 /// split into passes of this many, run on all cores. Measured on two cores: six takes RABBIT's
@@ -58,6 +58,9 @@ pub enum DerivativeError {
     /// The step itself did not end in a valid impact.
     #[error("the step did not end in a valid impact: {0}")]
     Step(Outcome),
+    /// The slope is not one biped accepts.
+    #[error(transparent)]
+    Slope(#[from] crate::ground::SlopeError),
     /// The landing height is not a finite number.
     #[error("the landing height must be a finite number of metres, got {0}")]
     LandingHeight(f64),
@@ -96,6 +99,10 @@ pub enum DerivativeError {
     /// The impact map failed on the jets.
     #[error(transparent)]
     Impact(#[from] ImpactError),
+    /// The step map's Jacobian has an eigenvalue at 1, so its fixed point is not isolated and
+    /// does not move smoothly with the model.
+    #[error("the step map's Jacobian has an eigenvalue at 1: the fixed point is not isolated and has no derivative")]
+    NotIsolated,
 }
 
 /// One step from `(q+, dq+)`, landing at height `e` above the stance foot, with its exact first
@@ -143,12 +150,7 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let ground = StepHeights::new(vec![landing_height]).map_err(|_| DerivativeError::LandingHeight(landing_height))?;
-    let walk = simulate_on(robot, controller, q_plus, dq_plus, &SimConfig { max_steps: 1, ..*simulation }, &ground);
-    let record = match (walk.outcome, walk.steps.first()) {
-        (Outcome::StepLimit { .. }, Some(record)) => *record,
-        (outcome, _) => return Err(DerivativeError::Step(outcome)),
-    };
+    let record = one_step(robot, controller, (q_plus, dq_plus), landing_height, simulation)?;
     let start = State::<N>::from_columns(&[*q_plus, *dq_plus]);
     let pass = |index: usize| {
         let first = index * LANES;
@@ -176,6 +178,130 @@ where
         }
     }
     Ok(result)
+}
+
+/// The step from `(q+, dq+)` to a valid impact at `landing_height`, simulated in values.
+fn one_step<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    (q_plus, dq_plus): (&SVector<f64, N>, &SVector<f64, N>),
+    landing_height: f64,
+    simulation: &SimConfig,
+) -> Result<StepRecord<N>, DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    let ground = StepHeights::new(vec![landing_height]).map_err(|_| DerivativeError::LandingHeight(landing_height))?;
+    let walk = simulate_on(robot, controller, q_plus, dq_plus, &SimConfig { max_steps: 1, ..*simulation }, &ground);
+    match (walk.outcome, walk.steps.first()) {
+        (Outcome::StepLimit { .. }, Some(record)) => Ok(*record),
+        (outcome, _) => Err(DerivativeError::Step(outcome)),
+    }
+}
+
+/// One step's derivatives with respect to one quantity of the model (a parameter, the slope)
+/// that `robot` and `controller` carry themselves in jet direction 0, as
+/// [`crate::OnSlope::differentiated`] does for the slope: the state and the landing height
+/// are held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelDerivative<const N: usize> {
+    /// The step as its values' simulation ran it.
+    pub record: StepRecord<N>,
+    /// `d [q-; dq-]`, the state just before the impact.
+    pub pre_impact: DVector<f64>,
+    /// `d [q+; dq+]` of the next step's start.
+    pub post_impact: DVector<f64>,
+    /// `d (t_impact - t_start)` (s per unit of the quantity).
+    pub duration: f64,
+    /// `d step_length` (m per unit of the quantity).
+    pub step_length: f64,
+}
+
+/// One step from `(q+, dq+)`, landing at `landing_height`, differentiated in the model quantity
+/// that `robot` (and the controller built on it) seed in jet direction 0.
+pub fn model_derivative<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    start: (&SVector<f64, N>, &SVector<f64, N>),
+    landing_height: f64,
+    simulation: &SimConfig,
+) -> Result<ModelDerivative<N>, DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    let record = one_step(robot, controller, start, landing_height, simulation)?;
+    let state = State::<N>::from_columns(&[*start.0, *start.1]);
+    // No input of the state or the landing height is seeded (they start at 2N + 1).
+    let ends = jet_step::<R, C, N, M, NE, 1>(robot, controller, &state, landing_height, 2 * N + 1, &record, &simulation.integrator)?;
+    let column = |jets: &[Jet<1>]| DVector::from_iterator(2 * N, jets.iter().map(|j| derivatives(j)[0]));
+    Ok(ModelDerivative {
+        record,
+        pre_impact: column(&ends.pre_impact),
+        post_impact: column(&ends.post_impact),
+        duration: derivatives(&ends.duration)[0],
+        step_length: derivatives(&ends.step_length)[0],
+    })
+}
+
+/// How a periodic gait moves with one quantity of the model (per unit of it): its fixed point
+/// after impact, its step length, step duration and average speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedPointSensitivity {
+    /// `d [q+*; dq+*]`, the fixed point just after impact.
+    pub fixed_point: DVector<f64>,
+    /// `d [q-*; dq-*]`, the state just before that impact.
+    pub pre_impact: DVector<f64>,
+    /// `d` step length (m).
+    pub step_length: f64,
+    /// `d` step duration (s).
+    pub duration: f64,
+    /// `d` (step length / duration) (m/s).
+    pub speed: f64,
+}
+
+/// [`FixedPointSensitivity`] at the fixed point `x+* = (q, dq)` of one step: `plain` (a robot
+/// and its controller) gives the Jacobian in the start, `differentiated` (the same robot and
+/// controller carrying the quantity in jet direction 0, with the same values) the derivative in
+/// the quantity; the fixed point moves by `(I - dP/dx)^-1 dP/dtheta`, and the step's length
+/// and duration directly and through that move.
+pub fn fixed_point_sensitivity<R, C, RD, CD, const N: usize, const M: usize, const NE: usize>(
+    plain: (&R, &C),
+    differentiated: (&RD, &CD),
+    fixed_point: (&SVector<f64, N>, &SVector<f64, N>),
+    simulation: &SimConfig,
+) -> Result<FixedPointSensitivity, DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+    RD: Robot<N, M, NE>,
+    CD: Controller<N, M, NE>,
+{
+    let start = start_derivatives(plain.0, plain.1, fixed_point, simulation)?;
+    let model = model_derivative(differentiated.0, differentiated.1, fixed_point, 0.0, simulation)?;
+    let jacobian = StepDerivatives::<N>::with_respect_to_start(&start.post_impact);
+    let shift = fixed_point_shift(&jacobian, &model.post_impact).ok_or(DerivativeError::NotIsolated)?;
+    let through = |row: &RowDVector<f64>| (row.columns(0, 2 * N) * &shift)[0];
+    let pre_impact = &model.pre_impact + StepDerivatives::<N>::with_respect_to_start(&start.pre_impact) * &shift;
+    let step_length = model.step_length + through(&start.step_length);
+    let duration = model.duration + through(&start.duration);
+    let (length, period) = (start.record.step_length, start.record.t_impact - start.record.t_start);
+    Ok(FixedPointSensitivity {
+        fixed_point: shift,
+        pre_impact,
+        step_length,
+        duration,
+        speed: (step_length * period - length * duration) / (period * period),
+    })
+}
+
+/// How a fixed point `x* = P(x*, theta)` of a step map moves with `theta`: `dx*/dtheta =
+/// (I - dP/dx)^-1 dP/dtheta` (the implicit function theorem); `None` when `dP/dx` has an
+/// eigenvalue at 1 (no isolated fixed point to follow).
+pub fn fixed_point_shift(jacobian: &DMatrix<f64>, parametric: &DVector<f64>) -> Option<DVector<f64>> {
+    let n = jacobian.nrows();
+    (DMatrix::identity(n, n) - jacobian).lu().solve(parametric).filter(|x| x.iter().all(|v| v.is_finite()))
 }
 
 /// `d [q+; dq+] / d [q-; dq-]`, the impact map's Jacobian (with the leg swap).

@@ -8,7 +8,7 @@ use biped_codegen::mechanics::{Matrix, Mechanics};
 use biped_codegen::symbolic::{Evaluator, Poly};
 use biped_model::{FleetVisitor, PassiveVisitor, RobotVisitor};
 use biped_runtime::hzd::VirtualConstraints;
-use biped_runtime::{Real, Robot};
+use biped_runtime::{DynamicsTerms, Real, Robot};
 use nalgebra::{SMatrix, SVector, Vector2};
 use std::sync::Arc;
 
@@ -20,6 +20,8 @@ pub struct SymbolicRobot<const N: usize, const M: usize, const NE: usize> {
     parameters: Vec<f64>,
     name: String,
     coordinates: Vec<String>,
+    /// The parameter whose derivative jets carry in direction 0 ([`SymbolicRobot::differentiated`]).
+    seeded: Option<usize>,
 }
 
 impl<const N: usize, const M: usize, const NE: usize> SymbolicRobot<N, M, NE> {
@@ -37,11 +39,33 @@ impl<const N: usize, const M: usize, const NE: usize> SymbolicRobot<N, M, NE> {
                 message: format!("expected {} parameter values, got {}", spec.parameters.len(), parameters.len()),
             });
         }
-        Ok(Self { mech: mechanics, parameters: parameters.to_vec(), name: spec.name.clone(), coordinates: spec.coordinates.clone() })
+        Ok(Self {
+            mech: mechanics,
+            parameters: parameters.to_vec(),
+            name: spec.name.clone(),
+            coordinates: spec.coordinates.clone(),
+            seeded: None,
+        })
+    }
+
+    /// The same robot, its jets carrying the derivative with respect to parameter `parameter`
+    /// (in model-file order) in direction 0; its values are the robot's, bit for bit. `None`
+    /// past the last parameter.
+    pub fn differentiated(&self, parameter: usize) -> Option<Self> {
+        (parameter < self.parameters.len()).then(|| Self { seeded: Some(parameter), ..self.clone() })
+    }
+
+    /// The values of every symbol at `(q, dq)`, the seeded parameter as a jet.
+    fn point<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Vec<T> {
+        let mut point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
+        if let Some(j) = self.seeded {
+            point[self.mech.symbols.parameters[j].index()] = T::with_derivative(self.parameters[j], 1.0, 0);
+        }
+        point
     }
 
     fn at<T: Real, O>(&self, q: &SVector<T, N>, dq: &SVector<T, N>, f: impl FnOnce(&mut Evaluator<'_, T>, &Mechanics) -> O) -> O {
-        let point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
+        let point = self.point(q, dq);
         let mut ev = Evaluator::new(&self.mech.pool, &point);
         f(&mut ev, &self.mech)
     }
@@ -85,6 +109,12 @@ impl<const N: usize, const M: usize, const NE: usize> Robot<N, M, NE> for Symbol
     }
     fn gravity_vector<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, N> {
         self.vector(q, &SVector::zeros(), |m| &m.gravity_vector)
+    }
+    /// The weight `g M` evaluated on jets, so that a differentiated mass or `g` reaches the
+    /// slope's term too.
+    fn dynamics_terms_for_slope<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> (DynamicsTerms<N, T>, SVector<T, N>) {
+        let weight = self.scalar::<T>(q, dq, |m| &m.gravity) * self.scalar::<T>(q, dq, |m| &m.total_mass);
+        (self.dynamics_terms(q, dq), self.center_of_mass_jacobian(q).row(0).transpose() * weight)
     }
     fn input_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, M> {
         self.matrix(q, &SVector::zeros(), |m| &m.input_matrix)
@@ -150,7 +180,7 @@ impl<const N: usize, const M: usize, const NE: usize> VirtualConstraints<N, M, N
     }
     fn output_jacobian<T: Real>(&self, q: &SVector<T, N>, db: &SVector<T, M>, inv_span: T) -> SMatrix<T, M, N> {
         let Some(h) = &self.mech.hzd else { return SMatrix::repeat(T::from(f64::NAN)) };
-        let mut point = self.mech.point(&self.parameters, q.as_slice(), &[T::zero(); N]);
+        let mut point = self.point(q, &SVector::zeros());
         set_bezier(&mut point, &h.inputs, db, &SVector::zeros(), inv_span);
         let mut ev = Evaluator::new(&self.mech.pool, &point);
         SMatrix::from_fn(|i, j| ev.eval(&h.output_jacobian[i][j]))
@@ -164,7 +194,7 @@ impl<const N: usize, const M: usize, const NE: usize> VirtualConstraints<N, M, N
         inv_span: T,
     ) -> SVector<T, M> {
         let Some(h) = &self.mech.hzd else { return SVector::repeat(T::from(f64::NAN)) };
-        let mut point = self.mech.point(&self.parameters, q.as_slice(), dq.as_slice());
+        let mut point = self.point(q, dq);
         set_bezier(&mut point, &h.inputs, db, ddb, inv_span);
         let mut ev = Evaluator::new(&self.mech.pool, &point);
         SVector::from_fn(|i, _| ev.eval(&h.output_velocity_term[i]))
@@ -199,13 +229,10 @@ macro_rules! visit_shapes {
 /// Calls `$visitor.visit` with one [`SymbolicRobot`] per parameter set, at the first listed
 /// shape that fits.
 macro_rules! fleet_shapes {
-    ($mech:ident, $sets:ident, $spec:ident, $visitor:ident, $what:literal, $(($n:literal, $m:literal, $ne:literal)),*) => {
+    ($mech:ident, $robots:tt, $visitor:ident, $what:literal, $(($n:literal, $m:literal, $ne:literal)),*) => {
         match ($mech.dof(), $mech.actuators()) {
             $(($n, $m) => {
-                let robots = $sets
-                    .iter()
-                    .map(|values| SymbolicRobot::<$n, $m, $ne>::new($mech.clone(), $spec, values))
-                    .collect::<Result<Vec<_>, _>>()?;
+                let robots: Vec<SymbolicRobot<$n, $m, $ne>> = $robots?;
                 Ok($visitor.visit(&robots))
             })*
             (coordinates, actuators) => Err(Error::UnsupportedShape { coordinates, actuators, supported: $what }),
@@ -228,7 +255,29 @@ pub(crate) fn visit_fleet<V: FleetVisitor>(
     spec: &RobotSpec,
     visitor: V,
 ) -> Result<V::Output, Error> {
-    hzd_shapes!(fleet_shapes, mech, sets, spec, visitor)
+    hzd_shapes!(
+        fleet_shapes,
+        mech,
+        (sets.iter().map(|values| SymbolicRobot::new(mech.clone(), spec, values)).collect::<Result<Vec<_>, _>>()),
+        visitor
+    )
+}
+
+/// [`visit_fleet`] with the robot at `parameters` first, then the same robot differentiated in
+/// each parameter in turn ([`SymbolicRobot::differentiated`]).
+pub(crate) fn visit_differentiated<V: FleetVisitor>(
+    mech: Arc<Mechanics>,
+    parameters: &[f64],
+    spec: &RobotSpec,
+    visitor: V,
+) -> Result<V::Output, Error> {
+    hzd_shapes!(
+        fleet_shapes,
+        mech,
+        (SymbolicRobot::new(mech.clone(), spec, parameters)
+            .map(|robot| std::iter::once(robot.clone()).chain((0..parameters.len()).filter_map(|j| robot.differentiated(j))).collect())),
+        visitor
+    )
 }
 
 /// Visits the model of `mech` as a [`SymbolicRobot`]: robots of two to seven coordinates with

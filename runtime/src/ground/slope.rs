@@ -33,6 +33,8 @@ pub struct OnSlope<'a, R: ?Sized> {
     slope: f64,
     sin: f64,
     cos: f64,
+    /// The jet direction that carries `d/d gamma`, for [`OnSlope::differentiated`].
+    lane: Option<usize>,
 }
 
 /// `gamma` if it is a slope biped accepts: finite, and `|gamma| <= MAX_SLOPE`.
@@ -51,7 +53,14 @@ impl<'a, R: ?Sized> OnSlope<'a, R> {
     pub fn new(robot: &'a R, gamma: f64) -> Result<Self, SlopeError> {
         let gamma = check_slope(gamma)?;
         let (sin, cos) = if gamma == 0.0 { (0.0, 1.0) } else { gamma.sin_cos() };
-        Ok(Self { robot, slope: gamma, sin, cos })
+        Ok(Self { robot, slope: gamma, sin, cos, lane: None })
+    }
+
+    /// `robot` on a slope of `gamma` rad whose jets carry the derivative with respect to
+    /// `gamma` in direction `lane` ([`crate::variational::model_derivative`] uses lane 0). Its
+    /// values are [`OnSlope::new`]'s, bit for bit.
+    pub fn differentiated(robot: &'a R, gamma: f64, lane: usize) -> Result<Self, SlopeError> {
+        Ok(Self { lane: Some(lane), ..Self::new(robot, gamma)? })
     }
 
     /// The slope (rad, positive downhill).
@@ -66,17 +75,32 @@ impl<'a, R: ?Sized> OnSlope<'a, R> {
 }
 
 impl<R: ?Sized> OnSlope<'_, R> {
+    /// Level ground, with no derivative in the slope asked for: every method is the robot's.
+    fn level_alone(&self) -> bool {
+        self.sin == 0.0 && self.lane.is_none()
+    }
+
+    /// `(sin gamma, cos gamma)`, carrying their derivatives when the slope is differentiated.
+    #[inline]
+    fn sin_cos<T: Real>(&self) -> (T, T) {
+        match self.lane {
+            None => (T::from(self.sin), T::from(self.cos)),
+            Some(lane) => (T::with_derivative(self.sin, self.cos, lane), T::with_derivative(self.cos, -self.sin, lane)),
+        }
+    }
+
     /// The flow's terms on the slope: `G = cos(gamma) G0 - sin(gamma) g M (d x_com / dq)^T`.
     #[inline]
     fn terms<T: Real, const N: usize, const M: usize, const NE: usize>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> DynamicsTerms<N, T>
     where
         R: Robot<N, M, NE>,
     {
-        if self.sin == 0.0 {
+        if self.level_alone() {
             return self.robot.dynamics_terms(q, dq);
         }
         let (terms, along) = self.robot.dynamics_terms_for_slope(q, dq);
-        DynamicsTerms { gravity_vector: terms.gravity_vector * T::from(self.cos) - along * T::from(self.sin), ..terms }
+        let (sin, cos) = self.sin_cos::<T>();
+        DynamicsTerms { gravity_vector: terms.gravity_vector * cos - along * sin, ..terms }
     }
 }
 
@@ -100,7 +124,7 @@ where
     }
     #[inline]
     fn gravity_vector<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, N> {
-        if self.sin == 0.0 {
+        if self.level_alone() {
             return self.robot.gravity_vector(q);
         }
         // The same arithmetic as the flow's terms, so that the two agree to the last bit.
@@ -119,11 +143,12 @@ where
     }
     fn potential_energy<T: Real>(&self, q: &SVector<T, N>) -> T {
         let level = self.robot.potential_energy(q);
-        if self.sin == 0.0 {
+        if self.level_alone() {
             return level;
         }
         let along = self.robot.center_of_mass(q)[0];
-        level * T::from(self.cos) - along * T::from(self.sin * self.robot.gravity() * self.robot.total_mass())
+        let (sin, cos) = self.sin_cos::<T>();
+        level * cos - along * (sin * self.robot.gravity() * self.robot.total_mass())
     }
     fn swing_foot<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T> {
         self.robot.swing_foot(q)

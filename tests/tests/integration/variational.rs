@@ -9,8 +9,8 @@ use biped_runtime::hzd::poincare::{PoincareConfig, full_order_poincare, step_map
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, analyze_zero_dynamics};
 use biped_runtime::passive::{PassiveConfig, passive_gait, stride_map};
 use biped_runtime::simulate::simulate_on;
-use biped_runtime::variational::step_derivatives;
-use biped_runtime::{Controller, OnSlope, Robot, SimConfig, StepHeights, impact_map};
+use biped_runtime::variational::{fixed_point_shift, model_derivative, step_derivatives};
+use biped_runtime::{Controller, OnSlope, Robot, SimConfig, StepHeights, ZeroTorque, impact_map};
 use nalgebra::{DMatrix, DVector, SVector};
 
 /// The tight simulation every map here runs with.
@@ -161,4 +161,135 @@ fn newton_on_the_full_order_map_converges_quadratically_and_its_dominant_eigenva
     // The zero-dynamics surface is invariant under the flow and the impact, so the map
     // restricted to it, whose derivative is delta_zero^2, is a block of the full Jacobian.
     assert!(three_link_gap < 1e-9 && rabbit_gap < 1e-9, "{three_link_gap:e}, {rabbit_gap:e}");
+}
+
+/// One step's exact derivative in the model quantity that `robot` and `controller` carry in jet
+/// direction 0, stacked as [`simulated_step`] stacks the values (no landing-height input).
+fn stacked_model_derivative<R, C, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    x: &DVector<f64>,
+) -> DMatrix<f64>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    let q = SVector::<f64, N>::from_fn(|i, _| x[i]);
+    let dq = SVector::<f64, N>::from_fn(|i, _| x[N + i]);
+    let d = model_derivative(robot, controller, (&q, &dq), 0.0, &tight()).expect("the derivative");
+    let values = d.post_impact.iter().copied().chain([d.duration, d.step_length]).chain(d.pre_impact.iter().copied());
+    DMatrix::from_iterator(4 * N + 2, 1, values)
+}
+
+/// `x+` with the landing height 0 appended, as [`simulated_step`] takes it.
+fn on_level_landing(x: &DVector<f64>) -> DVector<f64> {
+    x.clone().insert_row(x.len(), 0.0)
+}
+
+#[test]
+fn the_step_s_derivative_in_the_slope_equals_richardson_s_differences_for_hzd_and_passive_gaits() {
+    // The three-link gait on a 2 % slope: the controller is rebuilt on each slope, so its
+    // feedback's dependence on gravity's direction is differentiated too.
+    let (robot, gait, gains, slope) = (ThreeLink::default(), biped_tests::walking_gait(), Gains::from_epsilon(0.1), 0.02);
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let impact = impact_map(&robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY).expect("an impact");
+    let x = DVector::from_iterator(6, impact.q_plus.iter().chain(&impact.dq_plus).copied());
+    let sloped = OnSlope::differentiated(&robot, slope, 0).expect("slope");
+    let exact = stacked_model_derivative(&sloped, &HzdController::new(&sloped, &gait, gains), &x);
+    let at = |gamma: &DVector<f64>| {
+        let sloped = OnSlope::new(&robot, gamma[0]).expect("slope");
+        simulated_step(&sloped, &HzdController::new(&sloped, &gait, gains), &on_level_landing(&x))
+    };
+    let worst = discrepancy(&exact, &richardson(at, &DVector::from_element(1, slope), 2e-3));
+    assert!(worst < 1e-8, "three-link: worst {worst:e}");
+    // The passive compass gait from its fixed point at 0.05 rad.
+    let compass = CompassGait::default();
+    let config = PassiveConfig::default();
+    let guess = biped_runtime::passive::find_start(&compass, 0.05, &Default::default(), &config).expect("a start");
+    let x = passive_gait(&OnSlope::new(&compass, 0.05).expect("slope"), &guess, 1, &config).expect("a passive gait").fixed_point_vector();
+    let exact = stacked_model_derivative(&OnSlope::differentiated(&compass, 0.05, 0).expect("slope"), &ZeroTorque, &x);
+    let at = |gamma: &DVector<f64>| simulated_step(&OnSlope::new(&compass, gamma[0]).expect("slope"), &ZeroTorque, &on_level_landing(&x));
+    let worst = discrepancy(&exact, &richardson(at, &DVector::from_element(1, 0.05), 2e-3));
+    assert!(worst < 1e-8, "compass gait: worst {worst:e}");
+}
+
+#[test]
+fn the_passive_gait_s_fixed_point_moves_with_the_slope_as_the_implicit_function_theorem_predicts() {
+    let compass = CompassGait::default();
+    let config = PassiveConfig::default();
+    let gait_at = |gamma: f64, guess: &DVector<f64>| {
+        passive_gait(&OnSlope::new(&compass, gamma).expect("slope"), guess, 1, &config).expect("a passive gait")
+    };
+    let guess = biped_runtime::passive::find_start(&compass, 0.05, &Default::default(), &config).expect("a start");
+    let gait = gait_at(0.05, &guess);
+    let x = gait.fixed_point_vector();
+    let (q, dq) = gait.fixed_point();
+    let sloped = OnSlope::differentiated(&compass, 0.05, 0).expect("slope");
+    let step = model_derivative(&sloped, &ZeroTorque, (&q, &dq), 0.0, &config.simulation).expect("the derivative");
+    let predicted = fixed_point_shift(&gait.jacobian, &step.post_impact).expect("no eigenvalue at 1");
+    // The step length at the fixed point moves directly and through the fixed point.
+    let level = OnSlope::new(&compass, 0.05).expect("slope");
+    let start = step_derivatives(&level, &ZeroTorque, (&q, &dq), 0.0, &config.simulation).expect("derivatives");
+    let length_shift = step.step_length + (start.step_length.columns(0, 4) * &predicted)[0];
+    // The fixed points of neighbouring slopes, each solved by Newton to its own tolerance.
+    let h = 1e-4;
+    let (up, down) = (gait_at(0.05 + h, &x), gait_at(0.05 - h, &x));
+    let difference = (up.fixed_point_vector() - down.fixed_point_vector()) / (2.0 * h);
+    let gap = (&predicted - &difference).amax() / difference.amax();
+    assert!(gap < 1e-5, "predicted {predicted}, differences {difference}, relative gap {gap:e}");
+    let length_difference = (up.steps[0].step_length - down.steps[0].step_length) / (2.0 * h);
+    assert!((length_shift - length_difference).abs() < 1e-5 * length_difference.abs(), "{length_shift} against {length_difference}");
+    // Steeper ground, longer steps.
+    assert!(length_shift > 0.0, "d step length / d gamma = {length_shift}");
+}
+
+#[test]
+fn analyze_reports_the_exact_slope_sensitivity_that_analyses_on_neighbouring_slopes_confirm() {
+    let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let at = |slope: f64| crate::cli::json(&["analyze", "--gait", gait.to_str().expect("UTF-8"), "--slope", &slope.to_string(), "--json"]);
+    let (slope, h) = (0.02, 1e-4);
+    let centre = at(slope);
+    let sensitivity = &centre["slope_sensitivity"];
+    let (up, down) = (at(slope + h), at(slope - h));
+    for key in ["speed", "period"] {
+        let exact = sensitivity[key].as_f64().expect("a number");
+        let difference = (up[key].as_f64().expect("a number") - down[key].as_f64().expect("a number")) / (2.0 * h);
+        assert!((exact - difference).abs() < 1e-5 * difference.abs(), "{key}: exact {exact}, differences {difference}");
+    }
+    // Steeper ground speeds the gait up; its impact posture, set by the virtual constraints, and
+    // so its step length, does not move.
+    assert!(sensitivity["speed"].as_f64().expect("speed") > 0.0);
+    assert!(sensitivity["step_length"].as_f64().expect("step length").abs() < 1e-9, "{sensitivity}");
+    let text = crate::cli::biped(&["analyze", "--gait", gait.to_str().expect("UTF-8")]).expect("the analysis");
+    assert!(text.contains("per 0.01 rad more downhill slope: speed +"), "{text}");
+}
+
+#[test]
+fn parameter_sensitivities_move_the_full_order_fixed_point_as_neighbouring_parameters_do_and_g_scales_time() {
+    let gait = biped_tests::workspace_root().join("model/gaits/three_link_walking.json");
+    let gait = gait.to_str().expect("UTF-8");
+    let centre = crate::cli::json(&["analyze", "--gait", gait, "--parameter-sensitivity", "--json"]);
+    let sensitivity = &centre["parameter_sensitivity"];
+    let fixed_point = |report: &serde_json::Value| -> DVector<f64> {
+        let values =
+            |key: &str| report["fixed_point"][key].as_array().expect(key).iter().map(|v| v.as_f64().expect("a number")).collect::<Vec<_>>();
+        DVector::from_vec([values("q_minus"), values("dq_minus")].concat())
+    };
+    // Masses and lengths change the impact map, so the orbit leaves the zero dynamics: only the
+    // full-order fixed point can say how it moves.
+    for (name, value, h) in [("m", 5.0, 1e-3), ("mt", 10.0, 1e-3), ("l", 0.5, 1e-4), ("r", 1.0, 1e-4)] {
+        let at = |v: f64| fixed_point(&crate::cli::json(&["analyze", "--gait", gait, "--param", &format!("{name}={v}"), "--json"]));
+        let difference = (at(value + h) - at(value - h)) / (2.0 * h);
+        let exact = DVector::from_vec(
+            sensitivity[name]["fixed_point_pre_impact"].as_array().expect("a list").iter().map(|v| v.as_f64().expect("a number")).collect(),
+        );
+        let gap = (&exact - &difference).amax() / difference.amax();
+        assert!(gap < 1e-5, "{name}: exact {exact}, differences {difference}, relative gap {gap:e}");
+    }
+    // Gravity leaves the impact map alone and only rescales time: the orbit is the same path,
+    // walked sqrt(g) times as fast, so d speed / d g = speed / (2 g).
+    let speed = centre["speed"].as_f64().expect("speed");
+    let dg = sensitivity["g"]["speed"].as_f64().expect("d speed / d g");
+    assert!((dg - speed / (2.0 * 9.81)).abs() < 1e-9, "{dg} against {}", speed / (2.0 * 9.81));
+    assert!(sensitivity["g"]["step_length"].as_f64().expect("d step length / d g").abs() < 1e-12);
 }

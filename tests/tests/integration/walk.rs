@@ -376,7 +376,8 @@ fn walk_with_robustness_shows_the_basin_pushes_and_rough_ground_on_its_page() {
         }
         let (width, height, _) = decode_png(&dir.join(&png));
         let text = std::fs::read_to_string(dir.join(&svg)).expect("the SVG");
-        assert!(text.contains(&format!("width=\"{width}\"")) && text.trim_end().ends_with("</svg>"), "{svg}");
+        let size = text.contains(&format!("width=\"{width}\"")) && text.contains(&format!("height=\"{height}\""));
+        assert!(size && text.trim_end().ends_with("</svg>"), "{svg}");
     }
     let cells = std::fs::read_to_string(dir.join("robustness/basin/basin.cells.jsonl")).expect("cells");
     assert_eq!(cells.lines().count(), 1 + 40 * 40);
