@@ -3,7 +3,8 @@
 use biped_codegen::SpecError;
 use biped_model::VisitError;
 use biped_runtime::SlopeError;
-use biped_runtime::hzd::{AdmissibilityError, GaitError};
+use biped_runtime::hzd::{AdmissibilityError, AnalysisError, GaitError};
+use biped_runtime::variational::DerivativeError;
 use std::path::PathBuf;
 
 /// An error of the `biped` library; each variant says what failed and where.
@@ -88,6 +89,12 @@ pub enum Error {
     /// A design gave no stable gait.
     #[error(transparent)]
     Design(#[from] crate::design::DesignFailure),
+    /// A gait's analysis failed.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// A gait's exact derivatives could not be taken.
+    #[error(transparent)]
+    Derivative(#[from] DerivativeError),
 }
 
 /// Why a model cannot walk under HZD control.

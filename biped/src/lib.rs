@@ -16,6 +16,7 @@
 //! # Ok::<(), biped::Error>(())
 //! ```
 
+pub mod analysis;
 pub mod design;
 mod error;
 pub mod gait_file;

@@ -5,11 +5,11 @@ use crate::numbers::parse_assignment;
 use anyhow::Result;
 use biped::GaitFile;
 use biped::Model;
+use biped::analysis::analyze_on_slope;
 use biped::gait_file::{AnalysisRecord, SensitivityRecord};
 use biped_model::{FleetVisitor, RobotVisitor};
-use biped_runtime::OnSlope;
 use biped_runtime::hzd::poincare::{JacobianMethod, PoincareConfig};
-use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints, analyze_gait_with, slope_sensitivity};
+use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
 use biped_runtime::variational::fixed_point_sensitivity;
 use nalgebra::SVector;
 use std::io::Write;
@@ -101,14 +101,7 @@ impl RobotVisitor for Analyze<'_> {
     type Output = Result<AnalysisRecord>;
 
     fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, level: &R) -> Self::Output {
-        let gait = self.file.gait::<M>()?;
-        let analysis = analyze_gait_with(&OnSlope::new(level, self.slope)?, &gait, self.gains, &self.poincare)?;
-        let mut record = AnalysisRecord::new(level, &analysis, self.slope);
-        if let Some(fixed) = &analysis.full_order {
-            let sensitivity =
-                slope_sensitivity(level, &gait, self.gains, self.slope, (&fixed.q_minus, &fixed.dq_minus), &self.poincare.simulation)?;
-            record.slope_sensitivity = Some((&sensitivity).into());
-        }
+        let (_, record) = analyze_on_slope(level, &self.file.gait::<M>()?, self.gains, self.slope, &self.poincare)?;
         Ok(record)
     }
 }

@@ -9,13 +9,15 @@ use crate::optimize::{design_target, load_problem};
 use crate::report::{Record, Skeleton, write_figures};
 use crate::simulate::{outcome_json, parse_perturbation, trajectory_csv};
 use anyhow::{Context, Result, bail};
+use biped::analysis::analyze_on_slope;
 use biped::design::Target;
 use biped::gait_file::AnalysisRecord;
 use biped::{GaitFile, Model};
 use biped_model::RobotVisitor;
-use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints, analyze_gait};
+use biped_runtime::hzd::poincare::PoincareConfig;
+use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
 use biped_runtime::simulate::{Perturbation, observed_contraction, peaks, perturb, simulate_on};
-use biped_runtime::{SimConfig, impact_map};
+use biped_runtime::{OnSlope, Robot, SimConfig, impact_map};
 use serde::Serialize;
 use serde_json::Value;
 use std::io::Write;
@@ -126,7 +128,9 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
     let terrain = args.terrain.clone().unwrap_or_default();
     let gains = args.gains.gains_for(&gait_file)?;
     let visitor = Walk { gait_file, gains, perturbation, steps: args.steps, friction, slope, terrain: &terrain };
-    let mut run = model.visit(&parameters, slope, visitor)??;
+    // Visited on level ground: the walk puts the robot on its slope (the analysis takes the
+    // slope's derivative).
+    let mut run = model.visit(&parameters, 0.0, visitor)??;
     run.timings.design = design_s;
     if !run.analysis.stable && !args.allow_unstable {
         return Err(Failure::Unstable(format!(
@@ -264,12 +268,13 @@ struct WalkRun {
 impl RobotVisitor for Walk<'_> {
     type Output = Result<WalkRun>;
 
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<WalkRun> {
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, level: &R) -> Result<WalkRun> {
         let mut timings = Timings::default();
         let gait = self.gait_file.gait::<M>()?;
         let clock = Instant::now();
-        let analyzed = analyze_gait(robot, &gait, self.gains)?;
-        let analysis = AnalysisRecord::new(robot, &analyzed, self.slope);
+        let (analyzed, analysis) = analyze_on_slope(level, &gait, self.gains, self.slope, &PoincareConfig::default())?;
+        let sloped = OnSlope::new(level, self.slope)?;
+        let robot = &sloped;
         timings.analysis = clock.elapsed().as_secs_f64();
         let zd = &analyzed.zero_dynamics;
         if !zd.exists {

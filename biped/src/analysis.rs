@@ -1,0 +1,30 @@
+//! A gait's analysis as `biped analyze` reports it (and `biped walk` under `analysis`): the zero
+//! dynamics, the full-order map and how the gait moves with the slope.
+
+use crate::error::Error;
+use crate::gait_file::AnalysisRecord;
+use biped_runtime::OnSlope;
+use biped_runtime::hzd::poincare::PoincareConfig;
+use biped_runtime::hzd::{Gains, Gait, GaitAnalysis, VirtualConstraints, analyze_gait_with, slope_sensitivity};
+
+/// Analyzes `gait` under `gains` for `level` (the robot on level ground) walking on ground of
+/// slope `slope`; the record's `slope_sensitivity` is filled when the full-order fixed point
+/// exists (the slope is applied here so that its derivative can be taken).
+pub fn analyze_on_slope<R, const N: usize, const M: usize, const NE: usize>(
+    level: &R,
+    gait: &Gait<M>,
+    gains: Gains,
+    slope: f64,
+    poincare: &PoincareConfig,
+) -> Result<(GaitAnalysis<N, M>, AnalysisRecord), Error>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    let analysis = analyze_gait_with(&OnSlope::new(level, slope)?, gait, gains, poincare)?;
+    let mut record = AnalysisRecord::new(level, &analysis, slope);
+    if let Some(fixed) = &analysis.full_order {
+        let sensitivity = slope_sensitivity(level, gait, gains, slope, (&fixed.q_minus, &fixed.dq_minus), &poincare.simulation)?;
+        record.slope_sensitivity = Some((&sensitivity).into());
+    }
+    Ok((analysis, record))
+}
