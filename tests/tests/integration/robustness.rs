@@ -461,22 +461,9 @@ fn a_basin_split_in_shards_and_merged_or_interrupted_and_resumed_equals_the_whol
     assert_eq!(resumed["resumed_cells"], 12, "{resumed}");
     assert!(read("resumed", "basin.cells.jsonl") == cells, "the resumed file differs from the whole run's");
     // A result file of another run is not resumed.
-    let other = [
-        "robustness",
-        "basin",
-        "--model",
-        "compass_gait",
-        "--passive",
-        "--slope",
-        "0.0525",
-        "--grid",
-        "7x5",
-        "--steps",
-        "16",
-        "--resume",
-        "--out",
-        &dir("resumed"),
-    ];
+    let resumed_dir = dir("resumed");
+    let other: Vec<&str> =
+        run.iter().map(|a| if *a == "15" { "16" } else { a }).chain(["--resume", "--out", resumed_dir.as_str()]).collect();
     let refused = biped(&other).expect_err("another run");
     assert!(refused.contains("another run"), "{refused}");
     std::fs::remove_dir_all(&root).ok();
