@@ -6,10 +6,11 @@ use crate::progress::Progress;
 use crate::report::{BranchCurve, Formats, bifurcation_figure, phase_portrait_figure, save_figure};
 use anyhow::{Context, Result, bail};
 use biped::Model;
+use biped::gait_file::SensitivityRecord;
 use biped_model::PassiveVisitor;
 use biped_runtime::passive::{
     Branch, ContinuationConfig, DiagramColumn, DiagramConfig, PassiveConfig, PassiveGait, StartSearch, bifurcation_diagram,
-    continue_in_slope, find_start, passive_gait, start_from_branches,
+    continue_in_slope, find_start, passive_gait, slope_sensitivity, start_from_branches,
 };
 use biped_runtime::simulate::{SimConfig, simulate};
 use biped_runtime::{OnSlope, Robot, ZeroTorque};
@@ -226,6 +227,10 @@ impl PassiveVisitor for Passive<'_> {
             json["model"] = robot.name().into();
             json["slope"] = self.slopes[0].into();
             json["mass_g_sin_slope_step_length"] = released.into();
+            let sensitivity = slope_sensitivity(robot, self.slopes[0], &gait, &config).transpose()?;
+            if let Some(s) = &sensitivity {
+                json["slope_sensitivity"] = serde_json::to_value(SensitivityRecord::from(s))?;
+            }
             let text = format!(
                 "passive gait of {} on slope {} rad: {}\nperiod {:.6} s, step {:.6} m, speed {:.6} m/s\nenergy lost per impact {:.6} J = potential released per step {:.6} J (M g L sin gamma = {:.6} J)\nfixed point q+ = {:?}, dq+ = {:?}\nPoincare eigenvalues (trivial zero included): {}\n",
                 robot.name(),
@@ -245,6 +250,17 @@ impl PassiveVisitor for Passive<'_> {
                 list(gait.fixed_point().1.iter().copied()),
                 gait.eigenvalues.iter().map(|(re, im)| format!("{re:.6}{im:+.6}i")).collect::<Vec<_>>().join(", ")
             );
+            let text = match &sensitivity {
+                Some(s) => {
+                    text + &format!(
+                        "per 0.01 rad more slope: speed {:+.5} m/s, step length {:+.5} m, step time {:+.5} s\n",
+                        0.01 * s.speed,
+                        0.01 * s.step_length,
+                        0.01 * s.duration
+                    )
+                }
+                None => text,
+            };
             return Ok(PassiveReport { json, text, files: Vec::new() });
         }
         let clock = Instant::now();

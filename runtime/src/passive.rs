@@ -380,3 +380,26 @@ pub fn state_vector<const N: usize>(q: &SVector<f64, N>, dq: &SVector<f64, N>) -
     let x = state(q, dq);
     DVector::from_column_slice(x.as_slice())
 }
+
+/// How the period-one passive gait `gait` of `level` (the robot on level ground) on ground of
+/// slope `slope` moves per radian more slope: exact, by the implicit function theorem
+/// ([`crate::variational::fixed_point_sensitivity`]). `None` for a gait of a longer period.
+pub fn slope_sensitivity<R, const N: usize, const M: usize, const NE: usize>(
+    level: &R,
+    slope: f64,
+    gait: &PassiveGait<N>,
+    config: &PassiveConfig,
+) -> Option<Result<crate::variational::FixedPointSensitivity, DerivativeError>>
+where
+    R: Robot<N, M, NE>,
+{
+    if gait.period_steps() != 1 {
+        return None;
+    }
+    let sensitivity = || {
+        let (q, dq) = gait.fixed_point();
+        let (sloped, differentiated) = (crate::OnSlope::new(level, slope)?, crate::OnSlope::differentiated(level, slope, 0)?);
+        crate::variational::fixed_point_sensitivity((&sloped, &ZeroTorque), (&differentiated, &ZeroTorque), (&q, &dq), &config.simulation)
+    };
+    Some(sensitivity())
+}

@@ -43,6 +43,22 @@ fn index(r: u8, g: u8, b: u8) -> u8 {
     }
 }
 
+/// The frame's RGB pixels as palette indices. Runs of one colour (the background, mostly) reuse
+/// the last index: the same result as [`index`] on every pixel, at a fraction of its cost.
+fn indexed(pixels: &[u8]) -> Vec<u8> {
+    let mut last = ([255, 255, 255], index(255, 255, 255));
+    pixels
+        .chunks_exact(3)
+        .map(|p| {
+            let rgb = [p[0], p[1], p[2]];
+            if rgb != last.0 {
+                last = (rgb, index(rgb[0], rgb[1], rgb[2]));
+            }
+            last.1
+        })
+        .collect()
+}
+
 /// Draws one frame: the robot at `row`, the camera following its hip.
 fn frame(record: &Record, skeleton: &Skeleton, row: &Row, footprints: &[(f64, f64)], ground: &[(f64, f64)]) -> Result<Canvas> {
     let pose = skeleton.pose(&row.q);
@@ -100,7 +116,7 @@ pub(crate) fn walking_gif(record: &Record, skeleton: &Skeleton) -> Result<Vec<u8
                     rows.iter()
                         .map(|row| {
                             let canvas = frame(record, skeleton, row, footprints, ground)?;
-                            let indexed: Vec<u8> = canvas.pixels.chunks_exact(3).map(|p| index(p[0], p[1], p[2])).collect();
+                            let indexed = indexed(&canvas.pixels);
                             let mut frame = gif::Frame::from_indexed_pixels(WIDTH as u16, HEIGHT as u16, indexed, None);
                             frame.delay = DELAY_CS;
                             frame.make_lzw_pre_encoded();
@@ -129,6 +145,21 @@ pub(crate) fn walking_gif(record: &Record, skeleton: &Skeleton) -> Result<Vec<u8
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn indexing_a_frame_equals_indexing_each_pixel() {
+        let mut state = 7_u32;
+        let mut pixels: Vec<u8> = (0..3 * 500)
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (state >> 24) as u8
+            })
+            .collect();
+        // Runs of one colour too, as a frame has.
+        pixels.extend(std::iter::repeat_n([10, 200, 30], 40).flatten());
+        let each: Vec<u8> = pixels.chunks_exact(3).map(|p| index(p[0], p[1], p[2])).collect();
+        assert_eq!(indexed(&pixels), each);
+    }
 
     #[test]
     fn palette_indices_land_on_nearby_colours() {

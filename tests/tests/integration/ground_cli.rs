@@ -34,6 +34,16 @@ fn passive_prints_the_gait_with_the_documented_keys_and_its_energy_balance() {
     let file = dir.join("passive.json");
     let again = json(&["passive", "--slope", "0.0525", "--guess", file.to_str().expect("UTF-8"), "--out", out, "--json"]);
     assert_eq!(again["newton_iterations"], 0);
+    // The exact slope sensitivity against the gaits of neighbouring slopes.
+    let h = 1e-4;
+    let at =
+        |slope: f64| json(&["passive", "--slope", &slope.to_string(), "--guess", file.to_str().expect("UTF-8"), "--out", out, "--json"]);
+    let (up, down) = (at(0.0525 + h), at(0.0525 - h));
+    for (key, exact) in [("speed", "speed"), ("step_length", "step_length"), ("period", "period")] {
+        let difference = (up[key].as_f64().expect("f64") - down[key].as_f64().expect("f64")) / (2.0 * h);
+        let exact = v["slope_sensitivity"][exact].as_f64().expect("the sensitivity");
+        assert!((exact - difference).abs() < 1e-5 * difference.abs(), "{key}: exact {exact}, differences {difference}");
+    }
 }
 
 #[test]
