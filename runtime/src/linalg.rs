@@ -16,10 +16,12 @@ pub fn product<T: Real, const R: usize, const K: usize, const C: usize>(a: &SMat
 }
 
 /// A symmetric positive definite matrix made ready to solve with. Up to `3 x 3` it holds the
-/// explicit inverse from the adjugate: one division, and the cofactors all independent of
-/// each other, where `LDL^T` takes one division per pivot, each waiting for the one before (on
-/// a three-link mass matrix that chain is most of the solve). Larger matrices keep the
-/// unrolled `LDL^T` factors (no square roots).
+/// adjugate and the determinant's reciprocal: one division, and the cofactors all independent
+/// of each other, where `LDL^T` takes one division per pivot, each waiting for the one before
+/// (on a three-link mass matrix that chain is most of the solve). A solve multiplies by the
+/// adjugate while the division is still running and scales by the reciprocal last, so the
+/// product is off the critical path. Larger matrices keep the unrolled `LDL^T` factors (no
+/// square roots).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpdSolver<const N: usize, T = f64> {
     factors: Factors<N, T>,
@@ -27,7 +29,7 @@ pub struct SpdSolver<const N: usize, T = f64> {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Factors<const N: usize, T> {
-    Inverse(SMatrix<T, N, N>),
+    Adjugate { adjugate: SMatrix<T, N, N>, reciprocal: T },
     Ldlt { l: [[T; N]; N], d_inv: [T; N] },
 }
 
@@ -40,7 +42,7 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
     pub fn new(a: &SMatrix<T, N, N>) -> Option<Self> {
         let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].value().abs()).fold(0.0, f64::max);
         let factors = match N {
-            1..=3 => Factors::Inverse(small_inverse(a, tiny)?),
+            1..=3 => small_adjugate(a, tiny)?,
             _ => ldlt(a, tiny)?,
         };
         Some(Self { factors })
@@ -50,7 +52,7 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
     #[inline]
     pub fn solve<const C: usize>(&self, b: &SMatrix<T, N, C>) -> SMatrix<T, N, C> {
         let (l, d_inv) = match &self.factors {
-            Factors::Inverse(inverse) => return product(inverse, b),
+            Factors::Adjugate { adjugate, reciprocal } => return product(adjugate, b).map(|x| x * *reciprocal),
             Factors::Ldlt { l, d_inv } => (l, d_inv),
         };
         let mut x = *b;
@@ -78,10 +80,10 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
     }
 }
 
-/// `a^-1` for `N <= 3` as the adjugate over the determinant, `None` unless every pivot
-/// `minor_j / minor_(j-1)` exceeds `tiny`.
+/// The adjugate of `a` (`N <= 3`) and the reciprocal of its determinant, `None` unless every
+/// pivot `minor_j / minor_(j-1)` exceeds `tiny`.
 #[inline]
-fn small_inverse<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<SMatrix<T, N, N>> {
+fn small_adjugate<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<Factors<N, T>> {
     let positive = |minor: T, previous: T| {
         let (minor, previous) = (minor.value(), previous.value());
         minor > tiny * previous
@@ -91,7 +93,7 @@ fn small_inverse<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Op
         return None;
     }
     if N == 1 {
-        return Some(SMatrix::from_element(T::one() / a00));
+        return Some(Factors::Adjugate { adjugate: SMatrix::from_element(T::one()), reciprocal: T::one() / a00 });
     }
     let a01 = a[(0, 1)];
     let a11 = a[(1, 1)];
@@ -100,12 +102,12 @@ fn small_inverse<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Op
         return None;
     }
     if N == 2 {
-        let r = T::one() / minor2;
-        return Some(SMatrix::from_fn(|i, j| match (i, j) {
-            (0, 0) => a11 * r,
-            (1, 1) => a00 * r,
-            _ => -a01 * r,
-        }));
+        let adjugate = SMatrix::from_fn(|i, j| match (i, j) {
+            (0, 0) => a11,
+            (1, 1) => a00,
+            _ => -a01,
+        });
+        return Some(Factors::Adjugate { adjugate, reciprocal: T::one() / minor2 });
     }
     let (a02, a12, a22) = (a[(0, 2)], a[(1, 2)], a[(2, 2)]);
     let c00 = a11 * a22 - a12 * a12;
@@ -117,9 +119,8 @@ fn small_inverse<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Op
     if !positive(det, minor2) {
         return None;
     }
-    let r = T::one() / det;
     let cofactors = [[c00, c01, c02], [c01, c11, c12], [c02, c12, minor2]];
-    Some(SMatrix::from_fn(|i, j| cofactors[i][j] * r))
+    Some(Factors::Adjugate { adjugate: SMatrix::from_fn(|i, j| cofactors[i][j]), reciprocal: T::one() / det })
 }
 
 /// The unrolled `LDL^T` factors of `a`, `None` when a pivot is not above `tiny`.

@@ -21,10 +21,11 @@ const MIN_SHRINK: f64 = 0.333;
 /// See [`SAFETY`].
 const MAX_GROWTH: f64 = 6.0;
 
-/// A tableau coefficient as the state's scalar.
+/// `m c`, a state (or stage) times a tableau coefficient or a step size. The coefficient is
+/// a plain number: on jets that is half the work of multiplying by a constant jet.
 #[inline(always)]
-fn w<T: Real>(coefficient: f64) -> T {
-    T::from(coefficient)
+fn scaled<T: Real, const R: usize, const C: usize>(m: &SMatrix<T, R, C>, c: f64) -> SMatrix<T, R, C> {
+    m.map(|v| v * c)
 }
 
 /// A right-hand side `dx/dt = f(t, x)`.
@@ -119,8 +120,8 @@ impl<const R: usize, const C: usize, T: Real> Interpolant<'_, R, C, T> {
         }
         let s = (t - self.t0) / self.h;
         let s1 = 1.0 - s;
-        let (s, s1) = (w::<T>(s), w::<T>(s1));
-        r[0] + (r[1] + (r[2] + (r[3] + (r[4] + (r[5] + (r[6] + r[7] * s) * s1) * s) * s1) * s) * s1) * s
+        let (a, b) = (|m: SMatrix<T, R, C>| scaled(&m, s), |m: SMatrix<T, R, C>| scaled(&m, s1));
+        r[0] + a(r[1] + b(r[2] + a(r[3] + b(r[4] + a(r[5] + b(r[6] + a(r[7])))))))
     }
 }
 
@@ -258,7 +259,7 @@ impl<const R: usize, const C: usize, T: Real> DormandPrince<R, C, T> {
         let d1 = self.scaled_norm(&self.f, &x0, &x0);
         let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
         let h0 = h0.min(self.config.max_step);
-        let x1 = x0 + self.f * w::<T>(h0);
+        let x1 = x0 + scaled(&self.f, h0);
         let f1 = Self::eval(system, self.t + h0, &x1, &mut self.stats)?;
         let d2 = self.scaled_norm(&(f1 - self.f), &x0, &x0) / h0;
         let h1 = if d1.max(d2) <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / d1.max(d2)).powf(1.0 / 8.0) };
@@ -275,69 +276,69 @@ impl<const R: usize, const C: usize, T: Real> DormandPrince<R, C, T> {
             }
             let (t, x, k1) = (self.t, self.x, self.f);
             let stats = &mut self.stats;
-            let mut stage = |c: f64, increment: SMatrix<T, R, C>| Self::eval(system, t + c * h, &(x + increment * w::<T>(h)), stats);
-            let k2 = stage(C2, k1 * w::<T>(A21))?;
-            let k3 = stage(C3, k1 * w::<T>(A31) + k2 * w::<T>(A32))?;
-            let k4 = stage(C4, k1 * w::<T>(A41) + k3 * w::<T>(A43))?;
-            let k5 = stage(C5, k1 * w::<T>(A51) + k3 * w::<T>(A53) + k4 * w::<T>(A54))?;
-            let k6 = stage(C6, k1 * w::<T>(A61) + k4 * w::<T>(A64) + k5 * w::<T>(A65))?;
-            let k7 = stage(C7, k1 * w::<T>(A71) + k4 * w::<T>(A74) + k5 * w::<T>(A75) + k6 * w::<T>(A76))?;
-            let k8 = stage(C8, k1 * w::<T>(A81) + k4 * w::<T>(A84) + k5 * w::<T>(A85) + k6 * w::<T>(A86) + k7 * w::<T>(A87))?;
+            let mut stage = |c: f64, increment: SMatrix<T, R, C>| Self::eval(system, t + c * h, &(x + scaled(&increment, h)), stats);
+            let k2 = stage(C2, scaled(&k1, A21))?;
+            let k3 = stage(C3, scaled(&k1, A31) + scaled(&k2, A32))?;
+            let k4 = stage(C4, scaled(&k1, A41) + scaled(&k3, A43))?;
+            let k5 = stage(C5, scaled(&k1, A51) + scaled(&k3, A53) + scaled(&k4, A54))?;
+            let k6 = stage(C6, scaled(&k1, A61) + scaled(&k4, A64) + scaled(&k5, A65))?;
+            let k7 = stage(C7, scaled(&k1, A71) + scaled(&k4, A74) + scaled(&k5, A75) + scaled(&k6, A76))?;
+            let k8 = stage(C8, scaled(&k1, A81) + scaled(&k4, A84) + scaled(&k5, A85) + scaled(&k6, A86) + scaled(&k7, A87))?;
             let k9 =
-                stage(C9, k1 * w::<T>(A91) + k4 * w::<T>(A94) + k5 * w::<T>(A95) + k6 * w::<T>(A96) + k7 * w::<T>(A97) + k8 * w::<T>(A98))?;
+                stage(C9, scaled(&k1, A91) + scaled(&k4, A94) + scaled(&k5, A95) + scaled(&k6, A96) + scaled(&k7, A97) + scaled(&k8, A98))?;
             let k10 = stage(
                 C10,
-                k1 * w::<T>(A101)
-                    + k4 * w::<T>(A104)
-                    + k5 * w::<T>(A105)
-                    + k6 * w::<T>(A106)
-                    + k7 * w::<T>(A107)
-                    + k8 * w::<T>(A108)
-                    + k9 * w::<T>(A109),
+                scaled(&k1, A101)
+                    + scaled(&k4, A104)
+                    + scaled(&k5, A105)
+                    + scaled(&k6, A106)
+                    + scaled(&k7, A107)
+                    + scaled(&k8, A108)
+                    + scaled(&k9, A109),
             )?;
             let k11 = stage(
                 C11,
-                k1 * w::<T>(A111)
-                    + k4 * w::<T>(A114)
-                    + k5 * w::<T>(A115)
-                    + k6 * w::<T>(A116)
-                    + k7 * w::<T>(A117)
-                    + k8 * w::<T>(A118)
-                    + k9 * w::<T>(A119)
-                    + k10 * w::<T>(A1110),
+                scaled(&k1, A111)
+                    + scaled(&k4, A114)
+                    + scaled(&k5, A115)
+                    + scaled(&k6, A116)
+                    + scaled(&k7, A117)
+                    + scaled(&k8, A118)
+                    + scaled(&k9, A119)
+                    + scaled(&k10, A1110),
             )?;
             let k12 = stage(
                 1.0,
-                k1 * w::<T>(A121)
-                    + k4 * w::<T>(A124)
-                    + k5 * w::<T>(A125)
-                    + k6 * w::<T>(A126)
-                    + k7 * w::<T>(A127)
-                    + k8 * w::<T>(A128)
-                    + k9 * w::<T>(A129)
-                    + k10 * w::<T>(A1210)
-                    + k11 * w::<T>(A1211),
+                scaled(&k1, A121)
+                    + scaled(&k4, A124)
+                    + scaled(&k5, A125)
+                    + scaled(&k6, A126)
+                    + scaled(&k7, A127)
+                    + scaled(&k8, A128)
+                    + scaled(&k9, A129)
+                    + scaled(&k10, A1210)
+                    + scaled(&k11, A1211),
             )?;
-            let slope = k1 * w::<T>(B1)
-                + k6 * w::<T>(B6)
-                + k7 * w::<T>(B7)
-                + k8 * w::<T>(B8)
-                + k9 * w::<T>(B9)
-                + k10 * w::<T>(B10)
-                + k11 * w::<T>(B11)
-                + k12 * w::<T>(B12);
-            let x_new = x + slope * w::<T>(h);
+            let slope = scaled(&k1, B1)
+                + scaled(&k6, B6)
+                + scaled(&k7, B7)
+                + scaled(&k8, B8)
+                + scaled(&k9, B9)
+                + scaled(&k10, B10)
+                + scaled(&k11, B11)
+                + scaled(&k12, B12);
+            let x_new = x + scaled(&slope, h);
             // The fifth-order estimate, damped by the third-order one where that is smaller
             // (Hairer's stretched error estimate).
-            let third = slope - k1 * w::<T>(BHH1) - k9 * w::<T>(BHH2) - k12 * w::<T>(BHH3);
-            let fifth = k1 * w::<T>(ER1)
-                + k6 * w::<T>(ER6)
-                + k7 * w::<T>(ER7)
-                + k8 * w::<T>(ER8)
-                + k9 * w::<T>(ER9)
-                + k10 * w::<T>(ER10)
-                + k11 * w::<T>(ER11)
-                + k12 * w::<T>(ER12);
+            let third = slope - scaled(&k1, BHH1) - scaled(&k9, BHH2) - scaled(&k12, BHH3);
+            let fifth = scaled(&k1, ER1)
+                + scaled(&k6, ER6)
+                + scaled(&k7, ER7)
+                + scaled(&k8, ER8)
+                + scaled(&k9, ER9)
+                + scaled(&k10, ER10)
+                + scaled(&k11, ER11)
+                + scaled(&k12, ER12);
             let (e5, e3) = (self.scaled_sum(&fifth, &x, &x_new), self.scaled_sum(&third, &x, &x_new));
             let denominator = if e5 + 0.01 * e3 > 0.0 { e5 + 0.01 * e3 } else { 1.0 };
             let err = h * e5 / (denominator * (R * C) as f64).sqrt();
@@ -389,46 +390,46 @@ impl<const R: usize, const C: usize, T: Real> DormandPrince<R, C, T> {
     ) -> Result<[SMatrix<T, R, C>; 8], OdeError<S::Error>> {
         let (t, h, x) = (last.t0, last.h, last.x0);
         let [k1, k6, k7, k8, k9, k10, k11, k12, k13] = last.stages;
-        let mut stage = |c: f64, increment: SMatrix<T, R, C>| Self::eval(system, t + c * h, &(x + increment * w::<T>(h)), stats);
+        let mut stage = |c: f64, increment: SMatrix<T, R, C>| Self::eval(system, t + c * h, &(x + scaled(&increment, h)), stats);
         let k14 = stage(
             C14,
-            k1 * w::<T>(A141)
-                + k7 * w::<T>(A147)
-                + k8 * w::<T>(A148)
-                + k9 * w::<T>(A149)
-                + k10 * w::<T>(A1410)
-                + k11 * w::<T>(A1411)
-                + k12 * w::<T>(A1412)
-                + k13 * w::<T>(A1413),
+            scaled(&k1, A141)
+                + scaled(&k7, A147)
+                + scaled(&k8, A148)
+                + scaled(&k9, A149)
+                + scaled(&k10, A1410)
+                + scaled(&k11, A1411)
+                + scaled(&k12, A1412)
+                + scaled(&k13, A1413),
         )?;
         let k15 = stage(
             C15,
-            k1 * w::<T>(A151)
-                + k6 * w::<T>(A156)
-                + k7 * w::<T>(A157)
-                + k8 * w::<T>(A158)
-                + k11 * w::<T>(A1511)
-                + k12 * w::<T>(A1512)
-                + k13 * w::<T>(A1513)
-                + k14 * w::<T>(A1514),
+            scaled(&k1, A151)
+                + scaled(&k6, A156)
+                + scaled(&k7, A157)
+                + scaled(&k8, A158)
+                + scaled(&k11, A1511)
+                + scaled(&k12, A1512)
+                + scaled(&k13, A1513)
+                + scaled(&k14, A1514),
         )?;
         let k16 = stage(
             C16,
-            k1 * w::<T>(A161)
-                + k6 * w::<T>(A166)
-                + k7 * w::<T>(A167)
-                + k8 * w::<T>(A168)
-                + k9 * w::<T>(A169)
-                + k13 * w::<T>(A1613)
-                + k14 * w::<T>(A1614)
-                + k15 * w::<T>(A1615),
+            scaled(&k1, A161)
+                + scaled(&k6, A166)
+                + scaled(&k7, A167)
+                + scaled(&k8, A168)
+                + scaled(&k9, A169)
+                + scaled(&k13, A1613)
+                + scaled(&k14, A1614)
+                + scaled(&k15, A1615),
         )?;
         let stages = [k1, k6, k7, k8, k9, k10, k11, k12, k13, k14, k15, k16];
         let difference = last.x1 - x;
-        let bspl = k1 * w::<T>(h) - difference;
-        let mut r = [x, difference, bspl, difference - k13 * w::<T>(h) - bspl, x, x, x, x];
+        let bspl = scaled(&k1, h) - difference;
+        let mut r = [x, difference, bspl, difference - scaled(&k13, h) - bspl, x, x, x, x];
         for (row, weights) in DENSE.iter().enumerate() {
-            r[4 + row] = stages.iter().zip(weights).fold(SMatrix::zeros(), |sum, (k, &weight)| sum + k * w::<T>(weight)) * w::<T>(h);
+            r[4 + row] = scaled(&stages.iter().zip(weights).fold(SMatrix::zeros(), |sum, (k, &weight)| sum + scaled(k, weight)), h);
         }
         Ok(r)
     }
@@ -443,10 +444,10 @@ pub fn rk4_step<S: OdeSystem<R, C, T>, const R: usize, const C: usize, T: Real>(
     h: f64,
 ) -> Result<SMatrix<T, R, C>, S::Error> {
     let k1 = system.derivative(t, x)?;
-    let k2 = system.derivative(t + 0.5 * h, &(x + k1 * w::<T>(0.5 * h)))?;
-    let k3 = system.derivative(t + 0.5 * h, &(x + k2 * w::<T>(0.5 * h)))?;
-    let k4 = system.derivative(t + h, &(x + k3 * w::<T>(h)))?;
-    Ok(x + (k1 + (k2 + k3) * w::<T>(2.0) + k4) * w::<T>(h / 6.0))
+    let k2 = system.derivative(t + 0.5 * h, &(x + scaled(&k1, 0.5 * h)))?;
+    let k3 = system.derivative(t + 0.5 * h, &(x + scaled(&k2, 0.5 * h)))?;
+    let k4 = system.derivative(t + h, &(x + scaled(&k3, h)))?;
+    Ok(x + scaled(&(k1 + scaled(&(k2 + k3), 2.0) + k4), h / 6.0))
 }
 
 /// Finds `t` in `[a, b]` with `f(t) = 0` given `f(a)` and `f(b)` of opposite signs, by the

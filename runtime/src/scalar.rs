@@ -1,19 +1,29 @@
 //! The scalar that model functions and the zero-dynamics chain are generic over: `f64` for
-//! simulation, forward-mode dual numbers ([`Jet`]) for the exact derivatives of gait design.
+//! simulation, forward-mode dual numbers ([`Jet`]) for exact derivatives (gait design, the
+//! variational equations of a step, sensitivities to the model).
 //!
 //! Generated code calls [`sin`], [`cos`] and [`sincos`] from here: for `f64` they are `libm`'s
 //! (one shared argument reduction; faster than glibc's), for a jet they carry the derivative.
 
-use nalgebra::{Const, RealField, SVector, U1};
-use num_dual::DualSVec64;
+use nalgebra::{RealField, SVector};
 use std::ops::{Add, Div, Mul, Sub};
+
+mod jet;
+
+pub use jet::Jet;
 
 /// A real number, or a real number with its derivatives in `K` directions.
 pub trait Real:
     RealField + Copy + From<f64> + Add<f64, Output = Self> + Sub<f64, Output = Self> + Mul<f64, Output = Self> + Div<f64, Output = Self>
 {
+    /// How many derivative directions the scalar carries (`0` for `f64`): code that can find
+    /// a derivative more cheaply than by arithmetic on jets asks this first.
+    const DIRECTIONS: usize;
     /// The value (a jet's real part).
     fn value(self) -> f64;
+    /// `f(self)`, given `f` and `f'` at its value: the chain rule, for a function evaluated in
+    /// `f64` (`f64` takes `f` alone).
+    fn composed(self, f: f64, derivative: f64) -> Self;
     /// `(sin x, cos x)`.
     fn sin_and_cos(self) -> (Self, Self);
     /// `sin x` alone (cheaper than both for `f64`).
@@ -31,9 +41,14 @@ pub trait Real:
 }
 
 impl Real for f64 {
+    const DIRECTIONS: usize = 0;
     #[inline(always)]
     fn value(self) -> f64 {
         self
+    }
+    #[inline(always)]
+    fn composed(self, f: f64, _: f64) -> Self {
+        f
     }
     #[inline(always)]
     fn sin_and_cos(self) -> (Self, Self) {
@@ -53,37 +68,38 @@ impl Real for f64 {
     }
 }
 
-/// A value with its derivatives in `K` directions (forward-mode automatic differentiation).
-pub type Jet<const K: usize> = DualSVec64<K>;
-
 impl<const K: usize> Real for Jet<K> {
+    const DIRECTIONS: usize = K;
     #[inline]
     fn value(self) -> f64 {
         self.re
     }
     #[inline]
+    fn composed(self, f: f64, derivative: f64) -> Self {
+        self.chain(f, derivative)
+    }
+    #[inline]
     fn sin_and_cos(self) -> (Self, Self) {
-        let (s, c) = libm::sincos(self.re);
-        (Jet::new(s, self.eps * c), Jet::new(c, self.eps * -s))
+        nalgebra::ComplexField::sin_cos(self)
     }
     #[inline]
     fn with_derivative(value: f64, derivative: f64, lane: usize) -> Self {
-        if lane < K { Jet::new(value, Jet::from_re(0.0).derivative(lane).eps * derivative) } else { Jet::from_re(value) }
+        let mut jet = Jet::constant(value);
+        if let Some(e) = jet.eps.get_mut(lane) {
+            *e = derivative;
+        }
+        jet
     }
 }
 
 /// The jet of `value` seeded with derivative 1 in direction `direction` (`None`: a constant).
 pub fn seeded<const K: usize>(value: f64, direction: Option<usize>) -> Jet<K> {
-    let jet = Jet::from_re(value);
-    match direction {
-        Some(k) => jet.derivative(k),
-        None => jet,
-    }
+    <Jet<K> as Real>::with_derivative(value, 1.0, direction.unwrap_or(K))
 }
 
 /// The derivatives of `jet` in its `K` directions.
 pub fn derivatives<const K: usize>(jet: &Jet<K>) -> SVector<f64, K> {
-    jet.eps.unwrap_generic(Const::<K>, U1)
+    SVector::from(jet.eps)
 }
 
 /// `sin x`.

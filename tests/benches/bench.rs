@@ -29,6 +29,10 @@ struct Measurement {
 struct Runner {
     filter: Option<String>,
     json: bool,
+    /// `--calls N`: run each benchmark exactly `N` times, once, instead of timing batches, so
+    /// that an instruction counter (`cargo xtask bench --instructions`) sees a known amount of
+    /// work.
+    calls: Option<usize>,
     results: Vec<Measurement>,
 }
 
@@ -52,10 +56,20 @@ impl Runner {
         min_samples: usize,
         mut f: impl FnMut(usize),
     ) {
-        if self.filter.as_deref().is_some_and(|filter| !name.contains(filter)) {
+        if !self.selects(name) {
             return;
         }
         eprint!("{name:<36} ");
+        if let Some(calls) = self.calls {
+            let start = Instant::now();
+            for i in 0..calls {
+                f(i);
+            }
+            let mean = start.elapsed().as_nanos() as f64 / calls.max(1) as f64;
+            eprintln!("{calls} calls, mean {}", pretty(mean));
+            self.results.push(Measurement { name: name.to_owned(), median_ns: mean, min_ns: mean, ops, extra });
+            return;
+        }
         // Calibrate: grow the batch until it takes at least a millisecond.
         let mut batch = 1usize;
         loop {
@@ -92,6 +106,20 @@ impl Runner {
         let extra: String = m.extra.iter().map(|(k, v)| format!("  {k} {v}")).collect();
         eprintln!("median {:>12}  min {:>12}{ops}{extra}", pretty(m.median_ns), pretty(m.min_ns));
         self.results.push(m);
+    }
+
+    /// Whether the filter (a part of the name, or `=name` for the name exactly) takes `name`.
+    fn selects(&self, name: &str) -> bool {
+        match self.filter.as_deref() {
+            None => true,
+            Some(exact) if exact.starts_with('=') => name == &exact[1..],
+            Some(part) => name.contains(part),
+        }
+    }
+
+    /// Whether the filter takes any of `names` (a group's setup is skipped otherwise).
+    fn selects_any<'a>(&self, names: impl IntoIterator<Item = &'a str>) -> bool {
+        names.into_iter().any(|name| self.selects(name))
     }
 
     fn finish(self) {
@@ -192,11 +220,8 @@ fn passive_gait_benches(runner: &mut Runner) {
         ContinuationConfig, DiagramConfig, PassiveConfig, StartSearch, bifurcation_diagram, continue_in_slope, find_start, passive_gait,
         passive_step,
     };
-    if runner
-        .filter
-        .as_deref()
-        .is_some_and(|f| !"compass_gait/passive_ compass_gait/bifurcation_diagram".contains(f) && !f.contains("passive"))
-    {
+    let names = ["step", "fixed_point", "continuation", "cascade"].map(|n| format!("compass_gait/passive_{n}"));
+    if !runner.selects_any(names.iter().map(String::as_str).chain(["compass_gait/bifurcation_diagram"])) {
         return;
     }
     let robot = biped_model::compass_gait::CompassGait::default();
@@ -339,7 +364,7 @@ fn basin_benches(runner: &mut Runner) {
     use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
     use biped_runtime::robustness::{BasinConfig, FixedPoint, Verdict, basin_slice};
     use biped_runtime::{OnSlope, ZeroTorque};
-    if runner.filter.as_deref().is_some_and(|f| !"compass_gait/basin_100x100 three_link/basin_100x100".contains(f)) {
+    if !runner.selects_any(["compass_gait/basin_100x100", "three_link/basin_100x100"]) {
         return;
     }
     let steps_walked = |basin: &biped_runtime::robustness::Basin| -> f64 {
@@ -387,11 +412,7 @@ fn basin_benches(runner: &mut Runner) {
 fn rabbit_benches(runner: &mut Runner) {
     use biped_runtime::hzd::design::design_gait;
     use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
-    if runner
-        .filter
-        .as_deref()
-        .is_some_and(|f| !"rabbit/walking_step rabbit/step_derivatives rabbit/gait_optimization rabbit/walk".contains(f))
-    {
+    if !runner.selects_any(["rabbit/walking_step", "rabbit/step_derivatives", "rabbit/gait_optimization", "rabbit/walk"]) {
         return;
     }
     let robot = biped_model::rabbit::Rabbit::default();
@@ -415,12 +436,12 @@ fn rabbit_benches(runner: &mut Runner) {
 
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
-    let mut runner = Runner { filter: None, json: false, results: Vec::new() };
-    for a in args.by_ref() {
-        if a == "--json" {
-            runner.json = true;
-        } else {
-            runner.filter = Some(a);
+    let mut runner = Runner { filter: None, json: false, calls: None, results: Vec::new() };
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--json" => runner.json = true,
+            "--calls" => runner.calls = Some(args.next().and_then(|n| n.parse().ok()).expect("--calls takes a count")),
+            _ => runner.filter = Some(a),
         }
     }
     for file in MODEL_FILES {

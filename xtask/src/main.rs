@@ -32,6 +32,13 @@ enum Command {
         /// Print one JSON object on stdout (progress goes to stderr).
         #[arg(long)]
         json: bool,
+        /// Count each benchmark's instructions a call under callgrind (valgrind) instead of
+        /// timing it: the same on every run, where times on a shared machine are not.
+        #[arg(long)]
+        instructions: bool,
+        /// The fewest calls counted per benchmark with --instructions (more for fast ones).
+        #[arg(long, default_value_t = 10, requires = "instructions")]
+        calls: usize,
         /// Run only benchmarks whose name contains this.
         filter: Option<String>,
     },
@@ -41,6 +48,7 @@ fn main() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Gen { check, model: Some(model), out: Some(out) } => generate::one(&model, &out, check),
         Command::Gen { check, .. } => generate::all(check),
-        Command::Bench { json, filter } => bench::run(json, filter.as_deref()),
+        Command::Bench { json, instructions: false, filter, .. } => bench::run(json, filter.as_deref()),
+        Command::Bench { json, instructions: true, filter, calls } => bench::instructions(json, filter.as_deref(), calls),
     }
 }

@@ -124,18 +124,25 @@ impl<const M: usize> PowerForm<M> {
         Self { coefficients }
     }
 
-    /// `b`, `b'` and `b''` at `s` (of any scalar: jets carry derivatives in `s`).
+    /// `b`, `b'` and `b''` at `s` (of any scalar: jets carry derivatives in `s`). The curve
+    /// is evaluated in `f64` at the value of `s`, with `b'''` where `s` carries derivatives, and
+    /// the chain rule lifts each onto `s`'s: the jets' arithmetic once, not at every power.
     pub(crate) fn evaluate<T: Real>(&self, s: T) -> BezierValues<M, T> {
-        let c = &self.coefficients;
-        let mut value = SVector::<T, M>::zeros();
-        let mut first = SVector::<T, M>::zeros();
-        let mut second = SVector::<T, M>::zeros();
+        let (c, at) = (&self.coefficients, s.value());
+        let mut value = SVector::<f64, M>::zeros();
+        let mut first = SVector::<f64, M>::zeros();
+        let mut second = SVector::<f64, M>::zeros();
+        let mut third = SVector::<f64, M>::zeros();
         for j in (0..c.len()).rev() {
-            second = second * s + first * T::from(2.0);
-            first = first * s + value;
-            value = value * s + c[j].map(T::from);
+            if T::DIRECTIONS > 0 {
+                third = third * at + second * 3.0;
+            }
+            second = second * at + first * 2.0;
+            first = first * at + value;
+            value = value * at + c[j];
         }
-        BezierValues { value, first, second }
+        let lift = |f: &SVector<f64, M>, df: &SVector<f64, M>| SVector::<T, M>::from_fn(|i, _| s.composed(f[i], df[i]));
+        BezierValues { value: lift(&value, &first), first: lift(&first, &second), second: lift(&second, &third) }
     }
 }
 
@@ -172,6 +179,24 @@ mod tests {
             let fd2 = (evaluate(&a, s + h).first - evaluate(&a, s - h).first) / (2.0 * h);
             assert!((v.first - fd1).norm() < 1e-8, "b' at {s}");
             assert!((v.second - fd2).norm() < 1e-7, "b'' at {s}");
+        }
+    }
+
+    #[test]
+    fn a_phase_jet_carries_each_derivative_as_the_next_one() {
+        use crate::scalar::Jet;
+        let (a, power) = (alpha(), super::PowerForm::new(&alpha()));
+        for s in [0.0, 0.13, 0.77, 1.0] {
+            // s moving at rate 2 in direction 1 (direction 0 still).
+            let jets = power.evaluate(Jet::<2>::new(s, [0.0, 2.0]));
+            let plain = power.evaluate(s);
+            let third = (evaluate(&a, s + 1e-5).second - evaluate(&a, s - 1e-5).second) / 2e-5;
+            for i in 0..2 {
+                assert_eq!((jets.value[i].re, jets.first[i].re, jets.second[i].re), (plain.value[i], plain.first[i], plain.second[i]));
+                assert_eq!(jets.value[i].eps, [0.0, 2.0 * plain.first[i]]);
+                assert_eq!(jets.first[i].eps, [0.0, 2.0 * plain.second[i]]);
+                assert!((jets.second[i].eps[1] - 2.0 * third[i]).abs() < 1e-5 * (1.0 + third[i].abs()), "b''' at {s}");
+            }
         }
     }
 
