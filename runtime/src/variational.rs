@@ -22,15 +22,11 @@ use crate::{Real, Robot};
 use nalgebra::{DMatrix, DVector, RowDVector, SMatrix, SVector};
 
 /// Directions one jet pass carries. The `2N + 1` inputs (the state and the landing height) are
-/// split into passes of this many, run on all cores. Measured on two cores (with num-dual's
-/// jets): six takes RABBIT's eleven inputs in two passes at once (9.6 ms a step against 13-15 ms
-/// in three passes of four), and the three-link's seven as fast as four does; a jet's cost per
-/// pass grows more slowly than its directions (eight in one pass: 1.45 times four's time).
+/// split into passes of this many, run on all cores. Measured on two cores: six takes RABBIT's
+/// eleven inputs in two passes at once (9.6 ms a step against 13-15 ms in three passes of
+/// four), and the three-link's seven as fast as four does; a jet's cost per pass grows more
+/// slowly than its directions (eight in one pass: 1.45 times four's time).
 const LANES: usize = 6;
-
-/// Narrower passes for few inputs on several cores: the three-link's six start directions as
-/// two passes of three at once rather than one of six on one core.
-const NARROW_LANES: usize = 3;
 
 /// One step's exact first derivatives with respect to its start `x+ = [q+; dq+]` (columns
 /// `0..2N`) and the height `e` of its landing above the stance foot (column `2N`).
@@ -156,6 +152,11 @@ where
 {
     let record = one_step(robot, controller, (q_plus, dq_plus), landing_height, simulation)?;
     let start = State::<N>::from_columns(&[*q_plus, *dq_plus]);
+    let pass = |index: usize| {
+        let first = index * LANES;
+        let ends = jet_step::<R, C, N, M, NE, LANES>(robot, controller, &start, landing_height, first, &record, &simulation.integrator)?;
+        Ok::<_, DerivativeError>((first, ends))
+    };
     let columns = 2 * N + 1;
     let mut result = StepDerivatives {
         record,
@@ -164,37 +165,9 @@ where
         duration: RowDVector::zeros(columns),
         step_length: RowDVector::zeros(columns),
     };
-    let cores = std::thread::available_parallelism().map_or(1, usize::from);
-    let passes = (&start, landing_height, &simulation.integrator, inputs);
-    if cores > 1 && inputs <= cores * NARROW_LANES && inputs > NARROW_LANES {
-        jet_passes::<R, C, N, M, NE, NARROW_LANES>(robot, controller, passes, &mut result)?;
-    } else {
-        jet_passes::<R, C, N, M, NE, LANES>(robot, controller, passes, &mut result)?;
-    }
-    Ok(result)
-}
-
-/// The passes of `K` directions over the first `inputs` inputs, on all cores, written into the
-/// columns of `result` (whose record is the values' step).
-fn jet_passes<R, C, const N: usize, const M: usize, const NE: usize, const K: usize>(
-    robot: &R,
-    controller: &C,
-    (start, landing_height, integrator, inputs): (&State<N>, f64, &IntegratorConfig, usize),
-    result: &mut StepDerivatives<N>,
-) -> Result<(), DerivativeError>
-where
-    R: Robot<N, M, NE>,
-    C: Controller<N, M, NE>,
-{
-    let record = &result.record;
-    let pass = |index: usize| {
-        let first = index * K;
-        let ends = jet_step::<R, C, N, M, NE, K>(robot, controller, start, landing_height, first, record, integrator)?;
-        Ok::<_, DerivativeError>((first, ends))
-    };
-    for outcome in crate::parallel::map_indices(inputs.div_ceil(K), pass) {
-        let (first, ends): (usize, JetEnds<N, K>) = outcome?;
-        for lane in 0..K.min(inputs - first) {
+    for outcome in crate::parallel::map_indices(inputs.div_ceil(LANES), pass) {
+        let (first, ends): (usize, JetEnds<N, LANES>) = outcome?;
+        for lane in 0..LANES.min(inputs - first) {
             let column = first + lane;
             for i in 0..2 * N {
                 result.pre_impact[(i, column)] = derivatives(&ends.pre_impact[i])[lane];
@@ -204,7 +177,7 @@ where
             result.step_length[column] = derivatives(&ends.step_length)[lane];
         }
     }
-    Ok(())
+    Ok(result)
 }
 
 /// The step from `(q+, dq+)` to a valid impact at `landing_height`, simulated in values.
