@@ -19,10 +19,12 @@
 pub mod analysis;
 pub mod design;
 mod error;
+pub mod export;
 pub mod gait_file;
 mod model;
 pub mod problem;
 mod skeleton;
+pub mod urdf;
 
 pub use error::{Error, NotHzd};
 pub use gait_file::GaitFile;

@@ -4,7 +4,9 @@
 mod analyze;
 mod eval;
 pub mod exit;
+mod export;
 mod gains_arg;
+mod import_urdf;
 mod limits_arg;
 mod numbers;
 mod optimize;
@@ -48,6 +50,10 @@ enum Command {
     Passive(passive::PassiveArgs),
     /// How large a disturbance a gait survives: the basin of attraction.
     Robustness(robustness::RobustnessArgs),
+    /// A planar URDF as a model file, re-rooted at the stance foot.
+    ImportUrdf(import_urdf::ImportUrdfArgs),
+    /// A model as a URDF or a MuJoCo model (MJCF).
+    Export(export::ExportArgs),
 }
 
 /// The error and its causes, `outer: inner: ...`, each cause once: the library's errors already
@@ -83,5 +89,7 @@ where
         Command::Plot(args) => plot::run(&args, out),
         Command::Passive(args) => passive::run(&args, out),
         Command::Robustness(args) => robustness::run(&args, out),
+        Command::ImportUrdf(args) => import_urdf::run(&args, out),
+        Command::Export(args) => export::run(&args, out),
     }
 }

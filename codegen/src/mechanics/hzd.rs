@@ -43,8 +43,13 @@ pub(super) fn derive(
         ));
     }
     let linear = |pool: &Pool, p: &Poly, span: &std::ops::Range<usize>, what: &str| -> Result<(Vec<f64>, f64), SpecError> {
-        numeric_linear_form(pool, p, &symbols.q)
-            .ok_or_else(|| spec.source.error(span, format!("{what} must be linear in the coordinates with a numeric offset")))
+        let (row, offset) = numeric_linear_form(pool, p, &symbols.q)
+            .ok_or_else(|| spec.source.error(span, format!("{what} must be linear in the coordinates with a numeric offset")))?;
+        // A rank test would not end on an infinite coefficient.
+        if !(offset.is_finite() && row.iter().all(|c| c.is_finite())) {
+            return Err(spec.source.error(span, format!("{what} has a coefficient or offset that is not a finite number")));
+        }
+        Ok((row, offset))
     };
     let (phase_row, phase_offset) = linear(pool, phase, &phase_span, "the phase variable")?;
     let mut output_matrix = Vec::new();

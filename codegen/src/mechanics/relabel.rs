@@ -42,7 +42,9 @@ pub(super) fn relabel_matrix(spec: &RobotSpec, mech: &mut Mechanics, angles: &[P
             }
             let permuted = DMatrix::from_fn(nb, n, |b, k| a[(partner[b], k)]);
             let normal = a.transpose() * &a;
-            let Some(inverse) = normal.clone().try_inverse().filter(|_| normal.rank(1e-9) == n) else {
+            // (A rank test would not end on an infinite entry.)
+            let finite = normal.iter().all(|v| v.is_finite());
+            let Some(inverse) = normal.clone().try_inverse().filter(|_| finite && normal.rank(1e-9) == n) else {
                 return Err(spec
                     .source
                     .error(span, "the body angles do not determine the coordinates; give `relabel = [[...]]` instead of `swap`"));

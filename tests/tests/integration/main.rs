@@ -16,4 +16,5 @@ mod other_robots;
 mod passive;
 mod robustness;
 mod variational;
+mod urdf;
 mod walk;
