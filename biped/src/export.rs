@@ -168,10 +168,14 @@ impl Tree {
             links.push(Link { name: body.name.clone(), parent, rest_angle, joint, points, masses });
         }
         // The joints' angles must be the coordinates, changed: [root; joints] = A q, A invertible.
-        let rows: Vec<&Vec<f64>> =
-            std::iter::once(&angles[root].0).chain(joint_order.iter().filter_map(|&l| links[l].joint.as_ref().map(|j| &j.coefficients))).collect();
+        let rows: Vec<&Vec<f64>> = std::iter::once(&angles[root].0)
+            .chain(joint_order.iter().filter_map(|&l| links[l].joint.as_ref().map(|j| &j.coefficients)))
+            .collect();
         if rows.len() != n {
-            return Err(fail(format!("its bodies turn by {} independent joints and the stance body, not by its {n} coordinates", rows.len() - 1)));
+            return Err(fail(format!(
+                "its bodies turn by {} independent joints and the stance body, not by its {n} coordinates",
+                rows.len() - 1
+            )));
         }
         let a = DMatrix::from_fn(n, n, |i, j| rows[i][j]);
         let finite = a.iter().all(|v| v.is_finite());

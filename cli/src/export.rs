@@ -11,7 +11,6 @@ use std::path::PathBuf;
 
 /// Arguments of `biped export`.
 #[derive(clap::Args)]
-#[group(id = "format", required = true, multiple = true, args = ["urdf", "mjcf"])]
 pub(crate) struct ExportArgs {
     /// A built-in robot (three_link, compass_gait, rabbit) or a path to a model file.
     #[arg(long, default_value = "three_link")]
@@ -31,6 +30,9 @@ pub(crate) struct ExportArgs {
 }
 
 pub(crate) fn run(args: &ExportArgs, out: &mut dyn Write) -> Result<()> {
+    if args.urdf.is_none() && args.mjcf.is_none() {
+        anyhow::bail!("nothing to write: give --urdf FILE, --mjcf FILE or both");
+    }
     let model = Model::resolve(&args.model)?;
     let parameters = model.parameters(&args.params)?;
     let mut files = Vec::new();

@@ -51,7 +51,12 @@ pub fn urdf(model: &Model, parameters: &[f64]) -> Result<Exported, ExportError> 
         for (j, c) in driven {
             // A joint's coefficient in the actuated angle, as biped's importer reads it.
             let reduction = if c == 1.0 { String::new() } else { format!("<mechanicalReduction>{}</mechanicalReduction>", num(c)) };
-            writeln!(text, "    <joint name=\"{}\"><hardwareInterface>EffortJointInterface</hardwareInterface>{reduction}</joint>", joints[j]).ok();
+            writeln!(
+                text,
+                "    <joint name=\"{}\"><hardwareInterface>EffortJointInterface</hardwareInterface>{reduction}</joint>",
+                joints[j]
+            )
+            .ok();
         }
         writeln!(text, "    <actuator name=\"{name}\"/>\n  </transmission>").ok();
     }

@@ -89,7 +89,10 @@ impl<'a> Links<'a> {
         for (j, joint) in robot.joints.iter().enumerate() {
             let find = |role: &str, name: &str| {
                 index.get(name).copied().ok_or_else(|| {
-                    source.joint_error(&joint.name, format!("joint `{}` names {role} link `{name}`, which is not a link; links: {}", joint.name, list()))
+                    source.joint_error(
+                        &joint.name,
+                        format!("joint `{}` names {role} link `{name}`, which is not a link; links: {}", joint.name, list()),
+                    )
                 })
             };
             let (parent, child) = (find("parent", &joint.parent.link)?, find("child", &joint.child.link)?);
@@ -117,7 +120,10 @@ impl<'a> Links<'a> {
             [a, b, ..] => {
                 return Err(source.link_error(
                     &robot.links[b].name,
-                    format!("links `{}` and `{}` are not connected by joints: a URDF is one tree", robot.links[a].name, robot.links[b].name),
+                    format!(
+                        "links `{}` and `{}` are not connected by joints: a URDF is one tree",
+                        robot.links[a].name, robot.links[b].name
+                    ),
                 ));
             }
         };
@@ -197,7 +203,10 @@ impl PlanarRobot {
         if group[stance_link] == group[swing_link] {
             return Err(source.link_error(
                 &options.swing_foot.link,
-                format!("the stance foot's link `{}` and the swing foot's `{}` are one rigid body", options.stance_foot.link, options.swing_foot.link),
+                format!(
+                    "the stance foot's link `{}` and the swing foot's `{}` are one rigid body",
+                    options.stance_foot.link, options.swing_foot.link
+                ),
             ));
         }
 
@@ -231,7 +240,8 @@ impl PlanarRobot {
                 Some((parent, j, reversed)) => {
                     let joint = &robot.joints[j];
                     let at = plane(&Point3::from(links.world[links.index[joint.child.link.as_str()]].translation.vector));
-                    let axis = links.world[links.index[joint.parent.link.as_str()]].rotation * pose(&joint.origin).rotation * axis_of(joint);
+                    let axis =
+                        links.world[links.index[joint.parent.link.as_str()]].rotation * pose(&joint.origin).rotation * axis_of(joint);
                     let sign = axis.dot(&normal).signum() * if reversed { -1.0 } else { 1.0 };
                     let mut angle = bodies[parent].angle.clone();
                     angle[coordinate_of_joint[&joint.name]] += sign;
@@ -244,12 +254,26 @@ impl PlanarRobot {
             };
             let group_links: Vec<String> = members[g].iter().map(|&l| robot.links[l].name.clone()).collect();
             let mass = merged_mass(source, &links, &members[g], &normal, &plane, joint_point)?;
-            bodies.push(Body { name: body_names.unique(&group_links[0]), links: group_links, parent, joint, angle, points: Vec::new(), mass });
+            bodies.push(Body {
+                name: body_names.unique(&group_links[0]),
+                links: group_links,
+                parent,
+                joint,
+                angle,
+                points: Vec::new(),
+                mass,
+            });
             origin.push(joint_point);
             for &j in &movable {
                 let joint = &robot.joints[j];
                 let (p, c) = (group[links.index[joint.parent.link.as_str()]], group[links.index[joint.child.link.as_str()]]);
-                let other = if p == g { c } else if c == g { p } else { continue };
+                let other = if p == g {
+                    c
+                } else if c == g {
+                    p
+                } else {
+                    continue;
+                };
                 if body_of_group[other] == usize::MAX && !queue.iter().any(|(q, _)| *q == other) {
                     queue.push_back((other, Some((b, j, c == g))));
                 }

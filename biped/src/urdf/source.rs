@@ -120,12 +120,9 @@ fn transmission(node: roxmltree::Node<'_, '_>, position: (u32, u32)) -> Result<T
             let joint = j.attribute("name").ok_or_else(|| format!("a <joint> of transmission `{name}` without a name"))?;
             let reduction = j.children().find(|n| n.has_tag_name("mechanicalReduction")).and_then(|r| r.text());
             let coefficient = match reduction {
-                Some(text) => text
-                    .trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|c| c.is_finite() && *c != 0.0)
-                    .ok_or_else(|| format!("transmission `{name}`: the reduction `{}` of joint `{joint}` is not a non-zero number", text.trim()))?,
+                Some(text) => text.trim().parse::<f64>().ok().filter(|c| c.is_finite() && *c != 0.0).ok_or_else(|| {
+                    format!("transmission `{name}`: the reduction `{}` of joint `{joint}` is not a non-zero number", text.trim())
+                })?,
                 None => 1.0,
             };
             Ok((joint.to_owned(), coefficient))

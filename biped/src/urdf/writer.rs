@@ -55,7 +55,9 @@ pub(super) fn write(source: &Source, mut robot: PlanarRobot, options: &ImportOpt
         let body: Body = robot.bodies[b].clone();
         let links = match &body.links[..] {
             [one] => format!("link `{one}`"),
-            [first, rest @ ..] => format!("link `{first}` with {} (fixed joints)", rest.iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ")),
+            [first, rest @ ..] => {
+                format!("link `{first}` with {} (fixed joints)", rest.iter().map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", "))
+            }
             [] => String::new(),
         };
         let joint = match (&body.joint, body.parent) {
@@ -86,7 +88,9 @@ pub(super) fn write(source: &Source, mut robot: PlanarRobot, options: &ImportOpt
                 ["x", "y"]
                     .iter()
                     .zip(at)
-                    .map(|(axis, v)| value(&mut parameters, &mut robot, &format!("{}_{point}_{axis}", body.name), *v, &format!("`{point}`, {axis}")))
+                    .map(|(axis, v)| {
+                        value(&mut parameters, &mut robot, &format!("{}_{point}_{axis}", body.name), *v, &format!("`{point}`, {axis}"))
+                    })
                     .collect()
             };
             points.push(format!("{point} = [\"{}\", \"{}\"]", coordinates[0], coordinates[1]));
@@ -99,9 +103,12 @@ pub(super) fn write(source: &Source, mut robot: PlanarRobot, options: &ImportOpt
             let at: Vec<String> = ["x", "y"]
                 .iter()
                 .zip(mass.center)
-                .map(|(axis, v)| value(&mut parameters, &mut robot, &format!("{}_com_{axis}", body.name), v, &format!("centre of mass, {axis}")))
+                .map(|(axis, v)| {
+                    value(&mut parameters, &mut robot, &format!("{}_com_{axis}", body.name), v, &format!("centre of mass, {axis}"))
+                })
                 .collect();
-            let inertia = value(&mut parameters, &mut robot, &format!("{}_inertia", body.name), mass.inertia, "kg m^2, about the centre of mass");
+            let inertia =
+                value(&mut parameters, &mut robot, &format!("{}_inertia", body.name), mass.inertia, "kg m^2, about the centre of mass");
             let inertia = if inertia == "0" { String::new() } else { format!(", inertia = \"{inertia}\"") };
             writeln!(bodies_text, "masses = [{{ mass = \"{m}\", at = [\"{}\", \"{}\"]{inertia} }}]", at[0], at[1]).ok();
         }
@@ -170,7 +177,12 @@ pub(super) fn write(source: &Source, mut robot: PlanarRobot, options: &ImportOpt
 }
 
 /// `(name, angle)` of each actuator: one per transmission, or one per joint without any.
-fn actuators(source: &Source, robot: &PlanarRobot, coordinates: &[String], notes: &mut Vec<String>) -> Result<Vec<(String, Vec<f64>)>, UrdfError> {
+fn actuators(
+    source: &Source,
+    robot: &PlanarRobot,
+    coordinates: &[String],
+    notes: &mut Vec<String>,
+) -> Result<Vec<(String, Vec<f64>)>, UrdfError> {
     let n = coordinates.len();
     if source.transmissions.is_empty() {
         notes.push("the URDF has no <transmission>: every non-fixed joint is actuated".to_owned());
@@ -200,7 +212,12 @@ fn actuators(source: &Source, robot: &PlanarRobot, coordinates: &[String], notes
 }
 
 /// The bodies swapped at impact: as given, or paired by `left_`/`right_` or `l_`/`r_`.
-fn swap(source: &Source, robot: &PlanarRobot, options: &ImportOptions, notes: &mut Vec<String>) -> Result<Vec<(String, String)>, UrdfError> {
+fn swap(
+    source: &Source,
+    robot: &PlanarRobot,
+    options: &ImportOptions,
+    notes: &mut Vec<String>,
+) -> Result<Vec<(String, String)>, UrdfError> {
     let body = |link: &str| {
         robot.body_of_link.get(link).copied().ok_or_else(|| {
             let links: Vec<&str> = source.robot.links.iter().map(|l| l.name.as_str()).collect();
@@ -225,9 +242,12 @@ fn swap(source: &Source, robot: &PlanarRobot, options: &ImportOptions, notes: &m
                 }
             }
             if found.is_empty() {
-                return Err(source.error(None, "no link pairs by a left_/right_ or l_/r_ prefix: give the leg swap with --swap LEFT:RIGHT,..."));
+                return Err(
+                    source.error(None, "no link pairs by a left_/right_ or l_/r_ prefix: give the leg swap with --swap LEFT:RIGHT,...")
+                );
             }
-            let text: Vec<String> = found.iter().map(|&(a, b)| format!("{}:{}", robot.bodies[a].links[0], robot.bodies[b].links[0])).collect();
+            let text: Vec<String> =
+                found.iter().map(|&(a, b)| format!("{}:{}", robot.bodies[a].links[0], robot.bodies[b].links[0])).collect();
             notes.push(format!("the leg swap is inferred from the links' prefixes: {}", text.join(", ")));
             found
         }

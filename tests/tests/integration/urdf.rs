@@ -123,8 +123,8 @@ fn rabbit_mapping() -> Mapping {
 
 #[test]
 fn a_three_link_urdf_rooted_at_the_torso_imports_as_the_built_in_robot() {
-    let imported = import_urdf(&urdf("three_link.urdf"), "three_link.urdf", &options("left_leg:0,0,-1", "right_leg:0,0,-1", None))
-        .expect("imports");
+    let imported =
+        import_urdf(&urdf("three_link.urdf"), "three_link.urdf", &options("left_leg:0,0,-1", "right_leg:0,0,-1", None)).expect("imports");
     assert_eq!(imported.coordinates, ["left_leg_angle", "left_hip", "right_hip"]);
     assert_eq!(imported.actuators, ["left_hip", "right_hip"]);
     assert_eq!(imported.swap, [("left_leg".to_owned(), "right_leg".to_owned())]);
@@ -199,12 +199,16 @@ fn joints_that_are_not_hinges_are_refused_by_name() {
         assert!(error.message.contains(&format!("joint `right_hip` {why}")), "{kind}: {error}");
         assert_eq!(error.position, Some(position(&text, r#"<joint name="right_hip""#)), "{kind}: {error}");
     }
-    let mimic = base.replacen(r#"<axis xyz="0 1 0"/>
+    let mimic = base.replacen(
+        r#"<axis xyz="0 1 0"/>
   </joint>
-  <transmission"#, r#"<axis xyz="0 1 0"/>
+  <transmission"#,
+        r#"<axis xyz="0 1 0"/>
     <mimic joint="left_hip"/>
   </joint>
-  <transmission"#, 1);
+  <transmission"#,
+        1,
+    );
     assert!(refusal(&mimic, "left_leg:0,0,-1", "right_leg:0,0,-1").message.contains("mimics another joint"));
 }
 
@@ -282,4 +286,87 @@ fn no_mutation_of_a_urdf_makes_the_importer_panic() {
         }
     }
     assert!(refused > 100 && accepted > 10, "{accepted} accepted, {refused} refused: the mutations should do both");
+}
+
+#[test]
+fn exporting_a_built_in_robot_and_importing_it_reproduces_it() {
+    use biped_codegen::spec::Impact;
+    for name in ["three_link", "compass_gait", "rabbit"] {
+        let model = Model::resolve(name).expect("built in");
+        let spec = model.spec();
+        let parameters = spec.default_parameters();
+        let exported = biped::export::urdf(&model, &parameters).expect("exports");
+        let n = spec.coordinates.len();
+        let swing = &spec.bodies[spec.swing_foot.body];
+        let at = &swing.points[spec.swing_foot.point].at;
+        let zero = vec![0.0; n];
+        let Impact::Swap(pairs) = &spec.impact else { panic!("{name}: the built-in robots swap bodies") };
+        let options = ImportOptions {
+            stance_foot: LinkPoint { link: spec.bodies[spec.stance_foot.body].name.clone(), point: [0.0; 3] },
+            swing_foot: LinkPoint {
+                link: swing.name.clone(),
+                point: [at[0].eval(&parameters, &zero), 0.0, at[1].eval(&parameters, &zero)],
+            },
+            hip: None,
+            swap: Some(pairs.iter().map(|&(a, b)| (spec.bodies[a].name.clone(), spec.bodies[b].name.clone())).collect()),
+        };
+        let imported = import_urdf(&exported.text, "exported.urdf", &options).unwrap_or_else(|e| panic!("{name}: {e}\n{}", exported.text));
+        // The file's angles are theta = A q + a, so q = A^-1 (theta - a).
+        let a = DMatrix::from_fn(n, n, |i, j| exported.joints[i].coefficients[j]);
+        let t = a.try_inverse().expect("the joints determine q");
+        let offset = -(&t * DVector::from_iterator(n, exported.joints.iter().map(|j| j.offset)));
+        let inputs = DMatrix::identity(spec.actuators.len(), spec.actuators.len());
+        assert_reproduces(name, &imported.model_file, &Mapping { t, offset, inputs });
+    }
+}
+
+#[test]
+fn the_commands_import_a_urdf_that_eval_takes_and_export_any_model() {
+    use crate::cli::{biped, json, numbers};
+    let dir = std::env::temp_dir().join(format!("biped-urdf-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let source = workspace_root().join("tests/data/urdf/three_link.urdf");
+    let model = dir.join("three_link.toml");
+    let (source, model_path) = (source.to_str().expect("UTF-8"), model.to_str().expect("UTF-8"));
+    let report = json(&[
+        "import-urdf",
+        source,
+        "--stance-foot",
+        "left_leg:0,0,-1",
+        "--swing-foot",
+        "right_leg:0,0,-1",
+        "--out",
+        model_path,
+        "--json",
+    ]);
+    assert_eq!(report["coordinates"], serde_json::json!(["left_leg_angle", "left_hip", "right_hip"]));
+    assert!(report["notes"].as_array().is_some_and(|n| !n.is_empty()), "{report}");
+
+    // eval takes the imported file at once; its D is the built-in's, mapped.
+    let (a, h1, h2) = (0.2, 0.5, -0.3);
+    let imported = json(&["eval", "--model", model_path, &format!("--q={a},{h1},{h2}"), "--json"]);
+    let built_in = json(&["eval", "--model", "three_link", &format!("--q={a},{},{}", h2 - h1, PI - h1), "--json"]);
+    let t = three_link_mapping().t;
+    let d = DMatrix::from_row_slice(3, 3, &numbers(&built_in["D"]));
+    assert_equal("D from eval", &DMatrix::from_row_slice(3, 3, &numbers(&imported["D"])), &(t.transpose() * d * &t));
+
+    let (urdf_out, mjcf_out) = (dir.join("rabbit.urdf"), dir.join("rabbit.xml"));
+    let exported = json(&[
+        "export",
+        "--model",
+        "rabbit",
+        "--urdf",
+        urdf_out.to_str().expect("UTF-8"),
+        "--mjcf",
+        mjcf_out.to_str().expect("UTF-8"),
+        "--json",
+    ]);
+    let files = exported["files"].as_array().expect("files");
+    assert_eq!(files.len(), 2);
+    assert_eq!(files[1]["joints"][0]["coefficients"], serde_json::json!([1.0, 0.0, 1.0, 0.0, 1.0]), "the stance tibia's angle");
+    assert_eq!(files[1]["joints"][0]["name"], "stance_tibia_angle");
+    assert!(std::fs::read_to_string(&mjcf_out).is_ok_and(|t| t.contains("<mujoco model=\"rabbit\">")));
+    let refused = biped(&["export", "--model", "rabbit"]).expect_err("a format is required");
+    assert!(refused.contains("--urdf") || refused.contains("required"), "{refused}");
+    std::fs::remove_dir_all(&dir).ok();
 }
