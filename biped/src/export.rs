@@ -125,7 +125,7 @@ impl Tree {
         let mut links: Vec<Link> = Vec::new();
         let mut joint_order = Vec::new();
         let coordinate_joint = |row: &[f64]| {
-            let unit = row.iter().filter(|c| **c != 0.0).count() == 1 && row.iter().any(|c| *c == 1.0);
+            let unit = row.iter().filter(|c| **c != 0.0).count() == 1 && row.contains(&1.0);
             unit.then(|| spec.coordinates[row.iter().position(|c| *c == 1.0).unwrap_or(0)].clone())
         };
         let root_name = coordinate_joint(&angles[root].0).unwrap_or_else(|| format!("{}_angle", spec.bodies[root].name));
