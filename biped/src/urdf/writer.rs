@@ -47,6 +47,13 @@ fn linear(coefficients: &[f64], names: &[String]) -> String {
 pub(super) fn write(source: &Source, mut robot: PlanarRobot, options: &ImportOptions) -> Result<Imported, UrdfError> {
     let coordinate_names: Vec<String> = robot.coordinates.iter().map(|c| c.name.clone()).collect();
     let mut notes = Vec::new();
+    // A built-in robot's name would let its gait and problem files pass for this model's,
+    // whose coordinates differ.
+    if biped_model::MODEL_FILES.iter().any(|m| m.name == robot.name) {
+        let renamed = format!("{}_urdf", robot.name);
+        notes.push(format!("the model is named `{renamed}`: `{}` is a built-in robot's name", robot.name));
+        robot.name = renamed;
+    }
 
     // Parameters and the bodies' text.
     let mut parameters = Vec::new();

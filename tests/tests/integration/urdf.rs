@@ -370,3 +370,31 @@ fn the_commands_import_a_urdf_that_eval_takes_and_export_any_model() {
     assert!(refused.contains("--urdf") || refused.contains("required"), "{refused}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn an_imported_robot_designs_the_built_in_robots_optimal_gait() {
+    use crate::cli::json;
+    let dir = std::env::temp_dir().join(format!("biped-urdf-design-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let imported =
+        import_urdf(&urdf("three_link.urdf"), "three_link.urdf", &options("left_leg:0,0,-1", "right_leg:0,0,-1", None)).expect("imports");
+    assert_eq!(imported.name, "three_link_urdf", "a built-in robot's name is not reused");
+    let model = dir.join("three_link_urdf.toml");
+    std::fs::write(&model, &imported.model_file).expect("written");
+    let problem = workspace_root().join("tests/data/urdf/three_link_problem.toml");
+    let (gait, reference) = (dir.join("gait.json"), dir.join("reference.json"));
+    let path = |p: &std::path::Path| p.to_str().expect("UTF-8").to_owned();
+    // The same physical problem in other coordinates: the suggested [hzd] section, and the
+    // built-in problem with its bound and guess mapped.
+    json(&["optimize", "--model", &path(&model), "--problem", &path(&problem), "--out", &path(&gait), "--json"]);
+    json(&["optimize", "--model", "three_link", "--out", &path(&reference), "--json"]);
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("a gait file")).expect("JSON")
+    };
+    let (designed, built_in) = (read(&gait), read(&reference));
+    for key in ["cost", "speed", "step_length", "period", "delta_zero_sq"] {
+        let (a, b) = (designed[key].as_f64().expect(key), built_in[key].as_f64().expect(key));
+        assert!((a - b).abs() <= 1e-6 * b.abs(), "{key}: imported {a}, built in {b}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
