@@ -398,3 +398,17 @@ fn an_imported_robot_designs_the_built_in_robots_optimal_gait() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_swap_given_by_link_names_is_the_inferred_one_and_unknown_links_are_listed() {
+    let text = urdf("rabbit.urdf");
+    let mut given = options("left_tibia:0,0,-0.4", "right_tibia:0,0,-0.4", Some("torso"));
+    let inferred = import_urdf(&text, "rabbit.urdf", &given).expect("imports");
+    given.swap = Some(vec![("left_femur".into(), "right_femur".into()), ("left_tibia".into(), "right_tibia".into())]);
+    let explicit = import_urdf(&text, "rabbit.urdf", &given).expect("imports");
+    assert_reproduces("rabbit", &explicit.model_file, &rabbit_mapping());
+    assert!(inferred.notes.iter().any(|n| n.contains("inferred")) && !explicit.notes.iter().any(|n| n.contains("inferred")));
+    given.swap = Some(vec![("left_shin".into(), "right_tibia".into())]);
+    let error = import_urdf(&text, "rabbit.urdf", &given).expect_err("no such link");
+    assert!(error.message.contains("--swap names `left_shin`, which is not a link; links: torso, left_femur"), "{error}");
+}
