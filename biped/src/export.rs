@@ -69,13 +69,7 @@ pub(crate) struct Link {
 impl Link {
     /// The merged inertial: mass, centre of mass, inertia about it.
     pub(crate) fn inertial(&self) -> Option<(f64, [f64; 2], f64)> {
-        let total: f64 = self.masses.iter().map(|m| m.0).sum();
-        if total <= 0.0 {
-            return None;
-        }
-        let center = [0, 1].map(|k| self.masses.iter().map(|m| m.0 * m.1[k]).sum::<f64>() / total);
-        let inertia = self.masses.iter().map(|&(m, p, i)| i + m * ((p[0] - center[0]).powi(2) + (p[1] - center[1]).powi(2))).sum();
-        Some((total, center, inertia))
+        crate::inertia::merged(&self.masses)
     }
 }
 

@@ -21,6 +21,7 @@ pub mod design;
 mod error;
 pub mod export;
 pub mod gait_file;
+mod inertia;
 mod model;
 pub mod problem;
 mod skeleton;

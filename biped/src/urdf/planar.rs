@@ -458,11 +458,5 @@ fn merged_mass(
             parts.push((m, plane(&Point3::from(frame.translation.vector)), about_normal));
         }
     }
-    let total: f64 = parts.iter().map(|p| p.0).sum();
-    if total == 0.0 {
-        return Ok(None);
-    }
-    let center = [0, 1].map(|k| parts.iter().map(|p| p.0 * p.1[k]).sum::<f64>() / total);
-    let inertia = parts.iter().map(|&(m, c, i)| i + m * ((c[0] - center[0]).powi(2) + (c[1] - center[1]).powi(2))).sum();
-    Ok(Some(BodyMass { mass: total, center: sub(center, origin), inertia }))
+    Ok(crate::inertia::merged(&parts).map(|(mass, center, inertia)| BodyMass { mass, center: sub(center, origin), inertia }))
 }
