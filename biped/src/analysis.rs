@@ -2,6 +2,8 @@
 //! dynamics, the full-order map and how the gait moves with the slope.
 
 use crate::error::Error;
+use crate::{GaitFile, Model};
+use biped_model::RobotVisitor;
 use crate::gait_file::AnalysisRecord;
 use biped_runtime::OnSlope;
 use biped_runtime::hzd::poincare::PoincareConfig;
@@ -27,4 +29,35 @@ where
         record.slope_sensitivity = Some((&sensitivity).into());
     }
     Ok((analysis, record))
+}
+
+/// `biped analyze`'s record of the gait `file` on `model` with `parameters` under `gains`, on
+/// ground of slope `slope` (the robot is visited on level ground and the slope applied here).
+pub fn analyze(
+    model: &Model,
+    parameters: &[f64],
+    file: &GaitFile,
+    gains: Gains,
+    slope: f64,
+    poincare: &PoincareConfig,
+) -> Result<AnalysisRecord, Error> {
+    model.require_hzd()?;
+    file.check_model(model.name())?;
+    model.visit(parameters, 0.0, Analyze { file, gains, slope, poincare })?
+}
+
+struct Analyze<'a> {
+    file: &'a GaitFile,
+    gains: Gains,
+    slope: f64,
+    poincare: &'a PoincareConfig,
+}
+
+impl RobotVisitor for Analyze<'_> {
+    type Output = Result<AnalysisRecord, Error>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, level: &R) -> Self::Output {
+        let (_, record) = analyze_on_slope(level, &self.file.gait::<M>()?, self.gains, self.slope, self.poincare)?;
+        Ok(record)
+    }
 }

@@ -3,6 +3,8 @@
 use biped_codegen::SpecError;
 use biped_model::VisitError;
 use biped_runtime::SlopeError;
+use biped_runtime::passive::PassiveError;
+use biped_runtime::robustness::FixedPointError;
 use biped_runtime::hzd::{AdmissibilityError, AnalysisError, GaitError};
 use biped_runtime::variational::DerivativeError;
 use std::path::PathBuf;
@@ -95,6 +97,18 @@ pub enum Error {
     /// A gait's exact derivatives could not be taken.
     #[error(transparent)]
     Derivative(#[from] DerivativeError),
+    /// A state vector does not fit the model.
+    #[error(transparent)]
+    State(#[from] crate::StateError),
+    /// A simulation of the passive robot was asked for without a start state.
+    #[error("the passive robot needs a start state (q, and dq or zero velocities)")]
+    MissingStart,
+    /// A gait has no fixed point to start from or measure distances from.
+    #[error(transparent)]
+    FixedPoint(#[from] FixedPointError),
+    /// The passive gait could not be found.
+    #[error(transparent)]
+    Passive(#[from] PassiveError),
 }
 
 /// Why a model cannot walk under HZD control.

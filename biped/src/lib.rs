@@ -23,9 +23,12 @@ pub mod export;
 pub mod gait_file;
 mod inertia;
 mod model;
+pub mod passive;
 pub mod problem;
+pub mod simulation;
 mod skeleton;
 pub mod urdf;
+pub mod walker;
 
 pub use error::{Error, NotHzd};
 pub use gait_file::GaitFile;

@@ -74,7 +74,7 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
     let poincare = PoincareConfig { jacobian: args.jacobian.method(), ..PoincareConfig::default() };
     // Visited on level ground: the slope is applied here, so that its derivative can be taken.
     let gains = args.gains.gains_for(&file)?;
-    let mut report = model.visit(&parameters, 0.0, Analyze { file: &file, gains, slope, poincare })??;
+    let mut report = biped::analysis::analyze(&model, &parameters, &file, gains, slope, &poincare)?;
     if let (true, Some(fixed)) = (args.parameter_sensitivity, &report.fixed_point) {
         let fixed = (fixed.q_minus.clone(), fixed.dq_minus.clone());
         let per_parameter =
@@ -88,22 +88,6 @@ pub(crate) fn run(args: &AnalyzeArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(out, "{}", text(&report))?;
     }
     Ok(())
-}
-
-struct Analyze<'a> {
-    file: &'a GaitFile,
-    gains: Gains,
-    slope: f64,
-    poincare: PoincareConfig,
-}
-
-impl RobotVisitor for Analyze<'_> {
-    type Output = Result<AnalysisRecord>;
-
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, level: &R) -> Self::Output {
-        let (_, record) = analyze_on_slope(level, &self.file.gait::<M>()?, self.gains, self.slope, &self.poincare)?;
-        Ok(record)
-    }
 }
 
 /// The gait's sensitivity to each parameter: the first robot is the model, the others carry

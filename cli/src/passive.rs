@@ -177,38 +177,6 @@ struct PassiveReport {
     files: Vec<String>,
 }
 
-fn list(v: impl IntoIterator<Item = f64>) -> Vec<f64> {
-    v.into_iter().collect()
-}
-
-fn eigenvalues_json(eigenvalues: &[(f64, f64)]) -> Value {
-    eigenvalues.iter().map(|&(re, im)| json!([re, im])).collect()
-}
-
-/// The keys of one passive gait.
-fn gait_json<const N: usize>(gait: &PassiveGait<N>) -> Value {
-    let (q, dq) = gait.fixed_point();
-    json!({
-        "period_steps": gait.period_steps(),
-        "fixed_point": { "q": list(q.iter().copied()), "dq": list(dq.iter().copied()) },
-        "period": gait.period(),
-        "step_length": gait.step_length(),
-        "speed": gait.speed(),
-        "energy_lost_per_step": gait.energy_lost_per_step(),
-        "potential_released_per_step": gait.potential_released_per_step(),
-        "poincare_eigenvalues": eigenvalues_json(&gait.eigenvalues),
-        "trivial_eigenvalue": "included: the map is over the whole post-impact state [q; dq], and a shift along the orbit leaves the next post-impact state unchanged, so one eigenvalue is zero to rounding",
-        "spectral_radius": gait.spectral_radius(),
-        "stable": gait.stable(),
-        "residual": gait.residual,
-        "newton_iterations": gait.iterations,
-        "steps": gait.steps.iter().map(|s| json!({
-            "q_plus": list(s.q_plus.iter().copied()), "dq_plus": list(s.dq_plus.iter().copied()), "duration": s.duration,
-            "step_length": s.step_length, "impact_loss": s.impact_loss, "inter_leg_angle": s.inter_leg_angle,
-        })).collect::<Vec<_>>(),
-    })
-}
-
 impl PassiveVisitor for Passive<'_> {
     type Output = Result<PassiveReport>;
 
@@ -223,7 +191,7 @@ impl PassiveVisitor for Passive<'_> {
         if self.slopes.len() == 1 {
             let gait = passive_gait(&first, &guess, 1, &config)?;
             let released = robot.total_mass() * robot.gravity() * self.slopes[0].sin() * gait.step_length();
-            let mut json = gait_json(&gait);
+            let mut json = biped::passive::gait_record(&gait);
             json["model"] = robot.name().into();
             json["slope"] = self.slopes[0].into();
             json["mass_g_sin_slope_step_length"] = released.into();
@@ -246,8 +214,8 @@ impl PassiveVisitor for Passive<'_> {
                 gait.energy_lost_per_step(),
                 gait.potential_released_per_step(),
                 released,
-                list(gait.fixed_point().0.iter().copied()),
-                list(gait.fixed_point().1.iter().copied()),
+                gait.fixed_point().0.iter().copied().collect::<Vec<f64>>(),
+                gait.fixed_point().1.iter().copied().collect::<Vec<f64>>(),
                 gait.eigenvalues.iter().map(|(re, im)| format!("{re:.6}{im:+.6}i")).collect::<Vec<_>>().join(", ")
             );
             let text = match &sensitivity {
@@ -314,7 +282,7 @@ impl PassiveVisitor for Passive<'_> {
             "branches": result.branches.iter().map(|b| json!({
                 "period_steps": b.period_steps,
                 "ended": b.ended,
-                "points": b.points.iter().map(|p| { let mut g = gait_json(&p.gait); g["slope"] = p.slope.into(); g }).collect::<Vec<_>>(),
+                "points": b.points.iter().map(|p| { let mut g = biped::passive::gait_record(&p.gait); g["slope"] = p.slope.into(); g }).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
             "bifurcations": result.bifurcations.iter().map(|b| json!({
                 "kind": b.kind.name(), "slope": b.slope, "bracket": [b.bracket.0, b.bracket.1],

@@ -5,12 +5,9 @@ use crate::numbers::{Numbers, parse_assignment, parse_list};
 use anyhow::{Context, Result, bail};
 use biped::GaitFile;
 use biped::Model;
-use biped_model::RobotVisitor;
-use biped_runtime::hzd::VirtualConstraints;
-use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, analyze_zero_dynamics};
-use biped_runtime::simulate::{Change, Perturbation, Sample, distance_to_fixed_point, energy, perturb, simulate_on};
-use biped_runtime::{Outcome, SimConfig, ZeroTorque, impact_map};
-use nalgebra::SVector;
+use biped::simulation::{self, Control, Request, Trajectory};
+use biped_runtime::simulate::{Change, Perturbation};
+use biped_runtime::{Outcome, SimConfig};
 use serde::Serialize;
 use serde_json::{Value, json};
 use std::io::Write;
@@ -129,25 +126,20 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         None => args.slope.unwrap_or(0.0),
     };
     let terrain = args.terrain.clone().unwrap_or_default();
-    let mut report = model.visit(&parameters, slope, Run { start, control, config, terrain: &terrain })??;
-    report.json["slope"] = slope.into();
-    report.json["terrain"] = terrain.describe();
+    let trajectory = simulation::simulate(&model, &parameters, slope, Request { start, control, config, terrain: terrain.terrain() })?;
     if let Some(path) = &args.csv {
-        std::fs::write(path, &report.csv).with_context(|| format!("writing {}", path.display()))?;
+        let names: Vec<&str> = trajectory.coordinates.iter().map(String::as_str).collect();
+        std::fs::write(path, trajectory.samples.csv(&names)).with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
-        writeln!(out, "{}", serde_json::to_string(&report.json)?)?;
+        let mut json = trajectory_json(&trajectory);
+        json["slope"] = slope.into();
+        json["terrain"] = terrain.describe();
+        writeln!(out, "{}", serde_json::to_string(&json)?)?;
     } else {
-        writeln!(out, "{}", report.text)?;
+        writeln!(out, "{}", trajectory_text(&trajectory))?;
     }
     Ok(())
-}
-
-/// The HZD closed loop of `simulate --gait`.
-struct Control {
-    file: GaitFile,
-    gains: Gains,
-    perturbation: Vec<Perturbation>,
 }
 
 /// The entry of `[q; dq]` that `name` names: a coordinate for `q`, `d` + a coordinate for `dq`.
@@ -183,153 +175,69 @@ pub(crate) fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<V
     Ok(out)
 }
 
-struct Run<'a> {
-    start: Option<(Vec<f64>, Vec<f64>)>,
-    control: Option<Control>,
-    config: SimConfig,
-    terrain: &'a crate::terrain_arg::TerrainArg,
-}
-
-struct Report {
-    json: Value,
-    text: String,
-    csv: String,
+/// The outcome as `{kind, t, message}`.
+pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
+    biped::simulation::outcome_record(outcome)
 }
 
 /// One step in JSON.
 #[derive(Serialize)]
 #[allow(non_snake_case)]
-struct StepJson {
+struct StepJson<'a> {
     t_start: f64,
     t_impact: f64,
-    x_minus: Vec<f64>,
-    x_plus: Vec<f64>,
-    F2: Vec<f64>,
+    x_minus: &'a [f64],
+    x_plus: &'a [f64],
+    F2: [f64; 2],
     step_length: f64,
     step_height: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     distance_to_fixed_point: Option<f64>,
 }
 
-fn concat<const N: usize>(a: &SVector<f64, N>, b: &SVector<f64, N>) -> Vec<f64> {
-    a.iter().chain(b.iter()).copied().collect()
+/// What `simulate --json` prints of a trajectory (the command adds the slope and terrain).
+fn trajectory_json(t: &Trajectory) -> Value {
+    let steps: Vec<StepJson<'_>> = t
+        .steps
+        .iter()
+        .map(|s| StepJson {
+            t_start: s.t_start,
+            t_impact: s.t_impact,
+            x_minus: &s.x_minus,
+            x_plus: &s.x_plus,
+            F2: s.impulse,
+            step_length: s.step_length,
+            step_height: s.step_height,
+            distance_to_fixed_point: s.distance_to_fixed_point,
+        })
+        .collect();
+    json!({
+        "model": t.model,
+        "steps": steps,
+        "outcome": outcome_json(&t.outcome),
+        "energy_start": t.energy.0,
+        "energy_end": t.energy.1,
+        "t_end": t.t_end,
+        "rhs_evaluations": t.evaluations,
+    })
 }
 
-pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
-    let t = match outcome {
-        Outcome::StepLimit { .. } => None,
-        Outcome::StartsInsideGround { .. } => Some(0.0),
-        Outcome::TimeLimit { t }
-        | Outcome::Fell { t, .. }
-        | Outcome::InvalidImpact { t, .. }
-        | Outcome::ImpactFailed { t, .. }
-        | Outcome::NonFinite { t }
-        | Outcome::ControllerFailed { t, .. }
-        | Outcome::DynamicsFailed { t, .. }
-        | Outcome::IntegratorStalled { t, .. }
-        | Outcome::TorqueLimit { t, .. } => Some(*t),
-    };
-    json!({ "kind": outcome.kind(), "t": t, "message": outcome.to_string() })
-}
-
-impl RobotVisitor for Run<'_> {
-    type Output = Result<Report>;
-
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Result<Report> {
-        let given = self.start.as_ref().map(|(q, dq)| (SVector::<f64, N>::from_column_slice(q), SVector::<f64, N>::from_column_slice(dq)));
-        let (q0, dq0, sim, fixed_point) = match &self.control {
-            None => {
-                let (q0, dq0) = given.expect("a passive run has a start state");
-                let sim = simulate_on(robot, &ZeroTorque, &q0, &dq0, &self.config, self.terrain.terrain());
-                (q0, dq0, sim, None)
-            }
-            Some(control) => {
-                let gait = control.file.gait::<M>()?;
-                let zd = analyze_zero_dynamics(robot, &gait, DEFAULT_NODES)?;
-                if !zd.exists {
-                    bail!("the gait has no periodic orbit (zeta does not stay positive along the step)");
-                }
-                let (q0, dq0) = match given {
-                    Some(start) => start,
-                    None => {
-                        let impact = impact_map(robot, &zd.q_minus, &zd.dq_minus, f64::INFINITY)?;
-                        (impact.q_plus, impact.dq_plus)
-                    }
-                };
-                let (q0, dq0) = perturb(&q0, &dq0, &control.perturbation);
-                let controller = HzdController::new(robot, &gait, control.gains);
-                let sim = simulate_on(robot, &controller, &q0, &dq0, &self.config, self.terrain.terrain());
-                (q0, dq0, sim, Some((zd.q_minus, zd.dq_minus)))
-            }
-        };
-        let (q1, dq1) = biped_runtime::simulate::split(&sim.final_state);
-        let (energy_start, energy_end) = (energy(robot, &q0, &dq0), energy(robot, &q1, &dq1));
-        let steps: Vec<StepJson> = sim
-            .steps
-            .iter()
-            .map(|s| StepJson {
-                t_start: s.t_start,
-                t_impact: s.t_impact,
-                x_minus: concat(&s.q_minus, &s.dq_minus),
-                x_plus: concat(&s.q_plus, &s.dq_plus),
-                F2: s.impulse.iter().copied().collect(),
-                step_length: s.step_length,
-                step_height: s.step_height,
-                distance_to_fixed_point: fixed_point.map(|(q, dq)| distance_to_fixed_point(&s.q_minus, &s.dq_minus, &q, &dq)),
-            })
-            .collect();
-        let json = json!({
-            "model": robot.name(),
-            "steps": &steps,
-            "outcome": outcome_json(&sim.outcome),
-            "energy_start": energy_start,
-            "energy_end": energy_end,
-            "t_end": sim.t_end,
-            "rhs_evaluations": sim.stats.evaluations,
-        });
-        let mut text = format!("{} steps; {}\n", sim.steps.len(), sim.outcome);
-        for (i, s) in steps.iter().enumerate() {
-            let distance = s.distance_to_fixed_point.map_or(String::new(), |d| format!(", {d:.3e} from the fixed point"));
-            text += &format!(
-                "step {:>3}: impact at t = {:.6} s, step length {:.4} m, impulse [{:.4}, {:.4}] N s{distance}\n",
-                i + 1,
-                s.t_impact,
-                s.step_length,
-                s.F2[0],
-                s.F2[1]
-            );
-        }
+fn trajectory_text(t: &Trajectory) -> String {
+    let mut text = format!("{} steps; {}\n", t.steps.len(), t.outcome);
+    for (i, s) in t.steps.iter().enumerate() {
+        let distance = s.distance_to_fixed_point.map_or(String::new(), |d| format!(", {d:.3e} from the fixed point"));
         text += &format!(
-            "energy {energy_start:.9} J at the start, {energy_end:.9} J at the end ({} right-hand-side evaluations)",
-            sim.stats.evaluations
+            "step {:>3}: impact at t = {:.6} s, step length {:.4} m, impulse [{:.4}, {:.4}] N s{distance}\n",
+            i + 1,
+            s.t_impact,
+            s.step_length,
+            s.impulse[0],
+            s.impulse[1]
         );
-        let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
-        Ok(Report { json, text, csv })
     }
-}
-
-/// The samples as CSV with a header row: `t, q..., dq..., u..., F_t, F_n, step`.
-pub(crate) fn trajectory_csv<const N: usize, const M: usize>(names: &[&str], samples: &[Sample<N, M>]) -> String {
-    let mut csv = String::from("t");
-    for n in names {
-        csv += &format!(",{n}");
-    }
-    for n in names {
-        csv += &format!(",d{n}");
-    }
-    for i in 0..M {
-        csv += &format!(",u{}", i + 1);
-    }
-    csv += ",F_t,F_n,step\n";
-    for s in samples {
-        let row: Vec<String> = std::iter::once(s.t)
-            .chain(s.q.iter().copied())
-            .chain(s.dq.iter().copied())
-            .chain(s.u.iter().copied())
-            .chain(s.ground_force.iter().copied())
-            .map(|v| v.to_string())
-            .collect();
-        csv += &format!("{},{}\n", row.join(","), s.step);
-    }
-    csv
+    text += &format!(
+        "energy {:.9} J at the start, {:.9} J at the end ({} right-hand-side evaluations)",
+        t.energy.0, t.energy.1, t.evaluations
+    );
+    text
 }

@@ -7,7 +7,7 @@ use crate::limits_arg::LimitArgs;
 use crate::numbers::parse_assignment;
 use crate::optimize::{design_target, load_problem};
 use crate::report::{Record, Skeleton, write_figures};
-use crate::simulate::{outcome_json, parse_perturbation, trajectory_csv};
+use crate::simulate::{outcome_json, parse_perturbation};
 use anyhow::{Context, Result, bail};
 use biped::analysis::analyze_on_slope;
 use biped::design::Target;
@@ -292,7 +292,7 @@ impl RobotVisitor for Walk<'_> {
         let controller = HzdController::new(robot, &gait, self.gains);
         let sim = simulate_on(robot, &controller, &q0, &dq0, &config, self.terrain.terrain());
         let record = Record::from_simulation(robot, &gait, zd, &sim, self.friction);
-        let csv = trajectory_csv(&robot.coordinate_names(), &sim.samples);
+        let csv = biped::simulation::Samples::from(&sim.samples[..]).csv(&robot.coordinate_names());
         let peaks = peaks(&sim.samples);
         timings.simulation = clock.elapsed().as_secs_f64();
         Ok(WalkRun {

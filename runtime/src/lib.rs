@@ -13,7 +13,7 @@ pub mod impact;
 pub mod linalg;
 pub mod ode;
 pub mod optimize;
-mod parallel;
+pub mod parallel;
 pub mod passive;
 mod robot;
 pub mod robustness;

@@ -3,7 +3,7 @@
 
 /// The values of `f` at `0..n`, in order, computed on up to `available_parallelism` threads
 /// (each takes every k-th index, so the result does not depend on the thread count).
-pub(crate) fn map_indices<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+pub fn map_indices<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
     let workers = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, n.max(1));
     if workers == 1 {
         return (0..n).map(f).collect();

@@ -254,14 +254,14 @@ struct Slice {
 
 impl Analysis for Slice {
     /// The cells computed, and the steps they walked.
-    type Output = (Computed, usize);
+    type Output = Result<(Computed, usize)>;
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
         controller: &C,
         fixed: &FixedPoint<N>,
-    ) -> Result<Self::Output> {
+    ) -> Self::Output {
         let (q, dq) = &fixed.post_impact;
         let value = |k: usize| if k < N { q[k] } else { dq[k - N] };
         let centre = (value(self.axes[0]), value(self.axes[1]));

@@ -13,12 +13,11 @@ use crate::gains_arg::GainArgs;
 use crate::numbers::{parse_assignment, parse_slope};
 use crate::report::{Formats, PageFigure};
 use anyhow::{Context, Result, bail};
+pub(crate) use biped::walker::Analysis;
+use biped::walker::Walker;
 use biped::{GaitFile, Model};
-use biped_model::{PassiveVisitor, RobotVisitor};
-use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
-use biped_runtime::passive::{PassiveConfig, StartSearch, find_start, passive_gait};
-use biped_runtime::robustness::FixedPoint;
-use biped_runtime::{Controller, OnSlope, Robot, SimConfig, ZeroTorque};
+use biped_runtime::SimConfig;
+use biped_runtime::hzd::Gains;
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -158,19 +157,6 @@ pub(crate) struct GaitSource {
     params: Vec<(String, f64)>,
 }
 
-/// What an analysis sees: the robot (on its slope), its controller and the gait's fixed point.
-pub(crate) trait Analysis {
-    /// What it computes.
-    type Output;
-    /// Runs it.
-    fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
-        self,
-        robot: &R,
-        controller: &C,
-        fixed: &FixedPoint<N>,
-    ) -> Result<Self::Output>;
-}
-
 /// A resolved source: the model, its parameters and slope.
 pub(crate) struct Resolved {
     pub(crate) model: Model,
@@ -232,7 +218,7 @@ impl GaitSource {
     }
 
     /// Runs `analysis` on the resolved gait with the walking settings `simulation`.
-    pub(crate) fn run<A: Analysis>(&self, resolved: &Resolved, simulation: SimConfig, analysis: A) -> Result<A::Output> {
+    pub(crate) fn run<T, A: Analysis<Output = Result<T>>>(&self, resolved: &Resolved, simulation: SimConfig, analysis: A) -> Result<T> {
         self.run_with_gains(resolved, self.gains_for(resolved)?, simulation, analysis)
     }
 
@@ -245,57 +231,19 @@ impl GaitSource {
     }
 
     /// [`Self::run`] with the HZD controller's gains `gains`.
-    pub(crate) fn run_with_gains<A: Analysis>(
+    pub(crate) fn run_with_gains<T, A: Analysis<Output = Result<T>>>(
         &self,
         resolved: &Resolved,
         gains: Gains,
         simulation: SimConfig,
         analysis: A,
-    ) -> Result<A::Output> {
+    ) -> Result<T> {
         let simulation = self.simulation(simulation);
-        match &resolved.gait {
-            Some(file) => {
-                let visitor = Hzd { file, gains, analysis };
-                resolved.model.visit(&resolved.parameters, resolved.slope, visitor)?
-            }
-            None => resolved.model.visit_passive(&resolved.parameters, Passive { slope: resolved.slope, simulation, analysis })?,
-        }
-    }
-}
-
-struct Hzd<'a, A> {
-    file: &'a GaitFile,
-    gains: Gains,
-    analysis: A,
-}
-
-impl<A: Analysis> RobotVisitor for Hzd<'_, A> {
-    type Output = Result<A::Output>;
-
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
-        let gait = self.file.gait::<M>()?;
-        let fixed = FixedPoint::of_hzd_gait(robot, &gait)?;
-        let controller = HzdController::new(robot, &gait, self.gains);
-        self.analysis.run(robot, &controller, &fixed)
-    }
-}
-
-struct Passive<A> {
-    slope: f64,
-    simulation: SimConfig,
-    analysis: A,
-}
-
-impl<A: Analysis> PassiveVisitor for Passive<A> {
-    type Output = Result<A::Output>;
-
-    fn visit<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
-        let config = PassiveConfig::default();
-        let sloped = OnSlope::new(robot, self.slope)?;
-        let start = find_start(robot, self.slope, &StartSearch::default(), &config)?;
-        let gait = passive_gait(&sloped, &start, 1, &config)?;
-        let fixed = FixedPoint::from_post_impact(&sloped, &ZeroTorque, gait.fixed_point(), &self.simulation)?;
-        self.analysis.run(&sloped, &ZeroTorque, &fixed)
+        let walker = match &resolved.gait {
+            Some(gait) => Walker::Hzd { gait, gains },
+            None => Walker::Passive,
+        };
+        resolved.model.analyze_walker(&resolved.parameters, resolved.slope, walker, &simulation, analysis)?
     }
 }
 

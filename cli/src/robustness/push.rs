@@ -224,14 +224,14 @@ struct Search {
 }
 
 impl Analysis for Search {
-    type Output = Computed;
+    type Output = Result<Computed>;
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
         controller: &C,
         fixed: &FixedPoint<N>,
-    ) -> Result<Computed> {
+    ) -> Self::Output {
         let mut config = PushConfig::for_mass(robot.total_mass());
         config.recovery = self.recovery;
         if let Some(max) = self.max_impulse {

@@ -183,14 +183,14 @@ struct Walks {
 }
 
 impl Analysis for Walks {
-    type Output = Computed;
+    type Output = Result<Computed>;
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
         controller: &C,
         fixed: &FixedPoint<N>,
-    ) -> Result<Self::Output> {
+    ) -> Self::Output {
         let total = self.sigmas.len() * self.trials;
         compute_units(&self.path, &self.header, self.split, total, ("rough ground", "walks"), |units| {
             let mut results = Vec::with_capacity(units.len());

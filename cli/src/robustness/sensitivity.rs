@@ -109,14 +109,14 @@ struct Measure {
 }
 
 impl Analysis for Measure {
-    type Output = Value;
+    type Output = Result<Value>;
 
     fn run<R: Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
         robot: &R,
         controller: &C,
         fixed: &FixedPoint<N>,
-    ) -> Result<Value> {
+    ) -> Self::Output {
         let step = linearize_step(robot, controller, fixed, &self.simulation)?;
         let norm = sensitivity_norm(&step);
         let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
