@@ -2,9 +2,9 @@
 //! dynamics, the full-order map and how the gait moves with the slope.
 
 use crate::error::Error;
+use crate::gait_file::AnalysisRecord;
 use crate::{GaitFile, Model};
 use biped_model::RobotVisitor;
-use crate::gait_file::AnalysisRecord;
 use biped_runtime::OnSlope;
 use biped_runtime::hzd::poincare::PoincareConfig;
 use biped_runtime::hzd::{Gains, Gait, GaitAnalysis, VirtualConstraints, analyze_gait_with, slope_sensitivity};

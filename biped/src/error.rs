@@ -3,9 +3,9 @@
 use biped_codegen::SpecError;
 use biped_model::VisitError;
 use biped_runtime::SlopeError;
+use biped_runtime::hzd::{AdmissibilityError, AnalysisError, GaitError};
 use biped_runtime::passive::PassiveError;
 use biped_runtime::robustness::FixedPointError;
-use biped_runtime::hzd::{AdmissibilityError, AnalysisError, GaitError};
 use biped_runtime::variational::DerivativeError;
 use std::path::PathBuf;
 
@@ -109,6 +109,9 @@ pub enum Error {
     /// The passive gait could not be found.
     #[error(transparent)]
     Passive(#[from] PassiveError),
+    /// A push point the model cannot take.
+    #[error(transparent)]
+    PushPoint(#[from] crate::push_point::PushPointError),
 }
 
 /// Why a model cannot walk under HZD control.

@@ -25,6 +25,7 @@ mod inertia;
 mod model;
 pub mod passive;
 pub mod problem;
+pub mod push_point;
 pub mod simulation;
 mod skeleton;
 pub mod urdf;

@@ -75,4 +75,3 @@ pub fn gait_record<const N: usize>(gait: &PassiveGait<N>) -> Value {
         })).collect::<Vec<_>>(),
     })
 }
-

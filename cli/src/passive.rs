@@ -9,8 +9,8 @@ use biped::Model;
 use biped::gait_file::SensitivityRecord;
 use biped_model::PassiveVisitor;
 use biped_runtime::passive::{
-    Branch, ContinuationConfig, DiagramColumn, DiagramConfig, PassiveConfig, PassiveGait, StartSearch, bifurcation_diagram,
-    continue_in_slope, find_start, passive_gait, slope_sensitivity, start_from_branches,
+    Branch, ContinuationConfig, DiagramColumn, DiagramConfig, PassiveConfig, StartSearch, bifurcation_diagram, continue_in_slope,
+    find_start, passive_gait, slope_sensitivity, start_from_branches,
 };
 use biped_runtime::simulate::{SimConfig, simulate};
 use biped_runtime::{OnSlope, Robot, ZeroTorque};

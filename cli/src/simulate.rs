@@ -177,7 +177,7 @@ pub(crate) fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<V
 
 /// The outcome as `{kind, t, message}`.
 pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
-    biped::simulation::outcome_record(outcome)
+    simulation::outcome_record(outcome)
 }
 
 /// One step in JSON.
@@ -235,9 +235,7 @@ fn trajectory_text(t: &Trajectory) -> String {
             s.impulse[1]
         );
     }
-    text += &format!(
-        "energy {:.9} J at the start, {:.9} J at the end ({} right-hand-side evaluations)",
-        t.energy.0, t.energy.1, t.evaluations
-    );
+    text +=
+        &format!("energy {:.9} J at the start, {:.9} J at the end ({} right-hand-side evaluations)", t.energy.0, t.energy.1, t.evaluations);
     text
 }

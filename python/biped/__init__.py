@@ -21,13 +21,13 @@ from ._native import AnalysisError, BipedError, DesignError, Robot, SimulationEr
 from ._gait import Gait, gains_pair, state_index
 from ._records import Analysis, Outcome, PassiveGait, Record, Step
 from ._api import Trajectory, Walks, analyze, design, passive, simulate, walk_many
-from ._robustness import CONVERGED, FAILED, NEITHER, Basin, Passage, basin, mfpt
+from ._robustness import CONVERGED, FAILED, NEITHER, Basin, Passage, Push, basin, mfpt, push
 
 BUILT_IN = ("three_link", "compass_gait", "rabbit")
 
 __all__ = [
-    "Robot", "Gait", "design", "analyze", "passive", "simulate", "walk_many", "basin", "mfpt",
-    "Trajectory", "Walks", "Analysis", "PassiveGait", "Outcome", "Step", "Record", "Basin", "Passage",
+    "Robot", "Gait", "design", "analyze", "passive", "simulate", "walk_many", "basin", "mfpt", "push",
+    "Trajectory", "Walks", "Analysis", "PassiveGait", "Outcome", "Step", "Record", "Basin", "Passage", "Push",
     "BipedError", "DesignError", "AnalysisError", "SimulationError",
     "CONVERGED", "FAILED", "NEITHER", "BUILT_IN", "cores", "gains_pair", "state_index",
 ]

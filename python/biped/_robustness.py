@@ -246,3 +246,102 @@ def mfpt(robot: Robot, gait: Optional[GaitLike] = None, **options: Any) -> Passa
     same shape at every sigma (``seed``). ``biped.distributed.mfpt`` runs the same on Dask."""
     request = passage_request(robot, gait, **options)
     return assemble_passage(request, [request.compute()])
+
+
+@dataclass(frozen=True)
+class PushRequest:
+    """A push search, resolved: unit ``2k`` pushes forward at ``phases[k]``, ``2k + 1`` backward."""
+
+    robot: Robot
+    gait: Optional[str]
+    phases: Tuple[float, ...]
+    point: str
+    steps: int
+    tolerance: float
+    max_impulse: Optional[float]
+    slope: Optional[float]
+    gains: Optional[Tuple[float, float]]
+    options: Dict[str, Any]
+
+    @property
+    def units(self) -> int:
+        return 2 * len(self.phases)
+
+    def compute(self, units: Optional[Sequence[int]] = None) -> Dict[str, Any]:
+        """The limits of ``units`` (all when None)."""
+        return _native.push(self.robot, list(self.phases), gait=self.gait, slope=self.slope, gains=self.gains, point=self.point,
+                            steps=self.steps, tolerance=self.tolerance, max_impulse=self.max_impulse,
+                            units=None if units is None else [int(u) for u in units], **self.options)
+
+
+def push_request(
+    robot: Robot,
+    gait: Optional[GaitLike] = None,
+    *,
+    phases: Any = 20,
+    point: str = "hip",
+    steps: int = 20,
+    tolerance: float = 1e-3,
+    max_impulse: Optional[float] = None,
+    slope: Optional[float] = None,
+    gains: Any = None,
+    mu: Optional[float] = None,
+    torque_limit: Optional[float] = None,
+) -> PushRequest:
+    """The request that ``push`` computes (``biped.distributed`` splits it)."""
+    if isinstance(phases, int):
+        if not 1 <= phases <= 1000:
+            raise ValueError(f"phases must lie in 1..=1000, got {phases}")
+        phases = [k / phases for k in range(phases)]
+    options: Dict[str, Any] = {"torque_limit": torque_limit}
+    if mu is not None:
+        options["mu"] = mu
+    return PushRequest(robot, _gait_json(gait), tuple(float(p) for p in phases), point, int(steps), float(tolerance), max_impulse, slope,
+                       gains_pair(gains), options)
+
+
+@dataclass(frozen=True)
+class Push:
+    """The largest horizontal impulse (N s) survived at each phase of the step (fractions of its
+    ``step_duration``), ``forward`` and ``backward``, at ``point``; ``forward_failure[k]`` (and
+    backward) is how the smallest failing impulse failed (None when every impulse up to
+    ``max_impulse`` survived), at ``forward_failed_at[k]`` N s."""
+
+    phases: np.ndarray
+    point: str
+    forward: np.ndarray
+    backward: np.ndarray
+    forward_failed_at: np.ndarray
+    backward_failed_at: np.ndarray
+    forward_failure: List[Optional[str]]
+    backward_failure: List[Optional[str]]
+    step_duration: float
+    max_impulse: float
+    resolution: float
+
+
+def assemble_push(request: PushRequest, parts: Sequence[Dict[str, Any]]) -> Push:
+    """The search from its parts, in any order and split."""
+    n = len(request.phases)
+    survived = np.full((n, 2), np.nan)
+    failed_at = np.full((n, 2), np.nan)
+    failure: List[List[Optional[str]]] = [[None, None] for _ in range(n)]
+    seen = np.zeros((n, 2), dtype=bool)
+    for part in parts:
+        for u, s, f, kind in zip(part["unit"], part["survived"], part["failed_impulse"], part["failed_kind"]):
+            k, d = divmod(int(u), 2)
+            survived[k, d], failed_at[k, d], failure[k][d], seen[k, d] = s, f, kind, True
+    if not seen.all():
+        raise ValueError(f"{int((~seen).sum())} of the {2 * n} pushes were not computed")
+    first = parts[0]
+    return Push(np.asarray(request.phases), request.point, survived[:, 0], survived[:, 1], failed_at[:, 0], failed_at[:, 1],
+                [f[0] for f in failure], [f[1] for f in failure], first["step_duration"], first["max_impulse"], first["resolution"])
+
+
+def push(robot: Robot, gait: Optional[GaitLike] = None, **options: Any) -> Push:
+    """The largest horizontal impulse survived at each of ``phases`` (a count, evenly spaced in
+    [0, 1), or the fractions), forward and backward, applied at ``point`` (``"hip"``, ``"com"``,
+    ``"torso"``), the robot to converge back within ``steps`` steps, as ``biped robustness
+    push``. ``biped.distributed.push`` runs the same on Dask."""
+    request = push_request(robot, gait, **options)
+    return assemble_push(request, [request.compute()])

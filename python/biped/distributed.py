@@ -16,7 +16,8 @@ from typing import Any, List, Optional, Sequence
 
 from ._api import GaitLike
 from ._native import Robot
-from ._robustness import Basin, Passage, assemble_basin, assemble_passage, basin_request, passage_request
+from ._robustness import (Basin, Passage, Push, assemble_basin, assemble_passage, assemble_push, basin_request, passage_request,
+                          push_request)
 
 
 def _chunks(units: int, client: Any, chunk: Optional[int], min_chunk: int) -> List[List[int]]:
@@ -50,3 +51,10 @@ def mfpt(client: Any, robot: Robot, gait: Optional[GaitLike] = None, *, chunk: O
     """``biped.mfpt`` with its walks computed on ``client``'s workers, ``chunk`` walks a task."""
     request = passage_request(robot, gait, **options)
     return assemble_passage(request, _run(client, request, _chunks(request.units, client, chunk, min_chunk)))
+
+
+def push(client: Any, robot: Robot, gait: Optional[GaitLike] = None, *, chunk: Optional[int] = None, min_chunk: int = 1,
+         **options: Any) -> Push:
+    """``biped.push`` with its phases and directions computed on ``client``'s workers."""
+    request = push_request(robot, gait, **options)
+    return assemble_push(request, _run(client, request, _chunks(request.units, client, chunk, min_chunk)))

@@ -28,13 +28,16 @@ pub(crate) fn matrix(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Array2<f6
 }
 
 /// A nalgebra matrix as a 2-D array.
-pub(crate) fn array2<'py, R: Dim, C: Dim, S: RawStorage<f64, R, C>>(py: Python<'py>, m: &Matrix<f64, R, C, S>) -> Bound<'py, PyArray2<f64>> {
+pub(crate) fn array2<'py, R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    py: Python<'py>,
+    m: &Matrix<f64, R, C, S>,
+) -> Bound<'py, PyArray2<f64>> {
     let (rows, columns) = m.shape();
     Array2::from_shape_fn((rows, columns), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
 
 /// Row-major values as a `rows x columns` array.
 pub(crate) fn rows_of<'py>(py: Python<'py>, values: Vec<f64>, columns: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows = if columns == 0 { 0 } else { values.len() / columns };
+    let rows = values.len().checked_div(columns).unwrap_or(0);
     Ok(Array2::from_shape_vec((rows, columns), values).map_err(|e| value_error(e.to_string()))?.into_pyarray(py))
 }

@@ -25,6 +25,11 @@ pub(crate) fn gains(given: Option<(f64, f64)>, file: Option<&GaitFile>) -> PyRes
     }
 }
 
+/// A friction coefficient: positive (infinite is a ground that never slips).
+pub(crate) fn friction(mu: f64) -> PyResult<f64> {
+    if mu > 0.0 { Ok(mu) } else { Err(value_error(format!("mu must be a positive friction coefficient, got {mu}"))) }
+}
+
 /// A positive, finite number, or an error naming it.
 pub(crate) fn positive(what: &str, value: f64) -> PyResult<f64> {
     if value > 0.0 && value.is_finite() { Ok(value) } else { Err(value_error(format!("{what} must be positive, got {value}"))) }
@@ -86,7 +91,14 @@ pub(crate) fn design(
 /// differences when `jacobian == "differences"`.
 #[pyfunction]
 #[pyo3(signature = (robot, gait, gains = None, slope = None, jacobian = "exact"))]
-pub(crate) fn analyze(py: Python<'_>, robot: &Robot, gait: &str, gains: Option<(f64, f64)>, slope: Option<f64>, jacobian: &str) -> PyResult<String> {
+pub(crate) fn analyze(
+    py: Python<'_>,
+    robot: &Robot,
+    gait: &str,
+    gains: Option<(f64, f64)>,
+    slope: Option<f64>,
+    jacobian: &str,
+) -> PyResult<String> {
     let file = gait_file(robot, gait)?;
     let gains = self::gains(gains, Some(&file))?;
     let slope = file.slope_or(slope);
@@ -106,9 +118,7 @@ pub(crate) fn analyze(py: Python<'_>, robot: &Robot, gait: &str, gains: Option<(
 #[pyfunction]
 #[pyo3(signature = (robot, slope, guess = None, mu = biped_runtime::DEFAULT_FRICTION))]
 pub(crate) fn passive(py: Python<'_>, robot: &Robot, slope: f64, guess: Option<Vec<f64>>, mu: f64) -> PyResult<String> {
-    if !(mu > 0.0) {
-        return Err(value_error(format!("mu must be a positive friction coefficient, got {mu}")));
-    }
+    friction(mu)?;
     let (model, parameters) = robot.snapshot();
     let record = py.detach(move || biped::passive::find(&model, &parameters, slope, guess.as_deref(), mu)).map_err(to_py)?;
     Ok(record.to_string())
@@ -129,7 +139,10 @@ struct Shape<'a>(&'a GaitFile);
 impl biped_model::RobotVisitor for Shape<'_> {
     type Output = Result<(), biped_runtime::hzd::GaitError>;
 
-    fn visit<R: biped_runtime::hzd::VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, _: &R) -> Self::Output {
+    fn visit<R: biped_runtime::hzd::VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+        self,
+        _: &R,
+    ) -> Self::Output {
         self.0.gait::<M>().map(|_| ())
     }
 }

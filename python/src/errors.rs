@@ -8,7 +8,12 @@ use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyValueError
 use pyo3::prelude::*;
 
 create_exception!(biped, BipedError, PyException, "An outcome of biped that is an error (the base of biped's own exceptions).");
-create_exception!(biped, DesignError, BipedError, "A gait design failed: the optimizer did not converge, or no gains make the gait stable.");
+create_exception!(
+    biped,
+    DesignError,
+    BipedError,
+    "A gait design failed: the optimizer did not converge, or no gains make the gait stable."
+);
 create_exception!(biped, AnalysisError, BipedError, "A gait or a passive walker could not be analyzed.");
 create_exception!(biped, SimulationError, BipedError, "A simulation had nothing to start from (a gait with no periodic orbit, say).");
 

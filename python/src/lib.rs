@@ -23,6 +23,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(simulate::simulate, module)?)?;
     module.add_function(wrap_pyfunction!(simulate::walk_many, module)?)?;
     module.add_function(wrap_pyfunction!(robustness::basin, module)?)?;
+    module.add_function(wrap_pyfunction!(robustness::push, module)?)?;
     module.add_function(wrap_pyfunction!(robustness::first_passages, module)?)?;
     module.add_function(wrap_pyfunction!(robustness::estimate_passage, module)?)?;
     module.add_function(wrap_pyfunction!(robustness::trial_seed, module)?)?;

@@ -100,8 +100,13 @@ impl Robot {
     /// A robot from a model file (TOML), evaluated on its symbolic derivation.
     #[staticmethod]
     fn from_file(path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| if e.kind() == std::io::ErrorKind::NotFound { PyFileNotFoundError::new_err(format!("reading {}: {e}", path.display())) } else { pyo3::exceptions::PyOSError::new_err(format!("reading {}: {e}", path.display())) })?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                PyFileNotFoundError::new_err(format!("reading {}: {e}", path.display()))
+            } else {
+                pyo3::exceptions::PyOSError::new_err(format!("reading {}: {e}", path.display()))
+            }
+        })?;
         Self::build(Source::File { text, file: path.display().to_string() })
     }
 
@@ -200,12 +205,22 @@ impl Robot {
 
     /// ``ddq = D^-1 (B u - C dq - G)``, the stance foot pinned; ``u`` one torque per motor.
     #[pyo3(signature = (q, dq, u, *, slope = 0.0))]
-    fn forward_dynamics(&self, py: Python<'_>, q: &Bound<'_, PyAny>, dq: &Bound<'_, PyAny>, u: &Bound<'_, PyAny>, slope: f64) -> PyResult<Py<PyAny>> {
+    fn forward_dynamics(
+        &self,
+        py: Python<'_>,
+        q: &Bound<'_, PyAny>,
+        dq: &Bound<'_, PyAny>,
+        u: &Bound<'_, PyAny>,
+        slope: f64,
+    ) -> PyResult<Py<PyAny>> {
         let (q, dq) = (self.state("q", q)?, self.state("dq", dq)?);
         let u = vector(u).map_err(|e| value_error(format!("u: {e}")))?;
         let motors = self.model.spec().actuators.len();
         if u.len() != motors || u.iter().any(|x| !x.is_finite()) {
-            return Err(value_error(format!("u needs {motors} finite torques (one per motor: {}), got {u:?}", self.actuators().join(", "))));
+            return Err(value_error(format!(
+                "u needs {motors} finite torques (one per motor: {}), got {u:?}",
+                self.actuators().join(", ")
+            )));
         }
         self.compute(slope, Quantity::ForwardDynamics, q, dq, u)?.into_py(py)
     }
@@ -255,9 +270,17 @@ impl Robot {
     /// ``q_plus``, ``dq_plus``, ``F2`` (the impulse ``[tangential, normal]``, N s), ``valid`` and
     /// ``invalid_because`` (the friction check uses ``mu``).
     #[pyo3(signature = (q, dq, *, mu = biped_runtime::DEFAULT_FRICTION, slope = 0.0))]
-    fn impact<'py>(&self, py: Python<'py>, q: &Bound<'_, PyAny>, dq: &Bound<'_, PyAny>, mu: f64, slope: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn impact<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'_, PyAny>,
+        dq: &Bound<'_, PyAny>,
+        mu: f64,
+        slope: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let (q, dq) = (self.state("q", q)?, self.state("dq", dq)?);
-        let Value::Impact { q_plus, dq_plus, impulse, invalid_because } = self.compute(slope, Quantity::Impact(mu), q, dq, Vec::new())? else {
+        let Value::Impact { q_plus, dq_plus, impulse, invalid_because } = self.compute(slope, Quantity::Impact(mu), q, dq, Vec::new())?
+        else {
             unreachable!("the impact quantity gives an impact")
         };
         let dict = PyDict::new(py);
@@ -273,7 +296,14 @@ impl Robot {
     /// ``B``, ``kinetic_energy``, ``potential_energy``, ``swing_foot``, ``swing_foot_jacobian``,
     /// ``De``, ``E2``, ``impact``), as numpy arrays.
     #[pyo3(signature = (q, dq = None, *, mu = biped_runtime::DEFAULT_FRICTION, slope = 0.0))]
-    fn eval<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, dq: Option<&Bound<'py, PyAny>>, mu: f64, slope: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn eval<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        dq: Option<&Bound<'py, PyAny>>,
+        mu: f64,
+        slope: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let dq_values = self.velocities(dq)?;
         let dq = PyArray1::from_vec(py, dq_values).into_any();
         let dict = PyDict::new(py);
@@ -312,7 +342,15 @@ impl Robot {
             Source::BuiltIn(name) => (Some(name.clone()), None, None),
             Source::File { text, file } => (None, Some(text.clone()), Some(file.clone())),
         };
-        let args = PyTuple::new(py, [name.into_pyobject(py)?.into_any(), text.into_pyobject(py)?.into_any(), file.into_pyobject(py)?.into_any(), this.parameters.clone().into_pyobject(py)?.into_any()])?;
+        let args = PyTuple::new(
+            py,
+            [
+                name.into_pyobject(py)?.into_any(),
+                text.into_pyobject(py)?.into_any(),
+                file.into_pyobject(py)?.into_any(),
+                this.parameters.clone().into_pyobject(py)?.into_any(),
+            ],
+        )?;
         Ok((restore, args))
     }
 

@@ -2,12 +2,12 @@
 //! compute any subset of a run, here or on another machine, and join the parts: each unit's
 //! result depends on the unit alone.
 
-use crate::design::{gait_file, gains};
+use crate::design::{friction, gains, gait_file};
 use crate::errors::{to_py, value_error};
 use crate::robot::Robot;
 use crate::simulate::walking_config;
 use biped::walker::{Analysis, Walker};
-use biped_runtime::robustness::{BasinConfig, Class, FixedPoint, Verdict, basin_cells};
+use biped_runtime::robustness::{BasinConfig, Class, FixedPoint, PushConfig, PushLimit, Verdict, basin_cells, push_limits, push_setup};
 use biped_runtime::{Controller, Outcome, SimConfig};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -72,9 +72,7 @@ pub(crate) fn basin<'py>(
     if !(tolerance > 0.0 && tolerance < 1.0) {
         return Err(value_error(format!("tolerance must lie in (0, 1), got {tolerance}")));
     }
-    if !(mu > 0.0) {
-        return Err(value_error(format!("mu must be a positive friction coefficient, got {mu}")));
-    }
+    friction(mu)?;
     let source = Source::new(robot, gait, slope, gains)?;
     let base = BasinConfig::default().simulation;
     let simulation = walking_config(base, base.integrator.rtol, mu, torque_limit)?;
@@ -136,7 +134,15 @@ impl Analysis for Slice<'_> {
         fixed: &FixedPoint<N>,
     ) -> Self::Output {
         let (q, dq) = &fixed.post_impact;
-        let value = |k: usize| if k < N { q[k] } else if k < 2 * N { dq[k - N] } else { f64::NAN };
+        let value = |k: usize| {
+            if k < N {
+                q[k]
+            } else if k < 2 * N {
+                dq[k - N]
+            } else {
+                f64::NAN
+            }
+        };
         let centre = (value(self.axes[0]), value(self.axes[1]));
         let around = |v: f64| {
             let half = (0.2 * v.abs()).max(0.1);
@@ -171,12 +177,10 @@ pub(crate) fn first_passages<'py>(
     if !(1..=1_000_000).contains(&max_steps) {
         return Err(value_error(format!("max_steps must lie in 1..=1000000, got {max_steps}")));
     }
-    if !(sigma >= 0.0 && sigma <= 0.1) {
+    if !(0.0..=0.1).contains(&sigma) {
         return Err(value_error(format!("sigma must lie in [0, 0.1] m, got {sigma}")));
     }
-    if !(mu > 0.0) {
-        return Err(value_error(format!("mu must be a positive friction coefficient, got {mu}")));
-    }
+    friction(mu)?;
     let source = Source::new(robot, gait, slope, gains)?;
     let base = BasinConfig::default().simulation;
     let simulation = walking_config(base, base.integrator.rtol, mu, torque_limit)?;
@@ -207,7 +211,16 @@ impl Analysis for Walks<'_> {
         controller: &C,
         fixed: &FixedPoint<N>,
     ) -> Self::Output {
-        biped_runtime::robustness::first_passages(robot, controller, fixed, self.sigma, self.trials, self.seed, self.max_steps, &self.simulation)
+        biped_runtime::robustness::first_passages(
+            robot,
+            controller,
+            fixed,
+            self.sigma,
+            self.trials,
+            self.seed,
+            self.max_steps,
+            &self.simulation,
+        )
     }
 }
 
@@ -235,4 +248,94 @@ pub(crate) fn estimate_passage<'py>(py: Python<'py>, steps: Vec<usize>, fell: Ve
 #[pyfunction]
 pub(crate) fn trial_seed(seed: u64, trial: usize) -> u64 {
     biped_runtime::robustness::trial_seed(seed, trial)
+}
+
+/// The largest horizontal impulse survived at each of `phases` (fractions of the nominal step's
+/// duration), forward and backward, applied at `point` (`"hip"`, `"com"`, `"torso"`); the robot
+/// must converge back within `steps` steps. The work units: unit `2k` pushes forward at phase
+/// `k`, `2k + 1` backward; `units` computes those (all when `None`). Returns arrays `unit`,
+/// `phase`, `direction`, `survived` (N s), `failed_impulse` (NaN when every impulse up to the
+/// maximum survived), `failed_kind` and `trials`, and `step_duration`, `max_impulse`,
+/// `resolution`.
+#[pyfunction]
+#[pyo3(signature = (robot, phases, gait = None, slope = None, gains = None, point = "hip", steps = 20, tolerance = 1e-3,
+    max_impulse = None, units = None, mu = biped_runtime::DEFAULT_FRICTION, torque_limit = None))]
+pub(crate) fn push<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    phases: Vec<f64>,
+    gait: Option<&str>,
+    slope: Option<f64>,
+    gains: Option<(f64, f64)>,
+    point: &str,
+    steps: usize,
+    tolerance: f64,
+    max_impulse: Option<f64>,
+    units: Option<Vec<usize>>,
+    mu: f64,
+    torque_limit: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    if phases.is_empty() || phases.len() > 1000 || phases.iter().any(|p| !(0.0..1.0).contains(p)) {
+        return Err(value_error("phases must be 1 to 1000 fractions of the step in [0, 1)"));
+    }
+    if !(1..=10_000).contains(&steps) || !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(value_error(format!("steps must lie in 1..=10000 and tolerance in (0, 1), got {steps} and {tolerance}")));
+    }
+    if let Some(max) = max_impulse
+        && !(max > 0.0 && max.is_finite())
+    {
+        return Err(value_error(format!("max_impulse must be a positive number of N s, got {max}")));
+    }
+    friction(mu)?;
+    let source = Source::new(robot, gait, slope, gains)?;
+    let base = BasinConfig::default().simulation;
+    let simulation = walking_config(base, base.integrator.rtol, mu, torque_limit)?;
+    let at = biped::push_point::PushPoint::parse(point, &robot.model, &robot.parameters).map_err(to_py)?;
+    let units = units.unwrap_or_else(|| (0..2 * phases.len()).collect());
+    let search = Pushes { phases: &phases, at, recovery: BasinConfig { steps, tolerance, simulation }, max_impulse, units: &units };
+    let (config, duration, limits) = py.detach(|| source.run(robot, &simulation, search)).map_err(to_py)?.map_err(|e| value_error(e.to_string()))?;
+    let out = PyDict::new(py);
+    out.set_item("unit", PyArray1::from_iter(py, limits.iter().map(|(u, _)| *u)))?;
+    out.set_item("phase", PyArray1::from_iter(py, limits.iter().map(|(_, l)| l.phase)))?;
+    out.set_item("direction", PyArray1::from_iter(py, limits.iter().map(|(_, l)| l.direction)))?;
+    out.set_item("survived", PyArray1::from_iter(py, limits.iter().map(|(_, l)| l.survived)))?;
+    out.set_item("failed_impulse", PyArray1::from_iter(py, limits.iter().map(|(_, l)| l.failed.as_ref().map_or(f64::NAN, |f| f.0))))?;
+    out.set_item("failed_kind", limits.iter().map(|(_, l)| l.failed.as_ref().map(|f| f.1.kind())).collect::<Vec<_>>())?;
+    out.set_item("trials", PyArray1::from_iter(py, limits.iter().map(|(_, l)| l.trials)))?;
+    out.set_item("step_duration", duration)?;
+    out.set_item("max_impulse", config.max_impulse)?;
+    out.set_item("resolution", config.resolution)?;
+    Ok(out)
+}
+
+struct Pushes<'a> {
+    phases: &'a [f64],
+    at: biped::push_point::PushPoint,
+    recovery: BasinConfig,
+    max_impulse: Option<f64>,
+    units: &'a [usize],
+}
+
+type PushLimits = (PushConfig, f64, Vec<(usize, PushLimit)>);
+
+impl Analysis for Pushes<'_> {
+    type Output = Result<PushLimits, biped_runtime::robustness::PushError>;
+
+    fn run<R: biped_runtime::Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+        self,
+        robot: &R,
+        controller: &C,
+        fixed: &FixedPoint<N>,
+    ) -> Self::Output {
+        let mut config = PushConfig::for_mass(robot.total_mass());
+        config.recovery = self.recovery;
+        if let Some(max) = self.max_impulse {
+            config.max_impulse = max;
+        }
+        let setup = push_setup(robot, controller, fixed, self.phases, &config)?;
+        let jacobian = |q: &nalgebra::SVector<f64, N>| self.at.jacobian(robot, q);
+        let units: Vec<usize> = self.units.iter().copied().filter(|u| u / 2 < self.phases.len()).collect();
+        let limits = push_limits(robot, controller, fixed, &setup, &jacobian, &config, &units);
+        Ok((config, setup.step_duration, units.into_iter().zip(limits).collect()))
+    }
 }

@@ -1,13 +1,13 @@
 //! Simulation: one run as numpy arrays, and many runs at once on every core.
 
 use crate::arrays::{matrix, rows_of};
-use crate::design::{gait_file, gains};
+use crate::design::{gains, gait_file};
 use crate::errors::{to_py, value_error};
 use crate::robot::Robot;
 use biped::simulation::{Control, Request, outcome_record};
 use biped::walker::{Analysis, Walker};
-use biped_runtime::simulate::{Change, Perturbation, simulate_on};
 use biped_runtime::robustness::FixedPoint;
+use biped_runtime::simulate::{Change, Perturbation, simulate_on};
 use biped_runtime::{Controller, FlatGround, RoughGround, SimConfig, StepHeights, Terrain};
 use nalgebra::SVector;
 use numpy::{PyArray1, PyArray2};
@@ -32,11 +32,15 @@ impl TerrainChoice {
             let sigma: f64 = dict.get_item("sigma")?.ok_or_else(|| value_error("rough terrain needs \"sigma\" (m)"))?.extract()?;
             let seed: u64 = dict.get_item("seed")?.map(|s| s.extract()).transpose()?.unwrap_or(0);
             if sigma > MAX_STEP_HEIGHT / 5.0 {
-                return Err(value_error(format!("sigma {sigma} m is more than the {} m rough ground biped accepts", MAX_STEP_HEIGHT / 5.0)));
+                return Err(value_error(format!(
+                    "sigma {sigma} m is more than the {} m rough ground biped accepts",
+                    MAX_STEP_HEIGHT / 5.0
+                )));
             }
             return RoughGround::new(sigma, seed).map(Self::Rough).map_err(|e| value_error(e.to_string()));
         }
-        let heights: Vec<f64> = value.extract().map_err(|_| value_error("terrain is None, a list of step heights (m) or {\"sigma\": m, \"seed\": n}"))?;
+        let heights: Vec<f64> =
+            value.extract().map_err(|_| value_error("terrain is None, a list of step heights (m) or {\"sigma\": m, \"seed\": n}"))?;
         if let Some((k, h)) = heights.iter().enumerate().find(|(_, h)| h.abs() > MAX_STEP_HEIGHT) {
             return Err(value_error(format!("step height {k} is {h} m; biped accepts steps up to {MAX_STEP_HEIGHT} m up or down")));
         }
@@ -57,7 +61,7 @@ pub(crate) fn walking_config(base: SimConfig, rtol: f64, mu: f64, torque_limit: 
     if !(rtol > 0.0 && rtol < 1.0) {
         return Err(value_error(format!("rtol must lie in (0, 1), got {rtol}")));
     }
-    if !(mu >= 0.0) {
+    if mu.is_nan() || mu < 0.0 {
         return Err(value_error(format!("mu must be a non-negative friction coefficient, got {mu}")));
     }
     if let Some(limit) = torque_limit
@@ -144,7 +148,9 @@ pub(crate) fn simulate<'py>(
     let terrain = TerrainChoice::from_py(terrain)?;
     let (model, parameters) = robot.snapshot();
     let trajectory = py
-        .detach(move || biped::simulation::simulate(&model, &parameters, slope, Request { start, control, config, terrain: terrain.terrain() }))
+        .detach(move || {
+            biped::simulation::simulate(&model, &parameters, slope, Request { start, control, config, terrain: terrain.terrain() })
+        })
         .map_err(to_py)?;
     let out = PyDict::new(py);
     let s = trajectory.samples;
@@ -204,7 +210,12 @@ pub(crate) fn walk_many<'py>(
     let starts = matrix(starts, "starts")?;
     let n = robot.model.spec().coordinates.len();
     if starts.ncols() != 2 * n {
-        return Err(value_error(format!("starts needs {} columns ([q; dq] of {}), got {}", 2 * n, robot.model.spec().coordinates.join(", "), starts.ncols())));
+        return Err(value_error(format!(
+            "starts needs {} columns ([q; dq] of {}), got {}",
+            2 * n,
+            robot.model.spec().coordinates.join(", "),
+            starts.ncols()
+        )));
     }
     if let Some(bad) = starts.iter().position(|v| !v.is_finite()) {
         return Err(value_error(format!("starts holds a non-finite value in row {}", bad / (2 * n))));
@@ -232,8 +243,15 @@ pub(crate) fn walk_many<'py>(
         .map_err(to_py)?;
     let out = PyDict::new(py);
     out.set_item("steps_walked", PyArray1::from_vec(py, walks.iter().map(|w| w.steps).collect::<Vec<usize>>()))?;
-    out.set_item("final_state", PyArray2::from_vec2(py, &walks.iter().map(|w| w.final_state.clone()).collect::<Vec<_>>()).map_err(|e| value_error(e.to_string()))?)?;
-    out.set_item("pre_impact", PyArray2::from_vec2(py, &walks.iter().map(|w| w.pre_impact.clone()).collect::<Vec<_>>()).map_err(|e| value_error(e.to_string()))?)?;
+    out.set_item(
+        "final_state",
+        PyArray2::from_vec2(py, &walks.iter().map(|w| w.final_state.clone()).collect::<Vec<_>>())
+            .map_err(|e| value_error(e.to_string()))?,
+    )?;
+    out.set_item(
+        "pre_impact",
+        PyArray2::from_vec2(py, &walks.iter().map(|w| w.pre_impact.clone()).collect::<Vec<_>>()).map_err(|e| value_error(e.to_string()))?,
+    )?;
     out.set_item("outcome", walks.iter().map(|w| w.outcome.clone()).collect::<Vec<String>>())?;
     out.set_item("rhs_evaluations", walks.iter().map(|w| w.evaluations).sum::<usize>())?;
     Ok(out)
@@ -265,7 +283,8 @@ impl Analysis for Many<'_> {
             let x = &self.starts[k];
             let (q, dq) = (SVector::<f64, N>::from_column_slice(&x[..N]), SVector::<f64, N>::from_column_slice(&x[N..]));
             let sim = simulate_on(robot, controller, &q, &dq, &self.config, &FlatGround);
-            let pre_impact = sim.steps.last().map_or(vec![f64::NAN; 2 * N], |s| s.q_minus.iter().chain(s.dq_minus.iter()).copied().collect());
+            let pre_impact =
+                sim.steps.last().map_or(vec![f64::NAN; 2 * N], |s| s.q_minus.iter().chain(s.dq_minus.iter()).copied().collect());
             Walked {
                 steps: sim.steps.len(),
                 final_state: sim.final_state.iter().copied().collect(),

@@ -69,3 +69,21 @@ def test_a_local_dask_cluster_computes_the_same_basin_and_mfpt(three_link, desig
     assert np.array_equal(remote_basin.distance, local_basin.distance, equal_nan=True)
     assert np.array_equal(remote_mfpt.steps, local_mfpt.steps) and np.array_equal(remote_mfpt.fell, local_mfpt.fell)
     print(f"\nin process {in_process:.3f} s; on a 2-worker LocalCluster {on_cluster:.3f} s")
+
+
+def test_pushes_bracket_the_largest_impulse_and_split_exactly(three_link, designed):
+    from biped._robustness import assemble_push, push_request
+
+    options = dict(phases=[0.25, 0.75], steps=20)
+    whole = biped.push(three_link, designed, **options)
+    # A forward push early in the step is survived up to a finite impulse, which fails.
+    assert 0 < whole.forward[0] < whole.forward_failed_at[0] < whole.max_impulse
+    assert (whole.forward >= 0).all() and (whole.backward >= 0).all()
+    for survived, failed in ((whole.forward, whole.forward_failed_at), (whole.backward, whole.backward_failed_at)):
+        failing = ~np.isnan(failed)
+        assert (failed[failing] - survived[failing] <= whole.resolution * (1 + 1e-9)).all()
+    request = push_request(three_link, designed, **options)
+    split = assemble_push(request, [request.compute([u]) for u in (3, 1, 2, 0)])
+    assert np.array_equal(split.forward, whole.forward) and np.array_equal(split.backward, whole.backward)
+    with pytest.raises(ValueError, match="no mass on a body other than its legs"):
+        biped.push(biped.Robot("compass_gait"), slope=0.05, point="torso", phases=1)

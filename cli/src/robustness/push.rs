@@ -5,12 +5,12 @@ use super::{Analysis, GaitSource, write_json};
 use crate::report::{Formats, PushPoint, push_figure, save_figure};
 use crate::simulate::outcome_json;
 use anyhow::{Context, Result, bail};
-use biped::Skeleton;
+use biped::push_point::PushPoint as PushedAt;
 use biped_runtime::robustness::{
-    BasinConfig, FixedPoint, FootLoss, PushConfig, PushLimit, PushVerdict, Verdict, hip_jacobian, push_limits, push_setup,
+    BasinConfig, FixedPoint, FootLoss, PushConfig, PushLimit, PushVerdict, Verdict, push_limits, push_setup,
 };
 use biped_runtime::{Controller, Robot};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::Path;
@@ -62,18 +62,7 @@ pub(crate) fn run(args: &PushArgs, out: &mut dyn Write) -> Result<()> {
         bail!("--phases must lie in 1..=1000, got {}", args.phases);
     }
     super::check_walk(args.steps, args.tolerance)?;
-    let point = match args.at.as_str() {
-        "hip" => Point::Hip,
-        "com" => Point::CenterOfMass,
-        "torso" => {
-            let skeleton = Skeleton::new(&resolved.model, &resolved.parameters)?;
-            if skeleton.torso().is_none() {
-                bail!("--at torso: {} has no mass on a body other than its legs", resolved.model.name());
-            }
-            Point::Torso(skeleton)
-        }
-        other => bail!("--at must be `hip`, `com` or `torso`, got `{other}`"),
-    };
+    let point = PushedAt::parse(&args.at, &resolved.model, &resolved.parameters).map_err(|e| anyhow::anyhow!("--at: {e}"))?;
     if let Some(max) = args.max_impulse
         && !(max > 0.0 && max.is_finite())
     {
@@ -195,26 +184,9 @@ fn number(value: &Value) -> Result<f64> {
     value.as_f64().context("a push without its numbers")
 }
 
-enum Point {
-    Hip,
-    CenterOfMass,
-    /// The torso's centre of mass, from the model's kinematics (checked to exist).
-    Torso(Skeleton),
-}
-
-impl Point {
-    fn name(&self) -> &'static str {
-        match self {
-            Self::Hip => "hip",
-            Self::CenterOfMass => "com",
-            Self::Torso(_) => "torso",
-        }
-    }
-}
-
 struct Search {
     phases: Vec<f64>,
-    point: Point,
+    point: PushedAt,
     recovery: BasinConfig,
     max_impulse: Option<f64>,
     /// The result file's header, without what the search finds out (step duration, impulses).
@@ -242,18 +214,7 @@ impl Analysis for Search {
         header["step_duration"] = setup.step_duration.into();
         header["max_impulse"] = config.max_impulse.into();
         header["resolution"] = config.resolution.into();
-        let torso = match &self.point {
-            Point::Torso(skeleton) => Some(skeleton.torso().context("the model lost its torso")?),
-            Point::Hip | Point::CenterOfMass => None,
-        };
-        let jacobian = |q: &SVector<f64, N>| match (&self.point, &torso) {
-            (Point::Torso(_), Some(torso)) => {
-                let rows = torso.center_of_mass_jacobian(q.as_slice());
-                SMatrix::<f64, 2, N>::from_fn(|r, c| rows[r][c])
-            }
-            (Point::CenterOfMass, _) => robot.center_of_mass_jacobian(q),
-            _ => hip_jacobian(robot, q),
-        };
+        let jacobian = |q: &SVector<f64, N>| self.point.jacobian(robot, q);
         compute_units(&self.path, &header, self.split, 2 * self.phases.len(), ("push recovery", "phases and directions"), |units| {
             Ok(push_limits(robot, controller, fixed, &setup, &jacobian, &config, units).iter().map(limit_json).collect())
         })
