@@ -26,6 +26,7 @@ mod model;
 pub mod passive;
 pub mod problem;
 pub mod push_point;
+pub mod robustness;
 pub mod simulation;
 mod skeleton;
 pub mod urdf;

@@ -55,7 +55,11 @@ impl PushPoint {
     }
 
     /// The point's Jacobian `d[x, y]/dq` at `q`.
-    pub fn jacobian<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(&self, robot: &R, q: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
+    pub fn jacobian<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+        &self,
+        robot: &R,
+        q: &SVector<f64, N>,
+    ) -> SMatrix<f64, 2, N> {
         match self {
             Self::Hip => hip_jacobian(robot, q),
             Self::CenterOfMass => robot.center_of_mass_jacobian(q),

@@ -7,7 +7,7 @@ use crate::errors::{to_py, value_error};
 use crate::robot::Robot;
 use crate::simulate::walking_config;
 use biped::walker::{Analysis, Walker};
-use biped_runtime::robustness::{BasinConfig, Class, FixedPoint, PushConfig, PushLimit, Verdict, basin_cells, push_limits, push_setup};
+use biped_runtime::robustness::{BasinConfig, Class, FixedPoint, PushConfig, PushLimit, Verdict, basin_cells, push_limits};
 use biped_runtime::{Controller, Outcome, SimConfig};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -133,22 +133,8 @@ impl Analysis for Slice<'_> {
         controller: &C,
         fixed: &FixedPoint<N>,
     ) -> Self::Output {
-        let (q, dq) = &fixed.post_impact;
-        let value = |k: usize| {
-            if k < N {
-                q[k]
-            } else if k < 2 * N {
-                dq[k - N]
-            } else {
-                f64::NAN
-            }
-        };
-        let centre = (value(self.axes[0]), value(self.axes[1]));
-        let around = |v: f64| {
-            let half = (0.2 * v.abs()).max(0.1);
-            (v - half, v + half)
-        };
-        let ranges = self.ranges.unwrap_or([around(centre.0), around(centre.1)]);
+        let (centre, around) = biped::robustness::basin_ranges(fixed, self.axes);
+        let ranges = self.ranges.unwrap_or(around);
         let cells = basin_cells(robot, controller, fixed, self.axes, ranges, self.grid, self.units, &self.config)?;
         Ok((ranges, centre, cells))
     }
@@ -293,7 +279,8 @@ pub(crate) fn push<'py>(
     let at = biped::push_point::PushPoint::parse(point, &robot.model, &robot.parameters).map_err(to_py)?;
     let units = units.unwrap_or_else(|| (0..2 * phases.len()).collect());
     let search = Pushes { phases: &phases, at, recovery: BasinConfig { steps, tolerance, simulation }, max_impulse, units: &units };
-    let (config, duration, limits) = py.detach(|| source.run(robot, &simulation, search)).map_err(to_py)?.map_err(|e| value_error(e.to_string()))?;
+    let (config, duration, limits) =
+        py.detach(|| source.run(robot, &simulation, search)).map_err(to_py)?.map_err(|e| value_error(e.to_string()))?;
     let out = PyDict::new(py);
     out.set_item("unit", PyArray1::from_iter(py, limits.iter().map(|(u, _)| *u)))?;
     out.set_item("phase", PyArray1::from_iter(py, limits.iter().map(|(_, l)| l.phase)))?;
@@ -327,12 +314,7 @@ impl Analysis for Pushes<'_> {
         controller: &C,
         fixed: &FixedPoint<N>,
     ) -> Self::Output {
-        let mut config = PushConfig::for_mass(robot.total_mass());
-        config.recovery = self.recovery;
-        if let Some(max) = self.max_impulse {
-            config.max_impulse = max;
-        }
-        let setup = push_setup(robot, controller, fixed, self.phases, &config)?;
+        let (config, setup) = biped::robustness::push_search(robot, controller, fixed, self.phases, self.recovery, self.max_impulse)?;
         let jacobian = |q: &nalgebra::SVector<f64, N>| self.at.jacobian(robot, q);
         let units: Vec<usize> = self.units.iter().copied().filter(|u| u / 2 < self.phases.len()).collect();
         let limits = push_limits(robot, controller, fixed, &setup, &jacobian, &config, &units);

@@ -262,14 +262,8 @@ impl Analysis for Slice {
         controller: &C,
         fixed: &FixedPoint<N>,
     ) -> Self::Output {
-        let (q, dq) = &fixed.post_impact;
-        let value = |k: usize| if k < N { q[k] } else { dq[k - N] };
-        let centre = (value(self.axes[0]), value(self.axes[1]));
-        let around = |v: f64| {
-            let half = (0.2 * v.abs()).max(0.1);
-            (v - half, v + half)
-        };
-        let ranges = self.ranges.unwrap_or([around(centre.0), around(centre.1)]);
+        let (centre, around) = biped::robustness::basin_ranges(fixed, self.axes);
+        let ranges = self.ranges.unwrap_or(around);
         let mut header = self.header;
         header["ranges"] = json!([[ranges[0].0, ranges[0].1], [ranges[1].0, ranges[1].1]]);
         header["fixed_point"] = json!([centre.0, centre.1]);

@@ -6,9 +6,7 @@ use crate::report::{Formats, PushPoint, push_figure, save_figure};
 use crate::simulate::outcome_json;
 use anyhow::{Context, Result, bail};
 use biped::push_point::PushPoint as PushedAt;
-use biped_runtime::robustness::{
-    BasinConfig, FixedPoint, FootLoss, PushConfig, PushLimit, PushVerdict, Verdict, push_limits, push_setup,
-};
+use biped_runtime::robustness::{BasinConfig, FixedPoint, FootLoss, PushLimit, PushVerdict, Verdict, push_limits};
 use biped_runtime::{Controller, Robot};
 use nalgebra::SVector;
 use serde_json::{Value, json};
@@ -204,12 +202,7 @@ impl Analysis for Search {
         controller: &C,
         fixed: &FixedPoint<N>,
     ) -> Self::Output {
-        let mut config = PushConfig::for_mass(robot.total_mass());
-        config.recovery = self.recovery;
-        if let Some(max) = self.max_impulse {
-            config.max_impulse = max;
-        }
-        let setup = push_setup(robot, controller, fixed, &self.phases, &config)?;
+        let (config, setup) = biped::robustness::push_search(robot, controller, fixed, &self.phases, self.recovery, self.max_impulse)?;
         let mut header = self.header;
         header["step_duration"] = setup.step_duration.into();
         header["max_impulse"] = config.max_impulse.into();
