@@ -20,14 +20,14 @@ the simulation's ``outcome``.
 from ._native import AnalysisError, BipedError, DesignError, Robot, SimulationError, cores
 from ._gait import Gait, gains_pair, state_index
 from ._records import Analysis, Outcome, PassiveGait, Record, Step
-from ._api import Trajectory, Walks, analyze, design, passive, simulate, walk_many
+from ._api import Plants, Trajectory, Walks, analyze, design, passive, simulate, walk_many, walk_plants
 from ._robustness import CONVERGED, FAILED, NEITHER, Basin, Passage, Push, basin, mfpt, push
 
 BUILT_IN = ("three_link", "compass_gait", "rabbit")
 
 __all__ = [
-    "Robot", "Gait", "design", "analyze", "passive", "simulate", "walk_many", "basin", "mfpt", "push",
-    "Trajectory", "Walks", "Analysis", "PassiveGait", "Outcome", "Step", "Record", "Basin", "Passage", "Push",
+    "Robot", "Gait", "design", "analyze", "passive", "simulate", "walk_many", "walk_plants", "basin", "mfpt", "push",
+    "Trajectory", "Walks", "Plants", "Analysis", "PassiveGait", "Outcome", "Step", "Record", "Basin", "Passage", "Push",
     "BipedError", "DesignError", "AnalysisError", "SimulationError",
     "CONVERGED", "FAILED", "NEITHER", "BUILT_IN", "cores", "gains_pair", "state_index",
 ]

@@ -219,4 +219,56 @@ def walk_many(
     )
 
 
-__all__ = ["design", "analyze", "passive", "simulate", "walk_many", "Trajectory", "Walks", "as_gait"]
+@dataclass(frozen=True)
+class Plants:
+    """Plants walked under the nominal controller: per plant (row of ``parameters``) the
+    ``steps`` completed, whether it ``walked`` every step, whether it ``settled`` (its last two
+    steps within the tolerance of each other) and how it failed (``outcomes``, None when it
+    walked)."""
+
+    parameters: np.ndarray
+    steps: np.ndarray
+    walked: np.ndarray
+    settled: np.ndarray
+    outcomes: List[Optional[Outcome]]
+
+    @property
+    def success_rate(self) -> float:
+        """The fraction of plants that walked every step."""
+        return float(np.mean(self.walked))
+
+
+def walk_plants(
+    robot: Robot,
+    gait: GaitLike,
+    parameters: Any,
+    *,
+    steps: int = 20,
+    tolerance: float = 1e-3,
+    gains: Any = None,
+    slope: Optional[float] = None,
+    mu: Optional[float] = None,
+    torque_limit: Optional[float] = None,
+) -> Plants:
+    """Walks a plant per parameter draw under the controller of ``robot`` as it is (a model
+    error: the plant differs, the controller keeps its model), from the gait's fixed point,
+    ``steps`` steps each, on every core with the GIL released, as ``biped robustness
+    model-error`` does. ``parameters`` is an array with one row per plant and one column per
+    parameter (in ``robot.parameters``' order), or a list of dicts of the parameters that
+    differ from ``robot``'s."""
+    names = list(robot.parameters)
+    if len(parameters) and isinstance(parameters[0], Mapping):
+        nominal = robot.parameters
+        unknown = {k for p in parameters for k in p} - set(names)
+        if unknown:
+            raise ValueError(f"{robot.name} has no parameter {', '.join(sorted(unknown))} (it has {', '.join(names)})")
+        rows = np.asarray([[float(p.get(n, nominal[n])) for n in names] for p in parameters])
+    else:
+        rows = np.ascontiguousarray(parameters, dtype=float)
+    extra = {} if mu is None else {"mu": mu}
+    raw = _native.walk_plants(robot, _gait_json(gait), rows, steps=steps, tolerance=tolerance, gains=gains_pair(gains), slope=slope,
+                              torque_limit=torque_limit, **extra)
+    return Plants(rows, raw["steps"], raw["walked"], raw["settled"], [None if o is None else Outcome.from_json(o) for o in raw["outcome"]])
+
+
+__all__ = ["design", "analyze", "passive", "simulate", "walk_many", "walk_plants", "Trajectory", "Walks", "Plants", "as_gait"]

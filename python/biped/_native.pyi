@@ -1,5 +1,7 @@
 """Type stubs of the compiled module (the package's public names are re-exported by ``biped``)."""
 
+import os
+
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -65,6 +67,13 @@ def simulate(robot: Robot, gait: Optional[str] = None, q: Optional[ArrayLike] = 
 def walk_many(robot: Robot, starts: npt.NDArray[np.float64], gait: Optional[str] = None, steps: int = 1,
               gains: Optional[Tuple[float, float]] = None, slope: Optional[float] = None, rtol: float = 1e-10, mu: float = ...,
               torque_limit: Optional[float] = None) -> Dict[str, Any]: ...
+def walk_plants(robot: Robot, gait: str, parameters: npt.NDArray[np.float64], steps: int = 20, tolerance: float = 1e-3,
+                gains: Optional[Tuple[float, float]] = None, slope: Optional[float] = None, mu: float = ...,
+                torque_limit: Optional[float] = None) -> Dict[str, Any]: ...
+def push(robot: Robot, phases: List[float], gait: Optional[str] = None, slope: Optional[float] = None,
+         gains: Optional[Tuple[float, float]] = None, point: str = "hip", steps: int = 20, tolerance: float = 1e-3,
+         max_impulse: Optional[float] = None, units: Optional[List[int]] = None, mu: float = ...,
+         torque_limit: Optional[float] = None) -> Dict[str, Any]: ...
 def basin(robot: Robot, axes: List[int], grid: List[int], gait: Optional[str] = None, slope: Optional[float] = None,
           gains: Optional[Tuple[float, float]] = None, ranges: Optional[List[Tuple[float, float]]] = None, steps: int = 30,
           tolerance: float = 1e-3, cells: Optional[List[int]] = None, mu: float = ...,
@@ -74,5 +83,3 @@ def first_passages(robot: Robot, sigma: float, trials: List[int], gait: Optional
                    torque_limit: Optional[float] = None) -> Dict[str, Any]: ...
 def estimate_passage(steps: List[int], fell: List[bool], max_steps: int) -> Dict[str, Any]: ...
 def trial_seed(seed: int, trial: int) -> int: ...
-
-import os

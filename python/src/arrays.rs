@@ -1,7 +1,6 @@
 //! numpy arrays (or any sequence of numbers) in, numpy arrays out.
 
 use crate::errors::value_error;
-use nalgebra::{Dim, Matrix, RawStorage};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -25,15 +24,6 @@ pub(crate) fn matrix(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Array2<f6
         return Err(value_error(format!("{what}: the rows have different lengths")));
     }
     Array2::from_shape_vec((rows.len(), columns), rows.concat()).map_err(|e| value_error(format!("{what}: {e}")))
-}
-
-/// A nalgebra matrix as a 2-D array.
-pub(crate) fn array2<'py, R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
-    py: Python<'py>,
-    m: &Matrix<f64, R, C, S>,
-) -> Bound<'py, PyArray2<f64>> {
-    let (rows, columns) = m.shape();
-    Array2::from_shape_fn((rows, columns), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
 
 /// Row-major values as a `rows x columns` array.

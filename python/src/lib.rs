@@ -22,6 +22,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(design::check_gait, module)?)?;
     module.add_function(wrap_pyfunction!(simulate::simulate, module)?)?;
     module.add_function(wrap_pyfunction!(simulate::walk_many, module)?)?;
+    module.add_function(wrap_pyfunction!(simulate::walk_plants, module)?)?;
     module.add_function(wrap_pyfunction!(robustness::basin, module)?)?;
     module.add_function(wrap_pyfunction!(robustness::push, module)?)?;
     module.add_function(wrap_pyfunction!(robustness::first_passages, module)?)?;

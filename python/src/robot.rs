@@ -1,14 +1,14 @@
 //! `biped.Robot`: a built-in robot (generated code) or a model file (its symbolic derivation,
 //! no compile step), with its parameters, and the quantities `biped eval` prints.
 
-use crate::arrays::{array2, vector};
+use crate::arrays::vector;
 use crate::errors::{to_py, value_error};
 use biped::Model;
 use biped_model::RobotVisitor;
 use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::{forward_dynamics, impact_map};
-use nalgebra::{DMatrix, SVector};
-use numpy::PyArray1;
+use nalgebra::SVector;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyFileNotFoundError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -394,16 +394,25 @@ enum Quantity {
 enum Value {
     Scalar(f64),
     Vector(Vec<f64>),
-    Matrix(DMatrix<f64>),
-    Impact { q_plus: Vec<f64>, dq_plus: Vec<f64>, impulse: Vec<f64>, invalid_because: Option<String> },
+    /// Row-major values and the column count.
+    Matrix(Vec<f64>, usize),
+    Impact {
+        q_plus: Vec<f64>,
+        dq_plus: Vec<f64>,
+        impulse: Vec<f64>,
+        invalid_because: Option<String>,
+    },
 }
 
 impl Value {
     fn into_py(self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         Ok(match self {
             Self::Scalar(x) => x.into_pyobject(py)?.into_any().unbind(),
-            Self::Vector(v) => PyArray1::from_vec(py, v).into_any().unbind(),
-            Self::Matrix(m) => array2(py, &m).into_any().unbind(),
+            // Copied into a fresh array: cheaper for these few values than lending the Vec.
+            Self::Vector(v) => PyArray1::from_slice(py, &v).into_any().unbind(),
+            Self::Matrix(values, columns) => {
+                PyArray1::from_slice(py, &values).reshape([values.len() / columns, columns])?.into_any().unbind()
+            }
             Self::Impact { .. } => unreachable!("an impact is turned into a dict by Robot.impact"),
         })
     }
@@ -414,6 +423,11 @@ impl Value {
             _ => unreachable!("an energy is a scalar"),
         }
     }
+}
+
+/// A matrix as `Value::Matrix`, row by row.
+fn rows<const R: usize, const C: usize>(m: nalgebra::SMatrix<f64, R, C>) -> Value {
+    Value::Matrix(m.transpose().iter().copied().collect(), C)
 }
 
 struct At {
@@ -430,11 +444,11 @@ impl RobotVisitor for At {
         let q = SVector::<f64, N>::from_column_slice(&self.q);
         let dq = || SVector::<f64, N>::from_column_slice(&self.dq);
         Ok(match self.quantity {
-            Quantity::MassMatrix => Value::Matrix(DMatrix::from_iterator(N, N, robot.mass_matrix(&q).iter().copied())),
-            Quantity::Coriolis => Value::Matrix(DMatrix::from_iterator(N, N, robot.coriolis_matrix(&q, &dq()).iter().copied())),
+            Quantity::MassMatrix => rows(robot.mass_matrix(&q)),
+            Quantity::Coriolis => rows(robot.coriolis_matrix(&q, &dq())),
             Quantity::CoriolisTimesDq => Value::Vector(robot.dynamics_terms(&q, &dq()).coriolis_times_dq.iter().copied().collect()),
             Quantity::Gravity => Value::Vector(robot.gravity_vector(&q).iter().copied().collect()),
-            Quantity::InputMatrix => Value::Matrix(DMatrix::from_iterator(N, M, robot.input_matrix(&q).iter().copied())),
+            Quantity::InputMatrix => rows(robot.input_matrix(&q)),
             Quantity::ForwardDynamics => {
                 let u = SVector::<f64, M>::from_column_slice(&self.u);
                 let ddq = forward_dynamics(robot, &q, &dq(), &u).map_err(|e| value_error(e.to_string()))?;
@@ -443,11 +457,9 @@ impl RobotVisitor for At {
             Quantity::KineticEnergy => Value::Scalar(robot.kinetic_energy(&q, &dq())),
             Quantity::PotentialEnergy => Value::Scalar(robot.potential_energy(&q)),
             Quantity::SwingFoot => Value::Vector(robot.swing_foot(&q).iter().copied().collect()),
-            Quantity::SwingFootJacobian => Value::Matrix(DMatrix::from_iterator(2, N, robot.swing_foot_jacobian(&q).iter().copied())),
-            Quantity::ExtendedMassMatrix => Value::Matrix(DMatrix::from_iterator(NE, NE, robot.extended_mass_matrix(&q).iter().copied())),
-            Quantity::ExtendedSwingFootJacobian => {
-                Value::Matrix(DMatrix::from_iterator(2, NE, robot.extended_swing_foot_jacobian(&q).iter().copied()))
-            }
+            Quantity::SwingFootJacobian => rows(robot.swing_foot_jacobian(&q)),
+            Quantity::ExtendedMassMatrix => rows(robot.extended_mass_matrix(&q)),
+            Quantity::ExtendedSwingFootJacobian => rows(robot.extended_swing_foot_jacobian(&q)),
             Quantity::Impact(mu) => {
                 let impact = impact_map(robot, &q, &dq(), mu).map_err(|e| value_error(e.to_string()))?;
                 Value::Impact {

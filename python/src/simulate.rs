@@ -295,3 +295,48 @@ impl Analysis for Many<'_> {
         })
     }
 }
+
+/// Walks a plant per row of `parameters` (the model's parameters in `robot.parameters`' order)
+/// under the controller of `robot` as it is (its parameters the controller's model), from the
+/// gait's fixed point, `steps` steps each; the plants shared among the cores without the GIL.
+/// Returns `steps` (completed), `walked` (every step), `settled` (the last two steps within
+/// `tolerance` of each other) and `outcome` (how a plant failed, as JSON, else None).
+#[pyfunction]
+#[pyo3(signature = (robot, gait, parameters, steps = 20, tolerance = 1e-3, gains = None, slope = None,
+    mu = biped_runtime::DEFAULT_FRICTION, torque_limit = None))]
+pub(crate) fn walk_plants<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    gait: &str,
+    parameters: &Bound<'py, PyAny>,
+    steps: usize,
+    tolerance: f64,
+    gains: Option<(f64, f64)>,
+    slope: Option<f64>,
+    mu: f64,
+    torque_limit: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sets = matrix(parameters, "parameters")?;
+    let count = robot.parameters.len();
+    if sets.ncols() != count {
+        return Err(value_error(format!("parameters needs {count} columns (one per parameter), got {}", sets.ncols())));
+    }
+    if !(1..=1_000_000).contains(&steps) || !(tolerance > 0.0 && tolerance < 1.0) {
+        return Err(value_error(format!("steps must lie in 1..=1000000 and tolerance in (0, 1), got {steps} and {tolerance}")));
+    }
+    let file = gait_file(robot, gait)?;
+    let slope = file.slope_or(slope);
+    let gains = self::gains(gains, Some(&file))?;
+    let base = biped_runtime::robustness::BasinConfig::default().simulation;
+    let simulation = walking_config(base, base.integrator.rtol, mu, torque_limit)?;
+    let plants: Vec<Vec<f64>> = sets.rows().into_iter().map(|r| r.to_vec()).collect();
+    let (model, nominal) = robot.snapshot();
+    let walk = biped::walker::PlantWalk { steps, tolerance, simulation };
+    let trials = py.detach(move || model.walk_plants(&nominal, &plants, slope, &file, gains, &walk)).map_err(to_py)?;
+    let out = PyDict::new(py);
+    out.set_item("steps", PyArray1::from_iter(py, trials.iter().map(|t| t.steps)))?;
+    out.set_item("walked", PyArray1::from_iter(py, trials.iter().map(|t| t.failure.is_none())))?;
+    out.set_item("settled", PyArray1::from_iter(py, trials.iter().map(|t| t.settled)))?;
+    out.set_item("outcome", trials.iter().map(|t| t.failure.as_ref().map(|o| outcome_record(o).to_string())).collect::<Vec<_>>())?;
+    Ok(out)
+}

@@ -102,3 +102,21 @@ def test_gaits_round_trip_through_their_files(designed, tmp_path):
     again = biped.Gait.load(path)
     assert again == designed
     assert json.loads(again.to_json())["alpha"] == designed.alpha.tolist()
+
+
+def test_plants_walk_under_the_nominal_controller(three_link, designed):
+    nominal = list(three_link.parameters.values())
+    heavy = dict(three_link.parameters, mt=three_link.parameters["mt"] * 1.05)
+    plants = biped.walk_plants(three_link, designed, [nominal, list(heavy.values())], steps=15)
+    # The model itself walks every step and settles on its own orbit; a 5 % heavier torso too.
+    assert plants.walked.all() and plants.settled[0] and (plants.steps == 15).all()
+    assert plants.success_rate == 1.0
+    as_dicts = biped.walk_plants(three_link, designed, [{}, {"mt": heavy["mt"]}], steps=15)
+    assert np.array_equal(as_dicts.steps, plants.steps) and np.array_equal(as_dicts.settled, plants.settled)
+    # A torso five times as heavy is not carried by a controller that expects the nominal one.
+    crushed = biped.walk_plants(three_link, designed, [{"mt": 5 * heavy["mt"]}], steps=15)
+    assert not crushed.walked[0] and crushed.outcomes[0].fell
+    with pytest.raises(ValueError, match="mass"):
+        biped.walk_plants(three_link, designed, [{"mt": -1.0}])
+    with pytest.raises(ValueError, match="parameters needs 6 columns"):
+        biped.walk_plants(three_link, designed, np.ones((1, 2)))

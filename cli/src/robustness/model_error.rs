@@ -4,11 +4,8 @@
 use super::units::{JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{GaitSource, write_json};
 use anyhow::{Result, bail};
-use biped::GaitFile;
-use biped_model::FleetVisitor;
-use biped_runtime::SimConfig;
-use biped_runtime::hzd::{Gains, HzdController, VirtualConstraints};
-use biped_runtime::robustness::{BasinConfig, FixedPoint, PlantTrial, draw_parameters, plant_trials};
+use biped::walker::PlantWalk;
+use biped_runtime::robustness::{BasinConfig, PlantTrial, draw_parameters};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -95,13 +92,12 @@ pub(crate) fn run(args: &ModelErrorArgs, out: &mut dyn Write) -> Result<()> {
     header["tolerance"] = args.tolerance.into();
     let path = args.out.join(UNITS_FILE);
     let gains = args.source.gains_for(&resolved)?;
+    let walk = PlantWalk { steps: args.steps, tolerance: args.tolerance, simulation };
     let clock = Instant::now();
     let computed = compute_units(&path, &header, args.split, args.trials, ("model error", "plants"), |units| {
-        let mut sets = vec![nominal.clone()];
-        sets.extend(units.iter().map(|&trial| draw_parameters(&nominal, &vary, args.spread, args.seed, trial)));
-        let visitor = Plants { file, gains, steps: args.steps, tolerance: args.tolerance, simulation };
-        let walks = resolved.model.visit_fleet(&sets, resolved.slope, visitor)??;
-        Ok(units.iter().zip(&walks).zip(&sets[1..]).map(|((&trial, walk), values)| plant_json(trial, walk, values, &names)).collect())
+        let sets: Vec<Vec<f64>> = units.iter().map(|&trial| draw_parameters(&nominal, &vary, args.spread, args.seed, trial)).collect();
+        let walks = resolved.model.walk_plants(&nominal, &sets, resolved.slope, file, gains, &walk)?;
+        Ok(units.iter().zip(&walks).zip(&sets).map(|((&trial, walk), values)| plant_json(trial, walk, values, &names)).collect())
     })?;
     let seconds = clock.elapsed().as_secs_f64();
     if report_shard(args.split, computed, &path, args.json, json!({ "seconds": seconds }), out)? {
@@ -205,24 +201,4 @@ fn plant_json(unit: usize, trial: &PlantTrial, values: &[f64], names: &[&str]) -
         "settled": trial.settled,
         "failure": trial.failure.as_ref().map(crate::simulate::outcome_json),
     })
-}
-
-struct Plants<'a> {
-    file: &'a GaitFile,
-    gains: Gains,
-    steps: usize,
-    tolerance: f64,
-    simulation: SimConfig,
-}
-
-impl FleetVisitor for Plants<'_> {
-    type Output = Result<Vec<PlantTrial>>;
-
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robots: &[R]) -> Self::Output {
-        let [nominal, plants @ ..] = robots else { bail!("no nominal robot") };
-        let gait = self.file.gait::<M>()?;
-        let fixed = FixedPoint::of_hzd_gait(nominal, &gait)?;
-        let controller = HzdController::new(nominal, &gait, self.gains);
-        Ok(plant_trials(plants, &controller, &fixed, self.steps, self.tolerance, &self.simulation))
-    }
 }
