@@ -5,12 +5,15 @@
 Prints medians (and minima) over repeats: one call of `forward_dynamics` and `mass_matrix` from
 Python with numpy arrays, and a batch of 1000 closed-loop walking steps of the three-link's
 designed gait (rtol 1e-10, each from its own start near the fixed point, as
-`three_link/walking_step` in `cargo xtask bench`) through `walk_many`, on one core and on all.
+`three_link/walking_step` in `cargo xtask bench`) through `walk_many`, on one core and on all,
+beside the time the walks take in Rust alone (`Walks.seconds_walking`): the ratio is what the
+call from Python costs on top of the runtime.
 Build the package optimized (`pip install ./python`) before measuring.
 """
 
 import os
 import statistics
+import time
 import timeit
 
 import numpy as np
@@ -43,11 +46,17 @@ def main():
     all_cores = os.sched_getaffinity(0)
     for label, cores in (("one core", {min(all_cores)}), (f"{len(all_cores)} cores", all_cores)):
         os.sched_setaffinity(0, cores)
-        med, low = per_call(lambda: biped.walk_many(robot, starts, gait, steps=1), 1, repeat=7)
-        walks = biped.walk_many(robot, starts, gait, steps=1)
-        assert (walks.steps_walked == 1).all(), "every start takes its step"
-        print(f"1000 walking steps through walk_many on {label}: median {med * 1e3:.1f} ms, min {low * 1e3:.1f} ms "
-              f"({med * 1e6 / 1000:.1f} us per step)")
+        totals, inside = [], []
+        for _ in range(7):
+            started = time.perf_counter()
+            walks = biped.walk_many(robot, starts, gait, steps=1)
+            totals.append(time.perf_counter() - started)
+            inside.append(walks.seconds_walking)
+            assert (walks.steps_walked == 1).all(), "every start takes its step"
+        ratios = [t / r for t, r in zip(totals, inside)]
+        print(f"1000 walking steps through walk_many on {label}: median {statistics.median(totals) * 1e3:.1f} ms, min "
+              f"{min(totals) * 1e3:.1f} ms; the walks alone in Rust median {statistics.median(inside) * 1e3:.1f} ms; "
+              f"the whole call over the walks: median {statistics.median(ratios):.3f}x, min {min(ratios):.3f}x")
     os.sched_setaffinity(0, all_cores)
 
 

@@ -174,13 +174,20 @@ def simulate(
 @dataclass(frozen=True)
 class Walks:
     """Many walks at once: per walk (row) the ``steps_walked``, the ``final_state`` ``[q; dq]``,
-    the last step's ``pre_impact`` ``[q-; dq-]`` (NaN when it took none) and its ``outcome``."""
+    the last step's ``pre_impact`` ``[q-; dq-]`` (NaN when it took none) and its ``outcome``;
+    ``seconds_walking`` is the time the walks took in Rust."""
 
     steps_walked: np.ndarray
     final_state: np.ndarray
     pre_impact: np.ndarray
-    outcomes: List[Outcome]
+    outcome_records: List[str] = field(repr=False)
     rhs_evaluations: int
+    seconds_walking: float
+
+    @property
+    def outcomes(self) -> List[Outcome]:
+        """How each walk ended (read when asked for: a large batch need not parse them)."""
+        return [Outcome.from_json(o) for o in self.outcome_records]
 
 
 def walk_many(
@@ -214,8 +221,9 @@ def walk_many(
         steps_walked=raw["steps_walked"],
         final_state=raw["final_state"],
         pre_impact=raw["pre_impact"],
-        outcomes=[Outcome.from_json(o) for o in raw["outcome"]],
+        outcome_records=raw["outcome"],
         rhs_evaluations=raw["rhs_evaluations"],
+        seconds_walking=raw["seconds_walking"],
     )
 
 

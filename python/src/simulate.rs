@@ -232,7 +232,7 @@ pub(crate) fn walk_many<'py>(
     let config = walking_config(SimConfig { max_steps: steps, duration: f64::INFINITY, ..SimConfig::walking() }, rtol, mu, torque_limit)?;
     let rows: Vec<Vec<f64>> = starts.rows().into_iter().map(|r| r.to_vec()).collect();
     let (model, parameters) = robot.snapshot();
-    let walks = py
+    let (walks, seconds) = py
         .detach(move || {
             let walker = match &file {
                 Some(gait) => Walker::Hzd { gait, gains },
@@ -254,6 +254,7 @@ pub(crate) fn walk_many<'py>(
     )?;
     out.set_item("outcome", walks.iter().map(|w| w.outcome.clone()).collect::<Vec<String>>())?;
     out.set_item("rhs_evaluations", walks.iter().map(|w| w.evaluations).sum::<usize>())?;
+    out.set_item("seconds_walking", seconds)?;
     Ok(out)
 }
 
@@ -271,7 +272,8 @@ struct Walked {
 }
 
 impl Analysis for Many<'_> {
-    type Output = Vec<Walked>;
+    /// The walks, and the seconds they took (the batch's cost in Rust alone, for benchmarks).
+    type Output = (Vec<Walked>, f64);
 
     fn run<R: biped_runtime::Robot<N, M, NE>, C: Controller<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
         self,
@@ -279,7 +281,8 @@ impl Analysis for Many<'_> {
         controller: &C,
         _: &FixedPoint<N>,
     ) -> Self::Output {
-        biped_runtime::parallel::map_indices(self.starts.len(), |k| {
+        let clock = std::time::Instant::now();
+        let walks = biped_runtime::parallel::map_indices(self.starts.len(), |k| {
             let x = &self.starts[k];
             let (q, dq) = (SVector::<f64, N>::from_column_slice(&x[..N]), SVector::<f64, N>::from_column_slice(&x[N..]));
             let sim = simulate_on(robot, controller, &q, &dq, &self.config, &FlatGround);
@@ -292,7 +295,8 @@ impl Analysis for Many<'_> {
                 outcome: outcome_record(&sim.outcome).to_string(),
                 evaluations: sim.stats.evaluations,
             }
-        })
+        });
+        (walks, clock.elapsed().as_secs_f64())
     }
 }
 
