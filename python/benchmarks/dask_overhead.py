@@ -37,7 +37,7 @@ def main(grid: int) -> None:
         started = time.perf_counter()
         remote = bd.basin(client, robot, gait, **options)
         on_cluster = time.perf_counter() - started
-        tasks = len(range(0, grid * grid, max(8, -(-grid * grid // 8))))
+        tasks = len(bd._chunks(grid * grid, client, None, 8))
     finally:
         client.close()
         cluster.close()

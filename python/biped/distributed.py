@@ -7,8 +7,12 @@ the parts are joined by unit number. The result equals the single-machine run wi
 seed bit for bit: each unit's result depends on the unit alone.
 
 Chunks are sized so that each task walks long enough for the scheduler's overhead (a few
-milliseconds per task) to stay below a few percent: ``chunk`` units per task, by default about
-four tasks per worker core, at least ``min_chunk`` units each."""
+milliseconds per task) to stay below a few percent, and many enough that the workers finish
+together (cells far from the fixed point fail in one step, those near it walk until they
+converge): ``chunk`` units per task, by default about sixteen tasks per worker core, at least
+``min_chunk`` units each. Measured on 2 cores (``python/benchmarks/dask_overhead.py``): an
+80 x 80 basin took 5.55 s in process and 5.74 s on a 2-worker LocalCluster in 32 tasks (+3.3 %);
+with four tasks per core, +16 %."""
 
 from __future__ import annotations
 
@@ -23,7 +27,7 @@ from ._robustness import (Basin, Passage, Push, assemble_basin, assemble_passage
 def _chunks(units: int, client: Any, chunk: Optional[int], min_chunk: int) -> List[List[int]]:
     if chunk is None:
         cores = sum(client.nthreads().values()) or 1
-        chunk = max(min_chunk, -(-units // (4 * cores)))
+        chunk = max(min_chunk, -(-units // (16 * cores)))
     if chunk < 1:
         raise ValueError(f"chunk must be at least 1, got {chunk}")
     return [list(range(start, min(start + chunk, units))) for start in range(0, units, chunk)]
