@@ -264,7 +264,7 @@ pub(crate) fn push<'py>(
     if phases.is_empty() || phases.len() > 1000 || phases.iter().any(|p| !(0.0..1.0).contains(p)) {
         return Err(value_error("phases must be 1 to 1000 fractions of the step in [0, 1)"));
     }
-    if !(1..=10_000).contains(&steps) || !(tolerance > 0.0 && tolerance < 1.0) {
+    if !((1..=10_000).contains(&steps) && tolerance > 0.0 && tolerance < 1.0) {
         return Err(value_error(format!("steps must lie in 1..=10000 and tolerance in (0, 1), got {steps} and {tolerance}")));
     }
     if let Some(max) = max_impulse

@@ -325,7 +325,7 @@ pub(crate) fn walk_plants<'py>(
     if sets.ncols() != count {
         return Err(value_error(format!("parameters needs {count} columns (one per parameter), got {}", sets.ncols())));
     }
-    if !(1..=1_000_000).contains(&steps) || !(tolerance > 0.0 && tolerance < 1.0) {
+    if !((1..=1_000_000).contains(&steps) && tolerance > 0.0 && tolerance < 1.0) {
         return Err(value_error(format!("steps must lie in 1..=1000000 and tolerance in (0, 1), got {steps} and {tolerance}")));
     }
     let file = gait_file(robot, gait)?;
