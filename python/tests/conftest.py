@@ -20,7 +20,7 @@ def _cli_path() -> pathlib.Path:
         candidate = REPO / "target" / profile / "biped"
         if candidate.exists():
             return candidate
-    raise RuntimeError("no `biped` binary to compare with: run `cargo test` (it builds target/debug/biped) or set BIPED_CLI")
+    raise RuntimeError("no `biped` binary to compare with: run `cargo test` (its process tests build target/debug/biped) or set BIPED_CLI")
 
 
 @pytest.fixture(scope="session")
