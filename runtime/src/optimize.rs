@@ -1,10 +1,12 @@
 //! A constrained NLP solver for small dense problems: SQP with a damped BFGS Hessian, an L1
-//! merit function with backtracking, and each QP subproblem solved by clarabel, again in
-//! elastic form (always feasible) when clarabel finds its linearization inconsistent or its
-//! interior-point iteration stalls.
+//! merit function with backtracking, and each QP subproblem solved by a dense dual active-set
+//! method (Goldfarb-Idnani); when that finds the linearization inconsistent, clarabel solves
+//! the elastic form (always feasible), and clarabel takes the plain QP too if the active-set
+//! method stalls.
 //!
 //! The problem supplies values and exact derivatives ([`Nlp`]); gait design builds one.
 
+mod active_set;
 mod qp;
 mod sqp;
 

@@ -1,6 +1,10 @@
-//! The SQP subproblem, solved by clarabel: plainly, or in elastic form when its
-//! linearized constraints are inconsistent or clarabel's iteration stalls.
+//! The SQP subproblem: by the dense active-set method ([`active_set`]), which is exact and
+//! takes about a twentieth of an interior-point solve's instructions at this size; by clarabel in elastic
+//! form when the linearized constraints are inconsistent (whose slack variables have no
+//! curvature, which the active-set method needs), or plainly should the active-set method
+//! stall.
 
+use super::active_set::{self, ActiveSetError};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
@@ -74,14 +78,14 @@ impl Columns {
 
 /// The SQP step: `min 1/2 d'Bd + g'd` subject to `c + Jc d = 0`, `h + Jh d >= 0` and
 /// `|d_i| <= trust` (a box that keeps a poor Hessian from throwing the step far away). When
-/// clarabel finds those linearizations inconsistent (or its iteration stalls) the QP is solved
-/// again in elastic form (as SNOPT does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
+/// those linearizations are inconsistent (or clarabel's iteration stalls) the QP is solved
+/// in elastic form (as SNOPT does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
 /// which is always feasible.
 ///
-/// Most of a gait design's hundreds of path constraints are far from active, and clarabel's
-/// time grows with every row, so the QP is solved on a working set: an inequality that holds
-/// everywhere in the box (`h_i - trust |Jh_i|_1 > 0`) cannot be active and is left out; of the
-/// rest, those not active at `d = 0` join only once a step violates them. Each left-out
+/// Most of a gait design's hundreds of path constraints are far from active, so an inequality
+/// that holds everywhere in the box (`h_i - trust |Jh_i|_1 > 0`) cannot be active and is left
+/// out. Clarabel's time grows with every row, so it also works on a working set: of the rest,
+/// those not active at `d = 0` join only once a step violates them. Each left-out
 /// constraint holds at the final step with multiplier zero, so the step is the full QP's.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
@@ -97,10 +101,15 @@ pub(crate) fn solve(
     // (NaN counts as possibly active, so that the QP sees it and fails loudly.)
     let not_positive = |x: f64| x.is_nan() || x <= 0.0;
     let candidates: Vec<usize> = (0..h.len()).filter(|&i| not_positive(h[i] - trust * jh.row(i).abs().sum())).collect();
+    let mut elastic = match dense(hessian, gradient, c, jc, h, jh, &candidates, trust) {
+        Ok(step) => return Ok(step),
+        Err(ActiveSetError::Infeasible) => Some(rho),
+        // (Degenerate, or a Hessian clarabel may still take: the interior-point path decides.)
+        Err(ActiveSetError::NotPositiveDefinite | ActiveSetError::Stalled) => None,
+    };
     // Constraint generation: start from those active or violated now, add whichever the step
     // violates, solve again; at the end every one left out holds with multiplier zero.
     let mut kept: Vec<usize> = candidates.iter().copied().filter(|&i| not_positive(h[i])).collect();
-    let mut elastic = None;
     loop {
         let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
         let step = match subproblem.solve(elastic) {
@@ -124,6 +133,45 @@ pub(crate) fn solve(
         kept.extend(violated);
         kept.sort_unstable();
     }
+}
+
+/// The plain QP by the dense active-set method, on the inequalities that might be active
+/// (the rest hold with multiplier zero) and the trust box.
+#[allow(clippy::too_many_arguments)]
+fn dense(
+    hessian: &DMatrix<f64>,
+    gradient: &DVector<f64>,
+    c: &DVector<f64>,
+    jc: &DMatrix<f64>,
+    h: &DVector<f64>,
+    jh: &DMatrix<f64>,
+    candidates: &[usize],
+    trust: f64,
+) -> Result<QpStep, ActiveSetError> {
+    let (n, me, mi) = (gradient.len(), c.len(), candidates.len());
+    // Rows `n_i' d >= b_i` (the first `me` equal): `Jc d = -c`, `Jh_i d >= -h_i`, `+-d_j >= -trust`.
+    let rows = me + mi + 2 * n;
+    let mut normals = DMatrix::zeros(rows, n);
+    let mut bounds = DVector::zeros(rows);
+    normals.rows_mut(0, me).copy_from(jc);
+    bounds.rows_mut(0, me).copy_from(&-c);
+    for (k, &i) in candidates.iter().enumerate() {
+        normals.row_mut(me + k).copy_from(&jh.row(i));
+        bounds[me + k] = -h[i];
+    }
+    for j in 0..n {
+        let r = me + mi + 2 * j;
+        normals[(r, j)] = -1.0;
+        normals[(r + 1, j)] = 1.0;
+        bounds[r] = -trust;
+        bounds[r + 1] = -trust;
+    }
+    let solution = active_set::solve(hessian, gradient, &normals, &bounds, me)?;
+    let mut inequality_multipliers = DVector::zeros(h.len());
+    for (k, &i) in candidates.iter().enumerate() {
+        inequality_multipliers[i] = solution.multipliers[me + k];
+    }
+    Ok(QpStep { step: solution.x, equality_multipliers: solution.multipliers.rows(0, me).into_owned(), inequality_multipliers })
 }
 
 /// One QP, with the inequalities `kept`.
@@ -219,15 +267,15 @@ impl Subproblem<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Subproblem, solve};
+    use super::{ActiveSetError, QpError, Subproblem, dense, solve};
     use nalgebra::{DMatrix, DVector};
 
     /// Hessian, gradient, equalities and their Jacobian, inequalities and theirs.
     type Qp = (DMatrix<f64>, DVector<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>, DMatrix<f64>);
 
     /// A seeded QP in 4 variables with one equality and 150 inequalities, a few of them active.
-    fn problem() -> Qp {
-        let mut state = 7_u64;
+    fn problem(seed: u64) -> Qp {
+        let mut state = seed;
         let mut next = || {
             state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
             (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
@@ -235,24 +283,76 @@ mod tests {
         let a = DMatrix::from_fn(4, 4, |_, _| next());
         let hessian = &a * a.transpose() + DMatrix::identity(4, 4);
         let gradient = DVector::from_fn(4, |_, _| 4.0 * next());
-        let (c, jc) = (DVector::from_element(1, 0.1), DMatrix::from_fn(1, 4, |_, _| next()));
+        let (c, jc) = (DVector::from_element(1, 0.02), DMatrix::from_fn(1, 4, |_, _| next()));
         let jh = DMatrix::from_fn(150, 4, |_, _| next());
         let h = DVector::from_fn(150, |i, _| if i % 30 == 0 { 0.01 } else { 0.05 + next().abs() });
         (hessian, gradient, c, jc, h, jh)
     }
 
+    /// The active-set step (and, where the rows left out matter, the working set) against
+    /// clarabel on every row, over seeds and trust boxes that make the box active or not.
     #[test]
-    fn the_working_set_gives_the_full_problems_step_and_multipliers() {
-        let (hessian, gradient, c, jc, h, jh) = problem();
-        let trust = 0.5;
-        let working = solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, trust).expect("solves");
-        let all: Vec<usize> = (0..h.len()).collect();
-        let full = Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust };
-        let full = full.solve(None).expect("solves");
-        assert!((&working.step - &full.step).amax() < 1e-7, "{} vs {}", working.step, full.step);
-        assert!((&working.equality_multipliers - &full.equality_multipliers).amax() < 1e-6);
-        assert!((&working.inequality_multipliers - &full.inequality_multipliers).amax() < 1e-6);
-        let active = full.inequality_multipliers.iter().filter(|&&m| m > 1e-6).count();
-        assert!(active > 0, "some inequality is active, so the test means something");
+    fn the_active_set_step_is_the_full_interior_point_problems() {
+        let (mut active_rows, mut inconsistent) = (0, 0);
+        for seed in 1..40 {
+            let (hessian, gradient, c, jc, h, jh) = problem(seed);
+            let trust = [0.02, 0.2, 5.0][seed as usize % 3];
+            let step = solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, trust).expect("solves");
+            let all: Vec<usize> = (0..h.len()).collect();
+            let full = Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust };
+            let full = match full.solve(None) {
+                Ok(full) => full,
+                // The equality out of the box's reach: both methods must say so.
+                Err(QpError::Inconsistent) => {
+                    assert!(dense(&hessian, &gradient, &c, &jc, &h, &jh, &all, trust).is_err_and(|e| e == ActiveSetError::Infeasible));
+                    inconsistent += 1;
+                    continue;
+                }
+                Err(e) => panic!("seed {seed}: {e}"),
+            };
+            // Clarabel's to its accuracy (its iterate stops short of the rows' boundaries, about
+            // 1e-6 here), and no worse an objective...
+            assert!((&step.step - &full.step).amax() < 1e-5, "seed {seed}: {} vs {}", step.step, full.step);
+            let objective = |d: &DVector<f64>| 0.5 * d.dot(&(&hessian * d)) + gradient.dot(d);
+            assert!(objective(&step.step) <= objective(&full.step) + 1e-12, "seed {seed}");
+            // ... and, what proves it the minimum, a KKT point to rounding: B d + g = Jc' lambda + Jh' mu + the box's
+            // multipliers (of the right sign where d is at the box, zero inside), every row
+            // holds, and a multiplier is positive only on a row that is active.
+            let residual = &hessian * &step.step + &gradient
+                - jc.transpose() * &step.equality_multipliers
+                - jh.transpose() * &step.inequality_multipliers;
+            for j in 0..4 {
+                let at_box = step.step[j].abs() > trust * (1.0 - 1e-12);
+                let box_multiplier = -residual[j] * step.step[j].signum();
+                assert!(if at_box { box_multiplier > -1e-10 } else { residual[j].abs() < 1e-10 }, "seed {seed}: {residual}");
+            }
+            assert!((&c + &jc * &step.step).amax() < 1e-12);
+            let slack = &h + &jh * &step.step;
+            assert!(slack.min() > -1e-12);
+            assert!(step.inequality_multipliers.iter().all(|&m| m >= 0.0));
+            assert!(slack.component_mul(&step.inequality_multipliers).amax() < 1e-12, "seed {seed}: complementarity");
+            active_rows += step.inequality_multipliers.iter().filter(|&&m| m > 1e-6).count();
+        }
+        assert!(active_rows > 20, "inequalities are active, so the comparison means something");
+        assert!(inconsistent > 0 && inconsistent < 13, "both outcomes seen, mostly solved: {inconsistent} of 39 inconsistent");
+    }
+
+    /// Linearizations no step satisfies: the active-set method says so, and the elastic form
+    /// gives the step that violates them least.
+    #[test]
+    fn inconsistent_linearizations_take_the_elastic_step() {
+        // d_0 >= 1 and d_0 <= -1 (as -d_0 - 1 >= 0), in a box of 5.
+        let hessian = DMatrix::identity(2, 2);
+        let gradient = DVector::from_vec(vec![0.0, 1.0]);
+        let (c, jc) = (DVector::zeros(0), DMatrix::zeros(0, 2));
+        let jh = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, -1.0, 0.0]);
+        let h = DVector::from_vec(vec![-1.0, -1.0]);
+        let normals = jh.clone();
+        let bounds = -&h;
+        let plain = super::active_set::solve(&hessian, &gradient, &normals, &bounds, 0);
+        assert_eq!(plain.err(), Some(ActiveSetError::Infeasible));
+        let step = solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, 5.0).expect("the elastic form is feasible");
+        assert!(step.step[0].abs() < 1e-6, "halfway between the two rows: {}", step.step);
+        assert!((step.step[1] + 1.0).abs() < 1e-6, "the free variable at its minimum: {}", step.step);
     }
 }
