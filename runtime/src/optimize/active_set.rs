@@ -49,7 +49,7 @@ pub(crate) fn solve(
     let j = cholesky.l().transpose().solve_upper_triangular(&DMatrix::identity(n, n)).ok_or(ActiveSetError::NotPositiveDefinite)?;
     let mut state = State { j, r: DMatrix::zeros(n, n), active: Vec::new(), u: Vec::new(), x: -cholesky.solve(a) };
     // An equality enters with the sign that makes it violated, so that its multiplier's step
-    // is positive like an inequality's; the sign is undone at the end.
+    // is positive like an inequality's; the final solve ([`refined`]) takes the rows as given.
     let mut sign = vec![1.0; m];
     let scale: Vec<f64> = (0..m).map(|i| normals.row(i).amax()).collect();
     let mut changes = 0;

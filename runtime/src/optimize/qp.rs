@@ -101,7 +101,8 @@ pub(crate) fn solve(
     // (NaN counts as possibly active, so that the QP sees it and fails loudly.)
     let not_positive = |x: f64| x.is_nan() || x <= 0.0;
     let candidates: Vec<usize> = (0..h.len()).filter(|&i| not_positive(h[i] - trust * jh.row(i).abs().sum())).collect();
-    let mut elastic = match dense(hessian, gradient, c, jc, h, jh, &candidates, trust) {
+    let screened = Subproblem { hessian, gradient, c, jc, h, jh, kept: &candidates, trust };
+    let mut elastic = match screened.dense() {
         Ok(step) => return Ok(step),
         Err(ActiveSetError::Infeasible) => Some(rho),
         // (Degenerate, or a Hessian clarabel may still take: the interior-point path decides.)
@@ -135,45 +136,6 @@ pub(crate) fn solve(
     }
 }
 
-/// The plain QP by the dense active-set method, on the inequalities that might be active
-/// (the rest hold with multiplier zero) and the trust box.
-#[allow(clippy::too_many_arguments)]
-fn dense(
-    hessian: &DMatrix<f64>,
-    gradient: &DVector<f64>,
-    c: &DVector<f64>,
-    jc: &DMatrix<f64>,
-    h: &DVector<f64>,
-    jh: &DMatrix<f64>,
-    candidates: &[usize],
-    trust: f64,
-) -> Result<QpStep, ActiveSetError> {
-    let (n, me, mi) = (gradient.len(), c.len(), candidates.len());
-    // Rows `n_i' d >= b_i` (the first `me` equal): `Jc d = -c`, `Jh_i d >= -h_i`, `+-d_j >= -trust`.
-    let rows = me + mi + 2 * n;
-    let mut normals = DMatrix::zeros(rows, n);
-    let mut bounds = DVector::zeros(rows);
-    normals.rows_mut(0, me).copy_from(jc);
-    bounds.rows_mut(0, me).copy_from(&-c);
-    for (k, &i) in candidates.iter().enumerate() {
-        normals.row_mut(me + k).copy_from(&jh.row(i));
-        bounds[me + k] = -h[i];
-    }
-    for j in 0..n {
-        let r = me + mi + 2 * j;
-        normals[(r, j)] = -1.0;
-        normals[(r + 1, j)] = 1.0;
-        bounds[r] = -trust;
-        bounds[r + 1] = -trust;
-    }
-    let solution = active_set::solve(hessian, gradient, &normals, &bounds, me)?;
-    let mut inequality_multipliers = DVector::zeros(h.len());
-    for (k, &i) in candidates.iter().enumerate() {
-        inequality_multipliers[i] = solution.multipliers[me + k];
-    }
-    Ok(QpStep { step: solution.x, equality_multipliers: solution.multipliers.rows(0, me).into_owned(), inequality_multipliers })
-}
-
 /// One QP, with the inequalities `kept`.
 struct Subproblem<'a> {
     hessian: &'a DMatrix<f64>,
@@ -187,6 +149,35 @@ struct Subproblem<'a> {
 }
 
 impl Subproblem<'_> {
+    /// The plain QP by the dense active-set method, on the inequalities `kept` (those that
+    /// might be active; the rest hold with multiplier zero) and the trust box.
+    fn dense(&self) -> Result<QpStep, ActiveSetError> {
+        let (n, me, mi) = (self.gradient.len(), self.c.len(), self.kept.len());
+        // Rows `n_i' d >= b_i` (the first `me` equal): `Jc d = -c`, `Jh_i d >= -h_i`, `+-d_j >= -trust`.
+        let rows = me + mi + 2 * n;
+        let mut normals = DMatrix::zeros(rows, n);
+        let mut bounds = DVector::zeros(rows);
+        normals.rows_mut(0, me).copy_from(self.jc);
+        bounds.rows_mut(0, me).copy_from(&-self.c);
+        for (k, &i) in self.kept.iter().enumerate() {
+            normals.row_mut(me + k).copy_from(&self.jh.row(i));
+            bounds[me + k] = -self.h[i];
+        }
+        for j in 0..n {
+            let r = me + mi + 2 * j;
+            normals[(r, j)] = -1.0;
+            normals[(r + 1, j)] = 1.0;
+            bounds[r] = -self.trust;
+            bounds[r + 1] = -self.trust;
+        }
+        let solution = active_set::solve(self.hessian, self.gradient, &normals, &bounds, me)?;
+        let mut inequality_multipliers = DVector::zeros(self.h.len());
+        for (k, &i) in self.kept.iter().enumerate() {
+            inequality_multipliers[i] = solution.multipliers[me + k];
+        }
+        Ok(QpStep { step: solution.x, equality_multipliers: solution.multipliers.rows(0, me).into_owned(), inequality_multipliers })
+    }
+
     /// Solves it plainly, or in elastic form with penalty `rho`.
     fn solve(&self, elastic: Option<f64>) -> Result<QpStep, QpError> {
         let n = self.gradient.len();
@@ -267,7 +258,7 @@ impl Subproblem<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::{ActiveSetError, QpError, Subproblem, dense, solve};
+    use super::{ActiveSetError, QpError, Subproblem, solve};
     use nalgebra::{DMatrix, DVector};
 
     /// Hessian, gradient, equalities and their Jacobian, inequalities and theirs.
@@ -304,7 +295,9 @@ mod tests {
                 Ok(full) => full,
                 // The equality out of the box's reach: both methods must say so.
                 Err(QpError::Inconsistent) => {
-                    assert!(dense(&hessian, &gradient, &c, &jc, &h, &jh, &all, trust).is_err_and(|e| e == ActiveSetError::Infeasible));
+                    let every_row =
+                        Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust };
+                    assert!(every_row.dense().is_err_and(|e| e == ActiveSetError::Infeasible));
                     inconsistent += 1;
                     continue;
                 }
