@@ -3,6 +3,7 @@
 
 use crate::Real;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// The `n + 1` Chebyshev-Lobatto points of `[a, b]`, from `a` to `b`.
 pub(crate) fn points(a: f64, b: f64, n: usize) -> Vec<f64> {
@@ -10,8 +11,73 @@ pub(crate) fn points(a: f64, b: f64, n: usize) -> Vec<f64> {
 }
 
 /// The running integral `F(x_j) = int_a^{x_j} f` at the points of [`points`], from the values
-/// `f(x_j)` there, by integrating the Chebyshev interpolant term by term.
+/// `f(x_j)` there: the integration matrix ([`weights`]) applied to them, or for more points
+/// than it is kept for, the interpolant integrated directly.
 pub(crate) fn cumulative<T: Real>(values: &[T], a: T, b: T) -> Vec<T> {
+    let n = values.len() - 1;
+    let half = (b - a) * 0.5;
+    match weights(n) {
+        Some(weights) => (0..=n).map(|i| dot(&weights[i * (n + 1)..(i + 1) * (n + 1)], values) * half).collect(),
+        None => spectral_running_integral(values, false).into_iter().map(|v| v * half).collect(),
+    }
+}
+
+/// `int_a^b f` alone (the last entry of [`cumulative`], at a row's cost: Clenshaw-Curtis).
+pub(crate) fn integral<T: Real>(values: &[T], a: T, b: T) -> T {
+    let n = values.len() - 1;
+    let total = match weights(n) {
+        Some(weights) => dot(&weights[n * (n + 1)..], values),
+        None => spectral_running_integral(values, true)[0],
+    };
+    total * ((b - a) * 0.5)
+}
+
+/// The most intervals whose integration matrix is kept: building one costs `O(n^3)` (an
+/// `O(n^2)` integral per column), paid back over a design's hundreds of evaluations at a few
+/// dozen intervals, but not by a one-off fine evaluation.
+const KEPT_WEIGHTS: usize = 128;
+
+fn dot<T: Real>(weights: &[f64], values: &[T]) -> T {
+    weights.iter().zip(values).fold(T::zero(), |sum, (w, v)| sum + *v * *w)
+}
+
+/// The integration matrices computed so far, by `n` (a design uses one or two). Shared by
+/// every thread: a design evaluates its jets on worker threads that live for one evaluation.
+static WEIGHTS: Mutex<Vec<(usize, Arc<[f64]>)>> = Mutex::new(Vec::new());
+
+/// The matrix `W` (row-major, `(n + 1)^2`) with `int_{-1}^{x_i} f = sum_j W_ij f(x_j)` on the
+/// `n + 1` points of `[-1, 1]`: the running integral is linear in the samples, and the same few
+/// `n` come back at every evaluation of a design, so it is computed once per `n`.
+fn weights(n: usize) -> Option<Arc<[f64]>> {
+    if n > KEPT_WEIGHTS {
+        return None;
+    }
+    // (A poisoned lock still holds whole entries: each is pushed complete.)
+    let cached = |cache: &[(usize, Arc<[f64]>)]| cache.iter().find(|(m, _)| *m == n).map(|(_, w)| w.clone());
+    if let Some(w) = cached(&WEIGHTS.lock().unwrap_or_else(PoisonError::into_inner)) {
+        return Some(w);
+    }
+    let mut w = vec![0.0; (n + 1) * (n + 1)];
+    let mut unit = vec![0.0; n + 1];
+    for j in 0..=n {
+        unit[j] = 1.0;
+        for (i, value) in spectral_running_integral(&unit, false).into_iter().enumerate() {
+            w[i * (n + 1) + j] = value;
+        }
+        unit[j] = 0.0;
+    }
+    let mut cache = WEIGHTS.lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some(w) = cached(&cache) {
+        return Some(w);
+    }
+    let w: Arc<[f64]> = w.into();
+    cache.push((n, w.clone()));
+    Some(w)
+}
+
+/// The running integral on `[-1, 1]` from samples at the points, by integrating the Chebyshev
+/// interpolant term by term: at every point, or (`last_only`) at the last alone.
+fn spectral_running_integral<T: Real>(values: &[T], last_only: bool) -> Vec<T> {
     let n = values.len() - 1;
     // Points ascend in x = -cos(j pi / n), so T_k(x_j) = (-1)^k cos(k j pi / n); the cosines
     // repeat with period 2n in k j.
@@ -37,27 +103,38 @@ pub(crate) fn cumulative<T: Real>(values: &[T], a: T, b: T) -> Vec<T> {
     for k in 2..=n + 1 {
         integral[k] = (c[k - 1] - c[k + 1]) / (2.0 * k as f64);
     }
-    let half = (b - a) * 0.5;
     let at = |j: usize| -> T { (1..=n + 1).fold(T::zero(), |sum, k| sum + integral[k] * basis(k, j)) };
     let start = at(0);
-    (0..=n).map(|j| (at(j) - start) * half).collect()
+    let first = if last_only { n } else { 0 };
+    (first..=n).map(|j| at(j) - start).collect()
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{cumulative, points};
+    use super::{cumulative, integral, points};
 
     #[test]
     fn running_integrals_of_smooth_functions_are_exact_to_rounding() {
         let (a, b) = (0.4, -0.3);
         let x = points(a, b, 32);
         let f: Vec<f64> = x.iter().map(|t| (3.0 * t).cos() + t * t).collect();
-        let integral = cumulative(&f, a, b);
-        for (t, value) in x.iter().zip(&integral) {
-            let exact = ((3.0 * t).sin() - (3.0 * a).sin()) / 3.0 + (t.powi(3) - a.powi(3)) / 3.0;
-            assert!((value - exact).abs() < 1e-14, "at {t}: {value} vs {exact}");
+        let running = cumulative(&f, a, b);
+        let exact = |t: f64| ((3.0 * t).sin() - (3.0 * a).sin()) / 3.0 + (t.powi(3) - a.powi(3)) / 3.0;
+        for (t, value) in x.iter().zip(&running) {
+            assert!((value - exact(*t)).abs() < 1e-14, "at {t}: {value} vs {}", exact(*t));
         }
+        assert!((integral(&f, a, b) - exact(b)).abs() < 1e-14);
         assert_eq!(x[0], a);
         assert!((x[32] - b).abs() < 1e-16);
+    }
+
+    /// The integration matrix for another `n` is its own, not the first one's from the cache.
+    #[test]
+    fn each_number_of_points_has_its_own_weights() {
+        for n in [8, 16, 8, 24, super::KEPT_WEIGHTS + 8] {
+            let x = points(0.0, 1.0, n);
+            let f: Vec<f64> = x.iter().map(|t| t.powi(7)).collect();
+            assert!((integral(&f, 0.0, 1.0) - 0.125).abs() < 1e-14, "n = {n}");
+        }
     }
 }

@@ -7,7 +7,7 @@
 //! with `V(theta) = int_{theta+}^{theta} I G_u`. The impact maps `zeta- -> delta^2 zeta-` with
 //! `delta = I(theta+) (c w) / I(theta-)`, `w` the post-impact velocity of `q'(theta-)`.
 
-use super::chebyshev::{cumulative, points};
+use super::chebyshev::{cumulative, integral, points};
 use super::surface::{Surface, SurfacePoint};
 use super::{Gait, VirtualConstraints, unactuated_coordinate};
 use crate::Real;
@@ -220,8 +220,8 @@ where
     }
     let step_length = robot.swing_foot(&end.q)[0];
     let (period, cost, speed, dq_minus) = if exists || zeta_minus.is_some() {
-        let period = cumulative(&time_integrand, theta_plus, theta_minus)[intervals];
-        let effort = cumulative(&torque_integrand, theta_plus, theta_minus)[intervals];
+        let period = integral(&time_integrand, theta_plus, theta_minus);
+        let effort = integral(&torque_integrand, theta_plus, theta_minus);
         let dtheta_minus = nodes[intervals].dtheta;
         (Some(period), Some(effort / step_length), Some(step_length / period), end.dq_dtheta * dtheta_minus)
     } else {

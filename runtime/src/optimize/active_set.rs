@@ -36,18 +36,34 @@ pub(crate) struct Solution {
 const TOLERANCE: f64 = 1e-9;
 
 /// Solves the QP; `normals` holds `n_i'` as rows.
+///
+/// `start` names rows `x_j >= 0` (normal `e_j`, bound 0) of variables that `G` couples to no
+/// other and whose `a_j >= 0`, such as an elastic QP's slacks: the method starts with them
+/// active (`x_j = 0`, multiplier `a_j`, the minimum on that set) instead of adding each in
+/// turn from the unconstrained minimum. A row that is not of that form is left to enter as
+/// any other.
 pub(crate) fn solve(
     g: &DMatrix<f64>,
     a: &DVector<f64>,
     normals: &DMatrix<f64>,
     bounds: &DVector<f64>,
     equalities: usize,
+    start: &[usize],
 ) -> Result<Solution, ActiveSetError> {
     let n = a.len();
     let m = bounds.len();
     let cholesky = g.clone().cholesky().ok_or(ActiveSetError::NotPositiveDefinite)?;
     let j = cholesky.l().transpose().solve_upper_triangular(&DMatrix::identity(n, n)).ok_or(ActiveSetError::NotPositiveDefinite)?;
     let mut state = State { j, r: DMatrix::zeros(n, n), active: Vec::new(), u: Vec::new(), x: -cholesky.solve(a) };
+    for &p in start {
+        let Some(variable) = decoupled_lower_bound(g, a, normals, bounds, p).filter(|_| p >= equalities) else { continue };
+        if state.active.contains(&p) || state.active.len() == n {
+            continue;
+        }
+        state.x[variable] = 0.0;
+        let d = state.j.row(variable).transpose();
+        state.add(p, d, a[variable]);
+    }
     // An equality enters with the sign that makes it violated, so that its multiplier's step
     // is positive like an inequality's; the final solve ([`refined`]) takes the rows as given.
     let mut sign = vec![1.0; m];
@@ -120,11 +136,33 @@ pub(crate) fn solve(
     refined(g, a, normals, bounds, equalities, &state.active)
 }
 
+/// The variable `j` if row `p` is `x_j >= 0` with `G` coupling `x_j` to no other and
+/// `a_j >= 0` (a start row of [`solve`]).
+fn decoupled_lower_bound(g: &DMatrix<f64>, a: &DVector<f64>, normals: &DMatrix<f64>, bounds: &DVector<f64>, p: usize) -> Option<usize> {
+    let j = single_entry(normals, p).filter(|&(_, value)| value == 1.0)?.0;
+    let decoupled = (0..a.len()).all(|k| k == j || (g[(j, k)] == 0.0 && g[(k, j)] == 0.0));
+    (decoupled && bounds[p] == 0.0 && a[j] >= 0.0).then_some(j)
+}
+
+/// The column and value of row `p`'s only nonzero entry, if it has exactly one.
+fn single_entry(normals: &DMatrix<f64>, p: usize) -> Option<(usize, f64)> {
+    let row = normals.row(p);
+    let mut entries = row.iter().copied().enumerate().filter(|&(_, v)| v != 0.0);
+    match (entries.next(), entries.next()) {
+        (Some(entry), None) => Some(entry),
+        _ => None,
+    }
+}
+
 /// The exact minimizer on the active set the iteration found: the updates of `x` and `u`
 /// carry rounding through every change of the set (badly so with a Hessian of condition
 /// 1e8, as BFGS makes near an optimum with large multipliers), so the KKT system of the
 /// final set is solved directly, `[G -N'; N 0] [x; u] = [-a; b]`, and checked: an inequality
 /// multiplier below zero or a row violated means the set was wrong ([`ActiveSetError::Stalled`]).
+///
+/// An active row with one nonzero entry (a bound: the trust box, an elastic slack at zero)
+/// fixes its variable, which leaves the system; its multiplier follows from the variable's
+/// row of `G x + a = N' u` once the rest are known.
 fn refined(
     g: &DMatrix<f64>,
     a: &DVector<f64>,
@@ -133,28 +171,57 @@ fn refined(
     equalities: usize,
     active: &[usize],
 ) -> Result<Solution, ActiveSetError> {
-    let (n, q) = (a.len(), active.len());
-    let mut kkt = DMatrix::zeros(n + q, n + q);
-    kkt.view_mut((0, 0), (n, n)).copy_from(g);
-    let mut rhs = DVector::zeros(n + q);
-    rhs.rows_mut(0, n).copy_from(&-a);
-    for (k, &i) in active.iter().enumerate() {
-        for j in 0..n {
-            kkt[(j, n + k)] = -normals[(i, j)];
-            kkt[(n + k, j)] = normals[(i, j)];
+    let n = a.len();
+    let mut fixed: Vec<Option<(usize, f64)>> = vec![None; n];
+    let mut general = Vec::new();
+    for &p in active {
+        match single_entry(normals, p) {
+            Some((j, value)) if fixed[j].is_none() => fixed[j] = Some((p, value)),
+            _ => general.push(p),
         }
-        rhs[n + k] = bounds[i];
     }
-    let solution = kkt.full_piv_lu().solve(&rhs).ok_or(ActiveSetError::Stalled)?;
-    let x = solution.rows(0, n).into_owned();
+    let free: Vec<usize> = (0..n).filter(|&j| fixed[j].is_none()).collect();
+    let mut x = DVector::zeros(n);
+    for (j, bound) in fixed.iter().enumerate() {
+        if let Some((p, value)) = *bound {
+            x[j] = bounds[p] / value;
+        }
+    }
+    let (f, q) = (free.len(), general.len());
+    let mut kkt = DMatrix::zeros(f + q, f + q);
+    let mut rhs = DVector::zeros(f + q);
+    let known = g * &x + a;
+    for (r, &i) in free.iter().enumerate() {
+        for (c, &k) in free.iter().enumerate() {
+            kkt[(r, c)] = g[(i, k)];
+        }
+        rhs[r] = -known[i];
+    }
+    for (k, &p) in general.iter().enumerate() {
+        for (c, &j) in free.iter().enumerate() {
+            kkt[(c, f + k)] = -normals[(p, j)];
+            kkt[(f + k, c)] = normals[(p, j)];
+        }
+        rhs[f + k] = bounds[p] - normals.row(p).dot(&x.transpose());
+    }
+    let solution = if f + q == 0 { DVector::zeros(0) } else { kkt.full_piv_lu().solve(&rhs).ok_or(ActiveSetError::Stalled)? };
+    for (r, &i) in free.iter().enumerate() {
+        x[i] = solution[r];
+    }
     let mut multipliers = DVector::zeros(bounds.len());
-    for (k, &i) in active.iter().enumerate() {
-        multipliers[i] = solution[n + k];
+    for (k, &p) in general.iter().enumerate() {
+        multipliers[p] = solution[f + k];
+    }
+    let residual = g * &x + a - normals.tr_mul(&multipliers);
+    for (j, bound) in fixed.iter().enumerate() {
+        if let Some((p, value)) = *bound {
+            multipliers[p] = residual[j] / value;
+        }
     }
     let slack = normals * &x - bounds;
     let holds = (equalities..bounds.len()).all(|i| slack[i] >= -TOLERANCE * (bounds[i].abs() + normals.row(i).amax() * x.amax()));
     let signed = active.iter().all(|&i| i < equalities || multipliers[i] >= 0.0);
-    if !(holds && signed && x.iter().all(|v| v.is_finite())) {
+    if !(holds && signed && x.iter().all(|v| v.is_finite()) && multipliers.iter().all(|v| v.is_finite())) {
         return Err(ActiveSetError::Stalled);
     }
     Ok(Solution { x, multipliers })

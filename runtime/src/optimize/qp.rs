@@ -1,10 +1,9 @@
-//! The SQP subproblem: by the dense active-set method ([`active_set`]), which is exact and
-//! takes about a twentieth of an interior-point solve's instructions at this size; by clarabel in elastic
-//! form when the linearized constraints are inconsistent (whose slack variables have no
-//! curvature, which the active-set method needs), or plainly should the active-set method
-//! stall.
+//! The SQP subproblem, assembled once as a dense QP ([`Dense`]) and solved by the dense
+//! active-set method ([`active_set`]), which is exact and takes about a twentieth of an
+//! interior-point solve's instructions at this size; by clarabel, on the same QP, should the
+//! active-set method stall.
 
-use super::active_set::{self, ActiveSetError};
+use super::active_set::{self, ActiveSetError, Solution};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
@@ -33,6 +32,17 @@ pub enum QpError {
 
 /// clarabel's interior-point iterations per subproblem (clarabel's own default).
 const QP_MAX_ITERATIONS: u32 = 200;
+
+/// The elastic slacks' curvature, relative to their penalty: the active-set method needs a
+/// positive definite Hessian, and at this size the slacks' multipliers (`rho + eps s`) differ
+/// from the l1 form's (`rho`) by a relative `1e-6 s`.
+const ELASTIC_CURVATURE: f64 = 1e-6;
+
+/// The elastic form's solves by the active-set method before clarabel takes it: a QP whose
+/// step violates many rows `d = 0` satisfies (a design's first steps, with a small penalty)
+/// finds their slacks a few at a time, each round a larger dense QP, where clarabel solves
+/// the full elastic form at once.
+const SLACK_ROUNDS: usize = 2;
 
 /// The step and the multipliers of the linearized constraints.
 pub(crate) struct QpStep {
@@ -77,10 +87,12 @@ impl Columns {
 }
 
 /// The SQP step: `min 1/2 d'Bd + g'd` subject to `c + Jc d = 0`, `h + Jh d >= 0` and
-/// `|d_i| <= trust` (a box that keeps a poor Hessian from throwing the step far away). When
-/// those linearizations are inconsistent (or clarabel's iteration stalls) the QP is solved
-/// in elastic form (as SNOPT does): `+ rho (1'(p + n) + 1'v)` with `c + Jc d = p - n`, `h + Jh d + v >= 0`, `p, n, v >= 0`,
-/// which is always feasible.
+/// `|d_i| <= trust` (a box that keeps a poor Hessian from throwing the step far away).
+///
+/// When those linearizations are inconsistent, the QP is solved in elastic form (as SNOPT
+/// does): `+ rho (1'(p + n) + 1'v) + (eps/2) |(p, n, v)|^2` with `c + Jc d = p - n`,
+/// `h + Jh d + v >= 0`, `p, n, v >= 0`, which is always feasible; the small curvature
+/// ([`ELASTIC_CURVATURE`]) is what the active-set method needs.
 ///
 /// Most of a gait design's hundreds of path constraints are far from active, so an inequality
 /// that holds everywhere in the box (`h_i - trust |Jh_i|_1 > 0`) cannot be active and is left
@@ -98,13 +110,22 @@ pub(crate) fn solve(
     rho: f64,
     trust: f64,
 ) -> Result<QpStep, QpError> {
+    // A row's reach over the box, `trust |Jh_i|_1`, summed column by column (the matrix is
+    // stored so).
+    let mut reach = DVector::<f64>::zeros(h.len());
+    for column in jh.column_iter() {
+        reach.iter_mut().zip(column.iter()).for_each(|(r, v)| *r += v.abs());
+    }
     // (NaN counts as possibly active, so that the QP sees it and fails loudly.)
     let not_positive = |x: f64| x.is_nan() || x <= 0.0;
-    let candidates: Vec<usize> = (0..h.len()).filter(|&i| not_positive(h[i] - trust * jh.row(i).abs().sum())).collect();
+    let candidates: Vec<usize> = (0..h.len()).filter(|&i| not_positive(h[i] - trust * reach[i])).collect();
     let screened = Subproblem { hessian, gradient, c, jc, h, jh, kept: &candidates, trust };
-    let mut elastic = match screened.dense() {
-        Ok(step) => return Ok(step),
-        Err(ActiveSetError::Infeasible) => Some(rho),
+    let mut elastic = match screened.assemble(None).active_set() {
+        Ok(solution) => return Ok(screened.step(&solution)),
+        Err(ActiveSetError::Infeasible) => match screened.elastic_active_set(rho) {
+            Ok(step) => return Ok(step),
+            Err(_) => Some(rho),
+        },
         // (Degenerate, or a Hessian clarabel may still take: the interior-point path decides.)
         Err(ActiveSetError::NotPositiveDefinite | ActiveSetError::Stalled) => None,
     };
@@ -113,13 +134,15 @@ pub(crate) fn solve(
     let mut kept: Vec<usize> = candidates.iter().copied().filter(|&i| not_positive(h[i])).collect();
     loop {
         let subproblem = Subproblem { hessian, gradient, c, jc, h, jh, kept: &kept, trust };
-        let step = match subproblem.solve(elastic) {
-            Ok(step) => step,
+        let every = subproblem.every_slack();
+        let elastic_form = |rho: Option<f64>| subproblem.assemble(rho.map(|rho| Elastic { rho, slacks: &every }));
+        let step = match elastic_form(elastic).interior_point() {
+            Ok(solution) => subproblem.step(&solution),
             // Inconsistent linearizations, or an interior-point iteration that stalled: from
             // here on, the elastic form (its slacks make it feasible and better conditioned).
             Err(QpError::Inconsistent | QpError::Solver { .. }) if elastic.is_none() => {
                 elastic = Some(rho);
-                subproblem.solve(elastic)?
+                subproblem.step(&elastic_form(elastic).interior_point()?)
             }
             Err(e) => return Err(e),
         };
@@ -148,118 +171,167 @@ struct Subproblem<'a> {
     trust: f64,
 }
 
+/// A QP as both solvers take it: `min 1/2 x'Gx + a'x` subject to `N x = b` (the first
+/// `equalities` rows) and `N x >= b` (the rest); `x` is the step, then any elastic slacks.
+struct Dense {
+    g: DMatrix<f64>,
+    a: DVector<f64>,
+    normals: DMatrix<f64>,
+    bounds: DVector<f64>,
+    equalities: usize,
+    /// The slacks' rows `s >= 0`, where the active-set method starts.
+    slack_bounds: Vec<usize>,
+}
+
+/// An elastic slack: its row and its coefficient there (`-1` for `p`, `+1` for `n` and `v`).
+type Slack = (usize, f64);
+
+/// The elastic form's penalty and the slacks it has.
+#[derive(Clone, Copy)]
+struct Elastic<'s> {
+    rho: f64,
+    slacks: &'s [Slack],
+}
+
 impl Subproblem<'_> {
-    /// The plain QP by the dense active-set method, on the inequalities `kept` (those that
-    /// might be active; the rest hold with multiplier zero) and the trust box.
-    fn dense(&self) -> Result<QpStep, ActiveSetError> {
+    /// The QP on the inequalities `kept` (those that might be active; the rest hold with
+    /// multiplier zero) and the trust box; in elastic form if given.
+    /// Rows: `Jc d (- p + n) = -c`, `Jh_i d (+ v_i) >= -h_i`, the slacks `>= 0`, `+-d_j >= -trust`.
+    fn assemble(&self, elastic: Option<Elastic<'_>>) -> Dense {
         let (n, me, mi) = (self.gradient.len(), self.c.len(), self.kept.len());
-        // Rows `n_i' d >= b_i` (the first `me` equal): `Jc d = -c`, `Jh_i d >= -h_i`, `+-d_j >= -trust`.
-        let rows = me + mi + 2 * n;
-        let mut normals = DMatrix::zeros(rows, n);
+        let (slacks, rho) = elastic.map_or((&[][..], 0.0), |e| (e.slacks, e.rho));
+        let ns = slacks.len();
+        let total = n + ns;
+        let mut g = DMatrix::zeros(total, total);
+        g.view_mut((0, 0), (n, n)).copy_from(self.hessian);
+        let mut a = DVector::from_element(total, rho);
+        a.rows_mut(0, n).copy_from(self.gradient);
+        let rows = me + mi + ns + 2 * n;
+        let mut normals = DMatrix::zeros(rows, total);
         let mut bounds = DVector::zeros(rows);
-        normals.rows_mut(0, me).copy_from(self.jc);
+        normals.view_mut((0, 0), (me, n)).copy_from(self.jc);
         bounds.rows_mut(0, me).copy_from(&-self.c);
         for (k, &i) in self.kept.iter().enumerate() {
-            normals.row_mut(me + k).copy_from(&self.jh.row(i));
+            normals.view_mut((me + k, 0), (1, n)).copy_from(&self.jh.row(i));
             bounds[me + k] = -self.h[i];
         }
+        for (k, &(row, sign)) in slacks.iter().enumerate() {
+            g[(n + k, n + k)] = ELASTIC_CURVATURE * rho;
+            normals[(row, n + k)] = sign;
+            normals[(me + mi + k, n + k)] = 1.0;
+        }
         for j in 0..n {
-            let r = me + mi + 2 * j;
+            let r = me + mi + ns + 2 * j;
             normals[(r, j)] = -1.0;
             normals[(r + 1, j)] = 1.0;
             bounds[r] = -self.trust;
             bounds[r + 1] = -self.trust;
         }
-        let solution = active_set::solve(self.hessian, self.gradient, &normals, &bounds, me)?;
+        Dense { g, a, normals, bounds, equalities: me, slack_bounds: (me + mi..me + mi + ns).collect() }
+    }
+
+    /// The elastic form's slacks: `p` and `n` for each equality, `v` for each inequality.
+    fn every_slack(&self) -> Vec<Slack> {
+        let (me, mi) = (self.c.len(), self.kept.len());
+        (0..me).flat_map(|i| [(i, -1.0), (i, 1.0)]).chain((me..me + mi).map(|row| (row, 1.0))).collect()
+    }
+
+    /// The elastic form by the active-set method, with the slacks it needs generated: it starts
+    /// with those of the rows `d = 0` violates (an equality's on the side of its residual), which
+    /// make it feasible. A slack left out is right to be (zero, with its bound's multiplier
+    /// `rho - k u >= 0`, `k` its coefficient and `u` its row's multiplier) unless `k u > rho`;
+    /// those join and it is solved again, so the step is the full elastic QP's.
+    fn elastic_active_set(&self, rho: f64) -> Result<QpStep, ActiveSetError> {
+        let me = self.c.len();
+        let mut slacks: Vec<Slack> = (0..me).filter(|&i| self.c[i] != 0.0).map(|i| (i, -self.c[i].signum())).collect();
+        slacks.extend((0..self.kept.len()).filter(|&k| self.h[self.kept[k]] < 0.0).map(|k| (me + k, 1.0)));
+        for _ in 0..SLACK_ROUNDS {
+            let solution = self.assemble(Some(Elastic { rho, slacks: &slacks })).active_set()?;
+            let missing: Vec<Slack> = self
+                .every_slack()
+                .into_iter()
+                .filter(|&(row, k)| k * solution.multipliers[row] > rho && !slacks.contains(&(row, k)))
+                .collect();
+            if missing.is_empty() {
+                return Ok(self.step(&solution));
+            }
+            slacks.extend(missing);
+        }
+        Err(ActiveSetError::Stalled)
+    }
+
+    /// The step and the original rows' multipliers from a solution of [`Self::assemble`]'s QP.
+    fn step(&self, solution: &Solution) -> QpStep {
+        let (n, me) = (self.gradient.len(), self.c.len());
         let mut inequality_multipliers = DVector::zeros(self.h.len());
         for (k, &i) in self.kept.iter().enumerate() {
             inequality_multipliers[i] = solution.multipliers[me + k];
         }
-        Ok(QpStep { step: solution.x, equality_multipliers: solution.multipliers.rows(0, me).into_owned(), inequality_multipliers })
+        QpStep {
+            step: solution.x.rows(0, n).into_owned(),
+            equality_multipliers: solution.multipliers.rows(0, me).into_owned(),
+            inequality_multipliers,
+        }
+    }
+}
+
+impl Dense {
+    fn active_set(&self) -> Result<Solution, ActiveSetError> {
+        active_set::solve(&self.g, &self.a, &self.normals, &self.bounds, self.equalities, &self.slack_bounds)
     }
 
-    /// Solves it plainly, or in elastic form with penalty `rho`.
-    fn solve(&self, elastic: Option<f64>) -> Result<QpStep, QpError> {
-        let n = self.gradient.len();
-        let me = self.c.len();
-        let mi = self.kept.len();
-        // Variables: d, then (elastic form) p, n and v.
-        let elastics = if elastic.is_some() { 2 * me + mi } else { 0 };
-        let total = n + elastics;
+    /// By clarabel, as `-N x + s = -b` with `s` in the zero cone (equalities) or the
+    /// nonnegative one, whose dual `z` is then `u`.
+    fn interior_point(&self) -> Result<Solution, QpError> {
+        let (rows, total) = self.normals.shape();
         let mut p = Columns::new(total, total);
-        for j in 0..n {
+        for j in 0..total {
             for i in 0..=j {
-                p.set(i, j, self.hessian[(i, j)]);
+                p.set(i, j, self.g[(i, j)]);
             }
         }
-        let mut q = vec![elastic.unwrap_or(0.0); total];
-        q[..n].copy_from_slice(self.gradient.as_slice());
-        // Rows: me equalities (zero cone), then mi inequalities, the elastic bounds and 2n
-        // trust-box rows (nonnegative cone), all as A x + s = b.
-        let rows = me + mi + elastics + 2 * n;
         let mut a = Columns::new(rows, total);
-        let mut b = vec![0.0; rows];
-        for i in 0..me {
-            // c + Jc d (- p + n) = 0  ->  Jc d (- p + n) + s = -c with s = 0.
-            for j in 0..n {
-                a.set(i, j, self.jc[(i, j)]);
+        for j in 0..total {
+            for i in 0..rows {
+                a.set(i, j, -self.normals[(i, j)]);
             }
-            if elastic.is_some() {
-                a.set(i, n + i, -1.0);
-                a.set(i, n + me + i, 1.0);
-            }
-            b[i] = -self.c[i];
         }
-        for (k, &i) in self.kept.iter().enumerate() {
-            // h + Jh d (+ v) >= 0  ->  -Jh d (- v) + s = h with s >= 0.
-            let r = me + k;
-            for j in 0..n {
-                a.set(r, j, -self.jh[(i, j)]);
-            }
-            if elastic.is_some() {
-                a.set(r, n + 2 * me + k, -1.0);
-            }
-            b[r] = self.h[i];
-        }
-        for k in 0..elastics {
-            // elastic variable >= 0  ->  -e + s = 0.
-            a.set(me + mi + k, n + k, -1.0);
-        }
-        for i in 0..n {
-            let r = me + mi + elastics + 2 * i;
-            a.set(r, i, 1.0);
-            b[r] = self.trust;
-            a.set(r + 1, i, -1.0);
-            b[r + 1] = self.trust;
-        }
-        let cones = [SupportedConeT::ZeroConeT(me), SupportedConeT::NonnegativeConeT(rows - me)];
+        let b: Vec<f64> = self.bounds.iter().map(|v| -v).collect();
+        let cones = [SupportedConeT::ZeroConeT(self.equalities), SupportedConeT::NonnegativeConeT(rows - self.equalities)];
         let setup = |e: &dyn std::fmt::Debug| QpError::Setup { message: format!("{e:?}") };
         let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(QP_MAX_ITERATIONS).build().map_err(|e| setup(&e))?;
-        let mut solver = DefaultSolver::new(&p.csc(), &q, &a.csc(), &b, &cones, settings).map_err(|e| setup(&e))?;
+        let mut solver =
+            DefaultSolver::new(&p.csc(), self.a.as_slice(), &a.csc(), &b, &cones, settings).map_err(|e| setup(&e))?;
         solver.solve();
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {}
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => return Err(QpError::Inconsistent),
             status => return Err(QpError::Solver { status: format!("{status:?}") }),
         }
-        let x = &solver.solution.x;
-        let z = &solver.solution.z;
-        let mut inequality_multipliers = DVector::zeros(self.h.len());
-        for (k, &i) in self.kept.iter().enumerate() {
-            inequality_multipliers[i] = z[me + k];
-        }
-        Ok(QpStep {
-            step: DVector::from_fn(n, |i, _| x[i]),
-            equality_multipliers: DVector::from_fn(me, |i, _| -z[i]),
-            inequality_multipliers,
-        })
+        Ok(Solution { x: DVector::from_column_slice(&solver.solution.x), multipliers: DVector::from_column_slice(&solver.solution.z) })
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{ActiveSetError, QpError, Subproblem, solve};
+    use super::{ActiveSetError, Dense, QpError, Solution, Subproblem, solve};
     use nalgebra::{DMatrix, DVector};
+
+    /// `x` and `u` are the KKT point of `qp` to rounding: `G x + a = N' u`, every row held,
+    /// inequality multipliers `>= 0` and zero off their rows.
+    fn assert_kkt(qp: &Dense, solution: &Solution, seed: u64) {
+        let (x, u) = (&solution.x, &solution.multipliers);
+        let stationarity = &qp.g * x + &qp.a - qp.normals.transpose() * u;
+        assert!(stationarity.amax() < 1e-9 * (1.0 + qp.a.amax()), "seed {seed}: stationarity {}", stationarity.amax());
+        let slack = &qp.normals * x - &qp.bounds;
+        for (i, (&s, &m)) in slack.iter().zip(u.iter()).enumerate() {
+            if i < qp.equalities {
+                assert!(s.abs() < 1e-12, "seed {seed}: equality {i} off by {s}");
+            } else {
+                assert!(s > -1e-12 && m >= 0.0 && (s * m).abs() < 1e-10, "seed {seed}: row {i}: slack {s}, multiplier {m}");
+            }
+        }
+    }
 
     /// Hessian, gradient, equalities and their Jacobian, inequalities and theirs.
     type Qp = (DMatrix<f64>, DVector<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>, DMatrix<f64>);
@@ -291,13 +363,19 @@ mod tests {
             let step = solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, trust).expect("solves");
             let all: Vec<usize> = (0..h.len()).collect();
             let full = Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust };
-            let full = match full.solve(None) {
-                Ok(full) => full,
-                // The equality out of the box's reach: both methods must say so.
+            let full = match full.assemble(None).interior_point() {
+                Ok(solution) => full.step(&solution),
+                // The equality out of the box's reach: both methods must say so, and the
+                // elastic step is clarabel's on the same elastic QP, and its KKT point.
                 Err(QpError::Inconsistent) => {
-                    let every_row =
-                        Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust };
-                    assert!(every_row.dense().is_err_and(|e| e == ActiveSetError::Infeasible));
+                    let plain = full.assemble(None);
+                    assert!(plain.active_set().is_err_and(|e| e == ActiveSetError::Infeasible));
+                    let every = full.every_slack();
+                    let elastic = full.assemble(Some(super::Elastic { rho: 10.0, slacks: &every }));
+                    let reference = elastic.interior_point().expect("the elastic QP is feasible");
+                    assert!((&step.step - reference.x.rows(0, 4)).amax() < 1e-5, "seed {seed}: {} vs {}", step.step, reference.x);
+                    let exact = elastic.active_set().expect("solves");
+                    assert_kkt(&elastic, &exact, seed);
                     inconsistent += 1;
                     continue;
                 }
@@ -342,10 +420,33 @@ mod tests {
         let h = DVector::from_vec(vec![-1.0, -1.0]);
         let normals = jh.clone();
         let bounds = -&h;
-        let plain = super::active_set::solve(&hessian, &gradient, &normals, &bounds, 0);
+        let plain = super::active_set::solve(&hessian, &gradient, &normals, &bounds, 0, &[]);
         assert_eq!(plain.err(), Some(ActiveSetError::Infeasible));
         let step = solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, 5.0).expect("the elastic form is feasible");
         assert!(step.step[0].abs() < 1e-6, "halfway between the two rows: {}", step.step);
         assert!((step.step[1] + 1.0).abs() < 1e-6, "the free variable at its minimum: {}", step.step);
+    }
+
+    /// `d_0 >= 1` is violated at `d = 0` and `d_0 <= 0` holds there, but the gradient pulls
+    /// `d_0` up: the elastic QP trades the second for the first (the l1 penalty is the same all
+    /// along `0..1`), which the slack generation finds from the second row's multiplier.
+    #[test]
+    fn a_row_held_at_zero_gets_its_slack_when_the_step_gains_by_it() {
+        let hessian = DMatrix::identity(1, 1);
+        let gradient = DVector::from_vec(vec![-1.0]);
+        let (c, jc) = (DVector::zeros(0), DMatrix::zeros(0, 1));
+        let jh = DMatrix::from_row_slice(2, 1, &[1.0, -1.0]);
+        let h = DVector::from_vec(vec![-1.0, 0.0]);
+        let step = solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, 5.0).expect("the elastic form is feasible");
+        // With v_1 = 1 - d_0 and v_2 = d_0, the minimum of d_0^2/2 - d_0 + eps/2 (v_1^2 + v_2^2):
+        let eps = super::ELASTIC_CURVATURE * 10.0;
+        assert!((step.step[0] - (1.0 + eps) / (1.0 + 2.0 * eps)).abs() < 1e-12, "at the first row: {}", step.step);
+        // clarabel agrees to its accuracy on this flat a problem (the penalty is the same
+        // along 0..1, and only eps bends it).
+        let all = [0, 1];
+        let full = Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust: 5.0 };
+        let every = full.every_slack();
+        let reference = full.assemble(Some(super::Elastic { rho: 10.0, slacks: &every })).interior_point().expect("solves");
+        assert!((step.step[0] - reference.x[0]).abs() < 1e-3, "{} vs {}", step.step, reference.x);
     }
 }
