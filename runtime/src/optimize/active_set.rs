@@ -73,13 +73,12 @@ pub(crate) fn solve(
     loop {
         // The most violated row, relative to its normal's size (equalities first, in order).
         let slack = normals * &state.x - bounds;
-        let floor = TOLERANCE * state.x.amax();
+        let size = state.x.amax();
         let mut entering = (0..equalities).find(|i| !state.active.contains(i));
         if entering.is_none() {
             let mut worst = 0.0;
             for i in equalities..m {
-                let tolerance = TOLERANCE * bounds[i].abs() + floor * scale[i];
-                if slack[i] < -tolerance && slack[i] < worst * scale[i] {
+                if slack[i] < -tolerance(bounds[i], scale[i], size) && slack[i] < worst * scale[i] {
                     worst = slack[i] / scale[i];
                     entering = Some(i);
                 }
@@ -133,7 +132,12 @@ pub(crate) fn solve(
             }
         }
     }
-    refined(g, a, normals, bounds, equalities, &state.active)
+    refined(g, a, normals, bounds, &scale, equalities, &state.active)
+}
+
+/// How far below zero row `i`'s slack may be and still count as held ([`TOLERANCE`]).
+fn tolerance(bound: f64, scale: f64, size: f64) -> f64 {
+    TOLERANCE * (bound.abs() + scale * size)
 }
 
 /// The variable `j` if row `p` is `x_j >= 0` with `G` coupling `x_j` to no other and
@@ -168,6 +172,7 @@ fn refined(
     a: &DVector<f64>,
     normals: &DMatrix<f64>,
     bounds: &DVector<f64>,
+    scale: &[f64],
     equalities: usize,
     active: &[usize],
 ) -> Result<Solution, ActiveSetError> {
@@ -219,7 +224,8 @@ fn refined(
         }
     }
     let slack = normals * &x - bounds;
-    let holds = (equalities..bounds.len()).all(|i| slack[i] >= -TOLERANCE * (bounds[i].abs() + normals.row(i).amax() * x.amax()));
+    let size = x.amax();
+    let holds = (equalities..bounds.len()).all(|i| slack[i] >= -tolerance(bounds[i], scale[i], size));
     let signed = active.iter().all(|&i| i < equalities || multipliers[i] >= 0.0);
     if !(holds && signed && x.iter().all(|v| v.is_finite()) && multipliers.iter().all(|v| v.is_finite())) {
         return Err(ActiveSetError::Stalled);
