@@ -44,6 +44,12 @@ const ELASTIC_CURVATURE: f64 = 1e-6;
 /// the full elastic form at once.
 const SLACK_ROUNDS: usize = 2;
 
+/// The most slacks, per step variable, the active-set method carries: its dense QP costs the
+/// cube of its size, where clarabel's sparse one grows with the rows. (A RABBIT design's
+/// elastic QPs start with up to 200 slacks on 18 variables and took twice as long densely;
+/// the three-link's that succeed start with 4 to 12 on 8.)
+const MAX_SLACKS_PER_VARIABLE: usize = 2;
+
 /// The step and the multipliers of the linearized constraints.
 pub(crate) struct QpStep {
     pub(crate) step: DVector<f64>,
@@ -240,12 +246,16 @@ impl Subproblem<'_> {
     /// with those of the rows `d = 0` violates (an equality's on the side of its residual), which
     /// make it feasible. A slack left out is right to be (zero, with its bound's multiplier
     /// `rho - k u >= 0`, `k` its coefficient and `u` its row's multiplier) unless `k u > rho`;
-    /// those join and it is solved again, so the step is the full elastic QP's.
+    /// those join and it is solved again, so the step is the full elastic QP's. It gives up
+    /// (for clarabel) after [`SLACK_ROUNDS`] or past [`MAX_SLACKS_PER_VARIABLE`].
     fn elastic_active_set(&self, rho: f64) -> Result<QpStep, ActiveSetError> {
         let me = self.c.len();
         let mut slacks: Vec<Slack> = (0..me).filter(|&i| self.c[i] != 0.0).map(|i| (i, -self.c[i].signum())).collect();
         slacks.extend((0..self.kept.len()).filter(|&k| self.h[self.kept[k]] < 0.0).map(|k| (me + k, 1.0)));
         for _ in 0..SLACK_ROUNDS {
+            if slacks.len() > MAX_SLACKS_PER_VARIABLE * self.gradient.len() {
+                break;
+            }
             let solution = self.assemble(Some(Elastic { rho, slacks: &slacks })).active_set()?;
             let missing: Vec<Slack> = self
                 .every_slack()
