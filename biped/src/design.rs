@@ -10,7 +10,7 @@ use biped_runtime::hzd::poincare::PoincareConfig;
 use biped_runtime::hzd::{
     AnalysisError, GainSearch, GainSearchError, Gains, Gait, GaitAnalysis, VirtualConstraints, analyze_gait, stabilizing_gains,
 };
-use biped_runtime::optimize::{SqpConfig, SqpStats};
+use biped_runtime::optimize::{Observer, SqpConfig};
 
 /// How the output gains of a designed gait are chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,7 +75,7 @@ pub fn design<R, const N: usize, const M: usize, const NE: usize>(
     start: &DesignStart<M>,
     slope: f64,
     gains: &GainChoice,
-    observe: &mut dyn FnMut(&SqpStats, f64),
+    observe: &mut Observer<'_>,
 ) -> Result<Design<N, M>, DesignFailure>
 where
     R: VirtualConstraints<N, M, NE>,
@@ -152,7 +152,7 @@ pub fn design_speeds<R, const N: usize, const M: usize, const NE: usize>(
     speeds: &[f64],
     slope: f64,
     gains: &GainChoice,
-    observe: &mut dyn FnMut(&SqpStats, f64),
+    observe: &mut Observer<'_>,
 ) -> Vec<Result<Design<N, M>, DesignFailure>>
 where
     R: VirtualConstraints<N, M, NE>,
@@ -244,13 +244,13 @@ pub fn design_toward(
     start: Option<&InitialGuess>,
     target: Target,
     gains: &GainChoice,
-    observe: &mut dyn FnMut(&SqpStats, f64),
+    observe: &mut Observer<'_>,
 ) -> Result<Continued, crate::Error> {
     let guess = start.unwrap_or(&problem.initial);
     let relaxed = problem.problem.without_optional_limits();
     let limited = relaxed != problem.problem;
     // One design; `last` is the target's with every limit and its gains chosen.
-    let at = |t: Target, from: &InitialGuess, last: bool, observe: &mut dyn FnMut(&SqpStats, f64)| {
+    let at = |t: Target, from: &InitialGuess, last: bool, observe: &mut Observer<'_>| {
         let base = if last || !limited { &problem.problem } else { &relaxed };
         let problem = GaitProblem { speed: t.speed, ..base.clone() };
         let visitor = DesignAt { problem: &problem, start: from, slope: t.slope, gains: last.then_some(gains), observe };
@@ -333,7 +333,7 @@ struct DesignAt<'a, 'o> {
     start: &'a InitialGuess,
     slope: f64,
     gains: Option<&'a GainChoice>,
-    observe: &'o mut dyn FnMut(&SqpStats, f64),
+    observe: &'o mut Observer<'o>,
 }
 
 impl RobotVisitor for DesignAt<'_, '_> {

@@ -206,6 +206,27 @@ impl InitialGuess {
     pub fn start<const M: usize>(&self) -> Result<DesignStart<M>, GaitError> {
         DesignStart::from_rows(&self.columns, self.theta_minus, self.dtheta_minus)
     }
+
+    /// The guess for Bezier polynomials of degree `degree` (at least 2): each output's control
+    /// polygon (columns 2 up) resampled linearly, its first and last points kept. A polynomial's
+    /// control points lie near its curve, so this is a guess of the same shape, not the same
+    /// curve (only degree elevation would be exact, and it needs columns 0 and 1, which follow
+    /// from the design).
+    pub fn with_degree(&self, degree: usize) -> Self {
+        let count = degree.max(2) - 1;
+        let resample = |row: &Vec<f64>| -> Vec<f64> {
+            let last = row.len().saturating_sub(1);
+            (0..count)
+                .map(|j| {
+                    let at = if count == 1 { 0.0 } else { j as f64 * last as f64 / (count - 1) as f64 };
+                    let (i, w) = ((at.floor() as usize).min(last), at - at.floor());
+                    let next = (i + 1).min(last);
+                    row.get(i).map_or(0.0, |a| a * (1.0 - w) + row[next] * w)
+                })
+                .collect()
+        };
+        Self { columns: self.columns.iter().map(resample).collect(), ..self.clone() }
+    }
 }
 
 impl Problem {

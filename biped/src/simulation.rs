@@ -222,6 +222,52 @@ impl RobotVisitor for Run<'_> {
     }
 }
 
+/// One step as `biped simulate --json` gives it.
+#[derive(serde::Serialize)]
+#[allow(non_snake_case)]
+struct StepRecord<'a> {
+    t_start: f64,
+    t_impact: f64,
+    x_minus: &'a [f64],
+    x_plus: &'a [f64],
+    F2: [f64; 2],
+    step_length: f64,
+    step_height: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    distance_to_fixed_point: Option<f64>,
+}
+
+impl Trajectory {
+    /// The record `biped simulate --json` prints (the command adds the slope and terrain):
+    /// `model`, `steps` (each with `F2`, the impact impulse), `outcome`, `energy_start`,
+    /// `energy_end`, `t_end`, `rhs_evaluations`.
+    pub fn record(&self) -> serde_json::Value {
+        let steps: Vec<StepRecord<'_>> = self
+            .steps
+            .iter()
+            .map(|s| StepRecord {
+                t_start: s.t_start,
+                t_impact: s.t_impact,
+                x_minus: &s.x_minus,
+                x_plus: &s.x_plus,
+                F2: s.impulse,
+                step_length: s.step_length,
+                step_height: s.step_height,
+                distance_to_fixed_point: s.distance_to_fixed_point,
+            })
+            .collect();
+        serde_json::json!({
+            "model": self.model,
+            "steps": steps,
+            "outcome": outcome_record(&self.outcome),
+            "energy_start": self.energy.0,
+            "energy_end": self.energy.1,
+            "t_end": self.t_end,
+            "rhs_evaluations": self.evaluations,
+        })
+    }
+}
+
 /// An outcome as the command line's `--json` gives it: `{kind, t, message}` (`t` when it
 /// happened, `null` for a step limit).
 pub fn outcome_record(outcome: &Outcome) -> serde_json::Value {

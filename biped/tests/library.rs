@@ -85,7 +85,9 @@ fn a_speed_sweep_marches_out_from_the_problem_speed() {
     let problem = Problem::for_built_in("three_link").expect("the problem");
     let start = problem.initial.start::<2>().expect("two outputs");
     let speeds = [0.7, 0.8, 0.9];
-    let designs = design_speeds(&ThreeLink::default(), &problem.problem, &start, &speeds, 0.0, &GainChoice::default(), &mut |_, _| {});
+    let designs = design_speeds(&ThreeLink::default(), &problem.problem, &start, &speeds, 0.0, &GainChoice::default(), &mut |_, _| {
+        std::ops::ControlFlow::Continue(())
+    });
     assert_eq!(designs.len(), 3);
     for (design, speed) in designs.iter().zip(speeds) {
         let design = design.as_ref().expect("each speed designs");

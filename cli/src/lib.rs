@@ -15,6 +15,7 @@ mod plot;
 mod progress;
 mod report;
 mod robustness;
+mod serve;
 mod simulate;
 mod terrain_arg;
 mod walk;
@@ -54,6 +55,8 @@ enum Command {
     ImportUrdf(import_urdf::ImportUrdfArgs),
     /// A model as a URDF or a MuJoCo model (MJCF).
     Export(export::ExportArgs),
+    /// A web app on this machine that re-designs the gait as a slider moves, and its JSON API.
+    Serve(serve::ServeArgs),
 }
 
 /// The error and its causes, `outer: inner: ...`, each cause once: the library's errors already
@@ -91,5 +94,6 @@ where
         Command::Robustness(args) => robustness::run(&args, out),
         Command::ImportUrdf(args) => import_urdf::run(&args, out),
         Command::Export(args) => export::run(&args, out),
+        Command::Serve(args) => serve::run(&args, out),
     }
 }

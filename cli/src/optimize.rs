@@ -99,7 +99,8 @@ pub(crate) fn design_target(
     };
     let mut progress = Progress::new("designing the gait");
     let result = biped::design::design_toward(model, parameters, problem, start.as_ref(), target, choice, &mut |stats, cost| {
-        progress.iteration(stats, cost)
+        progress.iteration(stats, cost);
+        std::ops::ControlFlow::Continue(())
     });
     progress.finish();
     match result {
@@ -420,7 +421,8 @@ impl RobotVisitor for Optimize<'_> {
         let start = design_start(robot, self.problem, self.init)?;
         let mut progress = Progress::new("designing the gait");
         let designs = design_speeds(robot, &self.problem.problem, &start, &self.speeds, self.slope, self.choice, &mut |stats, cost| {
-            progress.iteration(stats, cost)
+            progress.iteration(stats, cost);
+            std::ops::ControlFlow::Continue(())
         });
         progress.finish();
         // A sweep explores: a gait no gains stabilize is kept, its file saying `stable: false`.

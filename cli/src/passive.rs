@@ -355,7 +355,7 @@ impl Passive<'_> {
         let column_json = |c: &DiagramColumn| {
             json!({
                 "slope": c.slope, "step_periods": c.step_periods, "inter_leg_angles": c.inter_leg_angles,
-                "distinct_periods": c.distinct_periods(), "stopped": c.stopped.as_ref().map(crate::simulate::outcome_json),
+                "distinct_periods": c.distinct_periods(), "stopped": c.stopped.as_ref().map(biped::simulation::outcome_record),
             })
         };
         let diagram = json!({

@@ -6,10 +6,8 @@ use anyhow::{Context, Result, bail};
 use biped::GaitFile;
 use biped::Model;
 use biped::simulation::{self, Control, Request, Trajectory};
+use biped_runtime::SimConfig;
 use biped_runtime::simulate::{Change, Perturbation};
-use biped_runtime::{Outcome, SimConfig};
-use serde::Serialize;
-use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -132,7 +130,7 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
         std::fs::write(path, trajectory.samples.csv(&names)).with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
-        let mut json = trajectory_json(&trajectory);
+        let mut json = trajectory.record();
         json["slope"] = slope.into();
         json["terrain"] = terrain.describe();
         writeln!(out, "{}", serde_json::to_string(&json)?)?;
@@ -173,53 +171,6 @@ pub(crate) fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<V
         out.push(Perturbation { index, change });
     }
     Ok(out)
-}
-
-/// The outcome as `{kind, t, message}`.
-pub(crate) fn outcome_json(outcome: &Outcome) -> Value {
-    simulation::outcome_record(outcome)
-}
-
-/// One step in JSON.
-#[derive(Serialize)]
-#[allow(non_snake_case)]
-struct StepJson<'a> {
-    t_start: f64,
-    t_impact: f64,
-    x_minus: &'a [f64],
-    x_plus: &'a [f64],
-    F2: [f64; 2],
-    step_length: f64,
-    step_height: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    distance_to_fixed_point: Option<f64>,
-}
-
-/// What `simulate --json` prints of a trajectory (the command adds the slope and terrain).
-fn trajectory_json(t: &Trajectory) -> Value {
-    let steps: Vec<StepJson<'_>> = t
-        .steps
-        .iter()
-        .map(|s| StepJson {
-            t_start: s.t_start,
-            t_impact: s.t_impact,
-            x_minus: &s.x_minus,
-            x_plus: &s.x_plus,
-            F2: s.impulse,
-            step_length: s.step_length,
-            step_height: s.step_height,
-            distance_to_fixed_point: s.distance_to_fixed_point,
-        })
-        .collect();
-    json!({
-        "model": t.model,
-        "steps": steps,
-        "outcome": outcome_json(&t.outcome),
-        "energy_start": t.energy.0,
-        "energy_end": t.energy.1,
-        "t_end": t.t_end,
-        "rhs_evaluations": t.evaluations,
-    })
 }
 
 fn trajectory_text(t: &Trajectory) -> String {

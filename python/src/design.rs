@@ -81,7 +81,11 @@ pub(crate) fn design(
     };
     let (model, parameters) = robot.snapshot();
     let continued = py
-        .detach(move || design_toward(&model, &parameters, &problem, None, Target { speed, slope }, &choice, &mut |_, _| {}))
+        .detach(move || {
+            design_toward(&model, &parameters, &problem, None, Target { speed, slope }, &choice, &mut |_, _| {
+                std::ops::ControlFlow::Continue(())
+            })
+        })
         .map_err(to_py)?;
     Ok(continued.file.to_json())
 }

@@ -1,8 +1,8 @@
 //! A constrained NLP solver for small dense problems: SQP with a damped BFGS Hessian, an L1
 //! merit function with backtracking, and each QP subproblem solved by a dense dual active-set
-//! method (Goldfarb-Idnani); when that finds the linearization inconsistent, clarabel solves
-//! the elastic form (always feasible), and clarabel takes the plain QP too if the active-set
-//! method stalls.
+//! method (Goldfarb-Idnani); when that finds the linearization inconsistent, the elastic form
+//! (always feasible) by the same method while it needs few slacks, else by clarabel, which
+//! takes the plain QP too if the active-set method stalls.
 //!
 //! The problem supplies values and exact derivatives ([`Nlp`]); gait design builds one.
 
@@ -11,7 +11,7 @@ mod qp;
 mod sqp;
 
 pub use qp::QpError;
-pub use sqp::{SqpConfig, SqpOutcome, SqpStats, minimize, minimize_observed};
+pub use sqp::{Observer, SqpConfig, SqpOutcome, SqpStats, minimize, minimize_observed};
 
 use nalgebra::{DMatrix, DVector};
 

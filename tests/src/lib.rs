@@ -3,6 +3,8 @@
 //! this crate's doc test.
 #![doc = include_str!("../../README.md")]
 
+pub mod browser;
+
 use biped_codegen::RobotSpec;
 use biped_codegen::mechanics::{self, Mechanics};
 use biped_model::{MODEL_FILES, ModelFile, RobotVisitor};

@@ -4,8 +4,9 @@
 use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{Analysis, GaitSource, write_json};
 use crate::report::{Formats, MapCell, basin_figure, save_figure};
-use crate::simulate::{outcome_json, state_index};
+use crate::simulate::state_index;
 use anyhow::{Context, Result, bail};
+use biped::simulation::outcome_record as outcome_json;
 use biped_runtime::robustness::{BasinCell, BasinConfig, Class, FixedPoint, Verdict, basin_cells};
 use biped_runtime::{Controller, Robot};
 use serde_json::{Value, json};

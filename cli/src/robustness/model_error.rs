@@ -199,6 +199,6 @@ fn plant_json(unit: usize, trial: &PlantTrial, values: &[f64], names: &[&str]) -
         "steps": trial.steps,
         "walked": trial.failure.is_none(),
         "settled": trial.settled,
-        "failure": trial.failure.as_ref().map(crate::simulate::outcome_json),
+        "failure": trial.failure.as_ref().map(biped::simulation::outcome_record),
     })
 }

@@ -3,9 +3,9 @@
 use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{Analysis, GaitSource, write_json};
 use crate::report::{Formats, PushPoint, push_figure, save_figure};
-use crate::simulate::outcome_json;
 use anyhow::{Context, Result, bail};
 use biped::push_point::PushPoint as PushedAt;
+use biped::simulation::outcome_record as outcome_json;
 use biped_runtime::robustness::{BasinConfig, FixedPoint, FootLoss, PushLimit, PushVerdict, Verdict, push_limits};
 use biped_runtime::{Controller, Robot};
 use nalgebra::SVector;

@@ -3,8 +3,8 @@
 use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{Analysis, GaitSource, WalkArgs, parse_list, write_json};
 use crate::report::{Formats, PassagePoint, mfpt_figure, save_figure};
-use crate::simulate::outcome_json;
 use anyhow::{Context, Result, bail};
+use biped::simulation::outcome_record as outcome_json;
 use biped_runtime::robustness::{FixedPoint, estimate_passage, first_passages};
 use biped_runtime::{Controller, Outcome, Robot, SimConfig};
 use serde_json::{Value, json};

@@ -23,7 +23,7 @@ use super::chebyshev::points;
 use super::surface::Surface;
 use super::{Gait, VirtualConstraints, impact_invariant_gait, zero_dynamics_along};
 use crate::Real;
-use crate::optimize::{ConstraintIndex, Evaluation, Nlp, QpError, SqpConfig, SqpOutcome, SqpStats, Values, minimize_observed};
+use crate::optimize::{ConstraintIndex, Evaluation, Nlp, Observer, QpError, SqpConfig, SqpOutcome, SqpStats, Values, minimize_observed};
 use crate::scalar::{Jet, derivatives, seeded};
 use extrema::{CLEARANCE_PIECES, Passing, piece};
 use minimizers::Minimizers;
@@ -138,6 +138,12 @@ pub enum DesignError {
     Infeasible {
         /// The violated constraints, largest violation first (values are violations, positive).
         violated: Vec<Margin>,
+    },
+    /// The caller stopped it (its observer answered `Break`).
+    #[error("the design was stopped after {iterations} SQP iterations")]
+    Stopped {
+        /// Iterations taken.
+        iterations: usize,
     },
     /// The solver stopped short of the tolerances.
     #[error(
@@ -524,16 +530,17 @@ pub fn design_gait<R, const N: usize, const M: usize, const NE: usize>(
 where
     R: VirtualConstraints<N, M, NE>,
 {
-    design_gait_observed(robot, problem, start, config, &mut |_, _| {})
+    design_gait_observed(robot, problem, start, config, &mut |_, _| std::ops::ControlFlow::Continue(()))
 }
 
-/// [`design_gait`], calling `observe(stats, cost)` at every SQP iteration.
+/// [`design_gait`], calling `observe(stats, cost)` at every SQP iteration; a `Break` from it
+/// stops the design ([`DesignError::Stopped`]).
 pub fn design_gait_observed<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     problem: &GaitProblem,
     start: &DesignStart<M>,
     config: &SqpConfig,
-    observe: &mut dyn FnMut(&SqpStats, f64),
+    observe: &mut Observer<'_>,
 ) -> Result<DesignedGait<M>, DesignError>
 where
     R: VirtualConstraints<N, M, NE>,
@@ -587,7 +594,7 @@ fn solve<R, const N: usize, const M: usize, const NE: usize>(
     design: &GaitDesign<'_, R, N, M, NE>,
     x0: &DVector<f64>,
     config: &SqpConfig,
-    observe: &mut dyn FnMut(&SqpStats, f64),
+    observe: &mut Observer<'_>,
 ) -> Result<(DVector<f64>, f64, SqpStats), DesignError>
 where
     R: VirtualConstraints<N, M, NE>,
@@ -613,6 +620,7 @@ where
         SqpOutcome::Infeasible { violated, .. } => Err(DesignError::Infeasible { violated: named(violated) }),
         SqpOutcome::Stalled { x, stats } => Err(not_converged("stalled", &x, stats)),
         SqpOutcome::IterationLimit { x, stats } => Err(not_converged("hit the iteration limit", &x, stats)),
+        SqpOutcome::Stopped { stats, .. } => Err(DesignError::Stopped { iterations: stats.iterations }),
         SqpOutcome::EvaluationFailed { error, .. } => Err(DesignError::Evaluation(error)),
         SqpOutcome::QpFailed { error, .. } => Err(DesignError::Qp(error)),
     }

@@ -310,8 +310,7 @@ impl Dense {
         let cones = [SupportedConeT::ZeroConeT(self.equalities), SupportedConeT::NonnegativeConeT(rows - self.equalities)];
         let setup = |e: &dyn std::fmt::Debug| QpError::Setup { message: format!("{e:?}") };
         let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(QP_MAX_ITERATIONS).build().map_err(|e| setup(&e))?;
-        let mut solver =
-            DefaultSolver::new(&p.csc(), self.a.as_slice(), &a.csc(), &b, &cones, settings).map_err(|e| setup(&e))?;
+        let mut solver = DefaultSolver::new(&p.csc(), self.a.as_slice(), &a.csc(), &b, &cones, settings).map_err(|e| setup(&e))?;
         solver.solve();
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {}

@@ -3,6 +3,7 @@
 use super::qp::{self, QpError};
 use super::{ConstraintIndex, Evaluation, Nlp, Values, violations};
 use nalgebra::{DMatrix, DVector};
+use std::ops::ControlFlow;
 
 /// Tolerances and limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,6 +97,13 @@ pub enum SqpOutcome<E> {
         /// Counters and residuals.
         stats: SqpStats,
     },
+    /// The observer asked it to stop (a caller's cancel, or a time limit).
+    Stopped {
+        /// The last iterate.
+        x: DVector<f64>,
+        /// Counters and residuals.
+        stats: SqpStats,
+    },
     /// The problem could not be evaluated (at the start or along every step tried).
     EvaluationFailed {
         /// Where.
@@ -138,15 +146,20 @@ fn second_order_correction(jacobian: &DMatrix<f64>, c: &DVector<f64>) -> Option<
 
 /// Minimizes `problem` from `x0` (a warm start may pass a previous solution).
 pub fn minimize<P: Nlp + ?Sized>(problem: &P, x0: &DVector<f64>, config: &SqpConfig) -> SqpOutcome<P::Error> {
-    minimize_observed(problem, x0, config, &mut |_, _| {})
+    minimize_observed(problem, x0, config, &mut |_, _| ControlFlow::Continue(()))
 }
 
-/// [`minimize`], calling `observe(stats, objective)` at every iteration (for a progress display).
+/// What sees every SQP iteration's counters and objective (a progress display) and may stop the
+/// solve there (a cancel button, a time limit) by answering `Break`.
+pub type Observer<'a> = dyn FnMut(&SqpStats, f64) -> ControlFlow<()> + 'a;
+
+/// [`minimize`], calling `observe(stats, objective)` at every iteration; a `Break` from it ends
+/// the solve with [`SqpOutcome::Stopped`].
 pub fn minimize_observed<P: Nlp + ?Sized>(
     problem: &P,
     x0: &DVector<f64>,
     config: &SqpConfig,
-    observe: &mut dyn FnMut(&SqpStats, f64),
+    observe: &mut Observer<'_>,
 ) -> SqpOutcome<P::Error> {
     let n = problem.dimension();
     let mut x = x0.clone();
@@ -173,7 +186,9 @@ pub fn minimize_observed<P: Nlp + ?Sized>(
         stats.stationarity = grad_l.amax() / (1.0 + current.gradient.amax());
         stats.violation = violation(&current);
         stats.complementarity = mu.iter().zip(current.inequalities.iter()).fold(0.0_f64, |m, (u, g)| m.max((u * g).abs()));
-        observe(&stats, current.objective);
+        if observe(&stats, current.objective).is_break() {
+            return SqpOutcome::Stopped { x, stats };
+        }
         if stats.stationarity < config.optimality_tolerance
             && stats.violation < config.feasibility_tolerance
             && stats.complementarity < config.optimality_tolerance * (1.0 + current.objective.abs())

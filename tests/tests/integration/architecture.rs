@@ -54,6 +54,13 @@ fn each_crate_depends_only_on_what_its_layer_may() {
     // The library reads files but neither draws nor parses command lines.
     assert_none("biped", &["biped-cli", "anyhow", "clap"]);
     assert_none("biped", &drawing);
+    // The web app is a front end beside the command line, on the library: it neither parses
+    // command lines nor draws (the page draws), and nothing below it knows of HTTP.
+    assert_none("server", &["biped-cli", "anyhow", "clap"]);
+    assert_none("server", &drawing);
+    for below in ["codegen", "runtime", "model", "biped"] {
+        assert_none(below, &["biped-server", "axum", "tokio"]);
+    }
 }
 
 #[test]

@@ -210,26 +210,9 @@ fn plot_and_walk_refuse_bad_input_with_reasons() {
     assert!(err.contains("--problem"), "{err}");
 }
 
-/// A Chromium-family browser: `BIPED_CHROMIUM`, else the first of the usual names on `PATH`.
-fn browser() -> Option<PathBuf> {
-    if let Some(path) = std::env::var_os("BIPED_CHROMIUM") {
-        return Some(PathBuf::from(path));
-    }
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .flat_map(|dir| ["chromium", "chromium-browser", "google-chrome"].map(|name| dir.join(name)))
-        .find(|candidate| candidate.is_file())
-}
-
 #[test]
 fn index_html_loads_in_headless_chromium_with_every_image() {
-    let Some(chromium) = browser() else {
-        // CI (.ci/run) installs Debian's chromium and sets BIPED_REQUIRE_BROWSER, so there this
-        // test never skips; elsewhere it needs a browser and says so.
-        assert!(std::env::var_os("BIPED_REQUIRE_BROWSER").is_none(), "BIPED_REQUIRE_BROWSER is set but no chromium was found");
-        eprintln!("skipped: no chromium on PATH (set BIPED_CHROMIUM to run this test)");
-        return;
-    };
+    let Some(chromium) = biped_tests::browser::chromium() else { return };
     let (dir, summary) = shipped_walk();
     let images = summary["files"]
         .as_array()
