@@ -146,11 +146,16 @@ impl Cdp {
         result["result"]["value"].clone()
     }
 
-    /// Waits (at most 60 s) until `js` is true.
+    /// Waits (at most 60 s) until `js` is true (false while the page is still loading and the
+    /// expression throws).
     fn wait_for(&mut self, js: &str) {
         let deadline = Instant::now() + Duration::from_secs(60);
-        while self.eval(js) != json!(true) {
-            let state = self.eval("document.body.dataset.state + ': ' + document.getElementById('status').textContent + ' / ' + document.getElementById('error').textContent");
+        let guarded = format!("(() => {{ try {{ return ({js}) === true; }} catch (e) {{ return false; }} }})()");
+        while self.eval(&guarded) != json!(true) {
+            let state = self.eval(
+                "(() => { try { return document.body.dataset.state + ': ' + document.getElementById('status').textContent + ' / ' + \
+                 document.getElementById('error').textContent; } catch (e) { return 'loading: ' + e; } })()",
+            );
             assert!(Instant::now() < deadline, "waited 60 s for {js}; the page says {state}");
             std::thread::sleep(Duration::from_millis(20));
         }

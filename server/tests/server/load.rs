@@ -1,6 +1,6 @@
 //! The load test (`cargo test -p biped-server --test server -- --ignored load --nocapture`):
 //! 16 clients on loopback for 20 s (`BIPED_LOAD_SECONDS`), in two rounds, sending designs and
-//! simulations with valid and invalid input; it prints requests served, p50/p99 latency,
+//! simulations with valid and invalid input (backing off 50 ms on a 429); it prints requests served, p50/p99 latency,
 //! answers by status and the process's memory, and fails on a 5xx, a dropped connection, or
 //! memory that grows from the first round to the second.
 
@@ -43,6 +43,10 @@ fn round(server: &Arc<TestServer>, gait: &Value, seconds: f64, seed: u64) -> Vec
                     let clock = Instant::now();
                     let status = server.post(path, &body).status;
                     answers.push((status, clock.elapsed()));
+                    // A polite client backs off when told the server is busy.
+                    if status == 429 {
+                        std::thread::sleep(Duration::from_millis(50));
+                    }
                 }
                 answers
             })
