@@ -99,3 +99,21 @@ fn a_speed_sweep_marches_out_from_the_problem_speed() {
         assert_eq!((recorded.kp, recorded.kd), (design.analysis.gains.kp, design.analysis.gains.kd));
     }
 }
+
+#[test]
+fn a_guess_at_another_degree_keeps_its_ends_and_its_own_degree_exactly() {
+    let guess = Problem::for_built_in("rabbit").expect("the problem").initial;
+    assert_eq!(guess.with_degree(guess.columns[0].len() + 1), guess);
+    for degree in [3, 6, 9] {
+        let other = guess.with_degree(degree);
+        for (row, original) in other.columns.iter().zip(&guess.columns) {
+            assert_eq!(row.len(), degree - 1);
+            assert_eq!((row[0], row[degree - 2]), (original[0], original[original.len() - 1]));
+            // Between the ends it stays within the polygon's range.
+            let (lo, hi) = original.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+            assert!(row.iter().all(|v| (lo..=hi).contains(v)), "{row:?} leaves [{lo}, {hi}]");
+        }
+        let start = other.start::<4>().expect("a valid start");
+        assert_eq!(start.degree(), degree);
+    }
+}

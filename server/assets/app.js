@@ -250,12 +250,13 @@ function animate(simulation) {
 }
 
 function drawFrame(ctx, canvas, frame, slope) {
-  const w = canvas.width, h = canvas.height, scale = h / 1.6;
+  // 1.76 m above the ground in view: RABBIT's and the three-link's torsos stay in the frame.
+  const w = canvas.width, h = canvas.height, scale = h / 2.0;
   const hips = frame.limbs.map((l) => l.joint[0]);
   const camera = hips.reduce((a, b) => a + b, 0) / Math.max(hips.length, 1);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   ctx.clearRect(0, 0, w, h);
-  ctx.translate(w / 2, h * 0.8);
+  ctx.translate(w / 2, h * 0.88);
   // Positive slope is downhill in the walking direction: the ground falls to the right.
   ctx.rotate(slope);
   ctx.scale(scale, -scale);

@@ -336,10 +336,11 @@ fn damped_bfgs(hessian: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) {
 
 #[cfg(test)]
 mod tests {
-    use super::{SqpConfig, SqpOutcome, minimize};
+    use super::{SqpConfig, SqpOutcome, minimize, minimize_observed};
     use crate::optimize::{ConstraintIndex, Evaluation, Nlp};
     use nalgebra::{DMatrix, DVector, dmatrix, dvector};
     use std::convert::Infallible;
+    use std::ops::ControlFlow;
 
     /// Hock and Schittkowski problem 71: `min x1 x4 (x1 + x2 + x3) + x3` with
     /// `x1 x2 x3 x4 >= 25`, `sum x^2 = 40`, `1 <= x <= 5`; optimum 17.0140173.
@@ -455,5 +456,21 @@ mod tests {
     fn the_iteration_limit_is_a_typed_outcome() {
         let outcome = minimize(&Hs071, &dvector![1.0, 5.0, 5.0, 1.0], &SqpConfig { max_iterations: 2, ..SqpConfig::default() });
         assert!(matches!(outcome, SqpOutcome::IterationLimit { .. }), "{outcome:?}");
+    }
+
+    #[test]
+    fn an_observer_that_answers_break_stops_the_solve_where_it_is() {
+        let mut seen = 0;
+        let outcome = minimize_observed(&Hs071, &dvector![1.0, 5.0, 5.0, 1.0], &SqpConfig::default(), &mut |stats, _| {
+            seen += 1;
+            if stats.iterations == 3 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+        });
+        let SqpOutcome::Stopped { x, stats } = outcome else { panic!("not stopped: {outcome:?}") };
+        assert_eq!((stats.iterations, seen), (3, 4));
+        // It stopped short of the optimum it reaches when let run.
+        let SqpOutcome::Converged { x: optimum, .. } = minimize(&Hs071, &dvector![1.0, 5.0, 5.0, 1.0], &SqpConfig::default()) else {
+            panic!("HS071 converges")
+        };
+        assert!((x - optimum).amax() > 1e-6);
     }
 }

@@ -30,7 +30,13 @@ impl<T: DeserializeOwned> FromRequest<Arc<AppState>> for Body<T> {
         if !json {
             return Err(ApiError::UnsupportedMediaType);
         }
-        let bytes = Bytes::from_request(request, state).await.map_err(|_| ApiError::TooLarge { limit: state.config.body_limit })?;
+        let bytes = Bytes::from_request(request, state).await.map_err(|rejection| {
+            if rejection.status() == axum::http::StatusCode::PAYLOAD_TOO_LARGE {
+                ApiError::TooLarge { limit: state.config.body_limit }
+            } else {
+                ApiError::BadRequest(format!("the request body: {}", rejection.body_text()))
+            }
+        })?;
         serde_json::from_slice(&bytes).map(Body).map_err(|e| ApiError::BadRequest(format!("the request body: {e}")))
     }
 }
