@@ -8,9 +8,11 @@ use biped_model::RobotVisitor;
 use biped_runtime::hzd::design::{DesignError, DesignStart, DesignedGait, GaitProblem, design_gait_observed};
 use biped_runtime::hzd::poincare::PoincareConfig;
 use biped_runtime::hzd::{
-    AnalysisError, GainSearch, GainSearchError, Gains, Gait, GaitAnalysis, VirtualConstraints, analyze_gait, stabilizing_gains,
+    AnalysisError, DEFAULT_NODES, GainSearch, GainSearchError, Gains, Gait, GaitAnalysis, VirtualConstraints, analyze_gait,
+    analyze_zero_dynamics, stabilizing_gains,
 };
 use biped_runtime::optimize::{Observer, SqpConfig};
+use biped_runtime::robustness::FixedPointError;
 
 /// How the output gains of a designed gait are chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -349,5 +351,37 @@ impl RobotVisitor for DesignAt<'_, '_> {
         let d = design(robot, self.problem, &start, self.slope, gains, self.observe)?;
         let next = InitialGuess::from_start(&DesignStart::from_gait(&d.designed.gait, d.designed.dtheta_minus));
         Ok(Reached { next, iterations: d.designed.stats.iterations, file: Some(d.file) })
+    }
+}
+
+/// The design start a gait file gives for `robot`: its Bezier columns 2 and up, `theta-`, and
+/// its `dtheta_minus`, else the phase rate its own orbit ends with (a warm start from a gait
+/// designed nearby).
+pub fn gait_file_start<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    file: &GaitFile,
+) -> Result<DesignStart<M>, crate::Error> {
+    let orbit_rate = |gait: &Gait<M>| {
+        let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES).ok()?;
+        zd.exists.then(|| (robot.phase_row() * zd.dq_minus)[0])
+    };
+    file.start::<M>(orbit_rate)?.ok_or_else(|| FixedPointError::NoOrbit.into())
+}
+
+impl InitialGuess {
+    /// The guess of [`gait_file_start`] for `model` with `parameters` on slope `slope`.
+    pub fn from_gait_file(model: &Model, parameters: &[f64], slope: f64, file: &GaitFile) -> Result<Self, crate::Error> {
+        file.check_model(model.name())?;
+        model.visit(parameters, slope, StartOf(file))?
+    }
+}
+
+struct StartOf<'a>(&'a GaitFile);
+
+impl RobotVisitor for StartOf<'_> {
+    type Output = Result<InitialGuess, crate::Error>;
+
+    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
+        Ok(InitialGuess::from_start(&gait_file_start(robot, self.0)?))
     }
 }

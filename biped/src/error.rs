@@ -112,6 +112,12 @@ pub enum Error {
     /// A push point the model cannot take.
     #[error(transparent)]
     PushPoint(#[from] crate::push_point::PushPointError),
+    /// A push that cannot be tried (a phase outside [0, 1), a gait that fails unpushed).
+    #[error(transparent)]
+    Push(#[from] biped_runtime::robustness::PushError),
+    /// A basin slice that cannot be computed (its axes, grid or ranges).
+    #[error(transparent)]
+    Basin(#[from] biped_runtime::robustness::BasinError),
 }
 
 /// Why a model cannot walk under HZD control.

@@ -194,6 +194,23 @@ impl Model {
         }
         Ok(())
     }
+
+    /// The entry of `[q; dq]` that `name` names: a coordinate for `q`, `d` + a coordinate for
+    /// `dq`.
+    pub fn state_entry(&self, name: &str) -> Result<usize, StateError> {
+        let coordinates = &self.spec.coordinates;
+        if let Some(i) = coordinates.iter().position(|c| c == name) {
+            return Ok(i);
+        }
+        match name.strip_prefix('d').and_then(|n| coordinates.iter().position(|c| c == n)) {
+            Some(i) => Ok(coordinates.len() + i),
+            None => {
+                let names: Vec<String> = coordinates.iter().cloned().chain(coordinates.iter().map(|c| format!("d{c}"))).collect();
+                let hint = biped_codegen::did_you_mean(name, names.iter().map(String::as_str));
+                Err(StateError::UnknownEntry { name: name.to_owned(), coordinates: coordinates.join(", "), hint })
+            }
+        }
+    }
 }
 
 /// A state vector that does not fit the model.
@@ -220,6 +237,16 @@ pub enum StateError {
         index: usize,
         /// The value.
         value: f64,
+    },
+    /// A name that is neither a coordinate nor `d` + a coordinate.
+    #[error("`{name}` is neither a coordinate ({coordinates}) nor d<coordinate>{hint}")]
+    UnknownEntry {
+        /// The name given.
+        name: String,
+        /// The model's coordinates.
+        coordinates: String,
+        /// A suggestion (`; did you mean ...?`), or empty.
+        hint: String,
     },
 }
 

@@ -207,6 +207,11 @@ impl InitialGuess {
         DesignStart::from_rows(&self.columns, self.theta_minus, self.dtheta_minus)
     }
 
+    /// The Bezier degree of the gaits it leads to.
+    pub fn degree(&self) -> usize {
+        self.columns.first().map_or(0, Vec::len) + 1
+    }
+
     /// The guess for Bezier polynomials of degree `degree` (at least 2): each output's control
     /// polygon (columns 2 up) resampled linearly, its first and last points kept. A polynomial's
     /// control points lie near its curve, so this is a guess of the same shape, not the same

@@ -1,5 +1,14 @@
-//! The settings robustness analyses share between their callers (the CLI, the Python
-//! package): a basin slice's default ranges and a push search's configuration.
+//! What robustness analyses share between their callers (the CLI, the Python package, the web
+//! app): a basin slice's default ranges, a push search's configuration, one push walked, a slice
+//! computed in parts, and the records of their results.
+
+mod pushed;
+mod record;
+mod slice;
+
+pub use pushed::{Push, PushedWalk};
+pub use record::{cell_record, class_name, push_verdict_record};
+pub use slice::{SlicePart, SliceRequest};
 
 use biped_runtime::robustness::{BasinConfig, FixedPoint, PushConfig, PushError, PushSetup, push_setup};
 use biped_runtime::{Controller, Robot};

@@ -7,7 +7,7 @@ use biped_model::RobotVisitor;
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, HzdController, VirtualConstraints, analyze_zero_dynamics};
 use biped_runtime::robustness::FixedPointError;
 use biped_runtime::simulate::{Perturbation, Sample, distance_to_fixed_point, energy, perturb, simulate_on, split};
-use biped_runtime::{Outcome, SimConfig, Terrain, ZeroTorque, impact_map};
+use biped_runtime::{Outcome, Robot, SimConfig, Simulation, Terrain, ZeroTorque, impact_map};
 use nalgebra::SVector;
 
 /// The HZD closed loop: a gait, its controller's gains, and how its start is perturbed.
@@ -192,6 +192,19 @@ impl RobotVisitor for Run<'_> {
                 (q0, dq0, sim, Some((zd.q_minus, zd.dq_minus)))
             }
         };
+        Ok(Trajectory::of(robot, (&q0, &dq0), sim, fixed_point.as_ref()))
+    }
+}
+
+impl Trajectory {
+    /// The trajectory of `sim`, a simulation of `robot` from `(q0, dq0)`; with the pre-impact
+    /// fixed point `fixed_point`, each step's distance to it.
+    pub fn of<R: Robot<N, M, NE>, const N: usize, const M: usize, const NE: usize>(
+        robot: &R,
+        (q0, dq0): (&SVector<f64, N>, &SVector<f64, N>),
+        sim: Simulation<N, M>,
+        fixed_point: Option<&(SVector<f64, N>, SVector<f64, N>)>,
+    ) -> Self {
         let (q1, dq1) = split(&sim.final_state);
         let concat = |a: &SVector<f64, N>, b: &SVector<f64, N>| a.iter().chain(b.iter()).copied().collect::<Vec<f64>>();
         let steps = sim
@@ -205,20 +218,20 @@ impl RobotVisitor for Run<'_> {
                 impulse: [s.impulse[0], s.impulse[1]],
                 step_length: s.step_length,
                 step_height: s.step_height,
-                distance_to_fixed_point: fixed_point.map(|(q, dq)| distance_to_fixed_point(&s.q_minus, &s.dq_minus, &q, &dq)),
+                distance_to_fixed_point: fixed_point.map(|(q, dq)| distance_to_fixed_point(&s.q_minus, &s.dq_minus, q, dq)),
             })
             .collect();
-        Ok(Trajectory {
+        Trajectory {
             model: robot.name().to_owned(),
             coordinates: robot.coordinate_names().iter().map(|c| (*c).to_owned()).collect(),
             start: (q0.iter().copied().collect(), dq0.iter().copied().collect()),
             steps,
-            energy: (energy(robot, &q0, &dq0), energy(robot, &q1, &dq1)),
+            energy: (energy(robot, q0, dq0), energy(robot, &q1, &dq1)),
             outcome: sim.outcome,
             t_end: sim.t_end,
             evaluations: sim.stats.evaluations,
             samples: Samples::from(&sim.samples[..]),
-        })
+        }
     }
 }
 

@@ -4,16 +4,16 @@ use crate::gains_arg::GainArgs;
 use crate::limits_arg::LimitArgs;
 use crate::progress::Progress;
 use crate::report::{Formats, save_figure};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use biped::GaitFile;
 use biped::InitialGuess;
 use biped::Model;
 use biped::Problem;
 use biped::ProblemError;
-use biped::design::{DesignFailure, GainChoice, Target, design_speeds, marching_order, nearest};
+use biped::design::{DesignFailure, GainChoice, Target, design_speeds, gait_file_start, marching_order, nearest};
 use biped_model::RobotVisitor;
+use biped_runtime::hzd::VirtualConstraints;
 use biped_runtime::hzd::design::DesignStart;
-use biped_runtime::hzd::{DEFAULT_NODES, Gait, VirtualConstraints, analyze_zero_dynamics};
 use serde_json::{Value, json};
 use std::io::Write;
 use std::path::PathBuf;
@@ -93,10 +93,7 @@ pub(crate) fn design_target(
     choice: &GainChoice,
     allow_unstable: bool,
 ) -> Result<DesignedFile> {
-    let start = match init {
-        Some(file) => Some(model.visit(parameters, target.slope, StartOf { problem, init: file })??),
-        None => None,
-    };
+    let start = init.map(|file| InitialGuess::from_gait_file(model, parameters, target.slope, file)).transpose()?;
     let mut progress = Progress::new("designing the gait");
     let result = biped::design::design_toward(model, parameters, problem, start.as_ref(), target, choice, &mut |stats, cost| {
         progress.iteration(stats, cost);
@@ -131,20 +128,6 @@ fn next_to_try(problem: &Problem, target: Target) -> String {
          sees it). Next to try: --init a gait designed at a nearby speed; looser limits on the constraints named; more phase \
          intervals or another initial guess in the problem file"
     )
-}
-
-/// The design start a gait file gives, for the robot it is visited on.
-struct StartOf<'a> {
-    problem: &'a Problem,
-    init: &'a GaitFile,
-}
-
-impl RobotVisitor for StartOf<'_> {
-    type Output = Result<InitialGuess>;
-
-    fn visit<R: VirtualConstraints<N, M, NE>, const N: usize, const M: usize, const NE: usize>(self, robot: &R) -> Self::Output {
-        Ok(InitialGuess::from_start(&design_start(robot, self.problem, Some(self.init))?))
-    }
 }
 
 /// The design problem of `model`: the problem file's (or the built-in one's), with the
@@ -445,9 +428,5 @@ pub(crate) fn design_start<R: VirtualConstraints<N, M, NE>, const N: usize, cons
     init: Option<&GaitFile>,
 ) -> Result<DesignStart<M>> {
     let Some(file) = init else { return Ok(problem.initial.start::<M>()?) };
-    let orbit_rate = |gait: &Gait<M>| {
-        let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES).ok()?;
-        zd.exists.then(|| (robot.phase_row() * zd.dq_minus)[0])
-    };
-    file.start::<M>(orbit_rate)?.ok_or_else(|| anyhow::anyhow!("the initial gait has no periodic orbit and gives no dtheta_minus"))
+    gait_file_start(robot, file).context("the initial gait has no dtheta_minus, so its orbit's is needed")
 }

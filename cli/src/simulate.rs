@@ -100,7 +100,7 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
             file.check_model(&model.spec().name)?;
             let perturbation = match &args.perturb {
                 None => Vec::new(),
-                Some(text) => parse_perturbation(text, &model.spec().coordinates)?,
+                Some(text) => parse_perturbation(text, &model)?,
             };
             let gains = args.gains.gains_for(&file)?;
             Some(Control { file, gains, perturbation })
@@ -140,28 +140,13 @@ pub(crate) fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-/// The entry of `[q; dq]` that `name` names: a coordinate for `q`, `d` + a coordinate for `dq`.
-pub(crate) fn state_index(name: &str, coordinates: &[String]) -> Result<usize> {
-    if let Some(i) = coordinates.iter().position(|c| c == name) {
-        return Ok(i);
-    }
-    match name.strip_prefix('d').and_then(|n| coordinates.iter().position(|c| c == n)) {
-        Some(i) => Ok(coordinates.len() + i),
-        None => {
-            let names = coordinates.iter().cloned().chain(coordinates.iter().map(|c| format!("d{c}"))).collect::<Vec<_>>();
-            let hint = biped_codegen::did_you_mean(name, names.iter().map(String::as_str));
-            bail!("`{name}` is neither a coordinate ({}) nor d<coordinate>{hint}", coordinates.join(", "))
-        }
-    }
-}
-
 /// Parses `dq1=+10%,q3=-0.02`: coordinate names for `q`, `d` + name for `dq`.
-pub(crate) fn parse_perturbation(text: &str, coordinates: &[String]) -> Result<Vec<Perturbation>> {
+pub(crate) fn parse_perturbation(text: &str, model: &Model) -> Result<Vec<Perturbation>> {
     let mut out = Vec::new();
     for item in text.split(',') {
         let (name, value) = item.split_once('=').ok_or_else(|| anyhow::anyhow!("`{item}` is not name=value"))?;
         let (name, value) = (name.trim(), value.trim());
-        let index = state_index(name, coordinates)?;
+        let index = model.state_entry(name)?;
         let change = match value.strip_suffix('%') {
             Some(percent) => {
                 Change::Relative(percent.parse::<f64>().map_err(|_| anyhow::anyhow!("`{value}` is not a percentage"))? / 100.0)

@@ -95,8 +95,8 @@ pub(crate) fn run(args: &WalkArgs, out: &mut dyn Write) -> Result<()> {
         bail!("--steps must lie in 1..={MAX_STEPS}, got {}", args.steps);
     }
     let perturbation = match &args.perturb {
-        Some(text) => parse_perturbation(text, &model.spec().coordinates)?,
-        None => parse_perturbation(&format!("d{}=+10%", model.spec().coordinates[0]), &model.spec().coordinates)?,
+        Some(text) => parse_perturbation(text, &model)?,
+        None => parse_perturbation(&format!("d{}=+10%", model.spec().coordinates[0]), &model)?,
     };
     let parameters = model.parameters(&args.params)?;
     let clock_design = Instant::now();

@@ -7,7 +7,7 @@ mod push;
 mod rough;
 mod sensitivity;
 
-pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, MAX_CELLS, Verdict, basin_cells, basin_slice, classify};
+pub use basin::{Basin, BasinCell, BasinConfig, BasinError, Class, MAX_CELLS, Verdict, basin_cells, basin_slice, classify, step_config};
 pub use fixed_point::{FixedPoint, FixedPointError};
 pub use push::{
     FootLoss, PointJacobian, PushConfig, PushError, PushLimit, PushSetup, PushVerdict, apply_impulse, hip_jacobian, horizontal,

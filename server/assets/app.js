@@ -1,11 +1,13 @@
 // biped serve: every change of a setting re-designs the gait (a newer request stops the older
 // one, here by aborting it and on the server by the tab's client id), then simulates it and
-// redraws. A failed design shows its error and keeps the last good gait on screen.
+// redraws. A failed design shows its error and keeps the last good gait on screen. The shown
+// gait can be pushed (the walk then shows the pushed robot recover or fall) and its basin of
+// attraction drawn as the server streams it in.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
 const KEYS = ["speed", "slope", "max_torque", "mu", "clearance", "degree", "kp", "kd"];
-const DEBOUNCE_MS = 30;
+const DEBOUNCE_MS = 10;
 const client = "tab-" + Math.random().toString(36).slice(2, 14);
 const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2"];
 
@@ -15,6 +17,8 @@ let inflight = null;
 let timer = null;
 let changedAt = 0;
 let animation = null;
+let basinRun = null;
+let pushRun = null;
 
 function setState(state, text) {
   document.body.dataset.state = state;
@@ -64,6 +68,8 @@ function settings() {
   for (const key of ["speed", "slope", "max_torque", "mu", "degree"]) body[key] = numberOf(key);
   if (model.problem.clearance !== null) body.clearance = numberOf("clearance");
   if (!$("search-gains").checked) body.gains = { kp: numberOf("kp"), kd: numberOf("kd") };
+  // The last gait shown starts the design: a slider's step away, it is a few iterations off.
+  if (good && good.model === model.name) body.start = gaitOf(good.design);
   return body;
 }
 
@@ -109,14 +115,20 @@ async function redesign() {
   const started = changedAt;
   setState("busy", "designing...");
   try {
+    const sent = performance.now();
     const design = await api("/api/design", body, controller.signal);
+    const designed = performance.now();
     const simulation = await api("/api/simulate",
       { model: body.model, gait: design, steps: 6, sample_interval: 1 / 60, client }, controller.signal);
     if (controller !== inflight) return;
+    const simulated = performance.now();
     good = { design, simulation, model: body.model };
     clearError();
     show(good);
     document.body.dataset.shownSpeed = String(body.speed);
+    // Where the time went: waiting (debounce, an older request), designing, simulating, drawing.
+    const now = performance.now();
+    document.body.dataset.timings = JSON.stringify({ wait: sent - started, design: designed - sent, simulate: simulated - designed, draw: now - simulated });
     const ms = performance.now() - started;
     document.body.dataset.latencyMs = ms.toFixed(1);
     document.body.dataset.designs = String(Number(document.body.dataset.designs) + 1);
@@ -145,9 +157,144 @@ function show({ design, simulation }) {
     setValue("kp", +design.gains.kp.toPrecision(4));
     setValue("kd", +design.gains.kd.toPrecision(4));
   }
-  for (const id of ["download-gait", "download-csv", "download-figures"]) $(id).disabled = false;
+  for (const id of ["download-gait", "download-csv", "download-figures", "push", "basin"]) $(id).disabled = false;
   drawFigures(design, simulation);
+  // A new gait: the old push and basin no longer describe it.
+  if (basinRun) basinRun.abort();
+  if (pushRun) pushRun.abort();
+  $("push-verdict").textContent = "";
+  $("unpush").disabled = true;
+  delete document.body.dataset.push;
   animate(simulation);
+}
+
+// The gait file of a design answer (without what the server adds).
+function gaitOf(design) {
+  const gait = { ...design };
+  delete gait.seconds;
+  return gait;
+}
+
+// --- push and basin ----------------------------------------------------------------------
+
+async function push() {
+  if (!good) return;
+  if (pushRun) pushRun.abort();
+  const controller = new AbortController();
+  pushRun = controller;
+  const shown = good;
+  let body;
+  try {
+    body = { model: shown.model, gait: gaitOf(shown.design), phase: numberOf("push-phase"), impulse: numberOf("push-impulse"),
+      at: $("push-at").value, client: client + "-push" };
+  } catch (error) {
+    $("push-verdict").textContent = error.message;
+    return;
+  }
+  $("push-verdict").textContent = "pushing...";
+  try {
+    const pushed = await api("/api/push", body, controller.signal);
+    if (controller !== pushRun || shown !== good) return;
+    const v = pushed.verdict;
+    const how = v.survived ? `recovered: back on the gait within ${v.steps} steps`
+      : v.outcome ? `fell in step ${v.in_step} after the push: ${v.outcome.message}`
+      : v.message || `not back on the gait within ${pushed.push.recovery_steps} steps (${v.kind})`;
+    $("push-verdict").textContent = `${body.impulse} N s at the ${pushed.push.at}, t = ${pushed.push.t_push.toFixed(3)} s: ${how}`;
+    document.body.dataset.push = v.survived ? "recovered" : "fell";
+    document.body.dataset.pushKind = v.kind;
+    $("unpush").disabled = false;
+    animate(pushed, pushed.push);
+  } catch (error) {
+    if (error.name === "AbortError" || error.kind === "superseded") return;
+    $("push-verdict").textContent = error.message;
+  } finally {
+    if (controller === pushRun) pushRun = null;
+  }
+}
+
+const CLASS_COLORS = { failed: "#d62728", neither: "#9e9e9e" };
+
+// Converged cells in green, darker the more steps they took.
+function cellColor(cell, steps) {
+  if (cell.class !== "converged") return CLASS_COLORS[cell.class] || "#000";
+  const shade = Math.round(200 - 140 * Math.min(1, cell.steps / Math.max(steps, 1)));
+  return `rgb(40, ${shade}, 70)`;
+}
+
+async function basin() {
+  if (!good) return;
+  if (basinRun) basinRun.abort();
+  const controller = new AbortController();
+  basinRun = controller;
+  let n;
+  try {
+    n = numberOf("basin-grid");
+  } catch (error) {
+    $("basin-status").textContent = error.message;
+    return;
+  }
+  const body = { model: good.model, gait: gaitOf(good.design), grid: [n, n], client: client + "-basin" };
+  const canvas = $("basin-map"), ctx = canvas.getContext("2d");
+  let slice = null, drawn = 0, view = null;
+  document.body.dataset.basinCells = "0";
+  document.body.dataset.basin = "running";
+  $("basin-status").textContent = "walking the starts...";
+  const handle = (line) => {
+    if (line.error) throw Object.assign(new Error(line.error.message), { kind: line.error.kind });
+    if (line.started) {
+      slice = line;
+      const [[x0, x1], [y0, y1]] = line.ranges;
+      view = plot(canvas, [{ x: [line.fixed_point[0]], y: [line.fixed_point[1]], color: "#000" }], { points: true, xr: [x0, x1], yr: [y0, y1] });
+      $("basin-caption").textContent = `basin of attraction: ${line.axes[0]} across, ${line.axes[1]} up; green converged, red failed, grey neither`;
+    } else if (line.cells) {
+      const [[x0, x1], [y0, y1]] = slice.ranges;
+      const w = (x1 - x0) / slice.grid[0], h = (y1 - y0) / slice.grid[1];
+      for (const cell of line.cells) {
+        ctx.fillStyle = cellColor(cell, slice.steps);
+        const [px, py] = [view.X(cell.x - w / 2), view.Y(cell.y + h / 2)];
+        ctx.fillRect(px, py, view.X(cell.x + w / 2) - px + 0.5, view.Y(cell.y - h / 2) - py + 0.5);
+      }
+      drawn += line.cells.length;
+      document.body.dataset.basinCells = String(drawn);
+      $("basin-status").textContent = `${drawn} of ${slice.grid[0] * slice.grid[1]} starts walked`;
+    } else if (line.done) {
+      const c = line.counts;
+      ctx.fillStyle = "#000";
+      ctx.fillRect(view.X(slice.fixed_point[0]) - 3, view.Y(slice.fixed_point[1]) - 3, 6, 6);
+      $("basin-status").textContent = `${(100 * line.fraction).toFixed(1)} % converge (${c.converged} converged, ${c.failed} failed, ${c.neither} neither)`;
+      document.body.dataset.basin = "done";
+      document.body.dataset.basinFraction = String(line.fraction);
+    }
+  };
+  try {
+    const response = await fetch("/api/basin", {
+      method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body), signal: controller.signal,
+    });
+    if (!response.ok) {
+      const json = await response.json().catch(() => null);
+      throw new Error(json && json.error ? json.error.message : `/api/basin: HTTP ${response.status}`);
+    }
+    const reader = response.body.getReader();
+    const decoder = new TextDecoder();
+    let buffer = "";
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (done) break;
+      buffer += decoder.decode(value, { stream: true });
+      let end;
+      while ((end = buffer.indexOf("\n")) >= 0) {
+        const text = buffer.slice(0, end);
+        buffer = buffer.slice(end + 1);
+        if (text) handle(JSON.parse(text));
+      }
+    }
+  } catch (error) {
+    if (error.name === "AbortError" || error.kind === "superseded") return;
+    $("basin-status").textContent = error.message;
+    document.body.dataset.basin = "error";
+  } finally {
+    if (controller === basinRun) basinRun = null;
+  }
 }
 
 // --- figures -----------------------------------------------------------------------------
@@ -229,7 +376,8 @@ function drawFigures(design, simulation) {
 
 // --- the walk ----------------------------------------------------------------------------
 
-function animate(simulation) {
+// Plays the frames in a loop; with `push`, an arrow at the hip for a moment around the push.
+function animate(simulation, push = null) {
   if (animation) cancelAnimationFrame(animation);
   const frames = simulation.frames;
   if (!frames.length) return;
@@ -243,6 +391,7 @@ function animate(simulation) {
     let k = 0;
     while (k + 1 < frames.length && frames[k + 1].t <= t) k++;
     drawFrame(ctx, canvas, frames[k], slope);
+    if (push && Math.abs(frames[k].t - push.t_push) < 0.12) drawPush(ctx, canvas, frames[k], slope, push.impulse);
     document.body.dataset.frame = String(k);
     animation = requestAnimationFrame(tick);
   };
@@ -290,6 +439,30 @@ function drawFrame(ctx, canvas, frame, slope) {
   ctx.fillText(`t = ${frame.t.toFixed(2)} s`, 8, 16);
 }
 
+function drawPush(ctx, canvas, frame, slope, impulse) {
+  const w = canvas.width, h = canvas.height, scale = h / 2.0;
+  const hips = frame.limbs.map((l) => l.joint[0]);
+  const camera = hips.reduce((a, b) => a + b, 0) / Math.max(hips.length, 1);
+  const hip = frame.limbs[0].joint;
+  // The frame's coordinates are along the ground; the push is along the world's horizontal.
+  const [x, y] = [(hip[0] - camera) * scale, -hip[1] * scale];
+  const [c, s] = [Math.cos(slope), Math.sin(slope)];
+  const [px, py] = [w / 2 + c * x - s * y, h * 0.88 + s * x + c * y];
+  const direction = Math.sign(impulse) || 1;
+  ctx.setTransform(1, 0, 0, 1, 0, 0);
+  ctx.strokeStyle = ctx.fillStyle = "#ff7f0e";
+  ctx.lineWidth = 4;
+  ctx.beginPath();
+  ctx.moveTo(px - direction * 70, py);
+  ctx.lineTo(px - direction * 12, py);
+  ctx.stroke();
+  ctx.beginPath();
+  ctx.moveTo(px - direction * 4, py);
+  ctx.lineTo(px - direction * 18, py - 9);
+  ctx.lineTo(px - direction * 18, py + 9);
+  ctx.fill();
+}
+
 // --- downloads ---------------------------------------------------------------------------
 
 function download(name, blob) {
@@ -319,13 +492,19 @@ function setup() {
   $("model").addEventListener("change", selectModel);
   $("search-gains").addEventListener("change", () => { gainsEnabled(); schedule(); });
   $("download-gait").addEventListener("click", () => {
-    const gait = { ...good.design };
-    delete gait.seconds;
-    download(`${good.model}_gait.json`, new Blob([JSON.stringify(gait, null, 2) + "\n"], { type: "application/json" }));
+    download(`${good.model}_gait.json`, new Blob([JSON.stringify(gaitOf(good.design), null, 2) + "\n"], { type: "application/json" }));
   });
+  $("push").addEventListener("click", push);
+  $("unpush").addEventListener("click", () => {
+    $("unpush").disabled = true;
+    delete document.body.dataset.push;
+    $("push-verdict").textContent = "";
+    animate(good.simulation);
+  });
+  $("basin").addEventListener("click", basin);
   $("download-csv").addEventListener("click", () => download(`${good.model}_trajectory.csv`, new Blob([trajectoryCsv(good.simulation)], { type: "text/csv" })));
   $("download-figures").addEventListener("click", () => {
-    for (const id of ["walk", "zero-dynamics", "full-order", "eigenvalues", "torques", "forces"]) {
+    for (const id of ["walk", "zero-dynamics", "full-order", "eigenvalues", "torques", "forces", "basin-map"]) {
       $(id).toBlob((blob) => download(`${good.model}_${id}.png`, blob));
     }
   });

@@ -1,5 +1,6 @@
 //! `biped serve`: a local web app that designs a gait while a slider moves, and the JSON API
-//! behind it (`GET /api/models`, `POST /api/design`, `POST /api/simulate`, `POST /api/analyze`).
+//! behind it (`GET /api/models`, `POST /api/design`, `POST /api/simulate`, `POST /api/analyze`,
+//! `POST /api/push`, `POST /api/basin`).
 //!
 //! Everything the server computes comes from the `biped` library, under the keys of the
 //! command line's `--json`. What it guards against, and how: a foreign `Host` (DNS rebinding)
@@ -22,12 +23,16 @@ pub use error::ApiError;
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::routing::{get, post};
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::server::graceful::GracefulShutdown;
+use hyper_util::service::TowerToHyperService;
 use state::AppState;
 use std::future::Future;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
+use tokio::sync::Semaphore;
 
 /// How the server runs.
 #[derive(Debug, Clone)]
@@ -48,6 +53,11 @@ pub struct Config {
     pub queue: usize,
     /// Another name the server is reached by (`Host` header), when it serves beyond loopback.
     pub public_name: Option<String>,
+    /// A client that has not sent a request's headers within this is disconnected (a slow
+    /// client cannot hold a connection open by trickling bytes).
+    pub header_timeout: Duration,
+    /// Connections open at once; past it, new ones wait to be accepted.
+    pub max_connections: usize,
 }
 
 impl Default for Config {
@@ -62,6 +72,8 @@ impl Default for Config {
             workers,
             queue: 4 * workers,
             public_name: None,
+            header_timeout: Duration::from_secs(10),
+            max_connections: 256,
         }
     }
 }
@@ -125,9 +137,47 @@ impl Bound {
         &self.state.catalogue.skipped
     }
 
-    /// Serves until `shutdown` completes.
+    /// Serves until `shutdown` completes, then lets the connections in flight finish (for up
+    /// to 5 s). Each connection is HTTP/1.1 with [`Config::header_timeout`]; at most
+    /// [`Config::max_connections`] are open at once.
     pub async fn serve(self, shutdown: impl Future<Output = ()> + Send + 'static) -> Result<(), ServeError> {
-        axum::serve(self.listener, router(self.state)).with_graceful_shutdown(shutdown).await?;
+        let Bound { listener, state } = self;
+        let (header_timeout, open) = (state.config.header_timeout, Arc::new(Semaphore::new(state.config.max_connections.max(1))));
+        let router = router(state);
+        let graceful = GracefulShutdown::new();
+        let mut shutdown = std::pin::pin!(shutdown);
+        loop {
+            let permit = tokio::select! {
+                permit = open.clone().acquire_owned() => match permit { Ok(p) => p, Err(_) => break },
+                () = &mut shutdown => break,
+            };
+            let stream = tokio::select! {
+                accepted = listener.accept() => match accepted {
+                    Ok((stream, _)) => stream,
+                    // Out of file descriptors, a connection reset before it was accepted: the
+                    // listener itself is fine; wait a moment rather than spin.
+                    Err(_) => {
+                        tokio::time::sleep(Duration::from_millis(10)).await;
+                        continue;
+                    }
+                },
+                () = &mut shutdown => break,
+            };
+            let _ = stream.set_nodelay(true);
+            let connection = hyper::server::conn::http1::Builder::new()
+                .timer(TokioTimer::new())
+                .header_read_timeout(header_timeout)
+                .serve_connection(TokioIo::new(stream), TowerToHyperService::new(router.clone()));
+            let connection = graceful.watch(connection);
+            tokio::spawn(async move {
+                // A connection's own failure (the client went away, a malformed request) ends
+                // only that connection.
+                let _ = connection.await;
+                drop(permit);
+            });
+        }
+        drop(listener);
+        let _ = tokio::time::timeout(Duration::from_secs(5), graceful.shutdown()).await;
         Ok(())
     }
 }
@@ -139,6 +189,8 @@ fn router(state: Arc<AppState>) -> Router {
         .route("/api/design", post(api::design::design))
         .route("/api/simulate", post(api::simulate::simulate))
         .route("/api/analyze", post(api::analyze::analyze))
+        .route("/api/push", post(api::push::push))
+        .route("/api/basin", post(api::basin::basin))
         .layer(DefaultBodyLimit::max(state.config.body_limit));
     Router::new()
         .route("/", get(assets::index))

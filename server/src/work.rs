@@ -49,13 +49,27 @@ impl Ticket {
     }
 }
 
-/// Stops the job if the request's future is dropped (the client went away).
-struct AbandonOnDrop(Arc<Ticket>);
+/// Stops the job if the request's future is dropped (the client went away), unless disarmed.
+struct AbandonOnDrop(Option<Arc<Ticket>>);
 
 impl Drop for AbandonOnDrop {
     fn drop(&mut self) {
-        self.0.stop(Stop::Abandoned);
+        if let Some(ticket) = &self.0 {
+            ticket.stop(Stop::Abandoned);
+        }
     }
+}
+
+/// Why a job stopped, as the API says it (`reason` a [`Stop`]; `seconds` the time limit).
+fn stop_error(reason: u8, seconds: f64) -> ApiError {
+    if reason == Stop::TimedOut as u8 { ApiError::TimedOut { seconds } } else { ApiError::Superseded }
+}
+
+/// A job let in: its ticket, its worker and its place in the queue.
+struct Admission {
+    ticket: Arc<Ticket>,
+    slot: tokio::sync::OwnedSemaphorePermit,
+    place: tokio::sync::OwnedSemaphorePermit,
 }
 
 /// The workers and the clients' running jobs.
@@ -89,21 +103,8 @@ impl Pool {
         T: Send + 'static,
         F: FnOnce(&Ticket) -> Result<T, ApiError> + Send + 'static,
     {
-        let ticket = Arc::new(Ticket::new());
-        if let Some(client) = client {
-            self.register(client, &ticket);
-        }
-        let _abandon = AbandonOnDrop(ticket.clone());
-        let Ok(place) = self.waiting.clone().try_acquire_owned() else {
-            return Err(ApiError::Busy { workers: self.workers });
-        };
-        let slot = tokio::time::timeout(self.time_limit, self.slots.clone().acquire_owned())
-            .await
-            .map_err(|_| ApiError::Busy { workers: self.workers })?
-            .map_err(|_| ApiError::Busy { workers: self.workers })?;
-        if ticket.go_on().is_break() {
-            return Err(self.stopped(&ticket));
-        }
+        let Admission { ticket, slot, place } = self.admit(client).await?;
+        let _abandon = AbandonOnDrop(Some(ticket.clone()));
         let worker_ticket = ticket.clone();
         // The slot moves into the worker: it is free when the work has really ended, even if
         // the request was answered (timed out, abandoned) before.
@@ -127,11 +128,63 @@ impl Pool {
         }
     }
 
-    fn stopped(&self, ticket: &Ticket) -> ApiError {
-        match ticket.reason() {
-            r if r == Stop::TimedOut as u8 => ApiError::TimedOut { seconds: self.time_limit.as_secs_f64() },
-            _ => ApiError::Superseded,
+    /// Starts `job` on a worker for `client` and returns at once: for an answer streamed while
+    /// the job runs. The job polls its ticket, stopped at the time limit or by the client's
+    /// newer request; it ends itself when the stream's reader is gone. `job` gets the error
+    /// that says why it was stopped, when it was.
+    pub(crate) async fn spawn<F>(&self, client: Option<&str>, job: F) -> Result<(), ApiError>
+    where
+        F: FnOnce(&dyn Fn() -> Option<ApiError>) + Send + 'static,
+    {
+        let Admission { ticket, slot, place } = self.admit(client).await?;
+        let watchdog = {
+            let ticket = ticket.clone();
+            let limit = self.time_limit;
+            tokio::spawn(async move {
+                tokio::time::sleep(limit).await;
+                ticket.stop(Stop::TimedOut);
+            })
+        };
+        let seconds = self.time_limit.as_secs_f64();
+        tokio::task::spawn_blocking(move || {
+            let _slot = slot;
+            let _place = place;
+            let why = || match ticket.go_on() {
+                ControlFlow::Continue(()) => None,
+                ControlFlow::Break(()) => Some(stop_error(ticket.reason(), seconds)),
+            };
+            job(&why);
+            ticket.stop(Stop::Finished);
+            watchdog.abort();
+        });
+        Ok(())
+    }
+
+    /// Registers `client`'s new job and waits for a worker: `Busy` when the queue is full or no
+    /// worker frees up within the time limit.
+    async fn admit(&self, client: Option<&str>) -> Result<Admission, ApiError> {
+        let ticket = Arc::new(Ticket::new());
+        if let Some(client) = client {
+            self.register(client, &ticket);
         }
+        let mut abandon = AbandonOnDrop(Some(ticket.clone()));
+        let Ok(place) = self.waiting.clone().try_acquire_owned() else {
+            return Err(ApiError::Busy { workers: self.workers });
+        };
+        let slot = tokio::time::timeout(self.time_limit, self.slots.clone().acquire_owned())
+            .await
+            .map_err(|_| ApiError::Busy { workers: self.workers })?
+            .map_err(|_| ApiError::Busy { workers: self.workers })?;
+        if ticket.go_on().is_break() {
+            return Err(self.stopped(&ticket));
+        }
+        // Admitted: from here the caller decides what abandoning means.
+        abandon.0 = None;
+        Ok(Admission { ticket, slot, place })
+    }
+
+    fn stopped(&self, ticket: &Ticket) -> ApiError {
+        stop_error(ticket.reason(), self.time_limit.as_secs_f64())
     }
 
     fn register(&self, client: &str, ticket: &Arc<Ticket>) {

@@ -4,10 +4,9 @@
 use super::units::{Computed, JoinedUnits, RunSplit, compute_units, report_shard};
 use super::{Analysis, GaitSource, write_json};
 use crate::report::{Formats, MapCell, basin_figure, save_figure};
-use crate::simulate::state_index;
 use anyhow::{Context, Result, bail};
-use biped::simulation::outcome_record as outcome_json;
-use biped_runtime::robustness::{BasinCell, BasinConfig, Class, FixedPoint, Verdict, basin_cells};
+use biped::robustness::{cell_record, class_name};
+use biped_runtime::robustness::{BasinConfig, Class, FixedPoint, Verdict, basin_cells};
 use biped_runtime::{Controller, Robot};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
@@ -59,10 +58,9 @@ pub(crate) const MAX_STEPS: usize = 10_000;
 
 pub(crate) fn run(args: &BasinArgs, out: &mut dyn Write) -> Result<()> {
     let resolved = args.source.resolve()?;
-    let coordinates = &resolved.model.spec().coordinates;
     let names: Vec<&str> = args.axes.split(',').map(str::trim).collect();
     let [first, second] = names[..] else { bail!("--axes needs two names, as dq1,q1; got `{}`", args.axes) };
-    let axes = [state_index(first, coordinates)?, state_index(second, coordinates)?];
+    let axes = [resolved.model.state_entry(first)?, resolved.model.state_entry(second)?];
     let grid = parse_grid(&args.grid)?;
     super::check_walk(args.steps, args.tolerance)?;
     let ranges = args.range.as_deref().map(parse_ranges).transpose()?;
@@ -273,18 +271,9 @@ impl Analysis for Slice {
         let computed = compute_units(&self.path, &header, self.split, total, ("basin of attraction", "cells"), |units| {
             let cells = basin_cells(robot, controller, fixed, self.axes, ranges, self.grid, units, &self.config)?;
             steps += cells.iter().map(|c| steps_walked(&c.verdict, self.config.steps)).sum::<usize>();
-            Ok(cells.iter().map(cell_json).collect())
+            Ok(cells.iter().map(cell_record).collect())
         })?;
         Ok((computed, steps))
-    }
-}
-
-/// The class's name in files.
-fn class_name(class: Class) -> &'static str {
-    match class {
-        Class::Converged => "converged",
-        Class::Failed => "failed",
-        Class::Neither => "neither",
     }
 }
 
@@ -295,18 +284,4 @@ fn steps_walked(verdict: &Verdict, limit: usize) -> usize {
         Verdict::Failed { step, .. } => step + 1,
         Verdict::Neither { .. } => limit,
     }
-}
-
-fn cell_json(cell: &BasinCell) -> Value {
-    let ((i, j), (x, y)) = (cell.index, cell.at);
-    let mut json = json!({ "i": i, "j": j, "x": x, "y": y, "class": class_name(cell.verdict.class()) });
-    match &cell.verdict {
-        Verdict::Converged { steps } => json["steps"] = (*steps).into(),
-        Verdict::Failed { step, outcome } => {
-            json["failed_in_step"] = (*step).into();
-            json["outcome"] = outcome_json(outcome);
-        }
-        Verdict::Neither { distance } => json["distance"] = (*distance).into(),
-    }
-    json
 }

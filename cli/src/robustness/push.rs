@@ -5,8 +5,8 @@ use super::{Analysis, GaitSource, write_json};
 use crate::report::{Formats, PushPoint, push_figure, save_figure};
 use anyhow::{Context, Result, bail};
 use biped::push_point::PushPoint as PushedAt;
-use biped::simulation::outcome_record as outcome_json;
-use biped_runtime::robustness::{BasinConfig, FixedPoint, FootLoss, PushLimit, PushVerdict, Verdict, push_limits};
+use biped::robustness::push_verdict_record;
+use biped_runtime::robustness::{BasinConfig, FixedPoint, PushLimit, push_limits};
 use biped_runtime::{Controller, Robot};
 use nalgebra::SVector;
 use serde_json::{Value, json};
@@ -216,25 +216,8 @@ impl Analysis for Search {
 
 fn limit_json(limit: &PushLimit) -> Value {
     let failed = limit.failed.as_ref().map(|(impulse, verdict)| {
-        let mut how = json!({ "impulse": impulse, "kind": verdict.kind() });
-        match verdict {
-            PushVerdict::FootLost(loss) => {
-                how["message"] = loss.to_string().into();
-                if let FootLoss::Slip { ratio, .. } = loss {
-                    how["friction_ratio"] = (*ratio).into();
-                }
-            }
-            PushVerdict::PushedStepFailed(outcome) => {
-                how["in_step"] = 0.into();
-                how["outcome"] = outcome_json(outcome);
-            }
-            PushVerdict::NotRecovered(Verdict::Failed { step, outcome }) => {
-                how["in_step"] = (step + 1).into();
-                how["outcome"] = outcome_json(outcome);
-            }
-            PushVerdict::NotRecovered(Verdict::Neither { distance }) => how["distance"] = (*distance).into(),
-            PushVerdict::NotRecovered(Verdict::Converged { .. }) | PushVerdict::Recovered { .. } => {}
-        }
+        let mut how = push_verdict_record(verdict);
+        how["impulse"] = (*impulse).into();
         how
     });
     json!({ "phase": limit.phase, "direction": limit.direction, "survived": limit.survived, "failed": failed, "trials": limit.trials })

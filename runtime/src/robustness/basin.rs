@@ -79,7 +79,7 @@ impl Default for BasinConfig {
 
 /// One step's simulation, judged against the fixed point's hip height, so that every start is
 /// held to the same floor.
-pub(crate) fn one_step<R, const N: usize, const M: usize, const NE: usize>(
+pub fn step_config<R, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     fixed_point: &FixedPoint<N>,
     config: &BasinConfig,
@@ -107,7 +107,7 @@ where
     C: Controller<N, M, NE>,
 {
     let (q_star, dq_star) = &fixed_point.pre_impact;
-    let simulation = one_step(robot, fixed_point, config);
+    let simulation = step_config(robot, fixed_point, config);
     let tolerance = config.tolerance * (1.0 + (q_star.norm_squared() + dq_star.norm_squared()).sqrt());
     let (mut q, mut dq) = (*q0, *dq0);
     let mut distance = f64::INFINITY;

@@ -2,7 +2,7 @@
 //! the step, that the gait survives.
 
 use super::FixedPoint;
-use super::basin::{BasinConfig, Verdict, classify, one_step};
+use super::basin::{BasinConfig, Verdict, classify, step_config};
 use crate::scalar::{Jet, derivatives, seeded};
 use crate::simulate::{Outcome, SimConfig, simulate};
 use crate::{Controller, Robot};
@@ -201,7 +201,7 @@ where
     if !(config.max_impulse > 0.0 && config.max_impulse.is_finite() && config.resolution > 0.0 && config.resolution.is_finite()) {
         return Err(PushError::Search { max_impulse: config.max_impulse, resolution: config.resolution });
     }
-    let simulation = one_step(robot, fixed_point, &config.recovery);
+    let simulation = step_config(robot, fixed_point, &config.recovery);
     let (q0, dq0) = &fixed_point.post_impact;
     let nominal = simulate(robot, controller, q0, dq0, &simulation);
     let (Outcome::StepLimit { .. }, Some(step)) = (&nominal.outcome, nominal.steps.first()) else {
@@ -244,7 +244,7 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let simulation = one_step(robot, fixed_point, &config.recovery);
+    let simulation = step_config(robot, fixed_point, &config.recovery);
     let dq_pushed = match apply_impulse(robot, q, dq, &jacobian(q), impulse, simulation.friction) {
         Ok(v) => v,
         Err(loss) => return PushVerdict::FootLost(loss),

@@ -111,6 +111,23 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// The same outcome `dt` later: a simulation that started at `dt` rather than 0.
+    pub fn delayed(mut self, dt: f64) -> Self {
+        match &mut self {
+            Outcome::TimeLimit { t }
+            | Outcome::Fell { t, .. }
+            | Outcome::InvalidImpact { t, .. }
+            | Outcome::ImpactFailed { t, .. }
+            | Outcome::NonFinite { t }
+            | Outcome::ControllerFailed { t, .. }
+            | Outcome::DynamicsFailed { t, .. }
+            | Outcome::IntegratorStalled { t, .. }
+            | Outcome::TorqueLimit { t, .. } => *t += dt,
+            Outcome::StepLimit { .. } | Outcome::StartsInsideGround { .. } => {}
+        }
+        self
+    }
+
     /// A short machine-readable name (`"step_limit"`, `"fell"`, ...).
     pub fn kind(&self) -> &'static str {
         match self {

@@ -1,7 +1,7 @@
 //! `POST /api/analyze`: a gait's zero dynamics and full-order Poincare map, as
 //! `biped analyze --json` prints it.
 
-use super::{Body, GainsIn, client_id, gait_file, within};
+use super::{Body, GainsIn, HzdWalk, client_id};
 use crate::error::ApiError;
 use crate::state::AppState;
 use axum::Json;
@@ -32,13 +32,7 @@ pub(crate) async fn analyze(State(state): State<Arc<AppState>>, Body(request): B
     let client = client_id(request.client.as_deref())?.map(str::to_owned);
     let entry = state.entry(&request.model)?;
     let model = entry.model.clone();
-    model.require_hzd().map_err(|e| ApiError::Unprocessable(e.to_string()))?;
-    let file = gait_file(request.gait, &model)?;
-    let gains = match request.gains {
-        Some(g) => g.checked()?,
-        None => file.gains.map(Into::into).unwrap_or_default(),
-    };
-    let slope = within("slope", file.slope_or(request.slope), -0.5, 0.5)?;
+    let HzdWalk { file, gains, slope } = HzdWalk::checked(&model, request.gait, request.gains, request.slope)?;
     let jacobian = match request.jacobian.as_deref() {
         None | Some("exact") => JacobianMethod::Exact,
         Some("differences") => JacobianMethod::CentralDifferences(1e-5),

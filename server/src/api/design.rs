@@ -1,11 +1,12 @@
 //! `POST /api/design`: the energy-optimal gait of a robot's design problem with the page's
 //! settings, as `biped optimize --json` prints it (the gait file), plus `seconds`.
 
-use super::{Body, GainsIn, client_id, positive, within};
+use super::{Body, GainsIn, client_id, gait_file, positive, within};
 use crate::error::ApiError;
 use crate::state::AppState;
 use axum::Json;
 use axum::extract::State;
+use biped::InitialGuess;
 use biped::design::{DesignFailure, GainChoice, Target, design_toward};
 use biped_runtime::hzd::design::Clearance;
 use serde::Deserialize;
@@ -31,6 +32,10 @@ pub(crate) struct DesignRequest {
     degree: Option<usize>,
     /// Fixed output gains; searched within the problem's range when left out.
     gains: Option<GainsIn>,
+    /// A gait file to start from (the last gait designed with nearby settings): the design
+    /// starts at its Bezier coefficients and `dtheta-` instead of the problem's guess, and
+    /// falls back to that guess if it fails from there.
+    start: Option<Value>,
     /// The tab asking: its previous design is stopped.
     client: Option<String>,
     /// Keep a gait that no gains make stable (its file says `stable: false`).
@@ -81,6 +86,10 @@ pub(crate) async fn design(State(state): State<Arc<AppState>>, Body(request): Bo
         }
         problem.initial = problem.initial.with_degree(degree);
     }
+    let start = request
+        .start
+        .map(|value| gait_file(value, &entry.model).map_err(|e| ApiError::BadRequest(e.to_string().replacen("`gait`", "`start`", 1))))
+        .transpose()?;
     let choice = match request.gains {
         Some(gains) => GainChoice::Fixed(gains.checked()?),
         None => GainChoice::Search(problem.gains),
@@ -92,7 +101,24 @@ pub(crate) async fn design(State(state): State<Arc<AppState>>, Body(request): Bo
         .pool
         .run(client.as_deref(), move |ticket| {
             let parameters = model.parameters(&[]).map_err(|e| ApiError::from_library(&e))?;
-            let result = design_toward(&model, &parameters, &problem, None, Target { speed, slope }, &choice, &mut |_, _| ticket.go_on());
+            let start = match start {
+                None => None,
+                Some(file) => {
+                    let guess = InitialGuess::from_gait_file(&model, &parameters, slope, &file)
+                        .map_err(|e| ApiError::BadRequest(format!("`start`: {e}")))?;
+                    Some(guess.with_degree(problem.initial.degree()))
+                }
+            };
+            let target = Target { speed, slope };
+            let design = |from: Option<&InitialGuess>| {
+                design_toward(&model, &parameters, &problem, from, target, &choice, &mut |_, _| ticket.go_on())
+            };
+            let result = match start.as_ref().map(|s| design(Some(s))) {
+                // A warm start that fails (and was not stopped) gets the problem's guess.
+                Some(Err(biped::Error::Design(DesignFailure::Design(_)))) if ticket.go_on().is_continue() => design(None),
+                None => design(None),
+                Some(warm) => warm,
+            };
             match result {
                 Ok(continued) => Ok(continued.file),
                 Err(biped::Error::Design(DesignFailure::Unstable { gait, .. })) if allow_unstable => Ok(*gait),

@@ -1,10 +1,12 @@
 //! The JSON API: `GET /api/models`, `POST /api/design`, `POST /api/simulate`,
-//! `POST /api/analyze`. Requests are checked field by field (type, finiteness, range, no
+//! `POST /api/analyze`, `POST /api/push`, `POST /api/basin` (streamed). Requests are checked field by field (type, finiteness, range, no
 //! unknown keys) before any work starts; responses use the keys of the command line's `--json`.
 
 pub(crate) mod analyze;
+pub(crate) mod basin;
 pub(crate) mod design;
 pub(crate) mod models;
+pub(crate) mod push;
 pub(crate) mod simulate;
 
 use crate::error::ApiError;
@@ -90,4 +92,64 @@ pub(crate) fn gait_file(value: serde_json::Value, model: &biped::Model) -> Resul
     let file = biped::GaitFile::parse(&text, "<gait>").map_err(|e| ApiError::BadRequest(format!("`gait`: {e}")))?;
     file.check_model(model.name()).map_err(|e| ApiError::BadRequest(format!("`gait`: {e}")))?;
     Ok(file)
+}
+
+/// A gait under its controller, as a request names it: the gait file, the gains (the file's
+/// when left out) and the slope (the file's when it names one).
+pub(crate) struct HzdWalk {
+    pub(crate) file: biped::GaitFile,
+    pub(crate) gains: biped_runtime::hzd::Gains,
+    pub(crate) slope: f64,
+}
+
+impl HzdWalk {
+    /// Checks the pieces against `model`.
+    pub(crate) fn checked(
+        model: &biped::Model,
+        gait: serde_json::Value,
+        gains: Option<GainsIn>,
+        slope: Option<f64>,
+    ) -> Result<Self, ApiError> {
+        model.require_hzd().map_err(|e| ApiError::Unprocessable(e.to_string()))?;
+        let file = gait_file(gait, model)?;
+        let gains = match gains {
+            Some(g) => g.checked()?,
+            None => file.gains.map(Into::into).unwrap_or_default(),
+        };
+        let slope = within("slope", file.slope_or(slope), -0.5, 0.5)?;
+        Ok(Self { file, gains, slope })
+    }
+
+    /// The walker of a robustness analysis.
+    pub(crate) fn walker(&self) -> biped::walker::Walker<'_> {
+        biped::walker::Walker::Hzd { gait: &self.file, gains: self.gains }
+    }
+}
+
+/// `value` (default `default`) if it lies in `range`, else a 400 naming `key`.
+pub(crate) fn count(key: &str, value: Option<usize>, range: std::ops::RangeInclusive<usize>, default: usize) -> Result<usize, ApiError> {
+    match value {
+        None => Ok(default),
+        Some(n) if range.contains(&n) => Ok(n),
+        Some(n) => Err(ApiError::BadRequest(format!("`{key}` must be an integer in [{}, {}], got {n}", range.start(), range.end()))),
+    }
+}
+
+/// How a robustness request walks each start: `steps` and `tolerance` of the basin's rule,
+/// friction `mu`.
+pub(crate) fn recovery(
+    steps: Option<usize>,
+    tolerance: Option<f64>,
+    mu: Option<f64>,
+    default_steps: usize,
+) -> Result<biped_runtime::robustness::BasinConfig, ApiError> {
+    let steps = count("steps", steps, 1..=200, default_steps)?;
+    let mut config = biped_runtime::robustness::BasinConfig { steps, ..Default::default() };
+    if let Some(t) = tolerance {
+        config.tolerance = positive("tolerance", t, 0.1)?;
+    }
+    if let Some(mu) = mu {
+        config.simulation.friction = positive("mu", mu, 100.0)?;
+    }
+    Ok(config)
 }

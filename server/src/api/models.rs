@@ -28,7 +28,7 @@ pub(crate) async fn list(State(state): State<Arc<AppState>>) -> Json<Value> {
                     "max_torque": p.problem.max_torque,
                     "mu": p.problem.friction,
                     "clearance": clearance,
-                    "degree": p.initial.columns.first().map_or(0, |row| row.len() + 1),
+                    "degree": p.initial.degree(),
                 })
             });
             json!({

@@ -97,17 +97,23 @@ pub(crate) async fn simulate(State(state): State<Arc<AppState>>, Body(request): 
             let parameters = model.parameters(&[]).map_err(|e| ApiError::from_library(&e))?;
             let trajectory = simulation::simulate(&model, &parameters, slope, Request { start, control, config, terrain: &FlatGround })
                 .map_err(|e| ApiError::from_library(&e))?;
-            let skeleton = Skeleton::new(&model, &parameters).map_err(|e| ApiError::from_library(&e))?;
-            let mut json = trajectory.record();
-            json["slope"] = slope.into();
-            json["coordinates"] = json!(trajectory.coordinates);
-            let phase_row = model.visit(&parameters, slope, PhaseRow).ok();
-            json["samples"] = samples_json(&trajectory, phase_row.as_deref());
-            json["frames"] = frames(&trajectory, &skeleton);
-            Ok(json)
+            trajectory_json(&model, &parameters, slope, &trajectory)
         })
         .await?;
     Ok(Json(json))
+}
+
+/// A trajectory as `biped simulate --json` prints it, with the slope, the coordinates' names,
+/// the samples (and an HZD robot's phase) and the stick figure's frames.
+pub(crate) fn trajectory_json(model: &biped::Model, parameters: &[f64], slope: f64, trajectory: &Trajectory) -> Result<Value, ApiError> {
+    let skeleton = Skeleton::new(model, parameters).map_err(|e| ApiError::from_library(&e))?;
+    let mut json = trajectory.record();
+    json["slope"] = slope.into();
+    json["coordinates"] = json!(trajectory.coordinates);
+    let phase_row = model.visit(parameters, slope, PhaseRow).ok();
+    json["samples"] = samples_json(trajectory, phase_row.as_deref());
+    json["frames"] = frames(trajectory, &skeleton);
+    Ok(json)
 }
 
 /// `values` as rows of `width`.

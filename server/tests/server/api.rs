@@ -8,7 +8,7 @@ use serde_json::{Value, json};
 use std::ops::ControlFlow;
 
 /// The library's design of `model`'s problem at `speed` on `slope`, with its degree `degree`.
-fn library_design(model: &str, speed: f64, slope: f64, degree: Option<usize>) -> GaitFile {
+pub(crate) fn library_design(model: &str, speed: f64, slope: f64, degree: Option<usize>) -> GaitFile {
     let model = Model::resolve(model).expect("the model");
     let mut problem = Problem::built_in(model.spec()).expect("its problem");
     if let Some(degree) = degree {

@@ -1,6 +1,7 @@
 //! The page in headless Chromium, driven over the DevTools protocol: it designs on load, a
-//! slider moved by key presses re-designs and shows the API's numbers, the walk animates, a bad
-//! value shows the server's message, and nothing is logged as an error on the way.
+//! slider moved by key presses re-designs and shows the API's numbers, the walk animates, a push
+//! shows the API's verdict, the basin fills in from its stream, a bad value shows the server's
+//! message, and nothing is logged as an error on the way.
 
 use crate::support::TestServer;
 use serde_json::{Value, json};
@@ -226,9 +227,28 @@ fn the_page_redesigns_as_the_speed_slider_moves_and_shows_the_api_s_numbers() {
     let gait = api.json();
     let four = |key: &str| format!("{:.4}", gait[key].as_f64().expect("a number"));
     assert_eq!(shown, (four("cost"), four("step_length")), "the page shows another gait than the API designs");
+    // The latency of small slider steps (the common case: each design starts from the gait
+    // shown), five of them, the median reported.
+    let mut latencies = vec![latency.as_str().and_then(|l| l.parse::<f64>().ok()).expect("a latency")];
+    let mut timings = vec![cdp.eval("document.body.dataset.timings")];
+    for k in 1..=5 {
+        let designs = cdp.eval("document.body.dataset.designs");
+        cdp.key("ArrowRight", 39);
+        cdp.key("ArrowRight", 39);
+        let speed = format!("{}", (90 + 2 * k) as f64 / 100.0);
+        cdp.wait_for(&format!(
+            "document.body.dataset.shownSpeed === '{speed}' && document.body.dataset.designs !== '{}' && document.body.dataset.state === 'idle'",
+            designs.as_str().unwrap_or("")
+        ));
+        latencies.push(cdp.eval("Number(document.body.dataset.latencyMs)").as_f64().expect("a latency"));
+        timings.push(cdp.eval("document.body.dataset.timings"));
+    }
+    let first = latencies[0];
+    let mut steps = latencies[1..].to_vec();
+    steps.sort_by(f64::total_cmp);
     eprintln!(
-        "browser: a slider change to a redrawn three-link gait took {} ms (input to drawing, debounce included)",
-        latency.as_str().unwrap_or("?")
+        "browser: slider change to a redrawn three-link gait: {first:.0} ms for 0.80 -> 0.90 m/s at once; 0.02 m/s steps {steps:.0?} ms, median {:.0} ms (input to drawing, debounce included); where the time went (ms): {timings:?}",
+        steps[steps.len() / 2]
     );
 
     // The walk animates.
@@ -239,13 +259,38 @@ fn the_page_redesigns_as_the_speed_slider_moves_and_shows_the_api_s_numbers() {
     let errors = cdp.errors(true);
     assert!(errors.is_empty(), "the page logged errors: {errors:?}");
 
+    // A push at the shown gait: the page shows the API's verdict and plays the pushed walk.
+    cdp.eval("document.getElementById('push').click()");
+    cdp.wait_for("document.body.dataset.push !== undefined");
+    let gait: Value =
+        serde_json::from_str(cdp.eval("JSON.stringify(gaitOf(good.design))").as_str().expect("the shown gait")).expect("JSON");
+    let push = json!({ "model": "three_link", "gait": gait, "phase": 0.3, "impulse": 5.0, "at": "hip" });
+    let pushed = server.post("/api/push", &push).json();
+    assert_eq!(cdp.eval("document.body.dataset.pushKind"), pushed["verdict"]["kind"]);
+    let verdict = text(&mut cdp, "push-verdict");
+    assert!(verdict.starts_with("5 N s at the hip"), "{verdict}");
+    let a = cdp.screenshot("walk");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_ne!(a, cdp.screenshot("walk"), "the pushed walk does not play");
+
+    // The basin fills in from the stream, and ends with the API's fraction.
+    cdp.eval("(() => { document.getElementById('basin-grid').value = '6'; document.getElementById('basin').click(); })()");
+    cdp.wait_for("document.body.dataset.basin === 'done'");
+    assert_eq!(cdp.eval("document.body.dataset.basinCells"), json!("36"));
+    let streamed = server.post("/api/basin", &json!({ "model": "three_link", "gait": gait, "grid": [6, 6] }));
+    let done: Value = serde_json::from_str(streamed.body.lines().last().expect("a last line")).expect("JSON");
+    assert_eq!(cdp.eval("document.body.dataset.basinFraction"), json!(done["fraction"].to_string()));
+    let errors = cdp.errors(true);
+    assert!(errors.is_empty(), "the page logged errors: {errors:?}");
+
     // A bad value typed into a field shows the server's message, and the last good gait stays.
+    let shown_cost = text(&mut cdp, "cost");
     cdp.eval("(() => { const f = document.getElementById('speed'); f.focus(); f.select(); })()");
     cdp.call("Input.insertText", json!({ "text": "-1" }));
     cdp.wait_for("document.body.dataset.state === 'error'");
     let message = text(&mut cdp, "error");
     assert!(message.contains("`speed` must be a number in (0, 5]"), "{message:?}");
-    assert_eq!(text(&mut cdp, "cost"), shown.0, "the last good gait left the screen");
+    assert_eq!(text(&mut cdp, "cost"), shown_cost, "the last good gait left the screen");
     let errors = cdp.errors(false);
     assert!(errors.is_empty(), "the page threw or logged errors: {errors:?}");
 }

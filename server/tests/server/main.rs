@@ -7,6 +7,7 @@ mod browser;
 
 mod fuzz;
 mod load;
+mod robustness;
 mod security;
 mod support;
 mod work;
