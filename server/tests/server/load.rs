@@ -1,6 +1,6 @@
 //! The load test (`cargo test -p biped-server --test server -- --ignored load --nocapture`):
-//! 16 clients on loopback for 20 s (`BIPED_LOAD_SECONDS`), in two rounds, sending designs and
-//! simulations with valid and invalid input (backing off 50 ms on a 429); it prints requests served, p50/p99 latency,
+//! 16 clients on loopback for 20 s (`BIPED_LOAD_SECONDS`), in two rounds, sending designs,
+//! simulations, pushes and small streamed basins, with valid and invalid input (backing off 50 ms on a 429); it prints requests served, p50/p99 latency,
 //! answers by status and the process's memory, and fails on a 5xx, a dropped connection, or
 //! memory that grows from the first round to the second.
 
@@ -31,13 +31,18 @@ fn round(server: &Arc<TestServer>, gait: &Value, seconds: f64, seed: u64) -> Vec
                 let mut rng = ChaCha8Rng::seed_from_u64(seed * 100 + k);
                 let mut answers = Vec::new();
                 while Instant::now() < deadline {
-                    let (path, body) = match rng.random_range(0..4) {
+                    let (path, body) = match rng.random_range(0..6) {
                         0 => (
                             "/api/design",
                             json!({ "model": "three_link", "speed": rng.random_range(0.6..1.0), "client": format!("load-{k}") }),
                         ),
                         1 => ("/api/simulate", json!({ "model": "three_link", "gait": gait, "steps": 3 })),
                         2 => ("/api/design", json!({ "model": "three_link", "speed": -1.0 })),
+                        3 => (
+                            "/api/push",
+                            json!({ "model": "three_link", "gait": gait, "phase": rng.random_range(0.0..0.9), "impulse": rng.random_range(-10.0..10.0), "steps": 10 }),
+                        ),
+                        4 => ("/api/basin", json!({ "model": "three_link", "gait": gait, "grid": [4, 4], "steps": 10, "client": format!("load-basin-{k}") })),
                         _ => ("/api/simulate", json!({ "model": "three_link", "q": [1e300, 0, 0] })),
                     };
                     let clock = Instant::now();
