@@ -285,17 +285,8 @@ impl Trajectory {
 /// happened, `null` for a step limit).
 pub fn outcome_record(outcome: &Outcome) -> serde_json::Value {
     let t = match outcome {
-        Outcome::StepLimit { .. } => None,
         Outcome::StartsInsideGround { .. } => Some(0.0),
-        Outcome::TimeLimit { t }
-        | Outcome::Fell { t, .. }
-        | Outcome::InvalidImpact { t, .. }
-        | Outcome::ImpactFailed { t, .. }
-        | Outcome::NonFinite { t }
-        | Outcome::ControllerFailed { t, .. }
-        | Outcome::DynamicsFailed { t, .. }
-        | Outcome::IntegratorStalled { t, .. }
-        | Outcome::TorqueLimit { t, .. } => Some(*t),
+        other => other.time(),
     };
     serde_json::json!({ "kind": outcome.kind(), "t": t, "message": outcome.to_string() })
 }

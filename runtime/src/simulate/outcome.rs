@@ -111,9 +111,23 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// When it happened (s); `None` for a step limit and a start inside the ground, which end
+    /// no integration.
+    pub fn time(&self) -> Option<f64> {
+        let mut copy = self.clone();
+        copy.time_mut().map(|t| *t)
+    }
+
     /// The same outcome `dt` later: a simulation that started at `dt` rather than 0.
     pub fn delayed(mut self, dt: f64) -> Self {
-        match &mut self {
+        if let Some(t) = self.time_mut() {
+            *t += dt;
+        }
+        self
+    }
+
+    fn time_mut(&mut self) -> Option<&mut f64> {
+        match self {
             Outcome::TimeLimit { t }
             | Outcome::Fell { t, .. }
             | Outcome::InvalidImpact { t, .. }
@@ -122,10 +136,9 @@ impl Outcome {
             | Outcome::ControllerFailed { t, .. }
             | Outcome::DynamicsFailed { t, .. }
             | Outcome::IntegratorStalled { t, .. }
-            | Outcome::TorqueLimit { t, .. } => *t += dt,
-            Outcome::StepLimit { .. } | Outcome::StartsInsideGround { .. } => {}
+            | Outcome::TorqueLimit { t, .. } => Some(t),
+            Outcome::StepLimit { .. } | Outcome::StartsInsideGround { .. } => None,
         }
-        self
     }
 
     /// A short machine-readable name (`"step_limit"`, `"fell"`, ...).
