@@ -197,7 +197,7 @@ async function push() {
     if (controller !== pushRun || shown !== good) return;
     const v = pushed.verdict;
     const how = v.survived ? `recovered: back on the gait within ${v.steps} steps`
-      : v.outcome ? `fell in step ${v.in_step} after the push: ${v.outcome.message}`
+      : v.outcome ? `${v.in_step === 0 ? "the pushed step" : `step ${v.in_step} after the push`} failed: ${v.outcome.message}`
       : v.message || `not back on the gait within ${pushed.push.recovery_steps} steps (${v.kind})`;
     $("push-verdict").textContent = `${body.impulse} N s at the ${pushed.push.at}, t = ${pushed.push.t_push.toFixed(3)} s: ${how}`;
     document.body.dataset.push = v.survived ? "recovered" : "fell";
@@ -443,7 +443,9 @@ function drawPush(ctx, canvas, frame, slope, impulse) {
   const w = canvas.width, h = canvas.height, scale = h / 2.0;
   const hips = frame.limbs.map((l) => l.joint[0]);
   const camera = hips.reduce((a, b) => a + b, 0) / Math.max(hips.length, 1);
-  const hip = frame.limbs[0].joint;
+  // The stance leg's joint is its foot; the torso (else the swing leg) hangs from the hip.
+  const other = frame.limbs.find((l) => l.role === "Upper") || frame.limbs.find((l) => l.role === "Swing");
+  const hip = other ? other.joint : frame.limbs[0].ends[0];
   // The frame's coordinates are along the ground; the push is along the world's horizontal.
   const [x, y] = [(hip[0] - camera) * scale, -hip[1] * scale];
   const [c, s] = [Math.cos(slope), Math.sin(slope)];
