@@ -1,22 +1,17 @@
 //! `f(0), f(1), ..., f(n - 1)` shared among the machine's cores: the columns of a
-//! finite-difference Jacobian and the jet passes of a gait design's derivatives are independent.
+//! finite-difference Jacobian, the jet passes of a gait design's derivatives, the cells of a
+//! basin are independent.
+//!
+//! On rayon's pool, whose threads live as long as the process: a gait design asks for its two
+//! jet passes some forty times, and starting threads for each (with `available_parallelism`
+//! reading the cgroup files every time) took a sixth of the design's time. Nested calls (a
+//! basin's cells, each designing) share the one pool instead of multiplying threads.
 
-/// The values of `f` at `0..n`, in order, computed on up to `available_parallelism` threads
-/// (each takes every k-th index, so the result does not depend on the thread count).
+use rayon::prelude::*;
+
+/// The values of `f` at `0..n`, in order (the result does not depend on the thread count).
 pub fn map_indices<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let workers = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, n.max(1));
-    if workers == 1 {
-        return (0..n).map(f).collect();
-    }
-    let f = &f;
-    let mut all: Vec<(usize, T)> = std::thread::scope(|scope| {
-        let handles: Vec<_> =
-            (0..workers).map(|w| scope.spawn(move || (w..n).step_by(workers).map(|j| (j, f(j))).collect::<Vec<_>>())).collect();
-        // A worker only panics if `f` does; pass the panic on rather than lose values.
-        handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))).collect()
-    });
-    all.sort_by_key(|(j, _)| *j);
-    all.into_iter().map(|(_, v)| v).collect()
+    (0..n).into_par_iter().map(&f).collect()
 }
 
 #[cfg(test)]

@@ -42,7 +42,7 @@ fn dot<T: Real>(weights: &[f64], values: &[T]) -> T {
 }
 
 /// The integration matrices computed so far, by `n` (a design uses one or two). Shared by
-/// every thread: a design evaluates its jets on worker threads that live for one evaluation.
+/// every thread: a design evaluates its jets on the pool's threads ([`crate::parallel`]).
 static WEIGHTS: Mutex<Vec<(usize, Arc<[f64]>)>> = Mutex::new(Vec::new());
 
 /// The matrix `W` (row-major, `(n + 1)^2`) with `int_{-1}^{x_i} f = sum_j W_ij f(x_j)` on the
@@ -80,20 +80,21 @@ fn weights(n: usize) -> Option<Arc<[f64]>> {
 fn spectral_running_integral<T: Real>(values: &[T], last_only: bool) -> Vec<T> {
     let n = values.len() - 1;
     // Points ascend in x = -cos(j pi / n), so T_k(x_j) = (-1)^k cos(k j pi / n); the cosines
-    // repeat with period 2n in k j.
-    let table: Vec<f64> = (0..2 * n).map(|m| (PI * m as f64 / n as f64).cos()).collect();
-    let basis = |k: usize, j: usize| {
-        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-        sign * table[(k * j) % (2 * n)]
-    };
+    // repeat with period 2n in k j, whose remainder is carried along each sum (a division per
+    // term was most of a fine grid's cost).
+    let period = 2 * n;
+    let table: Vec<f64> = (0..period).map(|m| (PI * m as f64 / n as f64).cos()).collect();
+    let sign = |k: usize| if k % 2 == 0 { 1.0 } else { -1.0 };
+    let advance = |m: usize, step: usize| if m + step >= period { m + step - period } else { m + step };
     let mut c = vec![T::zero(); n + 3];
     for (k, ck) in c.iter_mut().enumerate().take(n + 1) {
-        let mut sum = T::zero();
+        let (mut sum, mut m) = (T::zero(), 0);
         for (j, v) in values.iter().enumerate() {
             let weight = if j == 0 || j == n { 0.5 } else { 1.0 };
-            sum += *v * (weight * basis(k, j));
+            sum += *v * (weight * table[m]);
+            m = advance(m, k);
         }
-        *ck = sum * 2.0 / n as f64;
+        *ck = sum * (sign(k) * 2.0 / n as f64);
     }
     c[0] *= T::from(0.5);
     c[n] *= T::from(0.5);
@@ -103,7 +104,14 @@ fn spectral_running_integral<T: Real>(values: &[T], last_only: bool) -> Vec<T> {
     for k in 2..=n + 1 {
         integral[k] = (c[k - 1] - c[k + 1]) / (2.0 * k as f64);
     }
-    let at = |j: usize| -> T { (1..=n + 1).fold(T::zero(), |sum, k| sum + integral[k] * basis(k, j)) };
+    let at = |j: usize| -> T {
+        let (mut sum, mut m) = (T::zero(), j % period);
+        for (k, term) in integral.iter().enumerate().skip(1) {
+            sum += *term * (sign(k) * table[m]);
+            m = advance(m, j % period);
+        }
+        sum
+    };
     let start = at(0);
     let first = if last_only { n } else { 0 };
     (first..=n).map(|j| at(j) - start).collect()
