@@ -5,7 +5,7 @@
 //! On rayon's pool, whose threads live as long as the process: a gait design asks for its two
 //! jet passes some forty times, and starting threads for each (with `available_parallelism`
 //! reading the cgroup files every time) took a sixth of the design's time. Nested calls (a
-//! basin's cells, each designing) share the one pool instead of multiplying threads.
+//! basin's cells, each walking) share the one pool instead of multiplying threads.
 
 use rayon::prelude::*;
 
