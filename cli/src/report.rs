@@ -6,6 +6,7 @@ mod backend;
 mod basin_figure;
 mod chart;
 mod figures;
+mod lzw;
 mod page;
 mod passive_figures;
 mod record;

@@ -1,7 +1,9 @@
 //! The animated GIF of the robot walking: frames drawn by plotters, mapped onto one fixed
-//! palette (no per-frame quantization), compressed on every core.
+//! palette (no per-frame quantization), each stored as the rectangle that changed since the
+//! frame before, compressed on every core.
 
 use super::chart::{draw_pose, world_view};
+use super::lzw::LzwEncoder;
 use super::record::{Record, Row};
 use super::style::{Canvas, GROUND, font};
 use anyhow::{Result, bail};
@@ -13,8 +15,10 @@ const WIDTH: u32 = 640;
 const HEIGHT: u32 = 360;
 /// Frames per second (GIF delays are in hundredths of a second: 4 cs = 25 fps).
 const DELAY_CS: u16 = 4;
+/// The palette index of "as in the frame before" (transparent), which no colour maps to.
+const UNCHANGED: u8 = 255;
 
-/// The palette: a 6 x 6 x 6 colour cube and 40 greys.
+/// The palette: a 6 x 6 x 6 colour cube, 39 greys, and the [`UNCHANGED`] slot.
 fn palette() -> Vec<u8> {
     let mut out = Vec::with_capacity(3 * 256);
     for r in 0..6_u8 {
@@ -24,10 +28,11 @@ fn palette() -> Vec<u8> {
             }
         }
     }
-    for k in 0..40_u32 {
-        let v = (k * 255 / 39) as u8;
+    for k in 0..39_u32 {
+        let v = (k * 255 / 38) as u8;
         out.extend([v, v, v]);
     }
+    out.extend([255, 255, 255]);
     out
 }
 
@@ -36,7 +41,7 @@ fn index(r: u8, g: u8, b: u8) -> u8 {
     let (lo, hi) = (r.min(g).min(b), r.max(g).max(b));
     if hi - lo < 10 {
         let mean = (u32::from(r) + u32::from(g) + u32::from(b)) / 3;
-        216 + ((mean * 39 + 127) / 255) as u8
+        216 + ((mean * 38 + 127) / 255) as u8
     } else {
         let level = |c: u8| (u32::from(c) + 25) / 51;
         (level(r) * 36 + level(g) * 6 + level(b)) as u8
@@ -57,6 +62,80 @@ fn indexed(pixels: &[u8]) -> Vec<u8> {
             last.1
         })
         .collect()
+}
+
+/// The GIF frame that turns `previous` (none: the first frame) into `current`, both
+/// `WIDTH x HEIGHT` RGB pixels: the smallest rectangle holding every pixel that changed, the
+/// ones in it that did not marked [`UNCHANGED`]. From frame to frame about 1 % of the pixels
+/// change (the legs, the label, the footprints sliding by), which halves the file, and only
+/// those are mapped onto the palette; an unchanged frame is one unchanged pixel, kept for its
+/// delay.
+fn gif_frame(previous: Option<&[u8]>, current: &[u8], lzw: &mut LzwEncoder) -> gif::Frame<'static> {
+    let row_bytes = 3 * WIDTH as usize;
+    let (left, top, pixels, size) = match previous {
+        None => (0, 0, indexed(current), (WIDTH as usize, HEIGHT as usize)),
+        Some(previous) => {
+            // Each row's first and last changed pixel.
+            let spans: Vec<Option<(usize, usize)>> = previous
+                .chunks_exact(row_bytes)
+                .zip(current.chunks_exact(row_bytes))
+                .map(|(was, is)| differences(was, is).map(|(first, last)| (first / 3, last / 3)))
+                .collect();
+            let rows: Vec<usize> = (0..spans.len()).filter(|&y| spans[y].is_some()).collect();
+            match (rows.first(), rows.last()) {
+                (Some(&y0), Some(&y1)) => {
+                    let x0 = spans.iter().flatten().map(|s| s.0).min().unwrap_or(0);
+                    let x1 = spans.iter().flatten().map(|s| s.1).max().unwrap_or(0);
+                    let width = x1 + 1 - x0;
+                    let mut pixels = Vec::with_capacity(width * (y1 + 1 - y0));
+                    for (y, span) in spans.iter().enumerate().take(y1 + 1).skip(y0) {
+                        let Some(&(first, last)) = span.as_ref() else {
+                            pixels.resize(pixels.len() + width, UNCHANGED);
+                            continue;
+                        };
+                        pixels.resize(pixels.len() + first - x0, UNCHANGED);
+                        let run = y * row_bytes + 3 * first..y * row_bytes + 3 * (last + 1);
+                        let (was, is) = (&previous[run.clone()], &current[run]);
+                        let indices = indexed(is);
+                        pixels.extend(
+                            was.chunks_exact(3)
+                                .zip(is.chunks_exact(3))
+                                .zip(indices)
+                                .map(|((a, b), i)| if (a[0], a[1], a[2]) == (b[0], b[1], b[2]) { UNCHANGED } else { i }),
+                        );
+                        pixels.resize(pixels.len() + x1 - last, UNCHANGED);
+                    }
+                    (x0, y0, pixels, (width, y1 + 1 - y0))
+                }
+                _ => (0, 0, vec![UNCHANGED], (1, 1)),
+            }
+        }
+    };
+    // Every size and offset is inside the 640 x 360 frame.
+    let narrow = |v: usize| v as u16;
+    gif::Frame {
+        left: narrow(left),
+        top: narrow(top),
+        width: narrow(size.0),
+        height: narrow(size.1),
+        delay: DELAY_CS,
+        dispose: gif::DisposalMethod::Keep,
+        transparent: previous.map(|_| UNCHANGED),
+        buffer: lzw.encode(&pixels).into(),
+        ..gif::Frame::default()
+    }
+}
+
+/// The positions of the first and the last byte where `a` and `b` (of one length) differ,
+/// found by comparing 64 bytes at a time.
+fn differences(a: &[u8], b: &[u8]) -> Option<(usize, usize)> {
+    const CHUNK: usize = 64;
+    let range = |c: usize| c * CHUNK..((c + 1) * CHUNK).min(a.len());
+    let differs = |c: &usize| a[range(*c)] != b[range(*c)];
+    let chunks = a.len().div_ceil(CHUNK);
+    let first = range((0..chunks).find(differs)?).find(|&i| a[i] != b[i])?;
+    let last = range((0..chunks).rev().find(differs)?).rev().find(|&i| a[i] != b[i])?;
+    Some((first, last))
 }
 
 /// Draws one frame: the robot at `row`, the camera following its hip.
@@ -107,19 +186,25 @@ pub(crate) fn walking_gif(record: &Record, skeleton: &Skeleton) -> Result<Vec<u8
     let ground = record.ground_line(-2.0..record.foothold(record.steps.len())[0] + 2.0);
     let threads = std::thread::available_parallelism().map_or(1, usize::from).clamp(1, 8);
     let chunk = picks.len().div_ceil(threads).max(1);
+    let draw = |row: &Row| -> Result<Vec<u8>> { Ok(frame(record, skeleton, row, &footprints, &ground)?.pixels) };
     let frames: Vec<gif::Frame<'static>> = std::thread::scope(|scope| {
         let workers: Vec<_> = picks
             .chunks(chunk)
-            .map(|rows| {
-                let (footprints, ground) = (&footprints, &ground);
+            .enumerate()
+            .map(|(k, rows)| {
+                let (draw, picks) = (&draw, &picks);
                 scope.spawn(move || -> Result<Vec<gif::Frame<'static>>> {
+                    let mut lzw = LzwEncoder::new();
+                    // Each worker draws the frame before its first too, to difference against.
+                    let mut previous = match k * chunk {
+                        0 => None,
+                        start => Some(draw(picks[start - 1])?),
+                    };
                     rows.iter()
                         .map(|row| {
-                            let canvas = frame(record, skeleton, row, footprints, ground)?;
-                            let indexed = indexed(&canvas.pixels);
-                            let mut frame = gif::Frame::from_indexed_pixels(WIDTH as u16, HEIGHT as u16, indexed, None);
-                            frame.delay = DELAY_CS;
-                            frame.make_lzw_pre_encoded();
+                            let current = draw(row)?;
+                            let frame = gif_frame(previous.as_deref(), &current, &mut lzw);
+                            previous = Some(current);
                             Ok(frame)
                         })
                         .collect()
@@ -145,6 +230,76 @@ pub(crate) fn walking_gif(record: &Record, skeleton: &Skeleton) -> Result<Vec<u8
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The frames a GIF player shows: each frame's rectangle drawn over the one before, its
+    /// transparent pixels left as they were.
+    fn composited(file: &[u8]) -> Vec<Vec<u8>> {
+        let mut options = gif::DecodeOptions::new();
+        options.set_color_output(gif::ColorOutput::Indexed);
+        let mut decoder = options.read_info(file).expect("a GIF");
+        let (w, h) = (decoder.width() as usize, decoder.height() as usize);
+        let mut screen = vec![0_u8; w * h];
+        let mut shown = Vec::new();
+        while let Some(frame) = decoder.read_next_frame().expect("decodes") {
+            let (left, top, fw) = (usize::from(frame.left), usize::from(frame.top), usize::from(frame.width));
+            for (k, &p) in frame.buffer.iter().enumerate() {
+                if Some(p) != frame.transparent {
+                    screen[(top + k / fw) * w + left + k % fw] = p;
+                }
+            }
+            shown.push(screen.clone());
+        }
+        shown
+    }
+
+    #[test]
+    fn the_differenced_frames_show_every_frame_exactly() {
+        // RGB frames: white with a square that moves (its overlap with the last one
+        // unchanged, inside the changed span), a corner label that changes, one frame repeated
+        // (nothing changed), one changed in a single pixel and one byte.
+        let (w, h) = (WIDTH as usize, HEIGHT as usize);
+        let paint = |f: &mut Vec<u8>, at: usize, rgb: [u8; 3]| f[3 * at..3 * at + 3].copy_from_slice(&rgb);
+        let mut frames = Vec::new();
+        for k in 0..6_usize {
+            let mut f = vec![255_u8; 3 * w * h];
+            for y in 100..140 {
+                for x in 50 + 30 * k..90 + 30 * k {
+                    paint(&mut f, y * w + x, [0, 90, 181]);
+                }
+            }
+            paint(&mut f, 10 * w + 14 + k, [0, 0, 0]);
+            frames.push(f);
+        }
+        frames.insert(3, frames[2].clone());
+        let mut last = frames[6].clone();
+        paint(&mut last, h * w - 1, [255, 255, 0]);
+        frames.push(last);
+        let mut lzw = LzwEncoder::new();
+        let mut file = Vec::new();
+        {
+            let mut encoder = gif::Encoder::new(&mut file, WIDTH as u16, HEIGHT as u16, &palette()).expect("header");
+            for (k, f) in frames.iter().enumerate() {
+                let frame = gif_frame(k.checked_sub(1).map(|j| frames[j].as_slice()), f, &mut lzw);
+                if k > 0 {
+                    assert!(usize::from(frame.width) * usize::from(frame.height) < w * h / 4, "frame {k} is stored small");
+                }
+                encoder.write_lzw_pre_encoded_frame(&frame).expect("frame");
+            }
+        }
+        assert_eq!(composited(&file), frames.iter().map(|f| indexed(f)).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn differences_are_found_at_both_ends_and_inside_a_chunk() {
+        let a = vec![7_u8; 1920];
+        assert_eq!(differences(&a, &a), None);
+        for (first, last) in [(0, 0), (0, 1919), (63, 64), (100, 100), (1900, 1919), (5, 1000)] {
+            let mut b = a.clone();
+            b[first] = 1;
+            b[last] = 2;
+            assert_eq!(differences(&a, &b), Some((first, last)));
+        }
+    }
 
     #[test]
     fn indexing_a_frame_equals_indexing_each_pixel() {

@@ -1,5 +1,6 @@
 //! One drawing backend for both outputs of a figure: an RGB bitmap (for PNG), whose strokes
-//! and discs are antialiased here (plotters' own rasterizer draws them with pixel steps), or
+//! and discs are antialiased here (plotters' own rasterizer draws them with pixel steps) and
+//! whose polygons are filled here row by row, or
 //! an SVG document (vector, for papers and slides). Every figure draws through this, so the
 //! two outputs have the same geometry, colours and text.
 
@@ -90,7 +91,10 @@ impl DrawingBackend for Backend<'_> {
     }
 
     fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(&mut self, vert: I, style: &S) -> Drawn {
-        either!(self, b => b.fill_polygon(vert, style))
+        match self {
+            Self::Bitmap(b) | Self::Pixels(b) => fill_rows(b, &vert.into_iter().collect::<Vec<_>>(), style),
+            Self::Svg(b) => b.fill_polygon(vert, style).map_err(ours),
+        }
     }
 
     fn draw_text<T: BackendTextStyle>(&mut self, text: &str, style: &T, pos: BackendCoord) -> Drawn {
@@ -182,6 +186,43 @@ fn antialiased_stroke<S: BackendStyle>(bitmap: &mut BitMapBackend<'_>, path: &[B
     coverage.blend(bitmap, color)
 }
 
+/// Fills a polygon row by row: the pixels whose centres lie inside it (even-odd rule), one
+/// span per crossing pair. Plotters' own fill sweeps a polygon wider than tall column by
+/// column, a line call and an edge sort per column: the ground's fill under an animation
+/// frame took 1.9 M instructions, a sixth of `biped walk`.
+fn fill_rows<S: BackendStyle>(bitmap: &mut BitMapBackend<'_>, vertices: &[BackendCoord], style: &S) -> Drawn {
+    let (width, height) = bitmap.get_size();
+    let Some(top) = vertices.iter().map(|v| v.1).min() else { return Ok(()) };
+    let bottom = vertices.iter().map(|v| v.1).max().unwrap_or(top);
+    let edges: Vec<((f64, f64), (f64, f64))> = vertices
+        .iter()
+        .zip(vertices.iter().cycle().skip(1))
+        .map(|(a, b)| ((f64::from(a.0), f64::from(a.1)), (f64::from(b.0), f64::from(b.1))))
+        .collect();
+    let mut crossings = Vec::new();
+    for y in top.max(0)..bottom.min(height as i32) {
+        let centre = f64::from(y) + 0.5;
+        crossings.clear();
+        for &(a, b) in &edges {
+            // Half-open in y, so that a vertex between two edges counts once.
+            if (a.1 <= centre) != (b.1 <= centre) {
+                crossings.push(a.0 + (centre - a.1) / (b.1 - a.1) * (b.0 - a.0));
+            }
+        }
+        crossings.sort_by(f64::total_cmp);
+        for pair in crossings.chunks_exact(2) {
+            // The pixels x with x + 0.5 in [from, to).
+            let from = ((pair[0] - 0.5).ceil() as i32).max(0);
+            let to = ((pair[1] - 0.5).ceil() as i32).min(width as i32);
+            if from < to {
+                // A filled rectangle of the bitmap is half-open: columns from..to, row y.
+                bitmap.draw_rect((from, y), (to, y + 1), style, true).map_err(ours)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A filled disc with a smooth edge.
 fn antialiased_disc<S: BackendStyle>(bitmap: &mut BitMapBackend<'_>, center: BackendCoord, radius: u32, style: &S) -> Drawn {
     let r = f64::from(radius);
@@ -215,6 +256,29 @@ mod tests {
     /// Darkness (0 white .. 1 black) of each pixel.
     fn ink(pixels: &[u8]) -> Vec<f64> {
         pixels.chunks(3).map(|p| 1.0 - f64::from(p[0]) / 255.0).collect()
+    }
+
+    #[test]
+    fn polygons_fill_the_pixels_whose_centres_they_hold() {
+        // A rectangle (8 x 5 pixels), a triangle of area 200 (its edge pixels within the
+        // perimeter) and ground with a notch: a step up and down, open above.
+        let filled = |vertices: Vec<(i32, i32)>| {
+            let mut pixels = vec![255_u8; 3 * 60 * 40];
+            {
+                let area = Backend::Pixels(BitMapBackend::with_buffer(&mut pixels, (60, 40))).into_drawing_area();
+                area.draw(&Polygon::new(vertices, BLACK.filled())).expect("drawn");
+                area.present().expect("presented");
+            }
+            pixels.chunks(3).map(|p| p[0] == 0).collect::<Vec<bool>>()
+        };
+        let rect = filled(vec![(2, 3), (10, 3), (10, 8), (2, 8)]);
+        assert_eq!(rect.iter().filter(|&&f| f).count(), 40);
+        assert!(rect[3 * 60 + 2] && rect[7 * 60 + 9] && !rect[8 * 60 + 9] && !rect[3 * 60 + 10]);
+        let triangle = filled(vec![(0, 0), (40, 0), (0, 10)]);
+        let count = triangle.iter().filter(|&&f| f).count();
+        assert!(count.abs_diff(200) <= 25, "{count} pixels for area 200");
+        let ground = filled(vec![(0, 20), (20, 20), (20, 10), (30, 10), (30, 20), (59, 20), (59, 39), (0, 39)]);
+        assert!(ground[15 * 60 + 25] && !ground[15 * 60 + 10] && !ground[15 * 60 + 40] && ground[30 * 60 + 10]);
     }
 
     #[test]

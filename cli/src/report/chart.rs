@@ -215,6 +215,16 @@ pub(crate) fn world_view<'a, 'b>(
         builder.caption(title, font(20));
     }
     let mut chart = builder.build_cartesian_2d(x.clone(), y.clone())?;
+    let below = y.start - (y.end - y.start);
+    // Plotters clamps what lies outside the chart onto its edge: cut the ground to the view.
+    let ground = clip_to(ground, &x);
+    let mut fill: Vec<(f64, f64)> = ground.clone();
+    if let (Some(&(x_first, _)), Some(&(x_last, _))) = (ground.first(), ground.last()) {
+        fill.extend([(x_last, below), (x_first, below)]);
+    }
+    // The ground's tint, opaque (as it shows on white) and under the grid: an opaque fill is
+    // copied, a translucent one blended pixel by pixel (once per animation frame).
+    chart.draw_series(std::iter::once(Polygon::new(fill, blend(GROUND, WHITE, 0.82).filled())))?;
     if axes {
         chart
             .configure_mesh()
@@ -228,14 +238,6 @@ pub(crate) fn world_view<'a, 'b>(
             .bold_line_style(BLACK.mix(0.06))
             .draw()?;
     }
-    let below = y.start - (y.end - y.start);
-    // Plotters clamps what lies outside the chart onto its edge: cut the ground to the view.
-    let ground = clip_to(ground, &x);
-    let mut fill: Vec<(f64, f64)> = ground.clone();
-    if let (Some(&(x_first, _)), Some(&(x_last, _))) = (ground.first(), ground.last()) {
-        fill.extend([(x_last, below), (x_first, below)]);
-    }
-    chart.draw_series(std::iter::once(Polygon::new(fill, GROUND.mix(0.18).filled())))?;
     chart.draw_series(std::iter::once(PathElement::new(ground, GROUND.stroke_width(2))))?;
     Ok(chart)
 }

@@ -79,11 +79,25 @@ fn walk_writes_every_promised_file_and_each_decodes() {
     options.set_color_output(gif::ColorOutput::Indexed);
     let mut decoder = options.read_info(std::fs::File::open(dir.join("walk.gif")).expect("GIF opens")).expect("a GIF");
     assert_eq!((decoder.width(), decoder.height()), (640, 360));
+    // Each frame after the first holds only the rectangle that changed, its unchanged pixels
+    // transparent: what a player shows is the frames drawn one over the other.
+    let (w, h) = (usize::from(decoder.width()), usize::from(decoder.height()));
+    let mut screen = vec![0_u8; w * h];
     let mut frames = 0;
     let mut distinct = std::collections::HashSet::new();
     while let Some(frame) = decoder.read_next_frame().expect("frames decode") {
         assert_eq!(frame.delay, 4, "25 frames per second");
-        distinct.insert(frame.buffer.to_vec());
+        let (left, top, fw) = (usize::from(frame.left), usize::from(frame.top), usize::from(frame.width));
+        assert!(left + fw <= w && top + usize::from(frame.height) <= h, "frame {frames} lies inside the picture");
+        if frames == 0 {
+            assert_eq!((fw, usize::from(frame.height), frame.transparent), (w, h, None), "the first frame is whole");
+        }
+        for (k, &p) in frame.buffer.iter().enumerate() {
+            if Some(p) != frame.transparent {
+                screen[(top + k / fw) * w + left + k % fw] = p;
+            }
+        }
+        distinct.insert(screen.clone());
         frames += 1;
     }
     let duration = summary["simulation"]["t_end"].as_f64().expect("t_end");
