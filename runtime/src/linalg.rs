@@ -220,7 +220,10 @@ mod tests {
         solves::<1>();
         solves::<2>();
         solves::<3>();
+        solves::<4>();
         solves::<5>();
+        solves::<6>();
+        solves::<7>();
         solves::<8>();
     }
 
@@ -251,5 +254,23 @@ mod tests {
         nan[(1, 2)] = f64::NAN;
         nan[(2, 1)] = f64::NAN;
         assert!(solve_spd(&nan, &SVector::<f64, 3>::new(1.0, 0.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn a_late_pivot_refuses_what_the_leading_block_cannot_see() {
+        // Five by five: the leading 3 x 3 is positive definite, the whole is not (its last
+        // pivot is negative), and a NaN below the diagonal, far from it, is refused too.
+        let b = SVector::<f64, 5>::from_element(1.0);
+        let mut indefinite = SMatrix::<f64, 5, 5>::identity() * 2.0;
+        indefinite[(0, 4)] = 1.9;
+        indefinite[(4, 0)] = 1.9;
+        indefinite[(3, 4)] = 1.0;
+        indefinite[(4, 3)] = 1.0;
+        assert!(indefinite.fixed_view::<3, 3>(0, 0).cholesky().is_some() && indefinite.cholesky().is_none());
+        assert!(solve_spd(&indefinite, &b).is_none());
+        let mut nan = SMatrix::<f64, 5, 5>::identity();
+        nan[(4, 1)] = f64::NAN;
+        nan[(1, 4)] = f64::NAN;
+        assert!(solve_spd(&nan, &b).is_none());
     }
 }
