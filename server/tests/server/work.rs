@@ -5,9 +5,12 @@ use crate::support::TestServer;
 use serde_json::json;
 use std::time::{Duration, Instant};
 
-/// A design that takes long: RABBIT far from its problem's speed, reached by continuation.
+/// A design that takes long on any machine: RABBIT far from its problem's speed, reached by
+/// continuation, at the highest Bezier degree the API takes, 10 (its QPs grow with the cube of the
+/// variables). About 7 s on a 2-core AMD EPYC, more than twenty times the 300 ms the tests
+/// below wait; at the problem's degree it takes 0.2 s there, which is not enough.
 fn slow_design(client: &str) -> serde_json::Value {
-    json!({ "model": "rabbit", "speed": 1.3, "client": client })
+    json!({ "model": "rabbit", "speed": 1.3, "degree": 10, "client": client })
 }
 
 #[test]
