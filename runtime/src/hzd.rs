@@ -28,6 +28,7 @@ pub use zero_dynamics::{
     DEFAULT_NODES, OrbitMetrics, ZeroDynamics, ZeroDynamicsError, ZeroDynamicsNode, analyze_zero_dynamics, zero_dynamics_along,
 };
 
+use crate::linalg::constant_product;
 use crate::{Real, Robot};
 use nalgebra::{SMatrix, SVector};
 
@@ -56,12 +57,13 @@ pub trait VirtualConstraints<const N: usize, const M: usize, const NE: usize>: R
 
     /// `theta(q)`.
     fn phase<T: Real>(&self, q: &SVector<T, N>) -> T {
-        (self.phase_row().map(T::from) * q)[0] + self.phase_offset()
+        constant_product(&self.phase_row(), q)[0] + self.phase_offset()
     }
 
     /// `H0 q + y0`.
     fn outputs<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, M> {
-        self.output_matrix().map(T::from) * q + self.output_offset().map(T::from)
+        let (outputs, offset) = (constant_product(&self.output_matrix(), q), self.output_offset());
+        SVector::from_fn(|i, _| outputs[i] + offset[i])
     }
 }
 

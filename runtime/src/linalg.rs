@@ -15,6 +15,14 @@ pub fn product<T: Real, const R: usize, const K: usize, const C: usize>(a: &SMat
     SMatrix::from_fn(|i, j| (0..K).fold(T::zero(), |sum, k| sum + a[(i, k)] * b[(k, j)]))
 }
 
+/// `a x` for a constant matrix `a` and a vector of any scalar: each entry of `x` times an
+/// `f64` (on jets, half the work of a product whose constants are jets), summed as
+/// [`product`] sums.
+#[inline]
+pub fn constant_product<T: Real, const R: usize, const K: usize>(a: &SMatrix<f64, R, K>, x: &SVector<T, K>) -> SVector<T, R> {
+    SVector::from_fn(|i, _| (0..K).fold(T::zero(), |sum, k| sum + x[k] * a[(i, k)]))
+}
+
 /// A symmetric positive definite matrix made ready to solve with. Up to `3 x 3` it holds the
 /// adjugate and the determinant's reciprocal: one division, and the cofactors all independent
 /// of each other, where `LDL^T` takes one division per pivot, each waiting for the one before
@@ -194,7 +202,8 @@ pub fn solve_general<T: Real, const N: usize>(a: &SMatrix<T, N, N>, b: &SVector<
 
 #[cfg(test)]
 mod tests {
-    use super::solve_spd;
+    use super::{constant_product, solve_spd};
+    use crate::scalar::{Jet, derivatives, seeded};
     use nalgebra::{SMatrix, SVector};
 
     fn spd<const N: usize>(seed: u64) -> SMatrix<f64, N, N> {
@@ -236,6 +245,19 @@ mod tests {
         assert!((solved - x).norm() < 1e-14);
         let singular = SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 4.0);
         assert!(super::solve_general(&singular, &SVector::<f64, 2>::new(1.0, 0.0)).is_none());
+    }
+
+    #[test]
+    fn a_constant_product_equals_nalgebra_s_bit_for_bit_and_carries_the_derivatives() {
+        let a = spd::<3>(7).fixed_view::<2, 3>(0, 0).into_owned();
+        let x = SVector::<f64, 3>::new(0.3, -1.7, 2.9);
+        assert_eq!(constant_product(&a, &x), a * x);
+        let jets = SVector::<Jet<3>, 3>::from_fn(|i, _| seeded(x[i], Some(i)));
+        let product = constant_product(&a, &jets);
+        for i in 0..2 {
+            assert_eq!(product[i].re, (a * x)[i]);
+            assert_eq!(derivatives(&product[i]), a.row(i).transpose());
+        }
     }
 
     #[test]

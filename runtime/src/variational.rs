@@ -28,6 +28,11 @@ use nalgebra::{DMatrix, DVector, RowDVector, SMatrix, SVector};
 /// slowly than its directions (eight in one pass: 1.45 times four's time).
 const LANES: usize = 6;
 
+/// The narrower pass, taken when the inputs fill every core at this width: the three-link's
+/// six start inputs as two passes of three, one a core, instead of one pass of six on one
+/// core while the other waits.
+const NARROW_LANES: usize = 3;
+
 /// One step's exact first derivatives with respect to its start `x+ = [q+; dq+]` (columns
 /// `0..2N`) and the height `e` of its landing above the stance foot (column `2N`).
 #[derive(Debug, Clone, PartialEq)]
@@ -151,12 +156,6 @@ where
     C: Controller<N, M, NE>,
 {
     let record = one_step(robot, controller, (q_plus, dq_plus), landing_height, simulation)?;
-    let start = State::<N>::from_columns(&[*q_plus, *dq_plus]);
-    let pass = |index: usize| {
-        let first = index * LANES;
-        let ends = jet_step::<R, C, N, M, NE, LANES>(robot, controller, &start, landing_height, first, &record, &simulation.integrator)?;
-        Ok::<_, DerivativeError>((first, ends))
-    };
     let columns = 2 * N + 1;
     let mut result = StepDerivatives {
         record,
@@ -165,9 +164,39 @@ where
         duration: RowDVector::zeros(columns),
         step_length: RowDVector::zeros(columns),
     };
-    for outcome in crate::parallel::map_indices(inputs.div_ceil(LANES), pass) {
-        let (first, ends): (usize, JetEnds<N, LANES>) = outcome?;
-        for lane in 0..LANES.min(inputs - first) {
+    let start = (q_plus, dq_plus, landing_height);
+    if inputs.div_ceil(crate::parallel::threads()) <= NARROW_LANES {
+        fill_columns::<R, C, N, M, NE, NARROW_LANES>(robot, controller, start, simulation, inputs, &mut result)?;
+    } else {
+        fill_columns::<R, C, N, M, NE, LANES>(robot, controller, start, simulation, inputs, &mut result)?;
+    }
+    Ok(result)
+}
+
+/// The first `inputs` columns of `result`, in jet passes of `K` directions shared among the
+/// cores, each through the steps `result.record`'s simulation took.
+fn fill_columns<R, C, const N: usize, const M: usize, const NE: usize, const K: usize>(
+    robot: &R,
+    controller: &C,
+    (q_plus, dq_plus, landing_height): (&SVector<f64, N>, &SVector<f64, N>, f64),
+    simulation: &SimConfig,
+    inputs: usize,
+    result: &mut StepDerivatives<N>,
+) -> Result<(), DerivativeError>
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    let start = State::<N>::from_columns(&[*q_plus, *dq_plus]);
+    let record = result.record;
+    let pass = |index: usize| {
+        let first = index * K;
+        let ends = jet_step::<R, C, N, M, NE, K>(robot, controller, &start, landing_height, first, &record, &simulation.integrator)?;
+        Ok::<_, DerivativeError>((first, ends))
+    };
+    for outcome in crate::parallel::map_indices(inputs.div_ceil(K), pass) {
+        let (first, ends): (usize, JetEnds<N, K>) = outcome?;
+        for lane in 0..K.min(inputs - first) {
             let column = first + lane;
             for i in 0..2 * N {
                 result.pre_impact[(i, column)] = derivatives(&ends.pre_impact[i])[lane];
@@ -177,7 +206,7 @@ where
             result.step_length[column] = derivatives(&ends.step_length)[lane];
         }
     }
-    Ok(result)
+    Ok(())
 }
 
 /// The step from `(q+, dq+)` to a valid impact at `landing_height`, simulated in values.

@@ -118,7 +118,8 @@ where
             return Err(singular(condition));
         }
         let u_star = -product(&inverse, &lf2h);
-        let v = -product(&inverse, &(lfh * T::from(self.gains.kd) + h * T::from(self.gains.kp)));
+        let Gains { kp, kd } = self.gains;
+        let v = -product(&inverse, &SVector::from_fn(|i, _| lfh[i] * kd + h[i] * kp));
         let u = u_star + v;
         if !u.iter().all(|x| x.value().is_finite()) {
             return Err(ControlError::NonFinite { q: values(q) });

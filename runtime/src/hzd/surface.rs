@@ -4,6 +4,7 @@
 use super::{Gait, GaitError, VirtualConstraints};
 use crate::Real;
 use crate::impact::impact_map;
+use crate::linalg::constant_product;
 use nalgebra::{SMatrix, SVector};
 
 /// A point of the surface `h(q) = 0` at phase `theta`.
@@ -31,16 +32,16 @@ where
 }
 
 /// Solves `[H0; c] x = [top; bottom]`.
-fn solve_stacked<T: Real, const N: usize, const M: usize>(inverse: &SMatrix<T, N, N>, top: &SVector<T, M>, bottom: T) -> SVector<T, N> {
+fn solve_stacked<T: Real, const N: usize, const M: usize>(inverse: &SMatrix<f64, N, N>, top: &SVector<T, M>, bottom: T) -> SVector<T, N> {
     let rhs = SVector::<T, N>::from_fn(|i, _| if i < M { top[i] } else { bottom });
-    inverse * rhs
+    constant_product(inverse, &rhs)
 }
 
 /// The surface of one gait, with `[H0; c]^-1` computed once.
 pub(crate) struct Surface<'a, R, const N: usize, const M: usize, const NE: usize, T = f64> {
     pub(crate) robot: &'a R,
     pub(crate) gait: &'a Gait<M, T>,
-    inverse: SMatrix<T, N, N>,
+    inverse: SMatrix<f64, N, N>,
 }
 
 impl<'a, R, T: Real, const N: usize, const M: usize, const NE: usize> Surface<'a, R, N, M, NE, T>
@@ -48,7 +49,7 @@ where
     R: VirtualConstraints<N, M, NE>,
 {
     pub(crate) fn new(robot: &'a R, gait: &'a Gait<M, T>) -> Option<Self> {
-        let inverse = stacked(robot).try_inverse()?.map(T::from);
+        let inverse = stacked(robot).try_inverse()?;
         Some(Self { robot, gait, inverse })
     }
 
@@ -57,7 +58,7 @@ where
     /// `theta+ + (k / n) (theta- - theta+)`).
     pub(crate) fn linear_function(&self, row: &[f64], offset: f64) -> Vec<SVector<T, 1>> {
         let n = self.gait.degree();
-        let row = SVector::<f64, N>::from_fn(|j, _| row.get(j).copied().unwrap_or(0.0)).map(T::from);
+        let row = SVector::<f64, N>::from_fn(|j, _| row.get(j).copied().unwrap_or(0.0));
         let weights = row.transpose() * self.inverse;
         (0..=n)
             .map(|k| {
@@ -65,7 +66,7 @@ where
                 let rhs = SVector::<T, N>::from_fn(|i, _| {
                     if i < M { self.gait.alpha[k][i] - self.robot.output_offset()[i] } else { theta - self.robot.phase_offset() }
                 });
-                SVector::<T, 1>::new((weights * rhs)[0] + offset)
+                SVector::<T, 1>::new(constant_product(&weights, &rhs)[0] + offset)
             })
             .collect()
     }
@@ -103,10 +104,10 @@ where
     if degree < 2 {
         return Err(GaitError::DegreeTooLow { coefficients: degree + 1, minimum_degree: 2 });
     }
-    let inverse = stacked(robot).try_inverse().ok_or(GaitError::SurfaceUndefined)?.map(T::from);
+    let inverse = stacked(robot).try_inverse().ok_or(GaitError::SurfaceUndefined)?;
     let last = gait.alpha[degree];
     let q_minus = solve_stacked(&inverse, &(last - robot.output_offset().map(T::from)), gait.theta_minus - robot.phase_offset());
-    let q_plus = robot.relabel_matrix().map(T::from) * q_minus;
+    let q_plus = constant_product(&robot.relabel_matrix(), &q_minus);
     let theta_plus = robot.phase(&q_plus);
     let span = gait.theta_minus - theta_plus;
     if span.value() == 0.0 || !span.value().is_finite() {
@@ -117,13 +118,13 @@ where
     let dq_minus = solve_stacked(&inverse, &slope, T::one());
     let impact = impact_map(robot, &q_minus, &dq_minus, f64::INFINITY).map_err(GaitError::ImpactMap)?;
     let w = impact.dq_plus;
-    let phase_rate = (robot.phase_row().map(T::from) * w)[0];
+    let phase_rate = constant_product(&robot.phase_row(), &w)[0];
     if phase_rate.value().abs() < 1e-12 {
         return Err(GaitError::PhaseStalls);
     }
     let mut alpha = gait.alpha.clone();
     alpha[0] = robot.outputs(&q_plus);
-    alpha[1] = alpha[0] + robot.output_matrix().map(T::from) * w * (span / (phase_rate * degree as f64));
+    alpha[1] = alpha[0] + constant_product(&robot.output_matrix(), &w) * (span / (phase_rate * degree as f64));
     let completed = Gait { alpha, theta_plus, theta_minus: gait.theta_minus };
     completed.validate()?;
     Ok(completed)

@@ -12,6 +12,7 @@ use super::surface::{Surface, SurfacePoint};
 use super::{Gait, VirtualConstraints, unactuated_coordinate};
 use crate::Real;
 use crate::impact::{ImpactError, impact_map};
+use crate::linalg::constant_product;
 use crate::simulate::ground_force;
 use nalgebra::{SMatrix, SVector, Vector2};
 
@@ -178,7 +179,7 @@ where
 
     let end = &surface_points[intervals];
     let impact = impact_map(robot, &end.q, &end.dq_dtheta, f64::INFINITY)?;
-    let phase_rate = (robot.phase_row().map(T::from) * impact.dq_plus)[0];
+    let phase_rate = constant_product(&robot.phase_row(), &impact.dq_plus)[0];
     let delta = inertia[0] * phase_rate / inertia[intervals];
     let delta_zero_sq = delta * delta;
     let zeta_star = -v_zero_minus / (-delta_zero_sq + 1.0);

@@ -112,6 +112,28 @@ fn the_three_link_step_s_exact_derivatives_equal_richardson_s_differences() {
     assert!(worst < 1e-8, "worst {worst:e}");
 }
 
+/// The passes' width follows the core count (two of three directions on two cores, one of six
+/// on one), and each direction's arithmetic is its own, so the step map's Jacobian is the same
+/// bit for bit whatever the thread count.
+#[test]
+fn the_exact_jacobian_does_not_depend_on_the_thread_count() {
+    let (robot, gait) = (ThreeLink::default(), biped_tests::walking_gait());
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(&robot, &gait, Gains::from_epsilon(0.1));
+    let x_minus = DVector::from_iterator(6, zd.q_minus.iter().chain(&zd.dq_minus).copied());
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+        pool.install(|| step_map_with_jacobian(&robot, &controller, &x_minus, &tight()).expect("the map"))
+    };
+    let (image, period, jacobian) = on(1);
+    assert!(jacobian.iter().all(|v| v.is_finite()) && jacobian.norm() > 0.0);
+    for threads in [2, 4] {
+        let other = on(threads);
+        assert_eq!((&other.0, other.1), (&image, period), "{threads} threads: the step itself");
+        assert_eq!(other.2, jacobian, "{threads} threads: the Jacobian");
+    }
+}
+
 #[test]
 fn rabbit_s_exact_derivatives_equal_richardson_s_differences() {
     let worst = check_hzd_gait(&Rabbit::default(), &rabbit_gait());
