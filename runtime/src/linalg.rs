@@ -6,6 +6,7 @@
 
 use crate::Real;
 use nalgebra::{SMatrix, SVector};
+use std::ops::Mul;
 
 /// `a b` for small fixed-size matrices of any scalar, summed in the order nalgebra's product
 /// sums (so `f64` results are the same), without the general product's overhead per element,
@@ -21,6 +22,15 @@ pub fn product<T: Real, const R: usize, const K: usize, const C: usize>(a: &SMat
 #[inline]
 pub fn constant_product<T: Real, const R: usize, const K: usize>(a: &SMatrix<f64, R, K>, x: &SVector<T, K>) -> SVector<T, R> {
     SVector::from_fn(|i, _| (0..K).fold(T::zero(), |sum, k| sum + x[k] * a[(i, k)]))
+}
+
+/// `a x` for a matrix `a` of any scalar and a constant `x`, summed as [`product`] sums.
+#[inline]
+pub fn product_by_constant<T: Real, const R: usize, const K: usize, const C: usize>(
+    a: &SMatrix<T, R, K>,
+    x: &SMatrix<f64, K, C>,
+) -> SMatrix<T, R, C> {
+    SMatrix::from_fn(|i, j| (0..K).fold(T::zero(), |sum, k| sum + a[(i, k)] * x[(k, j)]))
 }
 
 /// A symmetric positive definite matrix made ready to solve with. Up to `3 x 3` it holds the
@@ -56,11 +66,17 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
         Some(Self { factors })
     }
 
-    /// `A^-1 b`, column by column.
+    /// `A^-1 b`, column by column: `b` of the factors' scalar or, with `f64` factors, of any
+    /// scalar (jets then carry their derivatives through the values' factorization).
     #[inline]
-    pub fn solve<const C: usize>(&self, b: &SMatrix<T, N, C>) -> SMatrix<T, N, C> {
+    pub fn solve<S, const C: usize>(&self, b: &SMatrix<S, N, C>) -> SMatrix<S, N, C>
+    where
+        S: Real + Mul<T, Output = S>,
+    {
         let (l, d_inv) = match &self.factors {
-            Factors::Adjugate { adjugate, reciprocal } => return product(adjugate, b).map(|x| x * *reciprocal),
+            Factors::Adjugate { adjugate, reciprocal } => {
+                return SMatrix::from_fn(|i, j| (0..N).fold(S::zero(), |sum, k| sum + b[(k, j)] * adjugate[(i, k)]) * *reciprocal);
+            }
             Factors::Ldlt { l, d_inv } => (l, d_inv),
         };
         let mut x = *b;
@@ -69,17 +85,17 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
             for i in 0..N {
                 let mut s = x[(i, c)];
                 for k in 0..i {
-                    s -= l[i][k] * x[(k, c)];
+                    s -= x[(k, c)] * l[i][k];
                 }
                 x[(i, c)] = s;
             }
             for i in 0..N {
-                x[(i, c)] *= d_inv[i];
+                x[(i, c)] = x[(i, c)] * d_inv[i];
             }
             for i in (0..N).rev() {
                 let mut s = x[(i, c)];
                 for k in i + 1..N {
-                    s -= l[k][i] * x[(k, c)];
+                    s -= x[(k, c)] * l[k][i];
                 }
                 x[(i, c)] = s;
             }
@@ -159,11 +175,25 @@ fn ldlt<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<Fact
 }
 
 /// Solves `A X = B` for symmetric positive definite `A`; `None` when `A` is not, or when the
-/// solution is not finite.
+/// solution is not finite. On jets the values are solved in `f64` (the same numbers as an `f64`
+/// solve) and the derivatives from `A dX = dB - dA X` through the values' factors: a
+/// factorization in `f64` and two products, where the factorization on jets carries every
+/// intermediate's derivatives.
 #[inline]
 pub fn solve_spd<T: Real, const N: usize, const C: usize>(a: &SMatrix<T, N, N>, b: &SMatrix<T, N, C>) -> Option<SMatrix<T, N, C>> {
-    let x = SpdSolver::new(a)?.solve(b);
-    x.iter().all(|v| v.value().is_finite()).then_some(x)
+    let finite = |x: &SMatrix<f64, N, C>| x.iter().all(|v| v.is_finite());
+    if T::DIRECTIONS == 0 {
+        let x = SpdSolver::new(a)?.solve(b);
+        return x.iter().all(|v| v.value().is_finite()).then_some(x);
+    }
+    let solver = SpdSolver::new(&a.map(|v| v.value()))?;
+    let x = solver.solve(&b.map(|v| v.value()));
+    if !finite(&x) {
+        return None;
+    }
+    // The residual's values (about zero) are not used; its derivatives are `dB - dA X`.
+    let dx = solver.solve(&(b - product_by_constant(a, &x)));
+    Some(dx.zip_map(&x, |d, v| d.with_value(v)))
 }
 
 /// Solves `A x = b` for a general square `A` by Gaussian elimination with partial pivoting
@@ -258,6 +288,42 @@ mod tests {
             assert_eq!(product[i].re, (a * x)[i]);
             assert_eq!(derivatives(&product[i]), a.row(i).transpose());
         }
+    }
+
+    /// The jets' solve (values in `f64`, derivatives through the values' factors) against the
+    /// factorization carried out on jets, and against differences of `f64` solves.
+    fn jets_solve<const N: usize>() {
+        for seed in 0..20 {
+            let (a, da) = (spd::<N>(seed), spd::<N>(seed + 100));
+            let b = SMatrix::<f64, N, 2>::from_fn(|i, j| (i as f64 - 1.5) * (j as f64 + 0.5));
+            let db = SMatrix::<f64, N, 2>::from_fn(|i, j| 0.3 * i as f64 - j as f64);
+            // Direction 0 moves A by dA, direction 1 moves B by dB.
+            let a_jets = SMatrix::<Jet<2>, N, N>::from_fn(|i, j| Jet::new(a[(i, j)], [da[(i, j)], 0.0]));
+            let b_jets = SMatrix::<Jet<2>, N, 2>::from_fn(|i, j| Jet::new(b[(i, j)], [0.0, db[(i, j)]]));
+            let implicit = solve_spd(&a_jets, &b_jets).expect("SPD");
+            let on_jets = super::SpdSolver::new(&a_jets).expect("SPD").solve(&b_jets);
+            let plain = solve_spd(&a, &b).expect("SPD");
+            let h = 1e-6;
+            let along = |k: usize| {
+                let moved = |t: f64| solve_spd(&(a + da * (t * (1 - k) as f64)), &(b + db * (t * k as f64))).expect("SPD");
+                (moved(h) - moved(-h)) / (2.0 * h)
+            };
+            for k in 0..2 {
+                let exact = implicit.map(|x| x.eps[k]);
+                let scale = 1.0 + exact.amax();
+                assert!((exact - on_jets.map(|x| x.eps[k])).amax() < 1e-12 * scale, "N = {N}, seed {seed}, direction {k}");
+                assert!((exact - along(k)).amax() < 1e-6 * scale, "N = {N}, seed {seed}, direction {k}: differences");
+            }
+            assert_eq!(implicit.map(|x| x.re), plain, "N = {N}, seed {seed}: the values are the f64 solve's");
+        }
+    }
+
+    #[test]
+    fn jets_solve_through_the_values_factors_with_the_derivatives_of_the_solution() {
+        jets_solve::<2>();
+        jets_solve::<3>();
+        jets_solve::<5>();
+        jets_solve::<7>();
     }
 
     #[test]

@@ -38,6 +38,9 @@ pub trait Real:
     /// direction `lane` is `derivative`: how jets differentiate with respect to the model, not
     /// the state. `f64` (or a jet with fewer than `lane + 1` directions) keeps the value alone.
     fn with_derivative(value: f64, derivative: f64, lane: usize) -> Self;
+    /// `self` with its value replaced and its derivatives kept: for code that finds the value
+    /// in `f64` and the derivatives by arithmetic on jets whose values it does not need.
+    fn with_value(self, value: f64) -> Self;
 }
 
 impl Real for f64 {
@@ -66,6 +69,10 @@ impl Real for f64 {
     fn with_derivative(value: f64, _: f64, _: usize) -> Self {
         value
     }
+    #[inline(always)]
+    fn with_value(self, value: f64) -> Self {
+        value
+    }
 }
 
 impl<const K: usize> Real for Jet<K> {
@@ -89,6 +96,10 @@ impl<const K: usize> Real for Jet<K> {
             *e = derivative;
         }
         jet
+    }
+    #[inline(always)]
+    fn with_value(self, value: f64) -> Self {
+        Jet::new(value, self.eps)
     }
 }
 

@@ -3,10 +3,11 @@
 
 use super::bezier::PowerForm;
 use super::{Gait, VirtualConstraints};
+use crate::DynamicsTerms;
 use crate::Real;
 use crate::controller::{Actuation, ControlError, Controller};
 use crate::dynamics::DynamicsError;
-use crate::linalg::{SpdSolver, product};
+use crate::linalg::{SpdSolver, constant_product, product, product_by_constant};
 use nalgebra::{SMatrix, SVector};
 
 /// PD gains of the output dynamics `y'' = -KD y' - KP y`.
@@ -94,19 +95,70 @@ where
     /// Every term of the control law at `(q, dq)`, for states of any scalar (`f64`, or jets for
     /// the exact derivatives of the closed loop).
     pub fn terms<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Result<HzdTerms<N, M, T>, ControlError> {
+        self.combine(&self.ingredients(q, dq), q, dq).map(|(terms, _)| terms)
+    }
+
+    /// `(u, ddq)` at `(q, dq)`. On jets the values are the `f64` law's, and the derivatives
+    /// come from differentiating the two linear equations that `u` and `ddq` solve,
+    /// `D ddq - B u = -(C dq + G)` and `J ddq = -(w + KD J dq + KP h)` (`J = dh/dq`, `w` the
+    /// outputs' velocity term), through the values' solves: the decoupling matrix, its
+    /// inverse and the mass matrix's factors are `f64`, where on jets they carry every
+    /// intermediate's derivatives (most of a closed-loop evaluation on jets).
+    fn actuation<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Result<(SVector<T, M>, SVector<T, N>), ControlError> {
+        if T::DIRECTIONS == 0 {
+            return self.terms(q, dq).map(|terms| (terms.u, terms.ddq));
+        }
+        let jets = self.ingredients(q, dq);
+        let dq_value = dq.map(|x| x.value());
+        let (values, solves) = self.combine(&jets.values(), &q.map(|x| x.value()), &dq_value)?;
+        let (u, ddq) = (values.u, values.ddq);
+        let Gains { kp, kd } = self.gains;
+        // The equations differentiated: their residuals' values (about zero, and `KD J dq`
+        // counted twice in the second) are not used, only their derivatives.
+        let flow = &jets.dynamics;
+        let first = product_by_constant(&jets.input_matrix, &u)
+            - product_by_constant(&flow.mass_matrix, &ddq)
+            - flow.coriolis_times_dq
+            - flow.gravity_vector;
+        let lfh = product_by_constant(&jets.dh_dq, &dq_value) + constant_product(&values.dh_dq, dq);
+        let second = SVector::<T, M>::from_fn(|i, _| -(jets.velocity_term[i] + lfh[i] * kd + jets.h[i] * kp))
+            - product_by_constant(&jets.dh_dq, &ddq);
+        // D ddq' = first + B u', J ddq' = second: u' from the decoupling matrix, then ddq'.
+        let free = solves.mass.solve(&first);
+        let du = constant_product(&solves.inverse, &(second - constant_product(&values.dh_dq, &free)));
+        let dddq = free + constant_product(&solves.d_inv_b, &du);
+        Ok((du.zip_map(&u, |d, v| d.with_value(v)), dddq.zip_map(&ddq, |d, v| d.with_value(v))))
+    }
+
+    /// The gait's and the flow's terms at `(q, dq)` that the law combines.
+    fn ingredients<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Ingredients<N, M, T> {
         let robot = self.robot;
         let gait = self.gait;
         // As `Gait::phase_fraction`, on any scalar.
         let s = (robot.phase(q) - gait.theta_plus) / gait.span();
         let b = self.curve.evaluate(s);
         let inv_span = T::from(1.0 / gait.span());
-        let h = robot.outputs(q) - b.value;
-        let dh_dq = robot.output_jacobian(q, &b.first, inv_span);
-        let velocity_term = robot.output_velocity_term(q, dq, &b.first, &b.second, inv_span);
-        let terms = robot.dynamics_terms(q, dq);
+        Ingredients {
+            s,
+            h: robot.outputs(q) - b.value,
+            dh_dq: robot.output_jacobian(q, &b.first, inv_span),
+            velocity_term: robot.output_velocity_term(q, dq, &b.first, &b.second, inv_span),
+            dynamics: robot.dynamics_terms(q, dq),
+            input_matrix: robot.input_matrix(q),
+        }
+    }
+
+    /// The law from its ingredients at `(q, dq)`, with the solves it made.
+    fn combine<T: Real>(
+        &self,
+        ingredients: &Ingredients<N, M, T>,
+        q: &SVector<T, N>,
+        dq: &SVector<T, N>,
+    ) -> Result<(HzdTerms<N, M, T>, Solves<N, M, T>), ControlError> {
+        let Ingredients { s, h, dh_dq, velocity_term, dynamics: terms, input_matrix } = *ingredients;
         let values = |v: &SVector<T, N>| -> Vec<f64> { v.iter().map(|x| x.value()).collect() };
         let mass = SpdSolver::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: values(q) })?;
-        let d_inv_b = mass.solve(&robot.input_matrix(q));
+        let d_inv_b = mass.solve(&input_matrix);
         let d_inv_f = mass.solve(&(-terms.coriolis_times_dq - terms.gravity_vector));
         let lfh = product(&dh_dq, dq);
         let lglfh = product(&dh_dq, &d_inv_b);
@@ -125,8 +177,47 @@ where
             return Err(ControlError::NonFinite { q: values(q) });
         }
         let ddq = product(&d_inv_b, &u) + d_inv_f;
-        Ok(HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, ddq, condition })
+        let terms = HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, ddq, condition };
+        Ok((terms, Solves { mass, d_inv_b, inverse }))
     }
+}
+
+/// What the control law combines at one state.
+#[derive(Clone, Copy)]
+struct Ingredients<const N: usize, const M: usize, T> {
+    s: T,
+    h: SVector<T, M>,
+    dh_dq: SMatrix<T, M, N>,
+    /// `w` of `d/dt (J dq) = J ddq + w`.
+    velocity_term: SVector<T, M>,
+    dynamics: DynamicsTerms<N, T>,
+    input_matrix: SMatrix<T, N, M>,
+}
+
+impl<const N: usize, const M: usize, T: Real> Ingredients<N, M, T> {
+    fn values(&self) -> Ingredients<N, M, f64> {
+        let flow = &self.dynamics;
+        Ingredients {
+            s: self.s.value(),
+            h: self.h.map(|x| x.value()),
+            dh_dq: self.dh_dq.map(|x| x.value()),
+            velocity_term: self.velocity_term.map(|x| x.value()),
+            dynamics: DynamicsTerms {
+                mass_matrix: flow.mass_matrix.map(|x| x.value()),
+                coriolis_times_dq: flow.coriolis_times_dq.map(|x| x.value()),
+                gravity_vector: flow.gravity_vector.map(|x| x.value()),
+            },
+            input_matrix: self.input_matrix.map(|x| x.value()),
+        }
+    }
+}
+
+/// The solves the law made, kept to differentiate it.
+struct Solves<const N: usize, const M: usize, T> {
+    mass: SpdSolver<N, T>,
+    d_inv_b: SMatrix<T, N, M>,
+    /// `(L_g L_f h)^-1`.
+    inverse: SMatrix<T, M, M>,
 }
 
 /// The 1-norm of the values of `m` (a jet's derivatives do not count).
@@ -147,7 +238,7 @@ where
     }
 
     fn torque_on<T: Real>(&self, _t: f64, q: &SVector<T, N>, dq: &SVector<T, N>) -> Option<Result<SVector<T, M>, ControlError>> {
-        Some(self.terms(q, dq).map(|t| t.u))
+        Some(self.actuation(q, dq).map(|(u, _)| u))
     }
 
     fn torque_and_acceleration_on<T: Real>(
@@ -156,6 +247,6 @@ where
         q: &SVector<T, N>,
         dq: &SVector<T, N>,
     ) -> Option<Result<Actuation<N, M, T>, ControlError>> {
-        Some(self.terms(q, dq).map(|t| (t.u, t.ddq)))
+        Some(self.actuation(q, dq))
     }
 }

@@ -134,6 +134,55 @@ fn the_exact_jacobian_does_not_depend_on_the_thread_count() {
     }
 }
 
+/// On jets the controller takes `u` and `ddq` from the `f64` law and their derivatives from
+/// its differentiated linear equations; that must equal the whole law carried out on jets, at
+/// states on and off the gait.
+fn check_closed_loop_on_jets<R, const N: usize, const M: usize, const NE: usize>(robot: &R, gait: &Gait<M>) -> f64
+where
+    R: biped_runtime::hzd::VirtualConstraints<N, M, NE>,
+{
+    use biped_runtime::scalar::{Jet, seeded};
+    let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES).expect("zero dynamics");
+    let controller = HzdController::new(robot, gait, Gains::from_epsilon(0.1));
+    let mut worst: f64 = 0.0;
+    for (k, node) in zd.nodes.iter().enumerate().step_by(4) {
+        // Off the surface: the outputs and their rates are not zero.
+        let kick = |i: usize| 0.02 * ((3 * k + 7 * i) % 5) as f64 - 0.04;
+        let q = SVector::<f64, N>::from_fn(|i, _| node.q[i] + kick(i));
+        let dq = SVector::<f64, N>::from_fn(|i, _| node.dq[i] - 3.0 * kick(i + 1));
+        for first in (0..2 * N).step_by(4) {
+            let seed = |x: f64, input: usize| seeded::<4>(x, input.checked_sub(first).filter(|&d| d < 4));
+            let qj = SVector::<Jet<4>, N>::from_fn(|i, _| seed(q[i], i));
+            let dqj = SVector::<Jet<4>, N>::from_fn(|i, _| seed(dq[i], N + i));
+            let (u, ddq) = controller.torque_and_acceleration_on(0.0, &qj, &dqj).expect("an HZD controller").expect("the law");
+            let whole = controller.terms(&qj, &dqj).expect("the law on jets");
+            let plain = controller.terms(&q, &dq).expect("the law");
+            // The values are the f64 law's, on the jets' values of its ingredients (a jet divides
+            // by multiplying with the reciprocal, so those can differ from f64's in the last bit).
+            let values = u.map(|x| x.re).iter().chain(&ddq.map(|x| x.re)).copied().collect::<Vec<_>>();
+            for (value, reference) in values.iter().zip(plain.u.iter().chain(&plain.ddq)) {
+                assert!(
+                    (value - reference).abs() <= 1e-13 * (1.0 + reference.abs()),
+                    "node {k}: {value} against the f64 law's {reference}"
+                );
+            }
+            for (fast, reference) in u.iter().zip(&whole.u).chain(ddq.iter().zip(&whole.ddq)) {
+                for d in 0..4 {
+                    worst = worst.max((fast.eps[d] - reference.eps[d]).abs() / (1.0 + reference.eps[d].abs()));
+                }
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_closed_loop_on_jets_equals_the_control_law_carried_out_on_jets() {
+    let three_link = check_closed_loop_on_jets(&ThreeLink::default(), &biped_tests::walking_gait());
+    let rabbit = check_closed_loop_on_jets(&Rabbit::default(), &rabbit_gait());
+    assert!(three_link < 1e-11 && rabbit < 1e-11, "worst relative difference: three-link {three_link:e}, RABBIT {rabbit:e}");
+}
+
 #[test]
 fn rabbit_s_exact_derivatives_equal_richardson_s_differences() {
     let worst = check_hzd_gait(&Rabbit::default(), &rabbit_gait());
