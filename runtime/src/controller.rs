@@ -26,6 +26,10 @@ pub enum ControlError {
     /// The dynamics the controller needs could not be evaluated.
     #[error(transparent)]
     Dynamics(#[from] crate::DynamicsError),
+    /// A state carrying derivatives (jets) reached a controller that computes its torques in
+    /// `f64` only ([`Controller::torque_on`] is `None`).
+    #[error("the controller gives its torques in f64 only, so it cannot carry derivatives")]
+    NotDifferentiable,
     /// A user's controller failed for a reason of its own.
     #[error(transparent)]
     Other(UserError),

@@ -66,10 +66,18 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
         Some(Self { factors })
     }
 
-    /// `A^-1 b`, column by column: `b` of the factors' scalar or, with `f64` factors, of any
-    /// scalar (jets then carry their derivatives through the values' factorization).
+    /// `A^-1 b`, column by column.
     #[inline]
-    pub fn solve<S, const C: usize>(&self, b: &SMatrix<S, N, C>) -> SMatrix<S, N, C>
+    pub fn solve<const C: usize>(&self, b: &SMatrix<T, N, C>) -> SMatrix<T, N, C> {
+        self.solve_carrying(b)
+    }
+
+    /// `A^-1 b` for `b` of another scalar that multiplies by the factors' (with `f64` factors,
+    /// jets whose derivatives the solve carries through the values' factorization). A method
+    /// of its own so that [`Self::solve`], on the simulations' hot path, is not generic in `b`:
+    /// that cost RABBIT's closed-loop field its inlining (about 4 % more instructions a step).
+    #[inline]
+    pub fn solve_carrying<S, const C: usize>(&self, b: &SMatrix<S, N, C>) -> SMatrix<S, N, C>
     where
         S: Real + Mul<T, Output = S>,
     {
@@ -192,7 +200,7 @@ pub fn solve_spd<T: Real, const N: usize, const C: usize>(a: &SMatrix<T, N, N>, 
         return None;
     }
     // The residual's values (about zero) are not used; its derivatives are `dB - dA X`.
-    let dx = solver.solve(&(b - product_by_constant(a, &x)));
+    let dx = solver.solve_carrying(&(b - product_by_constant(a, &x)));
     Some(dx.zip_map(&x, |d, v| d.with_value(v)))
 }
 

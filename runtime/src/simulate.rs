@@ -112,23 +112,45 @@ impl<'a, R, C, const N: usize, const M: usize, const NE: usize> SwingPhase<'a, R
     }
 }
 
-impl<R, C, const N: usize, const M: usize, const NE: usize> OdeSystem<N, 2> for SwingPhase<'_, R, C, N, M, NE>
+impl<R, C, T: Real, const N: usize, const M: usize, const NE: usize> OdeSystem<N, 2, T> for SwingPhase<'_, R, C, N, M, NE>
 where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
     type Error = FlowError;
 
-    fn derivative(&mut self, t: f64, x: &State<N>) -> Result<State<N>, FlowError> {
-        let (q, dq) = split(x);
-        if let Some(closed_loop) = self.controller.torque_and_acceleration(t, &q, &dq) {
-            let (_, ddq) = closed_loop.map_err(FlowError::Control)?;
-            return Ok(state(&dq, &ddq));
+    /// On `f64` the controller's `f64` law (a controller need have no other); on jets its law
+    /// on any scalar, which carries the closed loop's derivatives.
+    fn derivative(&mut self, t: f64, x: &SMatrix<T, N, 2>) -> Result<SMatrix<T, N, 2>, FlowError> {
+        let (q, dq) = (x.column(0).into_owned(), x.column(1).into_owned());
+        if T::DIRECTIONS == 0 {
+            let (q, dq) = (q.map(|v| v.value()), dq.map(|v| v.value()));
+            let ddq = match self.controller.torque_and_acceleration(t, &q, &dq) {
+                Some(closed_loop) => closed_loop.map_err(FlowError::Control)?.1,
+                None => {
+                    let u = self.controller.torque(t, &q, &dq).map_err(FlowError::Control)?;
+                    forward_dynamics(self.robot, &q, &dq, &u).map_err(FlowError::Dynamics)?
+                }
+            };
+            return Ok(SMatrix::from_columns(&[dq.map(T::from), ddq.map(T::from)]));
         }
-        let u = self.controller.torque(t, &q, &dq).map_err(FlowError::Control)?;
+        if let Some(closed_loop) = self.controller.torque_and_acceleration_on(t, &q, &dq) {
+            let (_, ddq) = closed_loop.map_err(FlowError::Control)?;
+            return Ok(SMatrix::from_columns(&[dq, ddq]));
+        }
+        let u = self
+            .controller
+            .torque_on(t, &q, &dq)
+            .ok_or(FlowError::Control(ControlError::NotDifferentiable))?
+            .map_err(FlowError::Control)?;
         let ddq = forward_dynamics(self.robot, &q, &dq, &u).map_err(FlowError::Dynamics)?;
-        Ok(state(&dq, &ddq))
+        Ok(SMatrix::from_columns(&[dq, ddq]))
     }
+}
+
+/// The values of a state of any scalar.
+fn values<T: Real, const N: usize>(x: &SMatrix<T, N, 2>) -> State<N> {
+    x.map(|v| v.value())
 }
 
 /// `q` at `t` from the quintic Hermite interpolant through `q`, `dq` and `ddq` at both ends of
@@ -209,11 +231,31 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    Simulator::<R, C, N, M, NE>::new(robot, controller, config, terrain).run(state(q0, dq0))
+    Simulator::<R, C, N, M, NE, f64>::new(robot, controller, config, terrain).run(state(q0, dq0)).0
 }
 
-struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize> {
+/// [`simulate_on`] from a state of any scalar, with the last impact's pre-impact state in
+/// that scalar: on jets, a simulation whose values choose its steps and its impacts and whose
+/// derivatives follow them (what [`crate::variational`] differentiates). The records are the
+/// values'; samples are taken only if `config` asks.
+pub(crate) fn simulate_carrying<R, C, T: Real, const N: usize, const M: usize, const NE: usize>(
+    robot: &R,
+    controller: &C,
+    x0: SMatrix<T, N, 2>,
+    config: &SimConfig,
+    terrain: &dyn Terrain,
+) -> (Simulation<N, M>, Option<SMatrix<T, N, 2>>)
+where
+    R: Robot<N, M, NE>,
+    C: Controller<N, M, NE>,
+{
+    Simulator::<R, C, N, M, NE, T>::new(robot, controller, config, terrain).run(x0)
+}
+
+struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize, T> {
     flow: SwingPhase<'a, R, C, N, M, NE>,
+    /// The state just before the last impact, in the simulation's scalar.
+    pre_impact: Option<SMatrix<T, N, 2>>,
     config: &'a SimConfig,
     terrain: &'a dyn Terrain,
     /// The current step's landing height above the stance foot (m).
@@ -229,7 +271,7 @@ struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize> {
     hip_floor: f64,
 }
 
-impl<'a, R, C, const N: usize, const M: usize, const NE: usize> Simulator<'a, R, C, N, M, NE>
+impl<'a, R, C, T: Real, const N: usize, const M: usize, const NE: usize> Simulator<'a, R, C, N, M, NE, T>
 where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
@@ -238,6 +280,7 @@ where
         let capacity = if config.sample_interval.is_some() { config.max_samples.min(1 << 20) } else { 0 };
         Self {
             flow: SwingPhase::new(robot, controller),
+            pre_impact: None,
             config,
             terrain,
             landing_height: terrain.step_height(0),
@@ -253,8 +296,15 @@ where
         self.flow.robot
     }
 
-    fn finish(self, outcome: Outcome, t_end: f64, final_state: State<N>, stats: Stats) -> Simulation<N, M> {
-        Simulation { samples: self.samples, steps: self.steps, outcome, t_end, final_state, stats }
+    fn finish(
+        self,
+        outcome: Outcome,
+        t_end: f64,
+        final_state: SMatrix<T, N, 2>,
+        stats: Stats,
+    ) -> (Simulation<N, M>, Option<SMatrix<T, N, 2>>) {
+        let final_state = values(&final_state);
+        (Simulation { samples: self.samples, steps: self.steps, outcome, t_end, final_state, stats }, self.pre_impact)
     }
 
     fn flow_outcome(t: f64, error: OdeError<FlowError>) -> Outcome {
@@ -280,14 +330,14 @@ where
     }
 
     /// The flow's failure as the run's outcome, ending it.
-    fn fail(self, ode: &DormandPrince<N, 2>, t: f64, error: OdeError<FlowError>) -> Simulation<N, M> {
+    fn fail(self, ode: &DormandPrince<N, 2, T>, t: f64, error: OdeError<FlowError>) -> (Simulation<N, M>, Option<SMatrix<T, N, 2>>) {
         let (x, stats) = (*ode.x(), ode.stats());
         self.finish(Self::flow_outcome(t, error), t, x, stats)
     }
 
-    fn run(mut self, x0: State<N>) -> Simulation<N, M> {
+    fn run(mut self, x0: SMatrix<T, N, 2>) -> (Simulation<N, M>, Option<SMatrix<T, N, 2>>) {
         let config = self.config;
-        if !x0.iter().all(|v| v.is_finite()) {
+        if !x0.iter().all(|v| v.value().is_finite()) {
             return self.finish(Outcome::NonFinite { t: 0.0 }, 0.0, x0, Stats::default());
         }
         let mut ode = match DormandPrince::new(&mut self.flow, 0.0, x0, config.integrator) {
@@ -295,8 +345,8 @@ where
             Err(e) => return self.finish(Self::flow_outcome(0.0, e), 0.0, x0, Stats::default()),
         };
         let mut t_start = 0.0;
-        self.hip_floor = config.hip_floor.height(self.robot().hip_position(&split(&x0).0)[1]);
-        let (height, ahead) = self.guard(&x0);
+        self.hip_floor = config.hip_floor.height(self.robot().hip_position(&split(&values(&x0)).0)[1]);
+        let (height, ahead) = self.guard(&values(&x0));
         if config.impacts && ahead && height < -config.rearm_height {
             return self.finish(Outcome::StartsInsideGround { depth: -height }, 0.0, x0, Stats::default());
         }
@@ -326,28 +376,31 @@ where
                         Ok(dense) => dense.at(t_hit),
                         Err(e) => return self.fail(&ode, t0, e),
                     };
-                    if let Some(fall) = self.fall(&x_minus, None) {
+                    if let Some(fall) = self.fall(&values(&x_minus), None) {
                         return self.finish(Outcome::Fell { t: t_hit, reason: fall }, t_hit, x_minus, ode.stats());
                     }
-                    let (q_minus, dq_minus) = split(&x_minus);
+                    let (q_minus, dq_minus) = (x_minus.column(0).into_owned(), x_minus.column(1).into_owned());
                     let impact = match impact_map(self.robot(), &q_minus, &dq_minus, config.friction) {
                         Ok(impact) => impact,
                         Err(error) => return self.finish(Outcome::ImpactFailed { t: t_hit, error }, t_hit, x_minus, ode.stats()),
                     };
+                    let (q_minus, dq_minus) = split(&values(&x_minus));
                     let step_length = self.robot().swing_foot(&q_minus)[0];
+                    let value = |v: &SVector<T, N>| v.map(|x| x.value());
                     self.steps.push(StepRecord {
                         t_start,
                         t_impact: t_hit,
                         q_minus,
                         dq_minus,
-                        q_plus: impact.q_plus,
-                        dq_plus: impact.dq_plus,
-                        impulse: impact.impulse,
+                        q_plus: value(&impact.q_plus),
+                        dq_plus: value(&impact.dq_plus),
+                        impulse: impact.impulse.map(|x| x.value()),
                         step_length,
                         step_height: self.landing_height,
                     });
+                    self.pre_impact = Some(x_minus);
                     self.landing_height = self.terrain.step_height(self.steps.len());
-                    let x_plus = state(&impact.q_plus, &impact.dq_plus);
+                    let x_plus = SMatrix::from_columns(&[impact.q_plus, impact.dq_plus]);
                     if let Err(reason) = impact.validity {
                         return self.finish(Outcome::InvalidImpact { t: t_hit, reason }, t_hit, x_plus, ode.stats());
                     }
@@ -366,7 +419,7 @@ where
                     }
                     continue;
                 }
-                let (x, f) = (*ode.x(), *ode.derivative());
+                let (x, f) = (values(ode.x()), values(ode.derivative()));
                 if let Some(fall) = self.fall(&x, Some(&f)) {
                     // The samples up to the fall are kept as far as they can be computed.
                     let _ = self.sample_up_to(&mut ode, t1, false);
@@ -374,7 +427,7 @@ where
                 }
                 if let Some(over) = self.torque_over_limit(t1, &x) {
                     let _ = self.sample_up_to(&mut ode, t1, false);
-                    return self.finish(over, t1, x, ode.stats());
+                    return self.finish(over, t1, *ode.x(), ode.stats());
                 }
                 armed |= self.probe_start.is_some_and(|height| height > config.rearm_height);
             }
@@ -390,10 +443,12 @@ where
     /// The probes first run on the quintic Hermite interpolant of `q` (from `q`, `dq`, `ddq` at
     /// both ends: exact to `O(h^6)`, no evaluations); only a step where they see the foot come
     /// down, or pass within `NEAR` of the ground, builds the dense output and probes again.
-    fn crossing(&mut self, ode: &mut DormandPrince<N, 2>, armed: bool) -> Result<Option<f64>, OdeError<FlowError>> {
+    fn crossing(&mut self, ode: &mut DormandPrince<N, 2, T>, armed: bool) -> Result<Option<f64>, OdeError<FlowError>> {
         const PROBES: usize = 4;
         const NEAR: f64 = 1e-6;
         let ends = ode.step_ends();
+        let [x0, f0, x1, f1] = [ends.x0, ends.f0, ends.x1, ends.f1].map(values);
+        let ends = StepEnds { t0: ends.t0, t1: ends.t1, x0: &x0, f0: &f0, x1: &x1, f1: &f1 };
         let (t0, t1) = (ends.t0, ends.t1);
         let at = |k: usize| if k == PROBES { t1 } else { t0 + (t1 - t0) * k as f64 / PROBES as f64 };
         let rearm = self.config.rearm_height;
@@ -416,14 +471,14 @@ where
         }
         let dense = ode.interpolant(&mut self.flow)?;
         let mut was_armed = armed;
-        let (mut ta, mut ga) = (t0, self.guard(&dense.at(t0)).0);
+        let (mut ta, mut ga) = (t0, self.guard(&values(&dense.at(t0))).0);
         for k in 1..=PROBES {
             let tb = at(k);
-            let (gb, _) = self.guard(&dense.at(tb));
+            let (gb, _) = self.guard(&values(&dense.at(tb)));
             if was_armed && ga > 0.0 && gb <= 0.0 {
-                let height = |t: f64| self.guard(&dense.at(t)).0;
+                let height = |t: f64| self.guard(&values(&dense.at(t))).0;
                 let t_hit = locate_root(height, ta, tb, ga, gb);
-                if self.guard(&dense.at(t_hit)).1 {
+                if self.guard(&values(&dense.at(t_hit))).1 {
                     return Ok(Some(t_hit));
                 }
             }
@@ -444,7 +499,7 @@ where
         }
         let ddq: SVector<f64, N> = match derivative {
             Some(f) => f.column(1).into_owned(),
-            None => self.flow.derivative(0.0, x).ok()?.column(1).into_owned(),
+            None => OdeSystem::<N, 2, f64>::derivative(&mut self.flow, 0.0, x).ok()?.column(1).into_owned(),
         };
         let force = ground_force(self.robot(), &q, &dq, &ddq)[1];
         (force < self.config.min_normal_force).then_some(Fall::NormalForceLost { force })
@@ -461,11 +516,11 @@ where
 
     /// Records the grid samples with `t <= until`, and with `at_boundary` one at exactly
     /// `until` too (both sides of an impact), unless that one is already there.
-    fn sample_up_to(&mut self, ode: &mut DormandPrince<N, 2>, until: f64, at_boundary: bool) -> Result<(), OdeError<FlowError>> {
+    fn sample_up_to(&mut self, ode: &mut DormandPrince<N, 2, T>, until: f64, at_boundary: bool) -> Result<(), OdeError<FlowError>> {
         let Some(interval) = self.config.sample_interval else { return Ok(()) };
-        let (t_now, x_now, start) = (ode.t(), *ode.x(), ode.step_start());
+        let (t_now, x_now, start) = (ode.t(), values(ode.x()), ode.step_start());
         let dense = ode.interpolant(&mut self.flow)?;
-        let state_at = |t: f64| if t >= t_now { x_now } else { dense.at(t.max(start)) };
+        let state_at = |t: f64| if t >= t_now { x_now } else { values(&dense.at(t.max(start))) };
         loop {
             let t = self.next_sample as f64 * interval;
             if self.samples.len() >= self.config.max_samples || t > until {

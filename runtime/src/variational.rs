@@ -2,22 +2,22 @@
 //! equations integrated as forward-mode jets, the saltation at the guard, and the impact map's
 //! Jacobian.
 //!
-//! The jets run through the Dormand-Prince steps that their values choose (the step sizes are
-//! not differentiated), so what they give is the derivative of the integrator's own map, exact
-//! to its tolerance, with none of a difference quotient's truncation or cancellation. The step
-//! ends where the values' simulation found the impact, at `t*`. Moving the start moves `t*`
-//! too: with `g = y_swing(q) - e` the foot's height above the landing, `dt* = -dg / g'` (`g'`
-//! the foot's vertical speed), and the state at impact moves by `dx + f(x) dt*` (the saltation
-//! of a guard crossing). Both are done in jet arithmetic, so the impact map then carries the
-//! derivatives on to the next step's start.
+//! The step is simulated on jets: their values choose the Dormand-Prince steps and find the
+//! impact at `t*` on the dense output, as a simulation in `f64` does (the step sizes and `t*`
+//! are not differentiated), and their derivatives follow. What they give is the derivative of
+//! the integrator's own map, exact to its tolerance, with none of a difference quotient's
+//! truncation or cancellation. Moving the start moves `t*` too: with `g = y_swing(q) - e` the
+//! foot's height above the landing, `dt* = -dg / g'` (`g'` the foot's vertical speed), and the
+//! state at impact moves by `dx + f(x) dt*` (the saltation of a guard crossing). Both are done
+//! in jet arithmetic, so the impact map then carries the derivatives on to the next step's
+//! start.
 
 use crate::controller::{ControlError, Controller};
-use crate::dynamics::{DynamicsError, forward_dynamics};
 use crate::ground::StepHeights;
 use crate::impact::{ImpactError, impact_map};
-use crate::ode::{DormandPrince, IntegratorConfig, OdeError, OdeSystem};
+use crate::ode::OdeSystem;
 use crate::scalar::{Jet, derivatives, seeded};
-use crate::simulate::{Outcome, SimConfig, State, StepRecord, simulate_on};
+use crate::simulate::{FlowError, Outcome, SimConfig, State, StepRecord, SwingPhase, simulate_carrying};
 use crate::{Real, Robot};
 use nalgebra::{DMatrix, DVector, RowDVector, SMatrix, SVector};
 
@@ -79,27 +79,13 @@ pub enum DerivativeError {
         /// The foot's vertical speed at impact (m/s).
         speed: f64,
     },
-    /// The controller failed on the jets where it did not on the values.
-    #[error("the controller failed on the derivatives at t = {t} s: {error}")]
-    Control {
+    /// The flow failed at the impact, where the saltation needs it.
+    #[error("the flow failed at the impact, t = {t} s: {error}")]
+    Flow {
         /// When.
         t: f64,
         /// Why.
-        error: ControlError,
-    },
-    /// The dynamics failed on the jets.
-    #[error("the dynamics failed on the derivatives at t = {t} s: {error}")]
-    Dynamics {
-        /// When.
-        t: f64,
-        /// Why.
-        error: DynamicsError,
-    },
-    /// The integration of the jets stopped (a non-finite derivative, or a stalled step).
-    #[error("the integration of the derivatives stopped at t = {t} s")]
-    Integration {
-        /// When.
-        t: f64,
+        error: FlowError,
     },
     /// The impact map failed on the jets.
     #[error(transparent)]
@@ -155,47 +141,43 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let record = one_step(robot, controller, (q_plus, dq_plus), landing_height, simulation)?;
-    let columns = 2 * N + 1;
-    let mut result = StepDerivatives {
-        record,
-        pre_impact: DMatrix::zeros(2 * N, columns),
-        post_impact: DMatrix::zeros(2 * N, columns),
-        duration: RowDVector::zeros(columns),
-        step_length: RowDVector::zeros(columns),
-    };
     let start = (q_plus, dq_plus, landing_height);
     if inputs.div_ceil(crate::parallel::threads()) <= NARROW_LANES {
-        fill_columns::<R, C, N, M, NE, NARROW_LANES>(robot, controller, start, simulation, inputs, &mut result)?;
+        derivative_columns::<R, C, N, M, NE, NARROW_LANES>(robot, controller, start, simulation, inputs)
     } else {
-        fill_columns::<R, C, N, M, NE, LANES>(robot, controller, start, simulation, inputs, &mut result)?;
+        derivative_columns::<R, C, N, M, NE, LANES>(robot, controller, start, simulation, inputs)
     }
-    Ok(result)
 }
 
-/// The first `inputs` columns of `result`, in jet passes of `K` directions shared among the
-/// cores, each through the steps `result.record`'s simulation took.
-fn fill_columns<R, C, const N: usize, const M: usize, const NE: usize, const K: usize>(
+/// The first `inputs` columns of the step's derivatives, in jet passes of `K` directions
+/// shared among the cores, each simulating the step. Their values are the same in every pass
+/// (a jet's value never depends on its derivatives), so every pass takes the same steps and
+/// finds the same impact; the first pass's record is the step's.
+fn derivative_columns<R, C, const N: usize, const M: usize, const NE: usize, const K: usize>(
     robot: &R,
     controller: &C,
     (q_plus, dq_plus, landing_height): (&SVector<f64, N>, &SVector<f64, N>, f64),
     simulation: &SimConfig,
     inputs: usize,
-    result: &mut StepDerivatives<N>,
-) -> Result<(), DerivativeError>
+) -> Result<StepDerivatives<N>, DerivativeError>
 where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
     let start = State::<N>::from_columns(&[*q_plus, *dq_plus]);
-    let record = result.record;
-    let pass = |index: usize| {
-        let first = index * K;
-        let ends = jet_step::<R, C, N, M, NE, K>(robot, controller, &start, landing_height, first, &record, &simulation.integrator)?;
-        Ok::<_, DerivativeError>((first, ends))
+    let pass = |index: usize| jet_step::<R, C, N, M, NE, K>(robot, controller, &start, landing_height, index * K, simulation);
+    let passes = crate::parallel::map_indices(inputs.div_ceil(K), pass).into_iter().collect::<Result<Vec<_>, _>>()?;
+    // `inputs` is 2N or 2N + 1, so there is a first pass.
+    let columns = 2 * N + 1;
+    let mut result = StepDerivatives {
+        record: passes[0].0,
+        pre_impact: DMatrix::zeros(2 * N, columns),
+        post_impact: DMatrix::zeros(2 * N, columns),
+        duration: RowDVector::zeros(columns),
+        step_length: RowDVector::zeros(columns),
     };
-    for outcome in crate::parallel::map_indices(inputs.div_ceil(K), pass) {
-        let (first, ends): (usize, JetEnds<N, K>) = outcome?;
+    for (index, (_, ends)) in passes.iter().enumerate() {
+        let first = index * K;
         for lane in 0..K.min(inputs - first) {
             let column = first + lane;
             for i in 0..2 * N {
@@ -206,27 +188,7 @@ where
             result.step_length[column] = derivatives(&ends.step_length)[lane];
         }
     }
-    Ok(())
-}
-
-/// The step from `(q+, dq+)` to a valid impact at `landing_height`, simulated in values.
-fn one_step<R, C, const N: usize, const M: usize, const NE: usize>(
-    robot: &R,
-    controller: &C,
-    (q_plus, dq_plus): (&SVector<f64, N>, &SVector<f64, N>),
-    landing_height: f64,
-    simulation: &SimConfig,
-) -> Result<StepRecord<N>, DerivativeError>
-where
-    R: Robot<N, M, NE>,
-    C: Controller<N, M, NE>,
-{
-    let ground = StepHeights::new(vec![landing_height]).map_err(|_| DerivativeError::LandingHeight(landing_height))?;
-    let walk = simulate_on(robot, controller, q_plus, dq_plus, &SimConfig { max_steps: 1, ..*simulation }, &ground);
-    match (walk.outcome, walk.steps.first()) {
-        (Outcome::StepLimit { .. }, Some(record)) => Ok(*record),
-        (outcome, _) => Err(DerivativeError::Step(outcome)),
-    }
+    Ok(result)
 }
 
 /// One step's derivatives with respect to one quantity of the model (a parameter, the slope)
@@ -260,10 +222,9 @@ where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let record = one_step(robot, controller, start, landing_height, simulation)?;
     let state = State::<N>::from_columns(&[*start.0, *start.1]);
     // No input of the state or the landing height is seeded (they start at 2N + 1).
-    let ends = jet_step::<R, C, N, M, NE, 1>(robot, controller, &state, landing_height, 2 * N + 1, &record, &simulation.integrator)?;
+    let (record, ends) = jet_step::<R, C, N, M, NE, 1>(robot, controller, &state, landing_height, 2 * N + 1, simulation)?;
     let column = |jets: &[Jet<1>]| DVector::from_iterator(2 * N, jets.iter().map(|j| derivatives(j)[0]));
     Ok(ModelDerivative {
         record,
@@ -369,79 +330,47 @@ fn seed<const N: usize, const K: usize>(x: &State<N>, first: usize) -> SMatrix<J
     SMatrix::from_fn(|i, c| seeded(x[(i, c)], (c * N + i).checked_sub(first).filter(|&k| k < K)))
 }
 
-/// One jet pass: the step from `start` to the impact at `record.t_impact`, with the inputs
-/// `first..first + K` seeded (input `2N` is the landing height).
+/// One jet pass: the step from `start`, landing at `landing_height`, simulated with the inputs
+/// `first..first + K` seeded (input `2N` is the landing height), and its record.
 fn jet_step<R, C, const N: usize, const M: usize, const NE: usize, const K: usize>(
     robot: &R,
     controller: &C,
     start: &State<N>,
     landing_height: f64,
     first: usize,
-    record: &StepRecord<N>,
-    integrator: &IntegratorConfig,
-) -> Result<JetEnds<N, K>, DerivativeError>
+    simulation: &SimConfig,
+) -> Result<(StepRecord<N>, JetEnds<N, K>), DerivativeError>
 where
     R: Robot<N, M, NE>,
     C: Controller<N, M, NE>,
 {
-    let height = seeded::<K>(landing_height, (2 * N).checked_sub(first).filter(|&k| k < K));
-    let mut flow = JetFlow::<R, C, M, NE> { robot, controller };
-    let integration = |error: OdeError<DerivativeError>| match error {
-        OdeError::System { error, .. } => error,
-        OdeError::NonFinite { t } | OdeError::StepTooSmall { t, .. } => DerivativeError::Integration { t },
+    let ground = StepHeights::new(vec![landing_height]).map_err(|_| DerivativeError::LandingHeight(landing_height))?;
+    let config = SimConfig { max_steps: 1, sample_interval: None, ..*simulation };
+    let (walk, pre_impact) = simulate_carrying(robot, controller, seed::<N, K>(start, first), &config, &ground);
+    let (record, x) = match (walk.outcome, walk.steps.first(), pre_impact) {
+        (Outcome::StepLimit { .. }, Some(record), Some(x)) => (*record, x),
+        (Outcome::ControllerFailed { error: ControlError::NotDifferentiable, .. }, ..) => return Err(DerivativeError::NotDifferentiable),
+        (outcome, ..) => return Err(DerivativeError::Step(outcome)),
     };
-    let t_end = record.t_impact - record.t_start;
-    let mut ode = DormandPrince::new(&mut flow, 0.0, seed::<N, K>(start, first), *integrator).map_err(integration)?;
-    // The last step ends on `t_end` itself; a gap of a few ulps is the end.
-    while t_end - ode.t() > 4.0 * f64::EPSILON * t_end {
-        ode.step(&mut flow, t_end).map_err(integration)?;
-    }
-    let (x, f) = (*ode.x(), *ode.derivative());
+    let t = record.t_impact;
+    let f = SwingPhase::new(robot, controller).derivative(t, &x).map_err(|error| DerivativeError::Flow { t, error })?;
+    let height = seeded::<K>(landing_height, (2 * N).checked_sub(first).filter(|&k| k < K));
     let (q, dq) = (x.column(0).into_owned(), x.column(1).into_owned());
     let foot = robot.swing_foot(&q)[1] - height;
     let speed = (robot.swing_foot_jacobian(&q.map(Real::value)) * dq.map(Real::value))[1];
     if speed.is_nan() || speed >= 0.0 {
         return Err(DerivativeError::Grazing { speed });
     }
-    // dt* = -dg / g', with no value part: the values stay where the integration ended.
+    // dt* = -dg / g', with no value part: the values stay where the simulation found the impact.
     let shift = (foot - foot.value()) * (-1.0 / speed);
     let x_minus = x + f * shift;
     let (q_minus, dq_minus) = (x_minus.column(0).into_owned(), x_minus.column(1).into_owned());
     let impact = impact_map(robot, &q_minus, &dq_minus, f64::INFINITY)?;
-    Ok(JetEnds {
+    let ends = JetEnds {
         pre_impact: x_minus.iter().copied().collect(),
         post_impact: impact.q_plus.iter().chain(impact.dq_plus.iter()).copied().collect(),
-        duration: shift + t_end,
+        duration: shift + (record.t_impact - record.t_start),
         step_length: robot.swing_foot(&q_minus)[0],
-    })
-}
-
-/// The closed-loop swing-phase flow on jets, from [`Controller::torque_and_acceleration_on`] or
-/// [`Controller::torque_on`] and the dynamics.
-struct JetFlow<'a, R, C, const M: usize, const NE: usize> {
-    robot: &'a R,
-    controller: &'a C,
-}
-
-impl<R, C, const N: usize, const M: usize, const NE: usize, const K: usize> OdeSystem<N, 2, Jet<K>> for JetFlow<'_, R, C, M, NE>
-where
-    R: Robot<N, M, NE>,
-    C: Controller<N, M, NE>,
-{
-    type Error = DerivativeError;
-
-    fn derivative(&mut self, t: f64, x: &SMatrix<Jet<K>, N, 2>) -> Result<SMatrix<Jet<K>, N, 2>, DerivativeError> {
-        let (q, dq) = (x.column(0).into_owned(), x.column(1).into_owned());
-        if let Some(closed_loop) = self.controller.torque_and_acceleration_on(t, &q, &dq) {
-            let (_, ddq) = closed_loop.map_err(|error| DerivativeError::Control { t, error })?;
-            return Ok(SMatrix::from_columns(&[dq, ddq]));
-        }
-        let u = self
-            .controller
-            .torque_on(t, &q, &dq)
-            .ok_or(DerivativeError::NotDifferentiable)?
-            .map_err(|error| DerivativeError::Control { t, error })?;
-        let ddq = forward_dynamics(self.robot, &q, &dq, &u).map_err(|error| DerivativeError::Dynamics { t, error })?;
-        Ok(SMatrix::from_columns(&[dq, ddq]))
-    }
+    };
+    Ok((record, ends))
 }

@@ -95,7 +95,7 @@ where
     /// Every term of the control law at `(q, dq)`, for states of any scalar (`f64`, or jets for
     /// the exact derivatives of the closed loop).
     pub fn terms<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Result<HzdTerms<N, M, T>, ControlError> {
-        self.combine(&self.ingredients(q, dq), q, dq).map(|(terms, _)| terms)
+        self.combine(self.ingredients(q, dq), q, dq).map(|(terms, _)| terms)
     }
 
     /// `(u, ddq)` at `(q, dq)`. On jets the values are the `f64` law's, and the derivatives
@@ -110,7 +110,12 @@ where
         }
         let jets = self.ingredients(q, dq);
         let dq_value = dq.map(|x| x.value());
-        let (values, solves) = self.combine(&jets.values(), &q.map(|x| x.value()), &dq_value)?;
+        let (q_value, plain) = (q.map(|x| x.value()), jets.values());
+        let plain_mass = plain.dynamics.mass_matrix;
+        let (values, solves) = self.combine(plain, &q_value, &dq_value)?;
+        // Factored again rather than kept: a factorization handed out of the law costs the f64
+        // law a copy of it at every evaluation, more than this one does.
+        let mass = SpdSolver::new(&plain_mass).ok_or_else(|| DynamicsError::SingularMassMatrix { q: q_value.iter().copied().collect() })?;
         let (u, ddq) = (values.u, values.ddq);
         let Gains { kp, kd } = self.gains;
         // The equations differentiated: their residuals' values (about zero, and `KD J dq`
@@ -124,13 +129,14 @@ where
         let second = SVector::<T, M>::from_fn(|i, _| -(jets.velocity_term[i] + lfh[i] * kd + jets.h[i] * kp))
             - product_by_constant(&jets.dh_dq, &ddq);
         // D ddq' = first + B u', J ddq' = second: u' from the decoupling matrix, then ddq'.
-        let free = solves.mass.solve(&first);
+        let free = mass.solve_carrying(&first);
         let du = constant_product(&solves.inverse, &(second - constant_product(&values.dh_dq, &free)));
         let dddq = free + constant_product(&solves.d_inv_b, &du);
         Ok((du.zip_map(&u, |d, v| d.with_value(v)), dddq.zip_map(&ddq, |d, v| d.with_value(v))))
     }
 
     /// The gait's and the flow's terms at `(q, dq)` that the law combines.
+    #[inline(always)]
     fn ingredients<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Ingredients<N, M, T> {
         let robot = self.robot;
         let gait = self.gait;
@@ -149,13 +155,14 @@ where
     }
 
     /// The law from its ingredients at `(q, dq)`, with the solves it made.
+    #[inline(always)]
     fn combine<T: Real>(
         &self,
-        ingredients: &Ingredients<N, M, T>,
+        ingredients: Ingredients<N, M, T>,
         q: &SVector<T, N>,
         dq: &SVector<T, N>,
     ) -> Result<(HzdTerms<N, M, T>, Solves<N, M, T>), ControlError> {
-        let Ingredients { s, h, dh_dq, velocity_term, dynamics: terms, input_matrix } = *ingredients;
+        let Ingredients { s, h, dh_dq, velocity_term, dynamics: terms, input_matrix } = ingredients;
         let values = |v: &SVector<T, N>| -> Vec<f64> { v.iter().map(|x| x.value()).collect() };
         let mass = SpdSolver::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: values(q) })?;
         let d_inv_b = mass.solve(&input_matrix);
@@ -178,7 +185,7 @@ where
         }
         let ddq = product(&d_inv_b, &u) + d_inv_f;
         let terms = HzdTerms { s, h, dh_dq, lfh, lglfh, lf2h, u_star, v, u, ddq, condition };
-        Ok((terms, Solves { mass, d_inv_b, inverse }))
+        Ok((terms, Solves { d_inv_b, inverse }))
     }
 }
 
@@ -214,7 +221,6 @@ impl<const N: usize, const M: usize, T: Real> Ingredients<N, M, T> {
 
 /// The solves the law made, kept to differentiate it.
 struct Solves<const N: usize, const M: usize, T> {
-    mass: SpdSolver<N, T>,
     d_inv_b: SMatrix<T, N, M>,
     /// `(L_g L_f h)^-1`.
     inverse: SMatrix<T, M, M>,
