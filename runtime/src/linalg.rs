@@ -189,14 +189,21 @@ fn ldlt<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<Fact
 /// intermediate's derivatives.
 #[inline]
 pub fn solve_spd<T: Real, const N: usize, const C: usize>(a: &SMatrix<T, N, N>, b: &SMatrix<T, N, C>) -> Option<SMatrix<T, N, C>> {
-    let finite = |x: &SMatrix<f64, N, C>| x.iter().all(|v| v.is_finite());
-    if T::DIRECTIONS == 0 {
-        let x = SpdSolver::new(a)?.solve(b);
-        return x.iter().all(|v| v.value().is_finite()).then_some(x);
+    if T::DIRECTIONS > 0 {
+        return solve_spd_through_values(a, b);
     }
+    let x = SpdSolver::new(a)?.solve(b);
+    x.iter().all(|v| v.value().is_finite()).then_some(x)
+}
+
+/// [`solve_spd`] on jets, kept apart so that the `f64` solve inlines as it would alone.
+fn solve_spd_through_values<T: Real, const N: usize, const C: usize>(
+    a: &SMatrix<T, N, N>,
+    b: &SMatrix<T, N, C>,
+) -> Option<SMatrix<T, N, C>> {
     let solver = SpdSolver::new(&a.map(|v| v.value()))?;
     let x = solver.solve(&b.map(|v| v.value()));
-    if !finite(&x) {
+    if !x.iter().all(|v| v.is_finite()) {
         return None;
     }
     // The residual's values (about zero) are not used; its derivatives are `dB - dA X`.
