@@ -23,8 +23,8 @@ pub enum DynamicsError {
     },
 }
 
-/// `ddq = D^-1 (B u - C dq - G)`, solved by the unrolled `LDL^T` factorization of `D`
-/// ([`crate::linalg::solve_spd`]); on any scalar, so that jets carry its derivatives.
+/// `ddq = D^-1 (B u - C dq - G)`, solved by [`crate::linalg::solve_spd`] (adjugates, one
+/// division deep, up to `6 x 6`); on any scalar, so that jets carry its derivatives.
 pub fn forward_dynamics<R, T: Real, const N: usize, const M: usize, const NE: usize>(
     robot: &R,
     q: &SVector<T, N>,

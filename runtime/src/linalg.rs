@@ -1,8 +1,8 @@
 //! Small fixed-size linear algebra on the hot path.
 //!
-//! nalgebra's general Cholesky costs about 80 ns on a 3 x 3 mass matrix; the adjugate (up to
-//! 3 x 3) and the unrolled `LDL^T` (above) of [`SpdSolver`] cost a few, which is most of the
-//! difference between a forward-dynamics call of 140 ns and one under 40.
+//! nalgebra's general Cholesky costs about 80 ns on a 3 x 3 mass matrix; the adjugates and
+//! the unrolled `LDL^T` of [`SpdSolver`] cost a few, which is most of the difference between
+//! a forward-dynamics call of 140 ns and one under 40.
 
 use crate::Real;
 use nalgebra::{SMatrix, SVector};
@@ -33,37 +33,62 @@ pub fn product_by_constant<T: Real, const R: usize, const K: usize, const C: usi
     SMatrix::from_fn(|i, j| (0..K).fold(T::zero(), |sum, k| sum + a[(i, k)] * x[(k, j)]))
 }
 
-/// A symmetric positive definite matrix made ready to solve with. Up to `3 x 3` it holds the
-/// adjugate and the determinant's reciprocal: one division, and the cofactors all independent
-/// of each other, where `LDL^T` takes one division per pivot, each waiting for the one before
-/// (on a three-link mass matrix that chain is most of the solve). A solve multiplies by the
-/// adjugate while the division is still running and scales by the reciprocal last, so the
-/// product is off the critical path. Larger matrices keep the unrolled `LDL^T` factors (no
-/// square roots).
+/// A symmetric positive definite matrix made ready to solve with, with as few divisions in
+/// sequence as its size allows: `LDL^T` takes one division per pivot, each waiting for the one
+/// before, and on a mass matrix that chain is most of the solve.
+///
+/// - Up to `3 x 3`: the adjugate and the determinant's reciprocal (one division, the
+///   cofactors independent of each other). A solve multiplies by the adjugate while the
+///   division is still running and scales by the reciprocal last.
+/// - `4 x 4` to `6 x 6`: the same on the leading `3 x 3` block `A` and on its Schur complement
+///   scaled by `det A` (`det A C - B^T adj(A) B`, no division), so that the two reciprocals
+///   run side by side, one division deep.
+/// - Larger: the unrolled `LDL^T` factors (no square roots).
+///
+/// The size alone decides which, so the factors share one layout and carry no tag: a solver of
+/// the small sizes is no larger than its adjugate and reciprocal (a larger enum of the three
+/// cost the three-link closed-loop law 4 % more instructions in copies).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpdSolver<const N: usize, T = f64> {
-    factors: Factors<N, T>,
+    /// Up to `3 x 3`, `adj(A)`. Blocks: `adj(A)` top left, the coupling `adj(A) B` top right
+    /// and `adj(S')` (`S' = det A C - B^T adj(A) B`) bottom right. `LDL^T`: `L` below the
+    /// diagonal.
+    factors: [[T; N]; N],
+    /// Up to `3 x 3`, `[1 / det A]`. Blocks: `[1 / det A, det A, 1 / det S']`. `LDL^T`: the
+    /// pivots' reciprocals.
+    scalars: [T; N],
 }
 
+/// The largest size a block's adjugate takes.
+const BLOCK: usize = 3;
+
+/// The adjugate of a symmetric block of up to `3 x 3` (its leading `size x size` used), its
+/// determinant and the determinant's reciprocal.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Factors<const N: usize, T> {
-    Adjugate { adjugate: SMatrix<T, N, N>, reciprocal: T },
-    Ldlt { l: [[T; N]; N], d_inv: [T; N] },
+struct Adjugate<T> {
+    adjugate: [[T; BLOCK]; BLOCK],
+    det: T,
+    reciprocal: T,
 }
 
 impl<const N: usize, T: Real> SpdSolver<N, T> {
     /// Prepares `a`; `None` when a pivot `d_j` of its `LDL^T` is not positive (so `a` is not
-    /// positive definite, or holds a NaN), relative to the size of `a`'s diagonal. Up to `3 x 3`
+    /// positive definite, or holds a NaN), relative to the size of `a`'s diagonal. Up to `6 x 6`
     /// the pivots are ratios of leading principal minors (Sylvester's criterion), checked
     /// without dividing.
     #[inline]
     pub fn new(a: &SMatrix<T, N, N>) -> Option<Self> {
         let tiny = f64::EPSILON * (0..N).map(|i| a[(i, i)].value().abs()).fold(0.0, f64::max);
-        let factors = match N {
-            1..=3 => small_adjugate(a, tiny)?,
-            _ => ldlt(a, tiny)?,
-        };
-        Some(Self { factors })
+        match N {
+            1..=BLOCK => {
+                let block = adjugate(|i, j| a[(i, j)], N, tiny)?;
+                let mut scalars = [T::zero(); N];
+                scalars[0] = block.reciprocal;
+                Some(Self { factors: std::array::from_fn(|i| std::array::from_fn(|j| block.adjugate[i][j])), scalars })
+            }
+            4..=6 => blocks(a, tiny),
+            _ => ldlt(a, tiny),
+        }
     }
 
     /// `A^-1 b`, column by column.
@@ -81,67 +106,85 @@ impl<const N: usize, T: Real> SpdSolver<N, T> {
     where
         S: Real + Mul<T, Output = S>,
     {
-        let (l, d_inv) = match &self.factors {
-            Factors::Adjugate { adjugate, reciprocal } => {
-                return SMatrix::from_fn(|i, j| (0..N).fold(S::zero(), |sum, k| sum + b[(k, j)] * adjugate[(i, k)]) * *reciprocal);
-            }
-            Factors::Ldlt { l, d_inv } => (l, d_inv),
-        };
-        let mut x = *b;
-        for c in 0..C {
-            // L y = b, then D z = y, then L^T x = z.
-            for i in 0..N {
-                let mut s = x[(i, c)];
-                for k in 0..i {
-                    s -= x[(k, c)] * l[i][k];
+        let Self { factors, scalars } = self;
+        match N {
+            1..=BLOCK => SMatrix::from_fn(|i, j| (0..N).fold(S::zero(), |sum, k| sum + b[(k, j)] * factors[i][k]) * scalars[0]),
+            4..=6 => {
+                let mut x = *b;
+                let m = N - BLOCK;
+                let (leading_reciprocal, det_leading, schur_reciprocal) = (scalars[0], scalars[1], scalars[2]);
+                for c in 0..C {
+                    // A x1 + B x2 = b1, B^T x1 + C x2 = b2: x2 = adj(S') (det A b2 - (adj(A) B)^T b1) / det S',
+                    // then x1 = (adj(A) b1 - adj(A) B x2) / det A.
+                    let b1: [S; BLOCK] = std::array::from_fn(|k| b[(k, c)]);
+                    let y: [S; BLOCK] = std::array::from_fn(|i| (0..BLOCK).fold(S::zero(), |sum, k| sum + b1[k] * factors[i][k]));
+                    let r: [S; BLOCK] = std::array::from_fn(|i| {
+                        if i >= m {
+                            return S::zero();
+                        }
+                        (0..BLOCK).fold(b[(BLOCK + i, c)] * det_leading, |sum, k| sum - b1[k] * factors[k][BLOCK + i])
+                    });
+                    for i in 0..m {
+                        x[(BLOCK + i, c)] = (0..m).fold(S::zero(), |sum, k| sum + r[k] * factors[BLOCK + i][BLOCK + k]) * schur_reciprocal;
+                    }
+                    for i in 0..BLOCK {
+                        x[(i, c)] = (0..m).fold(y[i], |sum, k| sum - x[(BLOCK + k, c)] * factors[i][BLOCK + k]) * leading_reciprocal;
+                    }
                 }
-                x[(i, c)] = s;
+                x
             }
-            for i in 0..N {
-                x[(i, c)] = x[(i, c)] * d_inv[i];
-            }
-            for i in (0..N).rev() {
-                let mut s = x[(i, c)];
-                for k in i + 1..N {
-                    s -= x[(k, c)] * l[k][i];
+            _ => {
+                let (l, d_inv) = (factors, scalars);
+                let mut x = *b;
+                for c in 0..C {
+                    // L y = b, then D z = y, then L^T x = z.
+                    for i in 0..N {
+                        let mut s = x[(i, c)];
+                        for k in 0..i {
+                            s -= x[(k, c)] * l[i][k];
+                        }
+                        x[(i, c)] = s;
+                    }
+                    for i in 0..N {
+                        x[(i, c)] = x[(i, c)] * d_inv[i];
+                    }
+                    for i in (0..N).rev() {
+                        let mut s = x[(i, c)];
+                        for k in i + 1..N {
+                            s -= x[(k, c)] * l[k][i];
+                        }
+                        x[(i, c)] = s;
+                    }
                 }
-                x[(i, c)] = s;
+                x
             }
         }
-        x
     }
 }
 
-/// The adjugate of `a` (`N <= 3`) and the reciprocal of its determinant, `None` unless every
-/// pivot `minor_j / minor_(j-1)` exceeds `tiny`.
+/// The adjugate of the symmetric `size x size` (`size <= 3`) matrix whose entries `entry`
+/// gives, `None` unless every pivot `minor_j / minor_(j-1)` exceeds `tiny`.
 #[inline]
-fn small_adjugate<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<Factors<N, T>> {
-    let positive = |minor: T, previous: T| {
-        let (minor, previous) = (minor.value(), previous.value());
-        minor > tiny * previous
-    };
-    let a00 = a[(0, 0)];
-    if !positive(a00, T::one()) {
+fn adjugate<T: Real>(entry: impl Fn(usize, usize) -> T, size: usize, tiny: f64) -> Option<Adjugate<T>> {
+    let positive = |minor: T, previous: T| minor.value() > tiny * previous.value();
+    let (zero, one) = (T::zero(), T::one());
+    let a00 = entry(0, 0);
+    if !positive(a00, one) {
         return None;
     }
-    if N == 1 {
-        return Some(Factors::Adjugate { adjugate: SMatrix::from_element(T::one()), reciprocal: T::one() / a00 });
+    let done = |adjugate, det: T| Some(Adjugate { adjugate, det, reciprocal: one / det });
+    if size == 1 {
+        return done([[one, zero, zero], [zero; BLOCK], [zero; BLOCK]], a00);
     }
-    let a01 = a[(0, 1)];
-    let a11 = a[(1, 1)];
+    let (a01, a11) = (entry(0, 1), entry(1, 1));
     let minor2 = a00 * a11 - a01 * a01;
     if !positive(minor2, a00) {
         return None;
     }
-    if N == 2 {
-        let adjugate = SMatrix::from_fn(|i, j| match (i, j) {
-            (0, 0) => a11,
-            (1, 1) => a00,
-            _ => -a01,
-        });
-        return Some(Factors::Adjugate { adjugate, reciprocal: T::one() / minor2 });
+    if size == 2 {
+        return done([[a11, -a01, zero], [-a01, a00, zero], [zero; BLOCK]], minor2);
     }
-    let (a02, a12, a22) = (a[(0, 2)], a[(1, 2)], a[(2, 2)]);
+    let (a02, a12, a22) = (entry(0, 2), entry(1, 2), entry(2, 2));
     let c00 = a11 * a22 - a12 * a12;
     let c01 = a02 * a12 - a01 * a22;
     let c02 = a01 * a12 - a02 * a11;
@@ -151,13 +194,38 @@ fn small_adjugate<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> O
     if !positive(det, minor2) {
         return None;
     }
-    let cofactors = [[c00, c01, c02], [c01, c11, c12], [c02, c12, minor2]];
-    Some(Factors::Adjugate { adjugate: SMatrix::from_fn(|i, j| cofactors[i][j]), reciprocal: T::one() / det })
+    done([[c00, c01, c02], [c01, c11, c12], [c02, c12, minor2]], det)
+}
+
+/// The block factors of a `4 x 4` to `6 x 6` `a`. The pivots past the leading block are those
+/// of the scaled Schur complement `S'` divided by `det A`, so its minors are checked against
+/// `tiny det A`.
+#[inline]
+fn blocks<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<SpdSolver<N, T>> {
+    let m = N - BLOCK;
+    let leading = adjugate(|i, j| a[(i, j)], BLOCK, tiny)?;
+    let mut factors = [[T::zero(); N]; N];
+    for (k, row) in factors.iter_mut().take(BLOCK).enumerate() {
+        row[..BLOCK].copy_from_slice(&leading.adjugate[k]);
+        for i in 0..m {
+            row[BLOCK + i] = (0..BLOCK).fold(T::zero(), |sum, j| sum + leading.adjugate[k][j] * a[(j, BLOCK + i)]);
+        }
+    }
+    let scaled_schur = |i: usize, j: usize| {
+        (0..BLOCK).fold(a[(BLOCK + i, BLOCK + j)] * leading.det, |sum, k| sum - a[(k, BLOCK + i)] * factors[k][BLOCK + j])
+    };
+    let schur = adjugate(scaled_schur, m, tiny * leading.det.value())?;
+    for i in 0..m {
+        factors[BLOCK + i][BLOCK..].copy_from_slice(&schur.adjugate[i][..m]);
+    }
+    let mut scalars = [T::zero(); N];
+    scalars[..3].copy_from_slice(&[leading.reciprocal, leading.det, schur.reciprocal]);
+    Some(SpdSolver { factors, scalars })
 }
 
 /// The unrolled `LDL^T` factors of `a`, `None` when a pivot is not above `tiny`.
 #[inline]
-fn ldlt<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<Factors<N, T>> {
+fn ldlt<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<SpdSolver<N, T>> {
     let mut l = [[T::zero(); N]; N];
     let mut d = [T::zero(); N];
     let mut d_inv = [T::zero(); N];
@@ -179,7 +247,7 @@ fn ldlt<T: Real, const N: usize>(a: &SMatrix<T, N, N>, tiny: f64) -> Option<Fact
             l[i][j] = s * d_inv[j];
         }
     }
-    Some(Factors::Ldlt { l, d_inv })
+    Some(SpdSolver { factors: l, scalars: d_inv })
 }
 
 /// Solves `A X = B` for symmetric positive definite `A`; `None` when `A` is not, or when the
@@ -357,6 +425,44 @@ mod tests {
         nan[(1, 2)] = f64::NAN;
         nan[(2, 1)] = f64::NAN;
         assert!(solve_spd(&nan, &SVector::<f64, 3>::new(1.0, 0.0, 0.0)).is_none());
+    }
+
+    /// `L diag(d) L^T` with a unit lower-triangular `L`: its `LDL^T` pivots are `d`.
+    fn with_pivots<const N: usize>(pivots: [f64; N], seed: u64) -> SMatrix<f64, N, N> {
+        let mixing = spd::<N>(seed);
+        let l = SMatrix::<f64, N, N>::from_fn(|i, j| match i.cmp(&j) {
+            std::cmp::Ordering::Greater => mixing[(i, j)],
+            std::cmp::Ordering::Equal => 1.0,
+            std::cmp::Ordering::Less => 0.0,
+        });
+        l * SMatrix::from_diagonal(&SVector::from(pivots)) * l.transpose()
+    }
+
+    fn refuses_each_pivot<const N: usize>() {
+        let b = SVector::<f64, N>::from_element(1.0);
+        for seed in 0..10 {
+            let positive = with_pivots([1.0; N], seed);
+            let x = solve_spd(&positive, &b).expect("positive pivots");
+            assert!((positive * x - b).amax() < 1e-10 * positive.amax() * (1.0 + x.amax()), "N = {N}, seed {seed}");
+            for bad in 0..N {
+                for value in [-0.5, -1e-6, f64::NAN] {
+                    let mut pivots = [1.0; N];
+                    pivots[bad] = value;
+                    let a = with_pivots(pivots, seed);
+                    assert!(solve_spd(&a, &b).is_none(), "N = {N}, seed {seed}: pivot {bad} = {value} accepted");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_pivot_of_every_size_is_checked_in_blocks_and_in_ldlt() {
+        refuses_each_pivot::<2>();
+        refuses_each_pivot::<3>();
+        refuses_each_pivot::<4>();
+        refuses_each_pivot::<5>();
+        refuses_each_pivot::<6>();
+        refuses_each_pivot::<7>();
     }
 
     #[test]

@@ -134,8 +134,10 @@ impl<const K: usize> Div for Jet<K> {
     type Output = Self;
     #[inline(always)]
     fn div(self, rhs: Self) -> Self {
+        // The value by division, not by the reciprocal the derivatives use, so that it is
+        // the f64 quotient to the bit (`a * (1 / b)` is not, at some `a, b`).
         let inverse = 1.0 / rhs.re;
-        let re = self.re * inverse;
+        let re = self.re / rhs.re;
         Self { re, eps: self.combine(inverse, rhs, -re * inverse) }
     }
 }
@@ -178,7 +180,7 @@ impl<const K: usize> Div<f64> for Jet<K> {
     #[inline(always)]
     fn div(self, rhs: f64) -> Self {
         let inverse = 1.0 / rhs;
-        self.chain(self.re * inverse, inverse)
+        self.chain(self.re / rhs, inverse)
     }
 }
 
@@ -672,5 +674,18 @@ mod tests {
         assert_eq!(RealField::copysign(a, -b).re, -1.0);
         assert!(!Jet::<1>::new(1.0, [f64::NAN]).is_finite(), "a NaN derivative is not finite");
         assert!(Jet::<1>::new(-1.0, [0.0]).try_sqrt().is_none());
+    }
+
+    #[test]
+    fn a_quotient_s_value_is_the_f64_quotient_to_the_bit() {
+        // `a * (1 / b)` differs from `a / b` in the last bit for many of these pairs.
+        let mut differ = 0;
+        for i in 1..200 {
+            let (a, b) = (0.1 * i as f64 + 0.013, 3.0 + 0.37 * i as f64);
+            differ += usize::from(a * (1.0 / b) != a / b);
+            assert_eq!((Jet::<1>::new(a, [1.0]) / Jet::<1>::new(b, [2.0])).re, a / b);
+            assert_eq!((Jet::<1>::new(a, [1.0]) / b).re, a / b);
+        }
+        assert!(differ > 0, "the pairs do not tell division from the reciprocal's product");
     }
 }
