@@ -279,6 +279,65 @@ fn solve_spd_through_values<T: Real, const N: usize, const C: usize>(
     Some(dx.zip_map(&x, |d, v| d.with_value(v)))
 }
 
+/// The inverse of a general square `a` (the decoupling matrix), `None` when it is singular or
+/// not finite. Up to `4 x 4` it is the adjugate times the determinant's reciprocal: the
+/// `4 x 4` one from the twelve `2 x 2` minors of its top and bottom row pairs (Laplace's
+/// expansion), each used three times, about 80 multiplications where nalgebra's cofactor formula
+/// takes about 200 and on RABBIT's walking step was a tenth of the time. Larger: nalgebra's LU.
+#[inline]
+pub fn inverse<T: Real, const N: usize>(a: &SMatrix<T, N, N>) -> Option<SMatrix<T, N, N>> {
+    let m = |i: usize, j: usize| a[(i, j)];
+    let (adjugate, det) = match N {
+        1 => (SMatrix::from_element(T::one()), m(0, 0)),
+        2 => (SMatrix::from_fn(|i, j| [[m(1, 1), -m(0, 1)], [-m(1, 0), m(0, 0)]][i][j]), m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0)),
+        3 => {
+            let cofactor = |i: usize, j: usize| {
+                let (r0, r1, c0, c1) = ((i + 1) % 3, (i + 2) % 3, (j + 1) % 3, (j + 2) % 3);
+                m(r0, c0) * m(r1, c1) - m(r0, c1) * m(r1, c0)
+            };
+            let det = m(0, 0) * cofactor(0, 0) + m(0, 1) * cofactor(0, 1) + m(0, 2) * cofactor(0, 2);
+            (SMatrix::from_fn(|i, j| cofactor(j, i)), det)
+        }
+        4 => {
+            // `s[k]`: the minors of rows 0 and 1 on the column pairs `PAIRS[k]`, `c[k]` those of
+            // rows 2 and 3; the determinant pairs each with its complement.
+            const PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+            let minor = |r: usize, (j, k): (usize, usize)| m(r, j) * m(r + 1, k) - m(r, k) * m(r + 1, j);
+            let s = PAIRS.map(|p| minor(0, p));
+            let c = PAIRS.map(|p| minor(2, p));
+            let det = s[0] * c[5] - s[1] * c[4] + s[2] * c[3] + s[3] * c[2] - s[4] * c[1] + s[5] * c[0];
+            // Entry (i, j) is the cofactor of a(j, i), expanded along the row of j's pair that
+            // remains, with the other pair's minors.
+            #[rustfmt::skip]
+            let adjugate = SMatrix::from_row_slice(&[
+                m(1, 1) * c[5] - m(1, 2) * c[4] + m(1, 3) * c[3],
+                -m(0, 1) * c[5] + m(0, 2) * c[4] - m(0, 3) * c[3],
+                m(3, 1) * s[5] - m(3, 2) * s[4] + m(3, 3) * s[3],
+                -m(2, 1) * s[5] + m(2, 2) * s[4] - m(2, 3) * s[3],
+                -m(1, 0) * c[5] + m(1, 2) * c[2] - m(1, 3) * c[1],
+                m(0, 0) * c[5] - m(0, 2) * c[2] + m(0, 3) * c[1],
+                -m(3, 0) * s[5] + m(3, 2) * s[2] - m(3, 3) * s[1],
+                m(2, 0) * s[5] - m(2, 2) * s[2] + m(2, 3) * s[1],
+                m(1, 0) * c[4] - m(1, 1) * c[2] + m(1, 3) * c[0],
+                -m(0, 0) * c[4] + m(0, 1) * c[2] - m(0, 3) * c[0],
+                m(3, 0) * s[4] - m(3, 1) * s[2] + m(3, 3) * s[0],
+                -m(2, 0) * s[4] + m(2, 1) * s[2] - m(2, 3) * s[0],
+                -m(1, 0) * c[3] + m(1, 1) * c[1] - m(1, 2) * c[0],
+                m(0, 0) * c[3] - m(0, 1) * c[1] + m(0, 2) * c[0],
+                -m(3, 0) * s[3] + m(3, 1) * s[1] - m(3, 2) * s[0],
+                m(2, 0) * s[3] - m(2, 1) * s[1] + m(2, 2) * s[0],
+            ]);
+            (adjugate, det)
+        }
+        _ => return a.try_inverse().filter(|inverse| inverse.iter().all(|x| x.value().is_finite())),
+    };
+    let value = det.value();
+    if value == 0.0 || !value.is_finite() {
+        return None;
+    }
+    Some(adjugate * (T::one() / det))
+}
+
 /// Solves `A x = b` for a general square `A` by Gaussian elimination with partial pivoting
 /// (nalgebra's LU needs dimensions known to typenum, which const-generic code cannot name);
 /// `None` when a pivot vanishes or the solution is not finite.
@@ -358,6 +417,53 @@ mod tests {
         assert!((solved - x).norm() < 1e-14);
         let singular = SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 4.0);
         assert!(super::solve_general(&singular, &SVector::<f64, 2>::new(1.0, 0.0)).is_none());
+    }
+
+    /// A seeded general (non-symmetric) matrix, diagonally weighted so that it is regular.
+    fn general<const N: usize>(seed: u64) -> SMatrix<f64, N, N> {
+        let mut state = seed.wrapping_add(17);
+        SMatrix::from_fn(|i, j| {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5 + if i == j { 0.8 } else { 0.0 }
+        })
+    }
+
+    fn inverts<const N: usize>() {
+        for seed in 0..50 {
+            let a = general::<N>(seed);
+            let inverse = super::inverse(&a).expect("regular");
+            let lu = nalgebra::DMatrix::from_column_slice(N, N, a.as_slice()).lu().try_inverse().expect("regular");
+            let scale = lu.amax();
+            assert!(
+                (nalgebra::DMatrix::from_column_slice(N, N, inverse.as_slice()) - &lu).amax() < 1e-13 * scale,
+                "N = {N}, seed {seed}: against LU"
+            );
+            assert!((a * inverse - SMatrix::<f64, N, N>::identity()).amax() < 1e-13 * scale * a.amax(), "N = {N}, seed {seed}");
+            // A zero row makes every expansion exactly zero; a NaN makes it not finite.
+            for bad in [0.0, f64::NAN] {
+                let mut singular = a;
+                singular.row_mut(seed as usize % N).fill(bad);
+                assert!(super::inverse(&singular).is_none(), "N = {N}, seed {seed}: row of {bad} accepted");
+            }
+        }
+        // On jets: d(A^-1) = -A^-1 dA A^-1.
+        let (a, da) = (general::<N>(3), general::<N>(4));
+        let jets = SMatrix::<Jet<1>, N, N>::from_fn(|i, j| Jet::new(a[(i, j)], [da[(i, j)]]));
+        let inverse = super::inverse(&jets).expect("regular");
+        let plain = super::inverse(&a).expect("regular");
+        let expected = -plain * da * plain;
+        assert!((inverse.map(|x| x.eps[0]) - expected).amax() < 1e-12 * expected.amax(), "N = {N}: derivative");
+        assert!((inverse.map(|x| x.re) - plain).amax() == 0.0, "N = {N}: the values are the f64 inverse");
+    }
+
+    #[test]
+    fn general_inverses_equal_lu_s_and_singular_ones_are_refused() {
+        inverts::<1>();
+        inverts::<2>();
+        inverts::<3>();
+        inverts::<4>();
+        inverts::<5>();
+        inverts::<6>();
     }
 
     #[test]

@@ -1,12 +1,14 @@
 //! A constrained NLP solver for small dense problems: SQP with a damped BFGS Hessian, an L1
 //! merit function with backtracking, and each QP subproblem solved by a dense dual active-set
 //! method (Goldfarb-Idnani); when that finds the linearization inconsistent, the elastic form
-//! (always feasible) by the same method while it needs few slacks, else by clarabel, which
-//! takes the plain QP too if the active-set method stalls.
+//! (always feasible) by the same method while it needs few slacks, else by an interior point
+//! that eliminates the slacks ([`elastic`]); clarabel is behind both, and takes the plain QP
+//! if the active-set method stalls.
 //!
 //! The problem supplies values and exact derivatives ([`Nlp`]); gait design builds one.
 
 mod active_set;
+mod elastic;
 mod qp;
 mod sqp;
 

@@ -7,7 +7,7 @@ use crate::DynamicsTerms;
 use crate::Real;
 use crate::controller::{Actuation, ControlError, Controller};
 use crate::dynamics::DynamicsError;
-use crate::linalg::{SpdSolver, constant_product, product, product_by_constant};
+use crate::linalg::{SpdSolver, constant_product, inverse, product, product_by_constant};
 use nalgebra::{SMatrix, SVector};
 
 /// PD gains of the output dynamics `y'' = -KD y' - KP y`.
@@ -171,7 +171,7 @@ where
         let lglfh = product(&dh_dq, &d_inv_b);
         let lf2h = product(&dh_dq, &d_inv_f) + velocity_term;
         let singular = |condition: f64| ControlError::SingularDecoupling { condition, q: values(q), dq: values(dq) };
-        let inverse = lglfh.try_inverse().ok_or_else(|| singular(f64::INFINITY))?;
+        let inverse = inverse(&lglfh).ok_or_else(|| singular(f64::INFINITY))?;
         let condition = norm1(&lglfh) * norm1(&inverse);
         if !condition.is_finite() || condition > self.max_condition {
             return Err(singular(condition));

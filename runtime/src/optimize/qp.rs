@@ -1,9 +1,11 @@
 //! The SQP subproblem, assembled once as a dense QP ([`Dense`]) and solved by the dense
 //! active-set method ([`active_set`]), which is exact and takes about a twentieth of an
-//! interior-point solve's instructions at this size; by clarabel, on the same QP, should the
-//! active-set method stall.
+//! interior-point solve's instructions at this size. An elastic form with many slacks goes to
+//! the interior point that eliminates them ([`super::elastic`]); clarabel takes the QP should
+//! those fail or the active-set method stall.
 
 use super::active_set::{self, ActiveSetError, Solution};
+use super::elastic::{ElasticError, ElasticQp};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
@@ -38,14 +40,14 @@ const QP_MAX_ITERATIONS: u32 = 200;
 /// from the l1 form's (`rho`) by a relative `1e-6 s`.
 const ELASTIC_CURVATURE: f64 = 1e-6;
 
-/// The elastic form's solves by the active-set method before clarabel takes it: a QP whose
-/// step violates many rows `d = 0` satisfies (a design's first steps, with a small penalty)
-/// finds their slacks a few at a time, each round a larger dense QP, where clarabel solves
-/// the full elastic form at once.
+/// The elastic form's solves by the active-set method before the interior point takes it: a
+/// QP whose step violates many rows `d = 0` satisfies (a design's first steps, with a small
+/// penalty) finds their slacks a few at a time, each round a larger dense QP, where the
+/// interior point solves the full elastic form at once.
 const SLACK_ROUNDS: usize = 2;
 
 /// The most slacks, per step variable, the active-set method carries: its dense QP costs the
-/// cube of its size, where clarabel's sparse one grows with the rows. (A RABBIT design's
+/// cube of its size, where the interior point's work grows with the rows only linearly. (A RABBIT design's
 /// elastic QPs start with up to 200 slacks on 18 variables and took twice as long densely;
 /// the three-link's that succeed start with 4 to 12 on 8.)
 const MAX_SLACKS_PER_VARIABLE: usize = 2;
@@ -128,11 +130,11 @@ pub(crate) fn solve(
     let screened = Subproblem { hessian, gradient, c, jc, h, jh, kept: &candidates, trust };
     let mut elastic = match screened.assemble(None).active_set() {
         Ok(solution) => return Ok(screened.step(&solution)),
-        Err(ActiveSetError::Infeasible) => match screened.elastic_active_set(rho) {
+        Err(ActiveSetError::Infeasible) => match screened.elastic_active_set(rho).or_else(|_| screened.elastic_interior_point(rho)) {
             Ok(step) => return Ok(step),
             Err(_) => Some(rho),
         },
-        // (Degenerate, or a Hessian clarabel may still take: the interior-point path decides.)
+        // (Degenerate, or a Hessian clarabel may still take: clarabel decides.)
         Err(ActiveSetError::NotPositiveDefinite | ActiveSetError::Stalled) => None,
     };
     // Constraint generation: start from those active or violated now, add whichever the step
@@ -147,6 +149,9 @@ pub(crate) fn solve(
             // Inconsistent linearizations, or an interior-point iteration that stalled: from
             // here on, the elastic form (its slacks make it feasible and better conditioned).
             Err(QpError::Inconsistent | QpError::Solver { .. }) if elastic.is_none() => {
+                if let Ok(step) = screened.elastic_interior_point(rho) {
+                    return Ok(step);
+                }
                 elastic = Some(rho);
                 subproblem.step(&elastic_form(elastic).interior_point()?)
             }
@@ -247,7 +252,7 @@ impl Subproblem<'_> {
     /// make it feasible. A slack left out is right to be (zero, with its bound's multiplier
     /// `rho - k u >= 0`, `k` its coefficient and `u` its row's multiplier) unless `k u > rho`;
     /// those join and it is solved again, so the step is the full elastic QP's. It gives up
-    /// (for clarabel) after [`SLACK_ROUNDS`] or past [`MAX_SLACKS_PER_VARIABLE`].
+    /// (for the interior point) after [`SLACK_ROUNDS`] or past [`MAX_SLACKS_PER_VARIABLE`].
     fn elastic_active_set(&self, rho: f64) -> Result<QpStep, ActiveSetError> {
         let me = self.c.len();
         let mut slacks: Vec<Slack> = (0..me).filter(|&i| self.c[i] != 0.0).map(|i| (i, -self.c[i].signum())).collect();
@@ -268,6 +273,48 @@ impl Subproblem<'_> {
             slacks.extend(missing);
         }
         Err(ActiveSetError::Stalled)
+    }
+
+    /// The elastic form by the interior point that eliminates the slacks ([`ElasticQp`]), on
+    /// every row kept at once (its cost grows with the rows only linearly). An equality's
+    /// elastic pair `c + Jc d = p - n` is the two rows `c + Jc d + n >= 0` and
+    /// `-(c + Jc d) + p >= 0` (at the minimum one of `p`, `n` is zero), and its multiplier the
+    /// difference of theirs.
+    fn elastic_interior_point(&self, rho: f64) -> Result<QpStep, ElasticError> {
+        let (n, me) = (self.gradient.len(), self.c.len());
+        let m = 2 * me + self.kept.len();
+        let mut rows = DMatrix::zeros(m, n);
+        let mut offsets = DVector::zeros(m);
+        for j in 0..me {
+            rows.row_mut(2 * j).copy_from(&self.jc.row(j));
+            rows.row_mut(2 * j + 1).copy_from(&-self.jc.row(j));
+            offsets[2 * j] = self.c[j];
+            offsets[2 * j + 1] = -self.c[j];
+        }
+        for (k, &i) in self.kept.iter().enumerate() {
+            rows.row_mut(2 * me + k).copy_from(&self.jh.row(i));
+            offsets[2 * me + k] = self.h[i];
+        }
+        let qp = ElasticQp {
+            hessian: self.hessian,
+            gradient: self.gradient,
+            rows,
+            offsets,
+            penalty: rho,
+            curvature: ELASTIC_CURVATURE * rho,
+            trust: self.trust,
+        };
+        let solution = qp.solve()?;
+        let u = &solution.multipliers;
+        let mut inequality_multipliers = DVector::zeros(self.h.len());
+        for (k, &i) in self.kept.iter().enumerate() {
+            inequality_multipliers[i] = u[2 * me + k];
+        }
+        Ok(QpStep {
+            step: solution.step,
+            equality_multipliers: DVector::from_fn(me, |j, _| u[2 * j] - u[2 * j + 1]),
+            inequality_multipliers,
+        })
     }
 
     /// The step and the original rows' multipliers from a solution of [`Self::assemble`]'s QP.
@@ -415,6 +462,46 @@ mod tests {
         }
         assert!(active_rows > 20, "inequalities are active, so the comparison means something");
         assert!(inconsistent > 0 && inconsistent < 13, "both outcomes seen, mostly solved: {inconsistent} of 39 inconsistent");
+    }
+
+    /// The elastic form by the slack-eliminating interior point against the exact solution of
+    /// the same elastic QP with every slack (the dense active-set method), on seeds whose
+    /// linearizations are inconsistent and on ones where they are not (the elastic QP is then
+    /// still a QP, with every slack zero), with the box active or not.
+    #[test]
+    fn the_structured_elastic_interior_point_is_the_exact_elastic_step() {
+        let mut inconsistent = 0;
+        for seed in 1..40 {
+            let (hessian, gradient, c, jc, h, jh) = problem(seed);
+            let trust = [0.02, 0.2, 5.0][seed as usize % 3];
+            let all: Vec<usize> = (0..h.len()).collect();
+            let full = Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust };
+            inconsistent += usize::from(full.assemble(None).active_set().is_err());
+            let every = full.every_slack();
+            let rho = 10.0;
+            let exact = full.assemble(Some(super::Elastic { rho, slacks: &every })).active_set().expect("the elastic QP is feasible");
+            let exact = full.step(&exact);
+            let step = full.elastic_interior_point(rho).expect("converges");
+            let scale = 1.0 + exact.step.amax();
+            let eps = super::ELASTIC_CURVATURE * rho;
+            let phi = |v: f64| rho * v + 0.5 * eps * v * v;
+            let merit = |d: &DVector<f64>| {
+                let r = &h + &jh * d;
+                let e = &c + &jc * d;
+                0.5 * d.dot(&(&hessian * d))
+                    + gradient.dot(d)
+                    + r.iter().map(|&x| phi((-x).max(0.0))).sum::<f64>()
+                    + e.iter().map(|&x| phi(x.abs())).sum::<f64>()
+            };
+            // The elastic objective with each slack at its least (`max(0, -row)`) is the l1-like
+            // merit both minimize: no worse than the exact solution's, to rounding.
+            assert!(merit(&step.step) <= merit(&exact.step) + 1e-14 * (1.0 + merit(&exact.step).abs()), "seed {seed}: merit");
+            assert!((&step.step - &exact.step).amax() < 1e-8 * scale, "seed {seed}: {} vs {}", step.step, exact.step);
+            let multipliers = 1.0 + rho;
+            assert!((&step.equality_multipliers - &exact.equality_multipliers).amax() < 1e-7 * multipliers, "seed {seed}");
+            assert!((&step.inequality_multipliers - &exact.inequality_multipliers).amax() < 1e-7 * multipliers, "seed {seed}");
+        }
+        assert!(inconsistent > 0 && inconsistent < 39, "both kinds of subproblem seen: {inconsistent} of 39 inconsistent");
     }
 
     /// Linearizations no step satisfies: the active-set method says so, and the elastic form
