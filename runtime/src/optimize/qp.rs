@@ -504,6 +504,18 @@ mod tests {
         assert!(inconsistent > 0 && inconsistent < 39, "both kinds of subproblem seen: {inconsistent} of 39 inconsistent");
     }
 
+    /// A NaN among the rows ends the interior point with an error (clarabel then reports the
+    /// subproblem), not with a step.
+    #[test]
+    fn the_elastic_interior_point_refuses_a_nan_row() {
+        let (hessian, gradient, c, jc, mut h, jh) = problem(3);
+        h[7] = f64::NAN;
+        let all: Vec<usize> = (0..h.len()).collect();
+        let full = Subproblem { hessian: &hessian, gradient: &gradient, c: &c, jc: &jc, h: &h, jh: &jh, kept: &all, trust: 0.2 };
+        assert!(full.elastic_interior_point(10.0).is_err());
+        assert!(solve(&hessian, &gradient, &c, &jc, &h, &jh, 10.0, 0.2).is_err(), "the whole QP fails loudly too");
+    }
+
     /// Linearizations no step satisfies: the active-set method says so, and the elastic form
     /// gives the step that violates them least.
     #[test]
