@@ -7,7 +7,7 @@
 //! their multipliers are eliminated row by row, which leaves `B + A' Gamma A` plus the box's
 //! diagonal, one dense Cholesky factorization per iteration.
 //!
-//! The problem: `min 1/2 d'Bd + g'd + sum_i (rho_i v_i + eps_i/2 v_i^2)` subject to
+//! The problem: `min 1/2 d'Bd + g'd + sum_i (rho v_i + eps/2 v_i^2)` subject to
 //! `a_i'd + beta_i + v_i >= 0`, `v_i >= 0` and `|d_j| <= trust`. It is always feasible and, with
 //! the box, bounded; strictly convex when `B` is positive definite.
 
@@ -87,7 +87,7 @@ impl ElasticQp<'_> {
     /// has its slack scaled so too, and so its penalties by `k` and `k^2`), so that the
     /// iteration treats rows of different units alike; the multipliers are returned unscaled.
     pub(crate) fn solve(&self) -> Result<ElasticSolution, ElasticError> {
-        let (m, n) = self.rows.shape();
+        let m = self.rows.nrows();
         let scale = DVector::from_fn(m, |i, _| {
             let largest = self.rows.row(i).amax();
             if largest > 0.0 { largest } else { 1.0 }
@@ -100,7 +100,7 @@ impl ElasticQp<'_> {
         let penalty = scale.map(|k| self.penalty * k);
         let curvature = scale.map(|k| self.curvature * k * k);
         let scaled = Scaled { qp: self, rows, offsets, penalty, curvature };
-        let solution = scaled.interior_point(m, n)?;
+        let solution = scaled.interior_point()?;
         Ok(ElasticSolution { step: solution.d, multipliers: solution.u.component_div(&scale) })
     }
 }
@@ -115,7 +115,8 @@ struct Scaled<'q, 'a> {
 }
 
 impl Scaled<'_, '_> {
-    fn interior_point(&self, m: usize, n: usize) -> Result<Point, ElasticError> {
+    fn interior_point(&self) -> Result<Point, ElasticError> {
+        let (m, n) = self.rows.shape();
         let trust = self.qp.trust;
         // A start with every row held (`s - beta - v = 0`) and every slack positive, `d` at the
         // box's centre, the multipliers inside their ranges and the products balanced.
