@@ -185,7 +185,10 @@ where
     let zeta_star = -v_zero_minus / (-delta_zero_sq + 1.0);
     let (exists, zeta_plus) = match zeta_minus {
         None => {
-            let exists = zeta_star.value() > 0.0 && (delta_zero_sq * zeta_star).value() > v_zero_max.value();
+            // (With delta_zero^2 = 1, as when the impact leaves the phase rate as it was, zeta*
+            // is infinite or NaN: there is no isolated orbit.)
+            let exists =
+                zeta_star.value().is_finite() && zeta_star.value() > 0.0 && (delta_zero_sq * zeta_star).value() > v_zero_max.value();
             (exists, if exists { delta_zero_sq * zeta_star } else { T::zero() })
         }
         Some(z) => ((delta_zero_sq * z).value() > v_zero_max.value() && z.value() > 0.0, delta_zero_sq * z),

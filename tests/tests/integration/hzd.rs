@@ -253,3 +253,18 @@ fn the_closed_loop_on_jets_has_the_f64_values_and_the_central_differences_deriva
         }
     }
 }
+
+/// Every output held at zero on a symmetric step: the legs coincide, so the impact leaves the
+/// phase rate as it was (`delta_zero^2 = 1`) and the potential's change over the step is
+/// rounding. `zeta*` is then infinite or NaN, and the answer must be "no periodic orbit", not a
+/// phase rate of infinity (which reached the torque solve as a singular system).
+#[test]
+fn an_impact_that_keeps_the_phase_rate_has_no_isolated_orbit() {
+    let robot = ThreeLink::default();
+    let gait = Gait { alpha: vec![Vector2::zeros(); 5], theta_plus: 0.186, theta_minus: -0.186 };
+    let zd = analyze_zero_dynamics(&robot, &gait, DEFAULT_NODES).expect("the zero dynamics are defined");
+    assert_eq!(zd.delta_zero_sq, 1.0, "the impact changes nothing when the feet coincide");
+    assert!(!zd.zeta_star.is_finite() || zd.zeta_star.abs() > 1e12, "zeta* = {}", zd.zeta_star);
+    assert!(!zd.exists && !zd.stable);
+    assert!(zd.period.is_none() && zd.cost.is_none());
+}
