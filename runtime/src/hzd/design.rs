@@ -225,7 +225,8 @@ where
     }
 
     fn margin(&self, constraint: Constraint, value: f64) -> Margin {
-        Margin { constraint, name: constraint.name(self.problem), family: constraint.family(self.problem), value }
+        let family = constraint.family(self.problem);
+        Margin { constraint, name: constraint.name_in(family.clone()), family, value }
     }
 
     /// `J` at `x`.
@@ -397,7 +398,15 @@ where
             let s = s.value().clamp(1e-4, 1.0 - 1e-4);
             let bump = 4.0 * s * (1.0 - s);
             let height = self.robot.swing_foot(&surface.configuration(surface.gait.phase_at(s)))[1];
-            (height - peak * bump.powf(power)) / bump
+            // (`powf` was a tenth of this margin's cost; the usual powers are exact products.)
+            let lift = if power == 2.0 {
+                bump * bump
+            } else if power == 1.0 {
+                bump
+            } else {
+                bump.powf(power)
+            };
+            (height - peak * lift) / bump
         };
         for k in 0..CLEARANCE_PIECES {
             let (a, b) = piece(k);

@@ -212,7 +212,11 @@ impl Constraint {
 
     /// Its full name, as in "torque 1 <= max at node 7".
     pub fn name(self, problem: &GaitProblem) -> String {
-        let family = self.family(problem);
+        self.name_in(self.family(problem))
+    }
+
+    /// Its full name, given its family's ([`Self::family`]).
+    pub fn name_in(self, family: String) -> String {
         match self.place() {
             Some(Place::Node(k)) => format!("{family} at node {k}"),
             Some(Place::Piece(k)) => format!("{family}, piece {k}"),
