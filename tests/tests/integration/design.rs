@@ -177,7 +177,7 @@ fn exact_design_derivatives_match_central_differences() {
     // no curve is flat (the guess holds RABBIT's stance knee constant, where the minimum over
     // an interval has no derivative). Central differences with h = 1e-5 are accurate to about
     // 1e-8 relative (RABBIT's cost there is of order 1e6, so a smaller h loses digits to
-    // rounding); a minimum over an interval is differenced through the golden search's
+    // rounding); a minimum over an interval is differenced through the search's
     // minimizer, which moves between x + h and x - h, so those agree less closely.
     let initial = paper_guess();
     let problem = biped_tests::three_link_problem(0.8);

@@ -140,7 +140,7 @@ fn brent(f: impl Fn(f64) -> f64, (mut lo, mut hi): (f64, f64), (x0, f0): (f64, f
 /// Where on `[a, b]` the scalar Bezier polynomial with control points `points` (on `[0, 1]`) is
 /// smallest, and its value there. Its control points on `[a, b]` (two de Casteljau splits)
 /// bound it from below: when none lies below the smaller end value, that end is the minimum,
-/// which is the usual case between nearby nodes; otherwise golden-section search.
+/// which is the usual case between nearby nodes; otherwise [`interval_minimum`]'s search.
 pub(super) fn polynomial_minimum(points: &[f64], a: f64, b: f64) -> (f64, f64) {
     let n = points.len() - 1;
     let piece = restrict(points, a, b);
