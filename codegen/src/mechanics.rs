@@ -119,6 +119,12 @@ impl Mechanics {
         self.hip.as_deref().unwrap_or(&self.center_of_mass)
     }
 
+    /// `B`'s rows as numbers when every entry is one (it depends on neither `q` nor a
+    /// parameter).
+    pub fn constant_input_matrix(&self) -> Option<Vec<Vec<f64>>> {
+        self.input_matrix.iter().map(|row| row.iter().map(|p| self.pool.as_constant(p)).collect()).collect()
+    }
+
     /// Number of actuators.
     pub fn actuators(&self) -> usize {
         self.input_matrix.first().map_or(0, Vec::len)

@@ -226,6 +226,10 @@ macro_rules! generated_robot {
                 $generated::input_matrix(&self.constants, q)
             }
 
+            fn constant_input_matrix(&self) -> Option<$crate::__private::SMatrix<f64, { $generated::DOF }, { $generated::ACTUATORS }>> {
+                $generated::CONSTANT_INPUT_MATRIX.map(|rows| $crate::__private::SMatrix::from_fn(|i, j| rows[i][j]))
+            }
+
             #[inline]
             fn dynamics_terms<T: $crate::__private::Real>(
                 &self,

@@ -11,6 +11,7 @@ mod controller;
 pub mod design;
 mod gain_search;
 mod gait;
+mod phase_solve;
 pub mod poincare;
 mod slope_sensitivity;
 mod surface;

@@ -48,6 +48,13 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     /// The input matrix `B(q)`.
     fn input_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, M>;
 
+    /// `B` when it is the same at every `q` (actuators at relative angles, as in most robots),
+    /// which lets the HZD law solve for one acceleration instead of inverting its decoupling
+    /// matrix; `None` (the default) when it varies or is not known to be constant.
+    fn constant_input_matrix(&self) -> Option<SMatrix<f64, N, M>> {
+        None
+    }
+
     /// `D`, `C dq` and `G` together; generated models share their subexpressions.
     fn dynamics_terms<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> DynamicsTerms<N, T> {
         DynamicsTerms {

@@ -89,6 +89,15 @@ pub fn walking_gait() -> biped_runtime::hzd::Gait<2> {
     biped_runtime::hzd::impact_invariant_gait(&biped_model::three_link::ThreeLink::default(), &draft).expect("the gait completes")
 }
 
+/// RABBIT's gait as `model/problems/rabbit.toml` designs it.
+pub fn rabbit_gait() -> biped_runtime::hzd::Gait<4> {
+    let p = biped::Problem::for_built_in("rabbit").expect("the problem file");
+    let initial = p.initial.start().expect("the guess");
+    biped_runtime::hzd::design::design_gait(&biped_model::rabbit::Rabbit::default(), &p.problem, &initial, &Default::default())
+        .expect("designs")
+        .gait
+}
+
 /// The paper's initial guess (section VIII.B.4), as `model/problems/three_link.toml` gives
 /// it: coefficients 2-4 of the q2 and q3 rows, `q1- = -20 deg` and the phase rate
 /// `dq1- = -210 deg/s`.

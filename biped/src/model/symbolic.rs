@@ -119,6 +119,9 @@ impl<const N: usize, const M: usize, const NE: usize> Robot<N, M, NE> for Symbol
     fn input_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, M> {
         self.matrix(q, &SVector::zeros(), |m| &m.input_matrix)
     }
+    fn constant_input_matrix(&self) -> Option<SMatrix<f64, N, M>> {
+        self.mech.constant_input_matrix().map(|rows| SMatrix::from_fn(|i, j| rows[i][j]))
+    }
     fn kinetic_energy<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> T {
         self.scalar(q, dq, |m| &m.kinetic_energy)
     }

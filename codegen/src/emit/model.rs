@@ -258,6 +258,16 @@ fn emit_items(spec: &RobotSpec, mech: &Mechanics, constants: usize) -> TokenStre
         quote!([#(#row),*])
     });
     let ne = index(mech.dof() + 2);
+    let constant_input = mech.constant_input_matrix().map_or_else(
+        || quote!(None),
+        |rows| {
+            let rows = rows.iter().map(|row| {
+                let row = row.iter().map(|&x| literal(x));
+                quote!([#(#row),*])
+            });
+            quote!(Some([#(#rows),*]))
+        },
+    );
     let hzd = mech.hzd.as_ref().map(|h| {
         let rows = h.output_matrix.iter().map(|row| {
             let row = row.iter().map(|&x| literal(x));
@@ -299,6 +309,9 @@ fn emit_items(spec: &RobotSpec, mech: &Mechanics, constants: usize) -> TokenStre
         pub const PARAMETER_NAMES: [&str; #p] = [#(#parameter_names),*];
         /// The relabeling `q+ = R q-` at impact, as rows.
         pub const RELABEL: [[f64; #n]; #n] = [#(#relabel),*];
+        /// The input matrix `B` as rows when every entry is a number (actuators at relative
+        /// angles), `None` when it depends on `q` or on a parameter.
+        pub const CONSTANT_INPUT_MATRIX: Option<[[f64; #m]; #n]> = #constant_input;
         #hzd
 
         /// Physical parameters in SI units; `Default` holds the model file's values.

@@ -20,6 +20,9 @@ pub const PARAMETER_COUNT: usize = 5;
 pub const PARAMETER_NAMES: [&str; 5] = ["m", "mh", "a", "l", "g"];
 /// The relabeling `q+ = R q-` at impact, as rows.
 pub const RELABEL: [[f64; 2]; 2] = [[1.0, 1.0], [0.0, -1.0]];
+/// The input matrix `B` as rows when every entry is a number (actuators at relative
+/// angles), `None` when it depends on `q` or on a parameter.
+pub const CONSTANT_INPUT_MATRIX: Option<[[f64; 1]; 2]> = Some([[0.0], [1.0]]);
 /// `H0` of the outputs `y = H0 q + y0` in `[hzd]`, as rows.
 pub const OUTPUT_MATRIX: [[f64; 2]; 1] = [[0.0, 1.0]];
 /// `y0`, the outputs' offsets.

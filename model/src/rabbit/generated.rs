@@ -45,6 +45,15 @@ pub const RELABEL: [[f64; 5]; 5] = [
     [0.0, 0.0, 1.0, 0.0, 0.0],
     [0.0, 0.0, 0.0, 0.0, 1.0],
 ];
+/// The input matrix `B` as rows when every entry is a number (actuators at relative
+/// angles), `None` when it depends on `q` or on a parameter.
+pub const CONSTANT_INPUT_MATRIX: Option<[[f64; 4]; 5]> = Some([
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+    [0.0, 0.0, 0.0, 0.0],
+]);
 /// `H0` of the outputs `y = H0 q + y0` in `[hzd]`, as rows.
 pub const OUTPUT_MATRIX: [[f64; 5]; 4] = [
     [1.0, 0.0, 0.0, 0.0, 0.0],

@@ -20,6 +20,13 @@ pub const PARAMETER_COUNT: usize = 6;
 pub const PARAMETER_NAMES: [&str; 6] = ["m", "mh", "mt", "r", "l", "g"];
 /// The relabeling `q+ = R q-` at impact, as rows.
 pub const RELABEL: [[f64; 3]; 3] = [[1.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 1.0]];
+/// The input matrix `B` as rows when every entry is a number (actuators at relative
+/// angles), `None` when it depends on `q` or on a parameter.
+pub const CONSTANT_INPUT_MATRIX: Option<[[f64; 2]; 3]> = Some([
+    [0.0, 0.0],
+    [0.0, -1.0],
+    [1.0, 1.0],
+]);
 /// `H0` of the outputs `y = H0 q + y0` in `[hzd]`, as rows.
 pub const OUTPUT_MATRIX: [[f64; 3]; 2] = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 /// `y0`, the outputs' offsets.

@@ -118,6 +118,9 @@ where
     fn mass_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
         self.robot.mass_matrix(q)
     }
+    fn constant_input_matrix(&self) -> Option<SMatrix<f64, N, M>> {
+        self.robot.constant_input_matrix()
+    }
     #[inline]
     fn coriolis_matrix<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> SMatrix<T, N, N> {
         self.robot.coriolis_matrix(q, dq)

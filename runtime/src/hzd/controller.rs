@@ -2,6 +2,7 @@
 //! 46-48): `u = u* + v`, `u* = -(L_g L_f h)^-1 L_f^2 h`, `v = -(L_g L_f h)^-1 (KD L_f h + KP h)`.
 
 use super::bezier::PowerForm;
+use super::phase_solve::PhaseSolve;
 use super::{Gait, VirtualConstraints};
 use crate::DynamicsTerms;
 use crate::Real;
@@ -70,6 +71,9 @@ pub struct HzdController<'a, R, const N: usize, const M: usize, const NE: usize>
     curve: PowerForm<M>,
     gains: Gains,
     max_condition: f64,
+    /// The law solved for the phase's acceleration, for robots with a constant `B` and one
+    /// degree of underactuation: what the simulations' `f64` evaluations take.
+    phase_solve: Option<PhaseSolve<N, M>>,
 }
 
 impl<'a, R, const N: usize, const M: usize, const NE: usize> HzdController<'a, R, N, M, NE>
@@ -79,7 +83,8 @@ where
     /// The controller of `gait` with `gains`. A decoupling matrix with a condition number
     /// above `1e10` is refused as singular.
     pub fn new(robot: &'a R, gait: &'a Gait<M>, gains: Gains) -> Self {
-        Self { robot, gait, curve: PowerForm::new(&gait.alpha), gains, max_condition: 1e10 }
+        let phase_solve = robot.constant_input_matrix().and_then(|b| PhaseSolve::new(&robot.output_matrix(), &robot.phase_row(), &b));
+        Self { robot, gait, curve: PowerForm::new(&gait.alpha), gains, max_condition: 1e10, phase_solve }
     }
 
     /// The gait.
@@ -90,6 +95,13 @@ where
     /// The gains.
     pub fn gains(&self) -> Gains {
         self.gains
+    }
+
+    /// Whether the simulations' evaluations solve the law for the phase's acceleration alone
+    /// (the robot has a constant `B` and one degree of underactuation) rather than through the
+    /// decoupling matrix's inverse. Both give the same `u` and `ddq`, to rounding.
+    pub fn solves_for_the_phase(&self) -> bool {
+        self.phase_solve.is_some()
     }
 
     /// Every term of the control law at `(q, dq)`, for states of any scalar (`f64`, or jets for
@@ -135,6 +147,23 @@ where
         Ok((du.zip_map(&u, |d, v| d.with_value(v)), dddq.zip_map(&ddq, |d, v| d.with_value(v))))
     }
 
+    /// `(u, ddq)` at `(q, dq)` as [`Self::terms`] gives them, by the phase solve where it
+    /// applies and is well conditioned (a third of the full law's work on RABBIT), else by
+    /// the full law, whose errors are the law's.
+    fn actuation_f64(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<(SVector<f64, M>, SVector<f64, N>), ControlError> {
+        if let Some(phase_solve) = &self.phase_solve {
+            let Ingredients { h, dh_dq, velocity_term, dynamics, slope, .. } = self.ingredients(q, dq);
+            let Gains { kp, kd } = self.gains;
+            let lfh = product(&dh_dq, dq);
+            let target = SVector::from_fn(|i, _| -(velocity_term[i] + lfh[i] * kd + h[i] * kp));
+            let bias = -dynamics.coriolis_times_dq - dynamics.gravity_vector;
+            if let Some(actuation) = phase_solve.solve(&dynamics.mass_matrix, &bias, &target, &slope) {
+                return Ok(actuation);
+            }
+        }
+        self.terms(q, dq).map(|terms| (terms.u, terms.ddq))
+    }
+
     /// The gait's and the flow's terms at `(q, dq)` that the law combines.
     #[inline(always)]
     fn ingredients<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Ingredients<N, M, T> {
@@ -145,6 +174,7 @@ where
         let b = self.curve.evaluate(s);
         let inv_span = T::from(1.0 / gait.span());
         Ingredients {
+            slope: b.first * inv_span,
             s,
             h: robot.outputs(q) - b.value,
             dh_dq: robot.output_jacobian(q, &b.first, inv_span),
@@ -162,7 +192,7 @@ where
         q: &SVector<T, N>,
         dq: &SVector<T, N>,
     ) -> Result<(HzdTerms<N, M, T>, Solves<N, M, T>), ControlError> {
-        let Ingredients { s, h, dh_dq, velocity_term, dynamics: terms, input_matrix } = ingredients;
+        let Ingredients { s, h, dh_dq, velocity_term, dynamics: terms, input_matrix, .. } = ingredients;
         let values = |v: &SVector<T, N>| -> Vec<f64> { v.iter().map(|x| x.value()).collect() };
         let mass = SpdSolver::new(&terms.mass_matrix).ok_or_else(|| DynamicsError::SingularMassMatrix { q: values(q) })?;
         let d_inv_b = mass.solve(&input_matrix);
@@ -199,6 +229,8 @@ struct Ingredients<const N: usize, const M: usize, T> {
     velocity_term: SVector<T, M>,
     dynamics: DynamicsTerms<N, T>,
     input_matrix: SMatrix<T, N, M>,
+    /// `b'(s) / span`: `dh/dq = H0 - slope c`.
+    slope: SVector<T, M>,
 }
 
 impl<const N: usize, const M: usize, T: Real> Ingredients<N, M, T> {
@@ -215,6 +247,7 @@ impl<const N: usize, const M: usize, T: Real> Ingredients<N, M, T> {
                 gravity_vector: flow.gravity_vector.map(|x| x.value()),
             },
             input_matrix: self.input_matrix.map(|x| x.value()),
+            slope: self.slope.map(|x| x.value()),
         }
     }
 }
@@ -240,7 +273,7 @@ where
     }
 
     fn torque_and_acceleration(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Option<Result<Actuation<N, M>, ControlError>> {
-        Some(self.terms(q, dq).map(|t| (t.u, t.ddq)))
+        Some(self.actuation_f64(q, dq))
     }
 
     fn torque_on<T: Real>(&self, _t: f64, q: &SVector<T, N>, dq: &SVector<T, N>) -> Option<Result<SVector<T, M>, ControlError>> {

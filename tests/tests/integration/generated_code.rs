@@ -49,6 +49,9 @@ impl RobotVisitor for MatchesSymbolic<'_> {
             assert_close(&format!("{name} C"), &robot.coriolis_matrix(&q, &dq), &values(&mut ev, &mech.coriolis_matrix));
             assert_close(&format!("{name} G"), &robot.gravity_vector(&q), &values(&mut ev, &column(&mech.gravity_vector)));
             assert_close(&format!("{name} B"), &robot.input_matrix(&q), &values(&mut ev, &mech.input_matrix));
+            if let Some(b) = robot.constant_input_matrix() {
+                assert_eq!(b, robot.input_matrix(&q), "{name}: the constant B is B at every q");
+            }
             let terms = robot.dynamics_terms(&q, &dq);
             assert_close(&format!("{name} dynamics_terms D"), &terms.mass_matrix, &values(&mut ev, &mech.mass_matrix));
             assert_close(
@@ -129,6 +132,10 @@ impl RobotVisitor for MatchesSymbolic<'_> {
             assert_close(&format!("{} c", robot.name()), &robot.phase_row(), &rows(std::slice::from_ref(&h.phase_row)));
             assert_eq!(robot.phase_offset(), h.phase_offset, "{}: theta0", robot.name());
         }
+        // Every built-in robot actuates relative angles, so B is constant and known to be.
+        let constant = robot.constant_input_matrix().unwrap_or_else(|| panic!("{}: B is constant", robot.name()));
+        let symbolic = mech.constant_input_matrix().expect("every entry a number");
+        assert_close(&format!("{} constant B", robot.name()), &constant, &DMatrix::from_fn(N, M, |i, j| symbolic[i][j]));
         let relabel = DMatrix::from_fn(N, N, |i, j| mech.relabel[i][j]);
         assert_close(&format!("{} R", robot.name()), &robot.relabel_matrix(), &relabel);
     }

@@ -1,11 +1,13 @@
 //! Virtual constraints, the HZD controller, the zero dynamics and the Poincare maps.
 
+use biped_model::rabbit::Rabbit;
 use biped_model::three_link::ThreeLink;
 use biped_runtime::hzd::poincare::{PoincareConfig, full_order_poincare};
 use biped_runtime::hzd::{DEFAULT_NODES, Gains, Gait, HzdController, VirtualConstraints, analyze_zero_dynamics, impact_invariant_gait};
 use biped_runtime::{ControlError, Controller, Outcome, Robot, SimConfig, impact_map, simulate};
-use biped_tests::walking_gait;
+use biped_tests::{rabbit_gait, random_vector, seeded, walking_gait};
 use nalgebra::{Vector2, Vector3};
+use rand::Rng;
 
 fn tight() -> SimConfig {
     let mut config = SimConfig { max_steps: 10, ..SimConfig::walking() };
@@ -75,6 +77,61 @@ fn off_the_surface_the_outputs_decay_as_the_gains_say() {
         checked += 1;
     }
     assert!(checked > 20);
+}
+
+/// The simulations' law (solved for the phase's acceleration) against the full law's terms at
+/// states around a gait's orbit, off the surface and at many phase rates.
+fn check_phase_solve<R, const N: usize, const M: usize, const NE: usize>(robot: &R, gait: &Gait<M>, label: &str) -> f64
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    let controller = HzdController::new(robot, gait, Gains::from_epsilon(0.1));
+    assert!(controller.solves_for_the_phase(), "{label}: B is constant and N = M + 1");
+    let zd = analyze_zero_dynamics(robot, gait, DEFAULT_NODES).expect("zero dynamics");
+    let mut rng = seeded(label);
+    let mut worst = 0.0_f64;
+    for node in zd.nodes.iter().filter(|n| n.dq.iter().all(|v| v.is_finite())) {
+        for _ in 0..10 {
+            let q = node.q + random_vector::<N>(&mut rng, 0.05);
+            let dq = node.dq * rng.random_range(0.5..1.5) + random_vector::<N>(&mut rng, 0.3);
+            let full = controller.terms(&q, &dq).expect("the full law");
+            let (u, ddq) = controller.torque_and_acceleration(0.0, &q, &dq).expect("an HZD law").expect("the phase solve");
+            let error = ((u - full.u).norm() / full.u.norm()).max((ddq - full.ddq).norm() / full.ddq.norm());
+            assert!(error < 1e-12, "{label}: the phase solve differs from the full law by {error:e} (condition {:e})", full.condition);
+            worst = worst.max(error);
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_phase_solve_gives_the_full_laws_torques_and_accelerations() {
+    let three_link = check_phase_solve(&ThreeLink::default(), &walking_gait(), "three-link phase solve");
+    let rabbit = check_phase_solve(&Rabbit::default(), &rabbit_gait(), "rabbit phase solve");
+    println!("largest relative differences: three-link {three_link:e}, RABBIT {rabbit:e}");
+    assert!(three_link > 0.0 && rabbit > 0.0, "the two solves are different arithmetic");
+}
+
+#[test]
+fn the_simulations_law_refuses_what_the_full_law_refuses() {
+    // A NaN state and a state past the zero dynamics' singularity reach the full law, whose
+    // error the simulations report.
+    let robot = ThreeLink::default();
+    let gait = walking_gait();
+    let controller = HzdController::new(&robot, &gait, Gains::default());
+    let q = robot.relabel_matrix() * Vector3::new(-0.39, 0.785, 3.0);
+    let nan = Vector3::new(f64::NAN, 0.0, 0.0);
+    let simulated = controller.torque_and_acceleration(0.0, &nan, &nan).expect("an HZD law").map(|_| ());
+    let full = controller.terms(&nan, &nan).map(|_| ());
+    assert!(full.is_err());
+    assert_eq!(format!("{simulated:?}"), format!("{full:?}"), "the same error, NaN fields and all");
+    let mut steep = gait.clone();
+    steep.alpha[1] = steep.alpha[0] + Vector2::new(1e12, 1e12);
+    let controller = HzdController::new(&robot, &steep, Gains::default());
+    let dq = Vector3::new(-1.0, 0.5, 0.5);
+    let full = controller.terms(&q, &dq).map(|t| (t.u, t.ddq));
+    assert!(matches!(full, Err(ControlError::SingularDecoupling { .. })), "{full:?}");
+    assert_eq!(controller.torque_and_acceleration(0.0, &q, &dq).expect("an HZD law"), full);
 }
 
 #[test]

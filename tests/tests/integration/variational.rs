@@ -11,6 +11,7 @@ use biped_runtime::passive::{PassiveConfig, passive_gait, stride_map};
 use biped_runtime::simulate::simulate_on;
 use biped_runtime::variational::{fixed_point_shift, model_derivative, step_derivatives};
 use biped_runtime::{Controller, OnSlope, Robot, SimConfig, StepHeights, ZeroTorque, impact_map};
+use biped_tests::rabbit_gait;
 use nalgebra::{DMatrix, DVector, SVector};
 
 /// The tight simulation every map here runs with.
@@ -88,12 +89,6 @@ where
     let reference = richardson(|x| step_map(robot, controller, x, &tight()).expect("a step").0, &x_minus, 2e-3);
     let poincare = discrepancy(&jacobian, &reference);
     step.max(poincare)
-}
-
-fn rabbit_gait() -> Gait<4> {
-    let p = biped::Problem::for_built_in("rabbit").expect("the problem file");
-    let initial = p.initial.start().expect("the guess");
-    biped_runtime::hzd::design::design_gait(&Rabbit::default(), &p.problem, &initial, &Default::default()).expect("designs").gait
 }
 
 /// [`check_step`] at an HZD gait's fixed point under `eps = 0.1`.
