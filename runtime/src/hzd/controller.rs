@@ -81,7 +81,9 @@ where
     R: VirtualConstraints<N, M, NE>,
 {
     /// The controller of `gait` with `gains`. A decoupling matrix with a condition number
-    /// above `1e10` is refused as singular.
+    /// above `1e10` is refused as singular. The simulations' evaluations solve for the phase's
+    /// acceleration where they can ([`Self::solves_for_the_phase`]); the states that solve
+    /// declines (near that singularity, or on a very steep gait) reach the full law and its test.
     pub fn new(robot: &'a R, gait: &'a Gait<M>, gains: Gains) -> Self {
         let phase_solve = robot.constant_input_matrix().and_then(|b| PhaseSolve::new(&robot.output_matrix(), &robot.phase_row(), &b));
         Self { robot, gait, curve: PowerForm::new(&gait.alpha), gains, max_condition: 1e10, phase_solve }
@@ -147,17 +149,17 @@ where
         Ok((du.zip_map(&u, |d, v| d.with_value(v)), dddq.zip_map(&ddq, |d, v| d.with_value(v))))
     }
 
-    /// `(u, ddq)` at `(q, dq)` as [`Self::terms`] gives them, by the phase solve where it
-    /// applies and is well conditioned (a third of the full law's work on RABBIT), else by
-    /// the full law, whose errors are the law's.
+    /// `(u, ddq)` at `(q, dq)` as [`Self::terms`] gives them: by the phase solve where it
+    /// applies and is well conditioned (on RABBIT an evaluation then takes a quarter less
+    /// time), else by the full law, whose errors are the law's.
     fn actuation_f64(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<(SVector<f64, M>, SVector<f64, N>), ControlError> {
         if let Some(phase_solve) = &self.phase_solve {
-            let Ingredients { h, dh_dq, velocity_term, dynamics, slope, .. } = self.ingredients(q, dq);
+            let Ingredients { h, dh_dq, velocity_term, dynamics, db_dtheta, .. } = self.ingredients(q, dq);
             let Gains { kp, kd } = self.gains;
             let lfh = product(&dh_dq, dq);
             let target = SVector::from_fn(|i, _| -(velocity_term[i] + lfh[i] * kd + h[i] * kp));
             let bias = -dynamics.coriolis_times_dq - dynamics.gravity_vector;
-            if let Some(actuation) = phase_solve.solve(&dynamics.mass_matrix, &bias, &target, &slope) {
+            if let Some(actuation) = phase_solve.solve(&dynamics.mass_matrix, &bias, &target, &db_dtheta) {
                 return Ok(actuation);
             }
         }
@@ -174,7 +176,7 @@ where
         let b = self.curve.evaluate(s);
         let inv_span = T::from(1.0 / gait.span());
         Ingredients {
-            slope: b.first * inv_span,
+            db_dtheta: b.first * inv_span,
             s,
             h: robot.outputs(q) - b.value,
             dh_dq: robot.output_jacobian(q, &b.first, inv_span),
@@ -229,8 +231,8 @@ struct Ingredients<const N: usize, const M: usize, T> {
     velocity_term: SVector<T, M>,
     dynamics: DynamicsTerms<N, T>,
     input_matrix: SMatrix<T, N, M>,
-    /// `b'(s) / span`: `dh/dq = H0 - slope c`.
-    slope: SVector<T, M>,
+    /// `db/dtheta = b'(s) / span`: `dh/dq = H0 - (db/dtheta) c`.
+    db_dtheta: SVector<T, M>,
 }
 
 impl<const N: usize, const M: usize, T: Real> Ingredients<N, M, T> {
@@ -247,7 +249,7 @@ impl<const N: usize, const M: usize, T: Real> Ingredients<N, M, T> {
                 gravity_vector: flow.gravity_vector.map(|x| x.value()),
             },
             input_matrix: self.input_matrix.map(|x| x.value()),
-            slope: self.slope.map(|x| x.value()),
+            db_dtheta: self.db_dtheta.map(|x| x.value()),
         }
     }
 }
