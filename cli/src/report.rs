@@ -80,7 +80,7 @@ pub(crate) struct Written {
     pub(crate) files: Vec<String>,
     /// Seconds spent on the still figures.
     pub(crate) figures_s: f64,
-    /// Seconds spent on the animation.
+    /// Seconds spent on the animation, at the same time as the figures.
     pub(crate) animation_s: f64,
     /// Seconds spent on the page and on writing files.
     pub(crate) page_s: f64,
@@ -111,13 +111,22 @@ pub(crate) fn write_figures(
         let path = dir.join(name);
         std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
     };
-    let clock = Instant::now();
-    let figures = figures::all(record, skeleton)?;
-    let pngs: Vec<Vec<u8>> = figures.iter().map(|f| f.canvas.png()).collect::<Result<_>>()?;
-    let figures_s = clock.elapsed().as_secs_f64();
-    let clock = Instant::now();
-    let gif = animation::walking_gif(record, skeleton)?;
-    let animation_s = clock.elapsed().as_secs_f64();
+    // The animation is drawn on a thread of its own while the still figures are drawn here:
+    // each is about half of the drawing, and they share nothing but the record.
+    let (drawn, animated) = std::thread::scope(|scope| {
+        let animation = scope.spawn(|| {
+            let clock = Instant::now();
+            animation::walking_gif(record, skeleton).map(|gif| (gif, clock.elapsed().as_secs_f64()))
+        });
+        let clock = Instant::now();
+        let drawn = figures::all(record, skeleton).and_then(|figures| {
+            let pngs: Vec<Vec<u8>> = figures.iter().map(|f| f.canvas.png()).collect::<Result<_>>()?;
+            Ok((figures, pngs, clock.elapsed().as_secs_f64()))
+        });
+        (drawn, animation.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+    });
+    let (figures, pngs, figures_s) = drawn?;
+    let (gif, animation_s) = animated?;
     let clock = Instant::now();
     let mut files = Vec::new();
     let mut images = Vec::new();

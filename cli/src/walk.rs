@@ -492,7 +492,7 @@ fn robustness_rows(summaries: &Value) -> Vec<(String, String)> {
 fn timing_line(t: &TimingsSummary) -> String {
     let ms = |s: f64| format!("{:.0} ms", 1e3 * s);
     format!(
-        "time: design {}, analysis {}, simulation {}, {}figures {}, animation {}, page and files {}; total {}",
+        "time: design {}, analysis {}, simulation {}, {}figures {} and animation {} (side by side), page and files {}; total {}",
         ms(t.design),
         ms(t.analysis),
         ms(t.simulation),
