@@ -114,8 +114,8 @@ fn the_phase_solve_gives_the_full_laws_torques_and_accelerations() {
 
 #[test]
 fn the_simulations_law_refuses_what_the_full_law_refuses() {
-    // A NaN state and a state past the zero dynamics' singularity reach the full law, whose
-    // error the simulations report.
+    // A NaN state, and a gait so steep that the phase solve's target accelerations would
+    // cancel, reach the full law, whose error the simulations report.
     let robot = ThreeLink::default();
     let gait = walking_gait();
     let controller = HzdController::new(&robot, &gait, Gains::default());
