@@ -81,8 +81,8 @@ where
     R: VirtualConstraints<N, M, NE>,
 {
     /// The controller of `gait` with `gains`. A decoupling matrix with a condition number
-    /// above `1e10` is refused as singular. The simulations' evaluations solve for the phase's
-    /// acceleration where they can ([`Self::solves_for_the_phase`]); the states that solve
+    /// above `1e10` is refused as singular. Its `f64` torques and accelerations (the
+    /// simulations' evaluations) solve for the phase's acceleration where they can ([`Self::solves_for_the_phase`]); the states that solve
     /// declines (near that singularity, or on a very steep gait) reach the full law and its test.
     pub fn new(robot: &'a R, gait: &'a Gait<M>, gains: Gains) -> Self {
         let phase_solve = robot.constant_input_matrix().and_then(|b| PhaseSolve::new(&robot.output_matrix(), &robot.phase_row(), &b));
@@ -99,7 +99,7 @@ where
         self.gains
     }
 
-    /// Whether the simulations' evaluations solve the law for the phase's acceleration alone
+    /// Whether the `f64` torques and accelerations solve the law for the phase's acceleration alone
     /// (the robot has a constant `B` and one degree of underactuation) rather than through the
     /// decoupling matrix's inverse. Both give the same `u` and `ddq`, to rounding.
     pub fn solves_for_the_phase(&self) -> bool {
@@ -151,7 +151,9 @@ where
 
     /// `(u, ddq)` at `(q, dq)` as [`Self::terms`] gives them: by the phase solve where it
     /// applies and is well conditioned (on RABBIT an evaluation then takes a quarter less
-    /// time), else by the full law, whose errors are the law's.
+    /// time), else by the full law, whose errors are the law's. The controller's `f64`
+    /// torques come from here too, so that a plant that solves its own dynamics (a model
+    /// error) and the recorded samples see the flow's torques.
     fn actuation_f64(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<(SVector<f64, M>, SVector<f64, N>), ControlError> {
         if let Some(phase_solve) = &self.phase_solve {
             let Ingredients { h, dh_dq, velocity_term, dynamics, db_dtheta, .. } = self.ingredients(q, dq);
@@ -271,7 +273,7 @@ where
     R: VirtualConstraints<N, M, NE>,
 {
     fn torque(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<SVector<f64, M>, ControlError> {
-        self.terms(q, dq).map(|t| t.u)
+        self.actuation_f64(q, dq).map(|(u, _)| u)
     }
 
     fn torque_and_acceleration(&self, _t: f64, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Option<Result<Actuation<N, M>, ControlError>> {

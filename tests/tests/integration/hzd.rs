@@ -96,6 +96,7 @@ where
             let dq = node.dq * rng.random_range(0.5..1.5) + random_vector::<N>(&mut rng, 0.3);
             let full = controller.terms(&q, &dq).expect("the full law");
             let (u, ddq) = controller.torque_and_acceleration(0.0, &q, &dq).expect("an HZD law").expect("the phase solve");
+            assert_eq!(controller.torque(0.0, &q, &dq), Ok(u), "{label}: the torques alone are the same solve's");
             let error = ((u - full.u).norm() / full.u.norm()).max((ddq - full.ddq).norm() / full.ddq.norm());
             assert!(error < 1e-12, "{label}: the phase solve differs from the full law by {error:e} (condition {:e})", full.condition);
             worst = worst.max(error);
