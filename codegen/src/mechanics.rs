@@ -51,6 +51,8 @@ pub struct Mechanics {
     pub swing_foot: Vec<Poly>,
     /// `d p_swing / dq`, 2 x n.
     pub swing_foot_jacobian: Matrix,
+    /// `d/dt (d p_swing / dq) dq`: the swing foot's acceleration is `J_swing ddq + bias`.
+    pub swing_foot_bias: Vec<Poly>,
     /// Position of the point named `[contact] hip` (the stance-leg hip), if any.
     pub hip: Option<Vec<Poly>>,
     /// Centre of mass `[x, y]`.

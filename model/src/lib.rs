@@ -16,7 +16,7 @@ macro_rules! built_in_robot {
             /// The generated functions (flat straight-line code; do not edit by hand).
             #[rustfmt::skip]
             #[deny(warnings)]
-            #[allow(clippy::let_and_return, clippy::approx_constant)]
+            #[allow(clippy::let_and_return, clippy::approx_constant, clippy::type_complexity)]
             #[path = "generated.rs"]
             pub mod generated;
 
@@ -275,6 +275,26 @@ macro_rules! generated_robot {
             }
 
             #[inline]
+            fn swing_foot_bias<T: $crate::__private::Real>(
+                &self,
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> $crate::__private::SVector<T, 2> {
+                $generated::swing_foot_bias(&self.constants, q, dq)
+            }
+
+            #[inline]
+            fn step_kinematics<T: $crate::__private::Real>(
+                &self,
+                q: &$crate::__private::SVector<T, { $generated::DOF }>,
+                dq: &$crate::__private::SVector<T, { $generated::DOF }>,
+            ) -> $crate::__private::StepKinematics<{ $generated::DOF }, T> {
+                let (swing_foot, swing_foot_jacobian, swing_foot_bias, hip, center_of_mass_jacobian, center_of_mass_bias) =
+                    $generated::step_kinematics(&self.constants, q, dq);
+                $crate::__private::StepKinematics { swing_foot, swing_foot_jacobian, swing_foot_bias, hip, center_of_mass_jacobian, center_of_mass_bias }
+            }
+
+            #[inline]
             fn center_of_mass<T: $crate::__private::Real>(&self, q: &$crate::__private::SVector<T, { $generated::DOF }>) -> $crate::__private::SVector<T, 2> {
                 $generated::center_of_mass(&self.constants, q)
             }
@@ -352,6 +372,6 @@ macro_rules! bezier_inputs {
 #[doc(hidden)]
 pub mod __private {
     pub use biped_runtime::hzd::{VirtualConstraints, pack_inputs};
-    pub use biped_runtime::{DynamicsTerms, Real, Robot};
+    pub use biped_runtime::{DynamicsTerms, Real, Robot, StepKinematics};
     pub use nalgebra::{SMatrix, SVector};
 }

@@ -25,6 +25,6 @@ pub use controller::{ControlError, Controller, UserError, ZeroTorque};
 pub use dynamics::{DynamicsError, forward_dynamics};
 pub use ground::{FlatGround, OnSlope, RoughGround, SlopeError, StepHeights, Terrain};
 pub use impact::{DEFAULT_FRICTION, Impact, ImpactError, InvalidImpact, impact_map};
-pub use robot::{DynamicsTerms, Robot};
+pub use robot::{DynamicsTerms, Robot, StepKinematics};
 pub use scalar::Real;
 pub use simulate::{Fall, Outcome, SimConfig, Simulation, StepRecord, simulate};

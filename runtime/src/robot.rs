@@ -14,6 +14,23 @@ pub struct DynamicsTerms<const N: usize, T = f64> {
     pub gravity_vector: SVector<T, N>,
 }
 
+/// The kinematics the simulator checks at the end of every integration step, at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepKinematics<const N: usize, T = f64> {
+    /// Swing-foot position relative to the stance foot.
+    pub swing_foot: Vector2<T>,
+    /// `d p_swing / dq`.
+    pub swing_foot_jacobian: SMatrix<T, 2, N>,
+    /// `d/dt (d p_swing / dq) dq`.
+    pub swing_foot_bias: Vector2<T>,
+    /// The hip (the point whose height decides a fall).
+    pub hip: Vector2<T>,
+    /// `d com / dq`.
+    pub center_of_mass_jacobian: SMatrix<T, 2, N>,
+    /// `d/dt (d com / dq) dq`.
+    pub center_of_mass_bias: Vector2<T>,
+}
+
 /// A planar biped pinned at its stance foot: `N` coordinates, `M` actuators and the unpinned
 /// (extended) model of dimension `NE = N + 2` used by the impact map.
 ///
@@ -84,6 +101,9 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
     /// `d p_swing / dq`.
     fn swing_foot_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, N>;
 
+    /// `d/dt (d p_swing / dq) dq`, so that the swing foot's acceleration is `J_swing ddq + bias`.
+    fn swing_foot_bias<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Vector2<T>;
+
     /// Centre of mass relative to the stance foot.
     fn center_of_mass<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T>;
 
@@ -110,6 +130,20 @@ pub trait Robot<const N: usize, const M: usize, const NE: usize>: Sync {
 
     /// The hip (the point whose height decides a fall) relative to the stance foot.
     fn hip_position<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T>;
+
+    /// The swing foot, the hip and the centre of mass's Jacobian and bias at one state: what
+    /// the simulator checks after every integration step. Generated models compute them from
+    /// one set of `sin`/`cos` (the separate functions would take four or five).
+    fn step_kinematics<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> StepKinematics<N, T> {
+        StepKinematics {
+            swing_foot: self.swing_foot(q),
+            swing_foot_jacobian: self.swing_foot_jacobian(q),
+            swing_foot_bias: self.swing_foot_bias(q, dq),
+            hip: self.hip_position(q),
+            center_of_mass_jacobian: self.center_of_mass_jacobian(q),
+            center_of_mass_bias: self.center_of_mass_bias(q, dq),
+        }
+    }
 
     /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]`.
     fn extended_mass_matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, NE, NE>;

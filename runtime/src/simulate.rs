@@ -2,6 +2,7 @@
 //! strikes the ground ahead of the stance foot, and the impact map with the leg swap.
 
 mod config;
+mod guard;
 mod outcome;
 mod perturb;
 
@@ -13,8 +14,9 @@ use crate::controller::{ControlError, Controller};
 use crate::dynamics::{DynamicsError, forward_dynamics};
 use crate::ground::{FlatGround, Terrain};
 use crate::impact::impact_map;
-use crate::ode::{DormandPrince, OdeError, OdeSystem, Stats, StepEnds, locate_root};
+use crate::ode::{DormandPrince, OdeError, OdeSystem, Stats, locate_root};
 use crate::{Real, Robot};
+use guard::GuardJet;
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// `[q dq]`, the state as an `N x 2` matrix.
@@ -153,30 +155,6 @@ fn values<T: Real, const N: usize>(x: &SMatrix<T, N, 2>) -> State<N> {
     x.map(|v| v.value())
 }
 
-/// `q` at `t` from the quintic Hermite interpolant through `q`, `dq` and `ddq` at both ends of
-/// a step.
-fn quintic_hermite<const N: usize>(ends: &StepEnds<'_, N, 2>, t: f64) -> SVector<f64, N> {
-    let h = ends.t1 - ends.t0;
-    if h == 0.0 {
-        return ends.x1.column(0).into_owned();
-    }
-    let s = (t - ends.t0) / h;
-    let (s2, s3) = (s * s, s * s * s);
-    let (s4, s5) = (s3 * s, s3 * s2);
-    let end = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
-    let slope0 = (s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5) * h;
-    let slope1 = (-4.0 * s3 + 7.0 * s4 - 3.0 * s5) * h;
-    let curve0 = 0.5 * (s2 - 3.0 * s3 + 3.0 * s4 - s5) * h * h;
-    let curve1 = 0.5 * (s3 - 2.0 * s4 + s5) * h * h;
-    let q = ends.x0.column(0) * (1.0 - end)
-        + ends.x1.column(0) * end
-        + ends.f0.column(0) * slope0
-        + ends.f1.column(0) * slope1
-        + ends.f0.column(1) * curve0
-        + ends.f1.column(1) * curve1;
-    q.into_owned()
-}
-
 /// Ground reaction force on the stance foot, `[tangential, normal]` to the ground:
 /// `F = M (a_com - g)` with `g` the gravity vector in the ground frame.
 pub fn ground_force<R, T: Real, const N: usize, const M: usize, const NE: usize>(
@@ -188,8 +166,22 @@ pub fn ground_force<R, T: Real, const N: usize, const M: usize, const NE: usize>
 where
     R: Robot<N, M, NE> + ?Sized,
 {
-    let acceleration = robot.center_of_mass_jacobian(q) * ddq + robot.center_of_mass_bias(q, dq);
+    contact_force(robot, &(robot.center_of_mass_jacobian(q) * ddq + robot.center_of_mass_bias(q, dq)))
+}
+
+/// The ground's force on the stance foot that gives the centre of mass `acceleration`.
+fn contact_force<R, T: Real, const N: usize, const M: usize, const NE: usize>(robot: &R, acceleration: &Vector2<T>) -> Vector2<T>
+where
+    R: Robot<N, M, NE> + ?Sized,
+{
     (acceleration - robot.gravity_in_ground_frame().map(T::from)) * T::from(robot.total_mass())
+}
+
+/// What the checks after an integration step see at its end.
+struct StepEnd {
+    guard: GuardJet,
+    hip_height: f64,
+    normal_force: f64,
 }
 
 /// Total energy `K + V`.
@@ -260,9 +252,9 @@ struct Simulator<'a, R, C, const N: usize, const M: usize, const NE: usize, T> {
     terrain: &'a dyn Terrain,
     /// The current step's landing height above the stance foot (m).
     landing_height: f64,
-    /// The guard's height at the end of the last accepted step, when no impact or restart came
-    /// after it: the next step's first probe (the Hermite interpolant is exact at its ends).
-    probe_start: Option<f64>,
+    /// The guard at the end of the last accepted step, when no impact or restart came after
+    /// it: the start of the next step's interpolant.
+    probe_start: Option<GuardJet>,
     samples: Vec<Sample<N, M>>,
     steps: Vec<StepRecord<N>>,
     /// Index of the next grid sample (its time is `index * interval`).
@@ -329,6 +321,22 @@ where
         (p[1] - self.landing_height, p[0] > self.config.min_step_length)
     }
 
+    /// The guard with its rate and acceleration, the hip's height and the normal force at
+    /// state `x` where the flow is `f`: one call of [`Robot::step_kinematics`].
+    fn step_end(&self, x: &State<N>, f: &State<N>) -> StepEnd {
+        let (q, dq) = split(x);
+        let ddq = f.column(1);
+        let k = self.robot().step_kinematics(&q, &dq);
+        let foot = k.swing_foot_jacobian.row(1);
+        let guard = GuardJet {
+            height: k.swing_foot[1] - self.landing_height,
+            rate: foot.dot(&dq.transpose()),
+            acceleration: foot.dot(&ddq.transpose()) + k.swing_foot_bias[1],
+        };
+        let acceleration = k.center_of_mass_jacobian * ddq + k.center_of_mass_bias;
+        StepEnd { guard, hip_height: k.hip[1], normal_force: contact_force(self.robot(), &acceleration)[1] }
+    }
+
     /// The flow's failure as the run's outcome, ending it.
     fn fail(self, ode: &DormandPrince<N, 2, T>, t: f64, error: OdeError<FlowError>) -> (Simulation<N, M>, Option<SMatrix<T, N, 2>>) {
         let (x, stats) = (*ode.x(), ode.stats());
@@ -364,7 +372,8 @@ where
             }
             let t1 = ode.t();
             if config.impacts {
-                let crossing = match self.crossing(&mut ode, armed) {
+                let end = self.step_end(&values(ode.x()), &values(ode.derivative()));
+                let crossing = match self.crossing(&mut ode, armed, &end.guard) {
                     Ok(crossing) => crossing,
                     Err(e) => return self.fail(&ode, t0, e),
                 };
@@ -376,7 +385,7 @@ where
                         Ok(dense) => dense.at(t_hit),
                         Err(e) => return self.fail(&ode, t0, e),
                     };
-                    if let Some(fall) = self.fall(&values(&x_minus), None) {
+                    if let Some(fall) = self.fall_at(&values(&x_minus)) {
                         return self.finish(Outcome::Fell { t: t_hit, reason: fall }, t_hit, x_minus, ode.stats());
                     }
                     let (q_minus, dq_minus) = (x_minus.column(0).into_owned(), x_minus.column(1).into_owned());
@@ -419,8 +428,8 @@ where
                     }
                     continue;
                 }
-                let (x, f) = (values(ode.x()), values(ode.derivative()));
-                if let Some(fall) = self.fall(&x, Some(&f)) {
+                let x = values(ode.x());
+                if let Some(fall) = self.fall(&end) {
                     // The samples up to the fall are kept as far as they can be computed.
                     let _ = self.sample_up_to(&mut ode, t1, false);
                     return self.finish(Outcome::Fell { t: t1, reason: fall }, t1, *ode.x(), ode.stats());
@@ -429,7 +438,7 @@ where
                     let _ = self.sample_up_to(&mut ode, t1, false);
                     return self.finish(over, t1, *ode.x(), ode.stats());
                 }
-                armed |= self.probe_start.is_some_and(|height| height > config.rearm_height);
+                armed |= self.probe_start.is_some_and(|guard| guard.height > config.rearm_height);
             }
             if let Err(e) = self.sample_up_to(&mut ode, t1, false) {
                 return self.fail(&ode, t1, e);
@@ -440,25 +449,26 @@ where
     /// The first time in the last step at which the swing foot comes down through the ground
     /// ahead of the stance foot, located on the dense output. The step is also probed inside,
     /// so that a foot that dips through the ground and back within one step is not missed.
-    /// The probes first run on the quintic Hermite interpolant of `q` (from `q`, `dq`, `ddq` at
-    /// both ends: exact to `O(h^6)`, no evaluations); only a step where they see the foot come
-    /// down, or pass within `NEAR` of the ground, builds the dense output and probes again.
-    fn crossing(&mut self, ode: &mut DormandPrince<N, 2, T>, armed: bool) -> Result<Option<f64>, OdeError<FlowError>> {
+    /// The probes first run on the quintic Hermite interpolant of the guard in time (from its
+    /// height, rate and acceleration at both ends, `end` being the step's: exact to `O(h^6)`,
+    /// no evaluations); only a step where they see the foot come down, or pass within `NEAR`
+    /// of the ground, builds the dense output and probes again.
+    fn crossing(&mut self, ode: &mut DormandPrince<N, 2, T>, armed: bool, end: &GuardJet) -> Result<Option<f64>, OdeError<FlowError>> {
         const PROBES: usize = 4;
         const NEAR: f64 = 1e-6;
         let ends = ode.step_ends();
-        let [x0, f0, x1, f1] = [ends.x0, ends.f0, ends.x1, ends.f1].map(values);
-        let ends = StepEnds { t0: ends.t0, t1: ends.t1, x0: &x0, f0: &f0, x1: &x1, f1: &f1 };
         let (t0, t1) = (ends.t0, ends.t1);
+        let start = match self.probe_start.take() {
+            Some(start) => start,
+            None => self.step_end(&values(ends.x0), &values(ends.f0)).guard,
+        };
         let at = |k: usize| if k == PROBES { t1 } else { t0 + (t1 - t0) * k as f64 / PROBES as f64 };
         let rearm = self.config.rearm_height;
-        let start = self.probe_start.take();
-        let cheap: [f64; PROBES + 1] = std::array::from_fn(|k| match (k, start) {
-            (0, Some(height)) => height,
-            _ => self.guard_at(&quintic_hermite(&ends, at(k))).0,
+        let cheap: [f64; PROBES + 1] = std::array::from_fn(|k| match k {
+            0 => start.height,
+            PROBES => end.height,
+            _ => guard::quintic_hermite(t0, &start, t1, end, at(k)),
         });
-        // The exact guard at the step's end: kept for the next step unless an impact comes first.
-        let end = cheap[PROBES];
         let mut was_armed = armed;
         let mut suspect = false;
         for k in 1..=PROBES {
@@ -466,7 +476,7 @@ where
             was_armed |= cheap[k] > rearm;
         }
         if !suspect {
-            self.probe_start = Some(end);
+            self.probe_start = Some(*end);
             return Ok(None);
         }
         let dense = ode.interpolant(&mut self.flow)?;
@@ -485,24 +495,27 @@ where
             was_armed |= gb > rearm;
             (ta, ga) = (tb, gb);
         }
-        self.probe_start = Some(end);
+        self.probe_start = Some(*end);
         Ok(None)
     }
 
-    /// A fall at state `x`; `derivative` is the flow there when the integrator already has it
-    /// (the end of an accepted step), so that the check costs no extra evaluation.
-    fn fall(&mut self, x: &State<N>, derivative: Option<&State<N>>) -> Option<Fall> {
-        let (q, dq) = split(x);
-        let height = self.robot().hip_position(&q)[1];
+    /// A fall at the end of a step.
+    fn fall(&self, end: &StepEnd) -> Option<Fall> {
+        if end.hip_height < self.hip_floor {
+            return Some(Fall::HipTooLow { height: end.hip_height });
+        }
+        (end.normal_force < self.config.min_normal_force).then_some(Fall::NormalForceLost { force: end.normal_force })
+    }
+
+    /// A fall at state `x` inside a step (where the integrator has no flow at hand: one more
+    /// evaluation, after the hip's height).
+    fn fall_at(&mut self, x: &State<N>) -> Option<Fall> {
+        let height = self.robot().hip_position(&x.column(0).into_owned())[1];
         if height < self.hip_floor {
             return Some(Fall::HipTooLow { height });
         }
-        let ddq: SVector<f64, N> = match derivative {
-            Some(f) => f.column(1).into_owned(),
-            None => OdeSystem::<N, 2, f64>::derivative(&mut self.flow, 0.0, x).ok()?.column(1).into_owned(),
-        };
-        let force = ground_force(self.robot(), &q, &dq, &ddq)[1];
-        (force < self.config.min_normal_force).then_some(Fall::NormalForceLost { force })
+        let f = OdeSystem::<N, 2, f64>::derivative(&mut self.flow, 0.0, x).ok()?;
+        self.fall(&self.step_end(x, &f))
     }
 
     /// With a torque limit, the first motor asked for more at `x` (time `t`).
@@ -544,29 +557,5 @@ where
             .map(|ddq| ground_force(self.robot(), &q, &dq, &ddq))
             .unwrap_or_else(|_| Vector2::repeat(f64::NAN));
         self.samples.push(Sample { t, q, dq, u, ground_force: ground, step: self.steps.len() });
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::quintic_hermite;
-    use crate::ode::StepEnds;
-    use nalgebra::SMatrix;
-
-    #[test]
-    fn the_quintic_hermite_reproduces_a_quintic_exactly() {
-        // q(t) = t^5 - 2 t^3 + t on [0.3, 0.8]: values, velocities and accelerations at the ends
-        // determine it.
-        let q = |t: f64| t.powi(5) - 2.0 * t.powi(3) + t;
-        let dq = |t: f64| 5.0 * t.powi(4) - 6.0 * t * t + 1.0;
-        let ddq = |t: f64| 20.0 * t.powi(3) - 12.0 * t;
-        let x = |t: f64| SMatrix::<f64, 1, 2>::new(q(t), dq(t));
-        let f = |t: f64| SMatrix::<f64, 1, 2>::new(dq(t), ddq(t));
-        let (x0, f0, x1, f1) = (x(0.3), f(0.3), x(0.8), f(0.8));
-        let ends = StepEnds { t0: 0.3, t1: 0.8, x0: &x0, f0: &f0, x1: &x1, f1: &f1 };
-        for k in 0..=10 {
-            let t = 0.3 + 0.05 * f64::from(k);
-            assert!((quintic_hermite(&ends, t)[0] - q(t)).abs() < 1e-14, "at {t}");
-        }
     }
 }

@@ -140,6 +140,9 @@ impl<const N: usize, const M: usize, const NE: usize> Robot<N, M, NE> for Symbol
     fn center_of_mass_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, N> {
         self.matrix(q, &SVector::zeros(), |m| &m.center_of_mass_jacobian)
     }
+    fn swing_foot_bias<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Vector2<T> {
+        self.vector(q, dq, |m| &m.swing_foot_bias)
+    }
     fn center_of_mass_bias<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Vector2<T> {
         self.vector(q, dq, |m| &m.center_of_mass_bias)
     }

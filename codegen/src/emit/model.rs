@@ -97,6 +97,13 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
         f("swing_foot", &["Swing-foot position `[x, y]` relative to the stance foot."], &[K, Q], Shape::Vector(2), mech.swing_foot.clone()),
         f("swing_foot_jacobian", &["`d p_swing / dq`, 2 x n."], &[K, Q], Shape::Matrix(2, n), rows(&mech.swing_foot_jacobian)),
         f(
+            "swing_foot_bias",
+            &["`d/dt (d p_swing / dq) dq`: the swing foot's acceleration is `J_swing ddq + bias`."],
+            &[K, Q, DQ],
+            Shape::Vector(2),
+            mech.swing_foot_bias.clone(),
+        ),
+        f(
             "center_of_mass",
             &["Centre of mass `[x, y]` relative to the stance foot."],
             &[K, Q],
@@ -140,6 +147,32 @@ pub fn function_specs(mech: &Mechanics) -> Vec<FunctionSpec> {
         None => "The model names no `[contact] hip`: the centre of mass stands in for it (it decides a fall).",
     };
     specs.push(f("hip_position", &[doc], &[K, Q], Shape::Vector(2), mech.hip_or_center_of_mass().to_vec()));
+    specs.push(f(
+        "step_kinematics",
+        &[
+            "`(p_swing, J_swing, swing bias, hip, J_com, centre-of-mass bias)` together, from one set of",
+            "`sin`/`cos`: what the simulator checks at the end of every integration step (the guard's",
+            "height with its rate and acceleration, the hip's height and the normal force).",
+        ],
+        &[K, Q, DQ],
+        Shape::Tuple(vec![
+            Shape::Vector(2),
+            Shape::Matrix(2, n),
+            Shape::Vector(2),
+            Shape::Vector(2),
+            Shape::Matrix(2, n),
+            Shape::Vector(2),
+        ]),
+        mech.swing_foot
+            .iter()
+            .cloned()
+            .chain(rows(&mech.swing_foot_jacobian))
+            .chain(mech.swing_foot_bias.iter().cloned())
+            .chain(mech.hip_or_center_of_mass().iter().cloned())
+            .chain(rows(&mech.center_of_mass_jacobian))
+            .chain(mech.center_of_mass_bias.iter().cloned())
+            .collect(),
+    ));
     if let Some(h) = &mech.hzd {
         let p = h.output_matrix.len();
         let bezier = Bezier(2 * p + 1);

@@ -84,6 +84,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
     let input_matrix = input_matrix(spec, &mut pool, &lowering, q)?;
     let swing_foot = point(spec.swing_foot).to_vec();
     let swing_foot_jacobian = pool.jacobian(&swing_foot, q);
+    let swing_foot_bias = velocity_bias(&mut pool, &swing_foot_jacobian, q, &dq);
     let (extended_mass_matrix, extended_swing_foot_jacobian) =
         extended_model(&pool, &mass_matrix, &translation, &total_mass, &swing_foot_jacobian);
     let inverse_mass =
@@ -120,6 +121,7 @@ pub(super) fn derive(spec: &RobotSpec, mut pool: Pool, symbols: Symbols) -> Resu
         input_matrix,
         swing_foot,
         swing_foot_jacobian,
+        swing_foot_bias,
         hip,
         center_of_mass,
         center_of_mass_jacobian,

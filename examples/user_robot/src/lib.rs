@@ -2,7 +2,7 @@
 //! and driven by the runtime as a library. The README explains the steps.
 
 /// The generated functions of `my_biped.toml`.
-#[allow(clippy::let_and_return, clippy::approx_constant)]
+#[allow(clippy::let_and_return, clippy::approx_constant, clippy::type_complexity)]
 pub mod generated {
     include!(concat!(env!("OUT_DIR"), "/my_biped.rs"));
 }

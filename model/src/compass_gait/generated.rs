@@ -70,10 +70,10 @@ impl Params {
 }
 /// Parameter-only subexpressions hoisted out of the state-dependent functions.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Constants(pub [f64; 16]);
+pub struct Constants(pub [f64; 17]);
 /// Computes the parameter-only subexpressions of every function, once per parameter set.
 ///
-/// Total ops: 54 (54 arithmetic, 0 calls).
+/// Total ops: 55 (55 arithmetic, 0 calls).
 pub fn prepare(p: &Params) -> Constants {
     let t0 = 2.0 * p.m;
     let t1 = p.mh + t0;
@@ -116,19 +116,20 @@ pub fn prepare(p: &Params) -> Constants {
     let t38 = t7 * 0.5;
     let t39 = t37 + t38;
     let t40 = p.m * t39;
-    let t41 = p.mh / t1;
-    let t42 = p.m / t1;
-    let t43 = t41 + t42;
-    let t44 = p.l * t43;
-    let t45 = t3 / t1;
-    let t46 = t44 + t45;
-    let t47 = p.a / t1;
-    let t48 = p.l / t1;
-    let t49 = t47 - t48;
-    let t50 = p.m * t49;
-    let t51 = 2.0 * t49;
-    let t52 = p.m * t51;
-    let t53 = p.m * t26;
+    let t41 = 2.0 * p.l;
+    let t42 = p.mh / t1;
+    let t43 = p.m / t1;
+    let t44 = t42 + t43;
+    let t45 = p.l * t44;
+    let t46 = t3 / t1;
+    let t47 = t45 + t46;
+    let t48 = p.a / t1;
+    let t49 = p.l / t1;
+    let t50 = t48 - t49;
+    let t51 = p.m * t50;
+    let t52 = 2.0 * t50;
+    let t53 = p.m * t52;
+    let t54 = p.m * t26;
     Constants([
         t10,
         t14,
@@ -139,13 +140,14 @@ pub fn prepare(p: &Params) -> Constants {
         t34,
         t40,
         p.l,
-        t46,
-        t50,
-        t52,
+        t41,
+        t47,
+        t51,
+        t53,
         t1,
         p.g,
         t24,
-        t53,
+        t54,
     ])
 }
 /// The mass matrix `D(q) = d2K/ddq2` (paper eq. 18).
@@ -396,6 +398,44 @@ pub fn swing_foot_jacobian<T: biped_runtime::Real>(
     let t15 = t12 * k[8];
     SMatrix::from_data(ArrayStorage([[t8, t14], [t9, t15]]))
 }
+/// `d/dt (d p_swing / dq) dq`: the swing foot's acceleration is `J_swing ddq + bias`.
+///
+/// Total ops: 27 (23 arithmetic, 4 calls).
+pub fn swing_foot_bias<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> SVector<T, 2> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = dq[0] * k[8];
+    let t1 = dq[1] * k[9];
+    let t2 = t0 + t1;
+    let t3 = dq[0] * t2;
+    let t4 = dq[1] * dq[1];
+    let t5 = t4 * k[8];
+    let t6 = t3 + t5;
+    let (t7, t8) = biped_runtime::scalar::sincos(q[0]);
+    let (t9, t10) = biped_runtime::scalar::sincos(q[1]);
+    let t11 = t7 * t10;
+    let t12 = t8 * t9;
+    let t13 = t11 + t12;
+    let t14 = t6 * t13;
+    let t15 = dq[0] * t7;
+    let t16 = dq[0] * t15;
+    let t17 = t16 * k[8];
+    let t18 = t17 - t14;
+    let t19 = t8 * t10;
+    let t20 = t7 * t9;
+    let t21 = t19 - t20;
+    let t22 = t6 * t21;
+    let t23 = dq[0] * t8;
+    let t24 = dq[0] * t23;
+    let t25 = t24 * k[8];
+    let t26 = t22 - t25;
+    SVector::from_data(ArrayStorage([[t18, t26]]))
+}
 /// Centre of mass `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 17 (13 arithmetic, 4 calls).
@@ -406,19 +446,19 @@ pub fn center_of_mass<T: biped_runtime::Real>(
     let k = &k.0;
     let q = &q.data.0[0];
     let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
-    let t2 = t0 * k[9];
+    let t2 = t0 * k[10];
     let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = t7 * k[10];
+    let t8 = t7 * k[11];
     let t9 = t2 + t8;
     let t10 = -t9;
-    let t11 = t1 * k[9];
+    let t11 = t1 * k[10];
     let t12 = t1 * t4;
     let t13 = t0 * t3;
     let t14 = t12 - t13;
-    let t15 = t14 * k[10];
+    let t15 = t14 * k[11];
     let t16 = t11 + t15;
     SVector::from_data(ArrayStorage([[t10, t16]]))
 }
@@ -432,20 +472,20 @@ pub fn center_of_mass_jacobian<T: biped_runtime::Real>(
     let k = &k.0;
     let q = &q.data.0[0];
     let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
-    let t2 = t1 * k[9];
+    let t2 = t1 * k[10];
     let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t1 * t4;
     let t6 = t0 * t3;
     let t7 = t5 - t6;
-    let t8 = t7 * k[10];
+    let t8 = t7 * k[11];
     let t9 = t2 + t8;
     let t10 = -t9;
     let t11 = -t8;
-    let t12 = t0 * k[9];
+    let t12 = t0 * k[10];
     let t13 = t0 * t4;
     let t14 = t1 * t3;
     let t15 = t13 + t14;
-    let t16 = t15 * k[10];
+    let t16 = t15 * k[11];
     let t17 = t12 + t16;
     let t18 = -t17;
     let t19 = -t16;
@@ -462,12 +502,12 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let k = &k.0;
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
-    let t0 = dq[0] * k[10];
-    let t1 = dq[1] * k[11];
+    let t0 = dq[0] * k[11];
+    let t1 = dq[1] * k[12];
     let t2 = t0 + t1;
     let t3 = dq[0] * t2;
     let t4 = dq[1] * dq[1];
-    let t5 = t4 * k[10];
+    let t5 = t4 * k[11];
     let t6 = t3 + t5;
     let (t7, t8) = biped_runtime::scalar::sincos(q[0]);
     let (t9, t10) = biped_runtime::scalar::sincos(q[1]);
@@ -477,7 +517,7 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let t14 = t6 * t13;
     let t15 = dq[0] * t7;
     let t16 = dq[0] * t15;
-    let t17 = t16 * k[9];
+    let t17 = t16 * k[10];
     let t18 = t14 + t17;
     let t19 = t8 * t10;
     let t20 = t7 * t9;
@@ -485,7 +525,7 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let t22 = t6 * t21;
     let t23 = dq[0] * t8;
     let t24 = dq[0] * t23;
-    let t25 = t24 * k[9];
+    let t25 = t24 * k[10];
     let t26 = t22 + t25;
     let t27 = -t26;
     SVector::from_data(ArrayStorage([[t18, t27]]))
@@ -516,14 +556,14 @@ pub fn angular_momentum<T: biped_runtime::Real>(
 /// Total ops: 0 (0 arithmetic, 0 calls).
 pub fn total_mass(k: &Constants) -> f64 {
     let k = &k.0;
-    k[12]
+    k[13]
 }
 /// Magnitude of gravity (along `-y`).
 ///
 /// Total ops: 0 (0 arithmetic, 0 calls).
 pub fn gravity(k: &Constants) -> f64 {
     let k = &k.0;
-    k[13]
+    k[14]
 }
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
@@ -540,18 +580,18 @@ pub fn extended_mass_matrix<T: biped_runtime::Real>(
     let t4 = t1 * k[3];
     let t5 = -t4 + k[2];
     let (t6, t7) = biped_runtime::scalar::sincos(q[0]);
-    let t8 = t7 * k[14];
+    let t8 = t7 * k[15];
     let t9 = t1 * t7;
     let t10 = t6 * t0;
     let t11 = t9 - t10;
-    let t12 = t11 * k[15];
+    let t12 = t11 * k[16];
     let t13 = t8 + t12;
     let t14 = -t13;
-    let t15 = t6 * k[14];
+    let t15 = t6 * k[15];
     let t16 = t1 * t6;
     let t17 = t7 * t0;
     let t18 = t16 + t17;
-    let t19 = t18 * k[15];
+    let t19 = t18 * k[16];
     let t20 = t15 + t19;
     let t21 = -t20;
     let t22 = -t12;
@@ -560,8 +600,8 @@ pub fn extended_mass_matrix<T: biped_runtime::Real>(
         ArrayStorage([
             [t3, t5, t14, t21],
             [t5, T::from(k[2]), t22, t23],
-            [t14, t22, T::from(k[12]), T::from(0.0)],
-            [t21, t23, T::from(0.0), T::from(k[12])],
+            [t14, t22, T::from(k[13]), T::from(0.0)],
+            [t21, t23, T::from(0.0), T::from(k[13])],
         ]),
     )
 }
@@ -611,6 +651,94 @@ pub fn hip_position<T: biped_runtime::Real>(
     let t3 = -t2;
     let t4 = t1 * k[8];
     SVector::from_data(ArrayStorage([[t3, t4]]))
+}
+/// `(p_swing, J_swing, swing bias, hip, J_com, centre-of-mass bias)` together, from one set of
+/// `sin`/`cos`: what the simulator checks at the end of every integration step (the guard's
+/// height with its rate and acceleration, the hip's height and the normal force).
+///
+/// Total ops: 61 (57 arithmetic, 4 calls).
+pub fn step_kinematics<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 2>,
+    dq: &SVector<T, 2>,
+) -> (
+    SVector<T, 2>,
+    SMatrix<T, 2, 2>,
+    SVector<T, 2>,
+    SVector<T, 2>,
+    SMatrix<T, 2, 2>,
+    SVector<T, 2>,
+) {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
+    let t4 = t0 * t3;
+    let t5 = t1 * t2;
+    let t6 = t4 + t5;
+    let t7 = t6 - t0;
+    let t8 = t7 * k[8];
+    let t9 = t1 * t3;
+    let t10 = t0 * t2;
+    let t11 = t9 - t10;
+    let t12 = t1 - t11;
+    let t13 = t12 * k[8];
+    let t14 = t11 - t1;
+    let t15 = t14 * k[8];
+    let t16 = t11 * k[8];
+    let t17 = t6 * k[8];
+    let t18 = dq[0] * k[8];
+    let t19 = dq[1] * k[9];
+    let t20 = t18 + t19;
+    let t21 = dq[0] * t20;
+    let t22 = dq[1] * dq[1];
+    let t23 = t22 * k[8];
+    let t24 = t21 + t23;
+    let t25 = t6 * t24;
+    let t26 = t0 * dq[0];
+    let t27 = dq[0] * t26;
+    let t28 = t27 * k[8];
+    let t29 = t28 - t25;
+    let t30 = t11 * t24;
+    let t31 = t1 * dq[0];
+    let t32 = dq[0] * t31;
+    let t33 = t32 * k[8];
+    let t34 = t30 - t33;
+    let t35 = t0 * k[8];
+    let t36 = -t35;
+    let t37 = t1 * k[8];
+    let t38 = t1 * k[10];
+    let t39 = t11 * k[11];
+    let t40 = t38 + t39;
+    let t41 = -t40;
+    let t42 = -t39;
+    let t43 = t0 * k[10];
+    let t44 = t6 * k[11];
+    let t45 = t43 + t44;
+    let t46 = -t45;
+    let t47 = -t44;
+    let t48 = dq[0] * k[11];
+    let t49 = dq[1] * k[12];
+    let t50 = t48 + t49;
+    let t51 = dq[0] * t50;
+    let t52 = t22 * k[11];
+    let t53 = t51 + t52;
+    let t54 = t6 * t53;
+    let t55 = t27 * k[10];
+    let t56 = t54 + t55;
+    let t57 = t11 * t53;
+    let t58 = t32 * k[10];
+    let t59 = t57 + t58;
+    let t60 = -t59;
+    (
+        SVector::from_data(ArrayStorage([[t8, t13]])),
+        SMatrix::from_data(ArrayStorage([[t15, t8], [t16, t17]])),
+        SVector::from_data(ArrayStorage([[t29, t34]])),
+        SVector::from_data(ArrayStorage([[t36, t37]])),
+        SMatrix::from_data(ArrayStorage([[t41, t46], [t42, t47]])),
+        SVector::from_data(ArrayStorage([[t56, t60]])),
+    )
 }
 /// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
 /// `b''(s)`, then `1 / (theta- - theta+)`.

@@ -173,10 +173,10 @@ impl Params {
 }
 /// Parameter-only subexpressions hoisted out of the state-dependent functions.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Constants(pub [f64; 47]);
+pub struct Constants(pub [f64; 49]);
 /// Computes the parameter-only subexpressions of every function, once per parameter set.
 ///
-/// Total ops: 150 (150 arithmetic, 0 calls).
+/// Total ops: 152 (152 arithmetic, 0 calls).
 pub fn prepare(p: &Params) -> Constants {
     let t0 = p.m_tibia + p.m_femur;
     let t1 = t0 * p.l_tibia;
@@ -295,39 +295,41 @@ pub fn prepare(p: &Params) -> Constants {
     let t114 = t107 + t113;
     let t115 = t100 + t114;
     let t116 = t59 * 0.5;
-    let t117 = p.m_tibia / t41;
-    let t118 = p.m_femur / t41;
-    let t119 = t117 + t118;
-    let t120 = 2.0 * t119;
-    let t121 = p.m_torso / t41;
-    let t122 = t120 + t121;
-    let t123 = p.l_tibia * t122;
-    let t124 = t2 / t41;
-    let t125 = t123 - t124;
-    let t126 = t49 / t41;
-    let t127 = t121 + t126;
-    let t128 = t117 + t127;
-    let t129 = p.l_femur * t128;
-    let t130 = t29 / t41;
-    let t131 = t129 - t130;
-    let t132 = t92 / t41;
-    let t133 = t33 / t41;
-    let t134 = t130 + t133;
-    let t135 = 4.0 * t119;
-    let t136 = 2.0 * p.m_torso;
-    let t137 = t136 / t41;
-    let t138 = t135 + t137;
-    let t139 = p.l_tibia * t138;
-    let t140 = t43 / t41;
-    let t141 = t139 - t140;
-    let t142 = t117 + t121;
-    let t143 = 2.0 * t142;
-    let t144 = t26 / t41;
-    let t145 = t143 + t144;
-    let t146 = p.l_femur * t145;
-    let t147 = t30 / t41;
-    let t148 = t146 - t147;
-    let t149 = 2.0 * t134;
+    let t117 = 2.0 * p.l_tibia;
+    let t118 = 2.0 * p.l_femur;
+    let t119 = p.m_tibia / t41;
+    let t120 = p.m_femur / t41;
+    let t121 = t119 + t120;
+    let t122 = 2.0 * t121;
+    let t123 = p.m_torso / t41;
+    let t124 = t122 + t123;
+    let t125 = p.l_tibia * t124;
+    let t126 = t2 / t41;
+    let t127 = t125 - t126;
+    let t128 = t49 / t41;
+    let t129 = t123 + t128;
+    let t130 = t119 + t129;
+    let t131 = p.l_femur * t130;
+    let t132 = t29 / t41;
+    let t133 = t131 - t132;
+    let t134 = t92 / t41;
+    let t135 = t33 / t41;
+    let t136 = t132 + t135;
+    let t137 = 4.0 * t121;
+    let t138 = 2.0 * p.m_torso;
+    let t139 = t138 / t41;
+    let t140 = t137 + t139;
+    let t141 = p.l_tibia * t140;
+    let t142 = t43 / t41;
+    let t143 = t141 - t142;
+    let t144 = t119 + t123;
+    let t145 = 2.0 * t144;
+    let t146 = t26 / t41;
+    let t147 = t145 + t146;
+    let t148 = p.l_femur * t147;
+    let t149 = t30 / t41;
+    let t150 = t148 - t149;
+    let t151 = 2.0 * t136;
     Constants([
         t23,
         t32,
@@ -360,15 +362,17 @@ pub fn prepare(p: &Params) -> Constants {
         t101,
         p.l_tibia,
         p.l_femur,
-        t125,
-        t131,
-        t132,
+        t117,
+        t118,
+        t127,
+        t133,
         t134,
-        t124,
-        t141,
-        t148,
-        t140,
-        t149,
+        t136,
+        t126,
+        t143,
+        t150,
+        t142,
+        t151,
         t41,
         p.g,
         t83,
@@ -1606,6 +1610,136 @@ pub fn swing_foot_jacobian<T: biped_runtime::Real>(
         ArrayStorage([[t20, t52], [t37, t59], [t15, t47], [t38, t60], [t43, t65]]),
     )
 }
+/// `d/dt (d p_swing / dq) dq`: the swing foot's acceleration is `J_swing ddq + bias`.
+///
+/// Total ops: 122 (112 arithmetic, 10 calls).
+pub fn swing_foot_bias<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> SVector<T, 2> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
+    let t4 = t0 * t3;
+    let t5 = t1 * t2;
+    let t6 = t4 + t5;
+    let t7 = t1 * t3;
+    let t8 = t0 * t2;
+    let t9 = t7 - t8;
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
+    let t12 = t6 * t11;
+    let t13 = t9 * t10;
+    let t14 = t12 + t13;
+    let (t15, t16) = biped_runtime::scalar::sincos(q[1]);
+    let (t17, t18) = biped_runtime::scalar::sincos(q[3]);
+    let t19 = t15 * t18;
+    let t20 = t16 * t17;
+    let t21 = t19 + t20;
+    let t22 = t16 * t18;
+    let t23 = t15 * t17;
+    let t24 = t22 - t23;
+    let t25 = t11 * t21;
+    let t26 = t10 * t24;
+    let t27 = t25 + t26;
+    let t28 = t27 - t14;
+    let t29 = t28 * k[29];
+    let t30 = t0 * t11;
+    let t31 = t1 * t10;
+    let t32 = t30 + t31;
+    let t33 = t11 * t15;
+    let t34 = t10 * t16;
+    let t35 = t33 + t34;
+    let t36 = t35 - t32;
+    let t37 = t36 * k[30];
+    let t38 = t29 + t37;
+    let t39 = t38 * dq[4];
+    let t40 = dq[0] + dq[2];
+    let t41 = t14 * t40;
+    let t42 = dq[1] + dq[3];
+    let t43 = t27 * t42;
+    let t44 = t43 - t41;
+    let t45 = t44 * k[31];
+    let t46 = t32 * dq[0];
+    let t47 = t35 * dq[1];
+    let t48 = t47 - t46;
+    let t49 = t48 * k[32];
+    let t50 = t45 + t49;
+    let t51 = t39 + t50;
+    let t52 = dq[4] * t51;
+    let t53 = dq[0] * dq[0];
+    let t54 = dq[2] * dq[2];
+    let t55 = t53 + t54;
+    let t56 = t14 * t55;
+    let t57 = dq[1] * dq[1];
+    let t58 = dq[3] * dq[3];
+    let t59 = t57 + t58;
+    let t60 = t27 * t59;
+    let t61 = t60 - t56;
+    let t62 = t61 * k[29];
+    let t63 = t14 * dq[2];
+    let t64 = t63 * k[31];
+    let t65 = t46 * k[30];
+    let t66 = t64 + t65;
+    let t67 = dq[0] * t66;
+    let t68 = t47 * k[30];
+    let t69 = t27 * dq[3];
+    let t70 = t69 * k[31];
+    let t71 = t68 + t70;
+    let t72 = dq[1] * t71;
+    let t73 = t72 - t67;
+    let t74 = t62 + t73;
+    let t75 = t52 + t74;
+    let t76 = t9 * t11;
+    let t77 = t6 * t10;
+    let t78 = t76 - t77;
+    let t79 = t11 * t24;
+    let t80 = t10 * t21;
+    let t81 = t79 - t80;
+    let t82 = t78 - t81;
+    let t83 = t82 * k[29];
+    let t84 = t1 * t11;
+    let t85 = t0 * t10;
+    let t86 = t84 - t85;
+    let t87 = t11 * t16;
+    let t88 = t10 * t15;
+    let t89 = t87 - t88;
+    let t90 = t86 - t89;
+    let t91 = t90 * k[30];
+    let t92 = t83 + t91;
+    let t93 = dq[4] * t92;
+    let t94 = t40 * t78;
+    let t95 = t42 * t81;
+    let t96 = t94 - t95;
+    let t97 = t96 * k[31];
+    let t98 = dq[0] * t86;
+    let t99 = dq[1] * t89;
+    let t100 = t98 - t99;
+    let t101 = t100 * k[32];
+    let t102 = t97 + t101;
+    let t103 = t93 + t102;
+    let t104 = dq[4] * t103;
+    let t105 = t55 * t78;
+    let t106 = t59 * t81;
+    let t107 = t105 - t106;
+    let t108 = t107 * k[29];
+    let t109 = dq[2] * t78;
+    let t110 = t109 * k[31];
+    let t111 = t98 * k[30];
+    let t112 = t110 + t111;
+    let t113 = dq[0] * t112;
+    let t114 = t99 * k[30];
+    let t115 = dq[3] * t81;
+    let t116 = t115 * k[31];
+    let t117 = t114 + t116;
+    let t118 = dq[1] * t117;
+    let t119 = t113 - t118;
+    let t120 = t108 + t119;
+    let t121 = t104 + t120;
+    SVector::from_data(ArrayStorage([[t75, t121]]))
+}
 /// Centre of mass `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 58 (48 arithmetic, 10 calls).
@@ -1627,19 +1761,19 @@ pub fn center_of_mass<T: biped_runtime::Real>(
     let t12 = t6 * t11;
     let t13 = t9 * t10;
     let t14 = t12 + t13;
-    let t15 = t14 * k[31];
+    let t15 = t14 * k[33];
     let t16 = t0 * t11;
     let t17 = t1 * t10;
     let t18 = t16 + t17;
-    let t19 = t18 * k[32];
+    let t19 = t18 * k[34];
     let t20 = t15 + t19;
-    let t21 = t10 * k[33];
+    let t21 = t10 * k[35];
     let t22 = t20 - t21;
     let (t23, t24) = biped_runtime::scalar::sincos(q[1]);
     let t25 = t10 * t24;
     let t26 = t11 * t23;
     let t27 = t25 + t26;
-    let t28 = t27 * k[34];
+    let t28 = t27 * k[36];
     let t29 = t22 - t28;
     let t30 = t11 * t24;
     let t31 = t10 * t23;
@@ -1648,25 +1782,25 @@ pub fn center_of_mass<T: biped_runtime::Real>(
     let t35 = t27 * t34;
     let t36 = t32 * t33;
     let t37 = t35 + t36;
-    let t38 = t37 * k[35];
+    let t38 = t37 * k[37];
     let t39 = t29 - t38;
     let t40 = t9 * t11;
     let t41 = t6 * t10;
     let t42 = t40 - t41;
-    let t43 = t42 * k[31];
+    let t43 = t42 * k[33];
     let t44 = t1 * t11;
     let t45 = t0 * t10;
     let t46 = t44 - t45;
-    let t47 = t46 * k[32];
+    let t47 = t46 * k[34];
     let t48 = t43 + t47;
-    let t49 = t11 * k[33];
+    let t49 = t11 * k[35];
     let t50 = t49 - t48;
-    let t51 = t32 * k[34];
+    let t51 = t32 * k[36];
     let t52 = t50 + t51;
     let t53 = t32 * t34;
     let t54 = t27 * t33;
     let t55 = t53 - t54;
-    let t56 = t55 * k[35];
+    let t56 = t55 * k[37];
     let t57 = t52 + t56;
     SVector::from_data(ArrayStorage([[t39, t57]]))
 }
@@ -1691,17 +1825,17 @@ pub fn center_of_mass_jacobian<T: biped_runtime::Real>(
     let t12 = t9 * t11;
     let t13 = t6 * t10;
     let t14 = t12 - t13;
-    let t15 = t14 * k[31];
+    let t15 = t14 * k[33];
     let t16 = t1 * t11;
     let t17 = t0 * t10;
     let t18 = t16 - t17;
-    let t19 = t18 * k[32];
+    let t19 = t18 * k[34];
     let t20 = t15 + t19;
     let (t21, t22) = biped_runtime::scalar::sincos(q[1]);
     let t23 = t11 * t22;
     let t24 = t10 * t21;
     let t25 = t23 - t24;
-    let t26 = t25 * k[34];
+    let t26 = t25 * k[36];
     let t27 = t11 * t21;
     let t28 = t10 * t22;
     let t29 = t27 + t28;
@@ -1709,32 +1843,32 @@ pub fn center_of_mass_jacobian<T: biped_runtime::Real>(
     let t32 = t25 * t31;
     let t33 = t29 * t30;
     let t34 = t32 - t33;
-    let t35 = t34 * k[35];
+    let t35 = t34 * k[37];
     let t36 = t26 + t35;
     let t37 = -t36;
     let t38 = -t35;
-    let t39 = t11 * k[33];
+    let t39 = t11 * k[35];
     let t40 = t20 - t39;
     let t41 = t40 - t26;
     let t42 = t41 - t35;
     let t43 = t6 * t11;
     let t44 = t9 * t10;
     let t45 = t43 + t44;
-    let t46 = t45 * k[31];
+    let t46 = t45 * k[33];
     let t47 = t0 * t11;
     let t48 = t1 * t10;
     let t49 = t47 + t48;
-    let t50 = t49 * k[32];
+    let t50 = t49 * k[34];
     let t51 = t46 + t50;
-    let t52 = t29 * k[34];
+    let t52 = t29 * k[36];
     let t53 = t29 * t31;
     let t54 = t25 * t30;
     let t55 = t53 + t54;
-    let t56 = t55 * k[35];
+    let t56 = t55 * k[37];
     let t57 = t52 + t56;
     let t58 = -t57;
     let t59 = -t56;
-    let t60 = t10 * k[33];
+    let t60 = t10 * k[35];
     let t61 = t51 - t60;
     let t62 = t61 - t52;
     let t63 = t62 - t56;
@@ -1765,17 +1899,17 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let t12 = t6 * t11;
     let t13 = t9 * t10;
     let t14 = t12 + t13;
-    let t15 = t14 * k[31];
+    let t15 = t14 * k[33];
     let t16 = t0 * t11;
     let t17 = t1 * t10;
     let t18 = t16 + t17;
-    let t19 = t18 * k[32];
+    let t19 = t18 * k[34];
     let t20 = t15 + t19;
     let (t21, t22) = biped_runtime::scalar::sincos(q[1]);
     let t23 = t11 * t21;
     let t24 = t10 * t22;
     let t25 = t23 + t24;
-    let t26 = t25 * k[34];
+    let t26 = t25 * k[36];
     let t27 = t26 - t20;
     let t28 = t11 * t22;
     let t29 = t10 * t21;
@@ -1784,46 +1918,46 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let t33 = t25 * t32;
     let t34 = t30 * t31;
     let t35 = t33 + t34;
-    let t36 = t35 * k[35];
+    let t36 = t35 * k[37];
     let t37 = t27 + t36;
-    let t38 = t10 * k[33];
+    let t38 = t10 * k[35];
     let t39 = t37 + t38;
     let t40 = t39 * dq[4];
     let t41 = dq[0] + dq[2];
-    let t42 = t41 * k[36];
+    let t42 = t41 * k[38];
     let t43 = t14 * t42;
     let t44 = dq[1] + dq[3];
-    let t45 = t44 * k[38];
+    let t45 = t44 * k[40];
     let t46 = t35 * t45;
     let t47 = t18 * dq[0];
-    let t48 = t47 * k[37];
+    let t48 = t47 * k[39];
     let t49 = t25 * dq[1];
-    let t50 = t49 * k[39];
+    let t50 = t49 * k[41];
     let t51 = t50 - t48;
     let t52 = t46 + t51;
     let t53 = t52 - t43;
     let t54 = t40 + t53;
     let t55 = dq[4] * t54;
-    let t56 = dq[0] * k[31];
-    let t57 = dq[2] * k[36];
+    let t56 = dq[0] * k[33];
+    let t57 = dq[2] * k[38];
     let t58 = t56 + t57;
     let t59 = dq[0] * t58;
     let t60 = dq[2] * dq[2];
-    let t61 = t60 * k[31];
+    let t61 = t60 * k[33];
     let t62 = t59 + t61;
     let t63 = t14 * t62;
-    let t64 = dq[1] * k[35];
-    let t65 = dq[3] * k[38];
+    let t64 = dq[1] * k[37];
+    let t65 = dq[3] * k[40];
     let t66 = t64 + t65;
     let t67 = dq[1] * t66;
     let t68 = dq[3] * dq[3];
-    let t69 = t68 * k[35];
+    let t69 = t68 * k[37];
     let t70 = t67 + t69;
     let t71 = t35 * t70;
     let t72 = dq[0] * t47;
-    let t73 = t72 * k[32];
+    let t73 = t72 * k[34];
     let t74 = dq[1] * t49;
-    let t75 = t74 * k[34];
+    let t75 = t74 * k[36];
     let t76 = t75 - t73;
     let t77 = t71 + t76;
     let t78 = t77 - t63;
@@ -1831,28 +1965,28 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let t80 = t9 * t11;
     let t81 = t6 * t10;
     let t82 = t80 - t81;
-    let t83 = t82 * k[31];
+    let t83 = t82 * k[33];
     let t84 = t1 * t11;
     let t85 = t0 * t10;
     let t86 = t84 - t85;
-    let t87 = t86 * k[32];
+    let t87 = t86 * k[34];
     let t88 = t83 + t87;
-    let t89 = t11 * k[33];
+    let t89 = t11 * k[35];
     let t90 = t88 - t89;
-    let t91 = t30 * k[34];
+    let t91 = t30 * k[36];
     let t92 = t90 - t91;
     let t93 = t30 * t32;
     let t94 = t25 * t31;
     let t95 = t93 - t94;
-    let t96 = t95 * k[35];
+    let t96 = t95 * k[37];
     let t97 = t92 - t96;
     let t98 = dq[4] * t97;
     let t99 = t42 * t82;
     let t100 = t45 * t95;
     let t101 = dq[0] * t86;
-    let t102 = t101 * k[37];
+    let t102 = t101 * k[39];
     let t103 = t30 * dq[1];
-    let t104 = t103 * k[39];
+    let t104 = t103 * k[41];
     let t105 = t102 - t104;
     let t106 = t105 - t100;
     let t107 = t99 + t106;
@@ -1861,9 +1995,9 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let t110 = t62 * t82;
     let t111 = t70 * t95;
     let t112 = dq[0] * t101;
-    let t113 = t112 * k[32];
+    let t113 = t112 * k[34];
     let t114 = dq[1] * t103;
-    let t115 = t114 * k[34];
+    let t115 = t114 * k[36];
     let t116 = t113 - t115;
     let t117 = t116 - t111;
     let t118 = t110 + t117;
@@ -1964,14 +2098,14 @@ pub fn angular_momentum<T: biped_runtime::Real>(
 /// Total ops: 0 (0 arithmetic, 0 calls).
 pub fn total_mass(k: &Constants) -> f64 {
     let k = &k.0;
-    k[40]
+    k[42]
 }
 /// Magnitude of gravity (along `-y`).
 ///
 /// Total ops: 0 (0 arithmetic, 0 calls).
 pub fn gravity(k: &Constants) -> f64 {
     let k = &k.0;
-    k[41]
+    k[43]
 }
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
@@ -2036,20 +2170,20 @@ pub fn extended_mass_matrix<T: biped_runtime::Real>(
     let t56 = t42 * t55;
     let t57 = t53 * t54;
     let t58 = t56 - t57;
-    let t59 = t58 * k[42];
+    let t59 = t58 * k[44];
     let t60 = t5 * t55;
     let t61 = t4 * t54;
     let t62 = t60 - t61;
-    let t63 = t62 * k[43];
+    let t63 = t62 * k[45];
     let t64 = t59 + t63;
     let t65 = t53 * t55;
     let t66 = t42 * t54;
     let t67 = t65 + t66;
-    let t68 = t67 * k[42];
+    let t68 = t67 * k[44];
     let t69 = t4 * t55;
     let t70 = t5 * t54;
     let t71 = t69 + t70;
-    let t72 = t71 * k[43];
+    let t72 = t71 * k[45];
     let t73 = t68 + t72;
     let t74 = t24 * k[11];
     let t75 = t74 + k[10];
@@ -2065,21 +2199,21 @@ pub fn extended_mass_matrix<T: biped_runtime::Real>(
     let t85 = t7 * t55;
     let t86 = t6 * t54;
     let t87 = t85 - t86;
-    let t88 = t87 * k[44];
+    let t88 = t87 * k[46];
     let t89 = t6 * t55;
     let t90 = t7 * t54;
     let t91 = t89 + t90;
     let t92 = t24 * t87;
     let t93 = t23 * t91;
     let t94 = t92 - t93;
-    let t95 = t94 * k[45];
+    let t95 = t94 * k[47];
     let t96 = t88 + t95;
     let t97 = -t96;
-    let t98 = t91 * k[44];
+    let t98 = t91 * k[46];
     let t99 = t24 * t91;
     let t100 = t23 * t87;
     let t101 = t99 + t100;
-    let t102 = t101 * k[45];
+    let t102 = t101 * k[47];
     let t103 = t98 + t102;
     let t104 = -t103;
     let t105 = -t28;
@@ -2105,11 +2239,11 @@ pub fn extended_mass_matrix<T: biped_runtime::Real>(
     let t125 = t27 * k[18];
     let t126 = t124 - t125;
     let t127 = t115 + t126;
-    let t128 = t55 * k[46];
+    let t128 = t55 * k[48];
     let t129 = t64 - t128;
     let t130 = t129 - t88;
     let t131 = t130 - t95;
-    let t132 = t54 * k[46];
+    let t132 = t54 * k[48];
     let t133 = t73 - t132;
     let t134 = t133 - t98;
     let t135 = t134 - t102;
@@ -2120,8 +2254,8 @@ pub fn extended_mass_matrix<T: biped_runtime::Real>(
             [t37, t77, T::from(k[6]), t105, t108, t59, t68],
             [t39, t79, t105, T::from(k[12]), t112, t113, t114],
             [t50, t84, t108, t112, t127, t131, t135],
-            [t64, t97, t59, t113, t131, T::from(k[40]), T::from(0.0)],
-            [t73, t104, t68, t114, t135, T::from(0.0), T::from(k[40])],
+            [t64, t97, t59, t113, t131, T::from(k[42]), T::from(0.0)],
+            [t73, t104, t68, t114, t135, T::from(0.0), T::from(k[42])],
         ]),
     )
 }
@@ -2245,6 +2379,270 @@ pub fn hip_position<T: biped_runtime::Real>(
     let t29 = t24 + t28;
     let t30 = -t29;
     SVector::from_data(ArrayStorage([[t20, t30]]))
+}
+/// `(p_swing, J_swing, swing bias, hip, J_com, centre-of-mass bias)` together, from one set of
+/// `sin`/`cos`: what the simulator checks at the end of every integration step (the guard's
+/// height with its rate and acceleration, the hip's height and the normal force).
+///
+/// Total ops: 230 (220 arithmetic, 10 calls).
+pub fn step_kinematics<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 5>,
+    dq: &SVector<T, 5>,
+) -> (
+    SVector<T, 2>,
+    SMatrix<T, 2, 5>,
+    SVector<T, 2>,
+    SVector<T, 2>,
+    SMatrix<T, 2, 5>,
+    SVector<T, 2>,
+) {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[2]);
+    let t4 = t0 * t3;
+    let t5 = t1 * t2;
+    let t6 = t4 + t5;
+    let t7 = t1 * t3;
+    let t8 = t0 * t2;
+    let t9 = t7 - t8;
+    let (t10, t11) = biped_runtime::scalar::sincos(q[4]);
+    let t12 = t6 * t11;
+    let t13 = t9 * t10;
+    let t14 = t12 + t13;
+    let (t15, t16) = biped_runtime::scalar::sincos(q[1]);
+    let (t17, t18) = biped_runtime::scalar::sincos(q[3]);
+    let t19 = t15 * t18;
+    let t20 = t16 * t17;
+    let t21 = t19 + t20;
+    let t22 = t16 * t18;
+    let t23 = t15 * t17;
+    let t24 = t22 - t23;
+    let t25 = t11 * t21;
+    let t26 = t10 * t24;
+    let t27 = t25 + t26;
+    let t28 = t14 - t27;
+    let t29 = t28 * k[29];
+    let t30 = t0 * t11;
+    let t31 = t1 * t10;
+    let t32 = t30 + t31;
+    let t33 = t11 * t15;
+    let t34 = t10 * t16;
+    let t35 = t33 + t34;
+    let t36 = t32 - t35;
+    let t37 = t36 * k[30];
+    let t38 = t29 + t37;
+    let t39 = t9 * t11;
+    let t40 = t6 * t10;
+    let t41 = t39 - t40;
+    let t42 = t11 * t24;
+    let t43 = t10 * t21;
+    let t44 = t42 - t43;
+    let t45 = t44 - t41;
+    let t46 = t45 * k[29];
+    let t47 = t1 * t11;
+    let t48 = t0 * t10;
+    let t49 = t47 - t48;
+    let t50 = t11 * t16;
+    let t51 = t10 * t15;
+    let t52 = t50 - t51;
+    let t53 = t52 - t49;
+    let t54 = t53 * k[30];
+    let t55 = t46 + t54;
+    let t56 = t41 * k[29];
+    let t57 = t49 * k[30];
+    let t58 = t56 + t57;
+    let t59 = t52 * k[30];
+    let t60 = t44 * k[29];
+    let t61 = t59 + t60;
+    let t62 = -t61;
+    let t63 = -t60;
+    let t64 = t41 - t44;
+    let t65 = t64 * k[29];
+    let t66 = t49 - t52;
+    let t67 = t66 * k[30];
+    let t68 = t65 + t67;
+    let t69 = t14 * k[29];
+    let t70 = t32 * k[30];
+    let t71 = t69 + t70;
+    let t72 = t35 * k[30];
+    let t73 = t27 * k[29];
+    let t74 = t72 + t73;
+    let t75 = -t74;
+    let t76 = -t73;
+    let t77 = t27 - t14;
+    let t78 = t77 * k[29];
+    let t79 = t35 - t32;
+    let t80 = t79 * k[30];
+    let t81 = t78 + t80;
+    let t82 = t81 * dq[4];
+    let t83 = dq[0] + dq[2];
+    let t84 = t14 * t83;
+    let t85 = dq[1] + dq[3];
+    let t86 = t27 * t85;
+    let t87 = t86 - t84;
+    let t88 = t87 * k[31];
+    let t89 = t32 * dq[0];
+    let t90 = t35 * dq[1];
+    let t91 = t90 - t89;
+    let t92 = t91 * k[32];
+    let t93 = t88 + t92;
+    let t94 = t82 + t93;
+    let t95 = dq[4] * t94;
+    let t96 = dq[0] * dq[0];
+    let t97 = dq[2] * dq[2];
+    let t98 = t96 + t97;
+    let t99 = t14 * t98;
+    let t100 = dq[1] * dq[1];
+    let t101 = dq[3] * dq[3];
+    let t102 = t100 + t101;
+    let t103 = t27 * t102;
+    let t104 = t103 - t99;
+    let t105 = t104 * k[29];
+    let t106 = t14 * dq[2];
+    let t107 = t106 * k[31];
+    let t108 = t89 * k[30];
+    let t109 = t107 + t108;
+    let t110 = dq[0] * t109;
+    let t111 = t90 * k[30];
+    let t112 = t27 * dq[3];
+    let t113 = t112 * k[31];
+    let t114 = t111 + t113;
+    let t115 = dq[1] * t114;
+    let t116 = t115 - t110;
+    let t117 = t105 + t116;
+    let t118 = t95 + t117;
+    let t119 = t68 * dq[4];
+    let t120 = t41 * t83;
+    let t121 = t44 * t85;
+    let t122 = t120 - t121;
+    let t123 = t122 * k[31];
+    let t124 = t49 * dq[0];
+    let t125 = t52 * dq[1];
+    let t126 = t124 - t125;
+    let t127 = t126 * k[32];
+    let t128 = t123 + t127;
+    let t129 = t119 + t128;
+    let t130 = dq[4] * t129;
+    let t131 = t41 * t98;
+    let t132 = t44 * t102;
+    let t133 = t131 - t132;
+    let t134 = t133 * k[29];
+    let t135 = t41 * dq[2];
+    let t136 = t135 * k[31];
+    let t137 = t124 * k[30];
+    let t138 = t136 + t137;
+    let t139 = dq[0] * t138;
+    let t140 = t125 * k[30];
+    let t141 = t44 * dq[3];
+    let t142 = t141 * k[31];
+    let t143 = t140 + t142;
+    let t144 = dq[1] * t143;
+    let t145 = t139 - t144;
+    let t146 = t134 + t145;
+    let t147 = t130 + t146;
+    let t148 = -t58;
+    let t149 = t41 * k[33];
+    let t150 = t49 * k[34];
+    let t151 = t149 + t150;
+    let t152 = t52 * k[36];
+    let t153 = t44 * k[37];
+    let t154 = t152 + t153;
+    let t155 = -t154;
+    let t156 = -t153;
+    let t157 = t11 * k[35];
+    let t158 = t151 - t157;
+    let t159 = t158 - t152;
+    let t160 = t159 - t153;
+    let t161 = t14 * k[33];
+    let t162 = t32 * k[34];
+    let t163 = t161 + t162;
+    let t164 = t35 * k[36];
+    let t165 = t27 * k[37];
+    let t166 = t164 + t165;
+    let t167 = -t166;
+    let t168 = -t165;
+    let t169 = t10 * k[35];
+    let t170 = t163 - t169;
+    let t171 = t170 - t164;
+    let t172 = t171 - t165;
+    let t173 = t164 - t163;
+    let t174 = t165 + t173;
+    let t175 = t169 + t174;
+    let t176 = dq[4] * t175;
+    let t177 = t83 * k[38];
+    let t178 = t14 * t177;
+    let t179 = t85 * k[40];
+    let t180 = t27 * t179;
+    let t181 = t89 * k[39];
+    let t182 = t90 * k[41];
+    let t183 = t182 - t181;
+    let t184 = t180 + t183;
+    let t185 = t184 - t178;
+    let t186 = t176 + t185;
+    let t187 = dq[4] * t186;
+    let t188 = dq[0] * k[33];
+    let t189 = dq[2] * k[38];
+    let t190 = t188 + t189;
+    let t191 = dq[0] * t190;
+    let t192 = t97 * k[33];
+    let t193 = t191 + t192;
+    let t194 = t14 * t193;
+    let t195 = dq[1] * k[37];
+    let t196 = dq[3] * k[40];
+    let t197 = t195 + t196;
+    let t198 = dq[1] * t197;
+    let t199 = t101 * k[37];
+    let t200 = t198 + t199;
+    let t201 = t27 * t200;
+    let t202 = dq[0] * t89;
+    let t203 = t202 * k[34];
+    let t204 = dq[1] * t90;
+    let t205 = t204 * k[36];
+    let t206 = t205 - t203;
+    let t207 = t201 + t206;
+    let t208 = t207 - t194;
+    let t209 = t187 + t208;
+    let t210 = dq[4] * t160;
+    let t211 = t41 * t177;
+    let t212 = t44 * t179;
+    let t213 = t124 * k[39];
+    let t214 = t125 * k[41];
+    let t215 = t213 - t214;
+    let t216 = t215 - t212;
+    let t217 = t211 + t216;
+    let t218 = t210 + t217;
+    let t219 = dq[4] * t218;
+    let t220 = t41 * t193;
+    let t221 = t44 * t200;
+    let t222 = dq[0] * t124;
+    let t223 = t222 * k[34];
+    let t224 = dq[1] * t125;
+    let t225 = t224 * k[36];
+    let t226 = t223 - t225;
+    let t227 = t226 - t221;
+    let t228 = t220 + t227;
+    let t229 = t219 + t228;
+    (
+        SVector::from_data(ArrayStorage([[t38, t55]])),
+        SMatrix::from_data(
+            ArrayStorage([[t58, t71], [t62, t75], [t56, t69], [t63, t76], [t68, t38]]),
+        ),
+        SVector::from_data(ArrayStorage([[t118, t147]])),
+        SVector::from_data(ArrayStorage([[t71, t148]])),
+        SMatrix::from_data(
+            ArrayStorage([
+                [t151, t163],
+                [t155, t167],
+                [t149, t161],
+                [t156, t168],
+                [t160, t172],
+            ]),
+        ),
+        SVector::from_data(ArrayStorage([[t209, t229]])),
+    )
 }
 /// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
 /// `b''(s)`, then `1 / (theta- - theta+)`.

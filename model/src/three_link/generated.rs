@@ -77,10 +77,10 @@ impl Params {
 }
 /// Parameter-only subexpressions hoisted out of the state-dependent functions.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Constants(pub [f64; 24]);
+pub struct Constants(pub [f64; 25]);
 /// Computes the parameter-only subexpressions of every function, once per parameter set.
 ///
-/// Total ops: 46 (46 arithmetic, 0 calls).
+/// Total ops: 47 (47 arithmetic, 0 calls).
 pub fn prepare(p: &Params) -> Constants {
     let t0 = 1.5 * p.m;
     let t1 = t0 + p.mh;
@@ -113,21 +113,22 @@ pub fn prepare(p: &Params) -> Constants {
     let t28 = t6 * 0.5;
     let t29 = t27 + t28;
     let t30 = t9 * 0.125;
-    let t31 = p.m * 2.0;
-    let t32 = p.mh + t31;
-    let t33 = p.mt + t32;
-    let t34 = t0 / t33;
-    let t35 = p.mh / t33;
-    let t36 = t34 + t35;
-    let t37 = p.mt / t33;
-    let t38 = t36 + t37;
-    let t39 = p.r * t38;
-    let t40 = 0.5 * t17;
-    let t41 = t40 / t33;
-    let t42 = t20 / t33;
-    let t43 = t17 / t33;
-    let t44 = 2.0 * t20;
-    let t45 = t44 / t33;
+    let t31 = p.r * 2.0;
+    let t32 = p.m * 2.0;
+    let t33 = p.mh + t32;
+    let t34 = p.mt + t33;
+    let t35 = t0 / t34;
+    let t36 = p.mh / t34;
+    let t37 = t35 + t36;
+    let t38 = p.mt / t34;
+    let t39 = t37 + t38;
+    let t40 = p.r * t39;
+    let t41 = 0.5 * t17;
+    let t42 = t41 / t34;
+    let t43 = t20 / t34;
+    let t44 = t17 / t34;
+    let t45 = 2.0 * t20;
+    let t46 = t45 / t34;
     Constants([
         t7,
         t9,
@@ -143,15 +144,16 @@ pub fn prepare(p: &Params) -> Constants {
         t30,
         t28,
         p.r,
-        t39,
-        t41,
+        t31,
+        t40,
         t42,
         t43,
-        t45,
-        t33,
+        t44,
+        t46,
+        t34,
         p.g,
         t3,
-        t40,
+        t41,
         t20,
     ])
 }
@@ -511,6 +513,44 @@ pub fn swing_foot_jacobian<T: biped_runtime::Real>(
         ArrayStorage([[t8, t14], [t9, t15], [T::from(0.0), T::from(0.0)]]),
     )
 }
+/// `d/dt (d p_swing / dq) dq`: the swing foot's acceleration is `J_swing ddq + bias`.
+///
+/// Total ops: 27 (23 arithmetic, 4 calls).
+pub fn swing_foot_bias<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> SVector<T, 2> {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let t0 = dq[0] * k[13];
+    let t1 = dq[1] * k[14];
+    let t2 = t0 + t1;
+    let t3 = dq[0] * t2;
+    let t4 = dq[1] * dq[1];
+    let t5 = t4 * k[13];
+    let t6 = t3 + t5;
+    let (t7, t8) = biped_runtime::scalar::sincos(q[0]);
+    let (t9, t10) = biped_runtime::scalar::sincos(q[1]);
+    let t11 = t7 * t10;
+    let t12 = t8 * t9;
+    let t13 = t11 + t12;
+    let t14 = t6 * t13;
+    let t15 = dq[0] * t7;
+    let t16 = dq[0] * t15;
+    let t17 = t16 * k[13];
+    let t18 = t17 - t14;
+    let t19 = t8 * t10;
+    let t20 = t7 * t9;
+    let t21 = t19 - t20;
+    let t22 = t6 * t21;
+    let t23 = dq[0] * t8;
+    let t24 = dq[0] * t23;
+    let t25 = t24 * k[13];
+    let t26 = t22 - t25;
+    SVector::from_data(ArrayStorage([[t18, t26]]))
+}
 /// Centre of mass `[x, y]` relative to the stance foot.
 ///
 /// Total ops: 28 (22 arithmetic, 6 calls).
@@ -521,29 +561,29 @@ pub fn center_of_mass<T: biped_runtime::Real>(
     let k = &k.0;
     let q = &q.data.0[0];
     let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
-    let t2 = t0 * k[14];
+    let t2 = t0 * k[15];
     let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = t7 * k[15];
+    let t8 = t7 * k[16];
     let t9 = t8 - t2;
     let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t0 * t11;
     let t13 = t1 * t10;
     let t14 = t12 + t13;
-    let t15 = t14 * k[16];
+    let t15 = t14 * k[17];
     let t16 = t9 + t15;
-    let t17 = t1 * k[14];
+    let t17 = t1 * k[15];
     let t18 = t1 * t4;
     let t19 = t0 * t3;
     let t20 = t18 - t19;
-    let t21 = t20 * k[15];
+    let t21 = t20 * k[16];
     let t22 = t17 - t21;
     let t23 = t1 * t11;
     let t24 = t0 * t10;
     let t25 = t23 - t24;
-    let t26 = t25 * k[16];
+    let t26 = t25 * k[17];
     let t27 = t22 - t26;
     SVector::from_data(ArrayStorage([[t16, t27]]))
 }
@@ -557,29 +597,29 @@ pub fn center_of_mass_jacobian<T: biped_runtime::Real>(
     let k = &k.0;
     let q = &q.data.0[0];
     let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
-    let t2 = t1 * k[14];
+    let t2 = t1 * k[15];
     let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t1 * t4;
     let t6 = t0 * t3;
     let t7 = t5 - t6;
-    let t8 = t7 * k[15];
+    let t8 = t7 * k[16];
     let t9 = t8 - t2;
     let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t1 * t11;
     let t13 = t0 * t10;
     let t14 = t12 - t13;
-    let t15 = t14 * k[16];
+    let t15 = t14 * k[17];
     let t16 = t9 + t15;
-    let t17 = t0 * k[14];
+    let t17 = t0 * k[15];
     let t18 = t0 * t4;
     let t19 = t1 * t3;
     let t20 = t18 + t19;
-    let t21 = t20 * k[15];
+    let t21 = t20 * k[16];
     let t22 = t21 - t17;
     let t23 = t0 * t11;
     let t24 = t1 * t10;
     let t25 = t23 + t24;
-    let t26 = t25 * k[16];
+    let t26 = t25 * k[17];
     let t27 = t22 + t26;
     SMatrix::from_data(ArrayStorage([[t16, t27], [t8, t21], [t15, t26]]))
 }
@@ -595,56 +635,56 @@ pub fn center_of_mass_bias<T: biped_runtime::Real>(
     let q = &q.data.0[0];
     let dq = &dq.data.0[0];
     let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
-    let t2 = t0 * k[14];
+    let t2 = t0 * k[15];
     let (t3, t4) = biped_runtime::scalar::sincos(q[1]);
     let t5 = t0 * t4;
     let t6 = t1 * t3;
     let t7 = t5 + t6;
-    let t8 = t7 * k[15];
+    let t8 = t7 * k[16];
     let t9 = t2 - t8;
     let (t10, t11) = biped_runtime::scalar::sincos(q[2]);
     let t12 = t0 * t11;
     let t13 = t1 * t10;
     let t14 = t12 + t13;
-    let t15 = t14 * k[16];
+    let t15 = t14 * k[17];
     let t16 = t9 - t15;
     let t17 = t16 * dq[0];
     let t18 = t7 * dq[1];
-    let t19 = t18 * k[17];
+    let t19 = t18 * k[18];
     let t20 = t14 * dq[2];
-    let t21 = t20 * k[18];
+    let t21 = t20 * k[19];
     let t22 = t19 + t21;
     let t23 = t17 - t22;
     let t24 = dq[0] * t23;
     let t25 = dq[1] * t18;
-    let t26 = t25 * k[15];
+    let t26 = t25 * k[16];
     let t27 = dq[2] * t20;
-    let t28 = t27 * k[16];
+    let t28 = t27 * k[17];
     let t29 = t26 + t28;
     let t30 = t24 - t29;
-    let t31 = t1 * k[14];
+    let t31 = t1 * k[15];
     let t32 = t1 * t4;
     let t33 = t0 * t3;
     let t34 = t32 - t33;
-    let t35 = t34 * k[15];
+    let t35 = t34 * k[16];
     let t36 = t35 - t31;
     let t37 = t1 * t11;
     let t38 = t0 * t10;
     let t39 = t37 - t38;
-    let t40 = t39 * k[16];
+    let t40 = t39 * k[17];
     let t41 = t36 + t40;
     let t42 = dq[0] * t41;
     let t43 = dq[1] * t34;
-    let t44 = t43 * k[17];
+    let t44 = t43 * k[18];
     let t45 = dq[2] * t39;
-    let t46 = t45 * k[18];
+    let t46 = t45 * k[19];
     let t47 = t44 + t46;
     let t48 = t42 + t47;
     let t49 = dq[0] * t48;
     let t50 = dq[1] * t43;
-    let t51 = t50 * k[15];
+    let t51 = t50 * k[16];
     let t52 = dq[2] * t45;
-    let t53 = t52 * k[16];
+    let t53 = t52 * k[17];
     let t54 = t51 + t53;
     let t55 = t49 + t54;
     SVector::from_data(ArrayStorage([[t30, t55]]))
@@ -682,14 +722,14 @@ pub fn angular_momentum<T: biped_runtime::Real>(
 /// Total ops: 0 (0 arithmetic, 0 calls).
 pub fn total_mass(k: &Constants) -> f64 {
     let k = &k.0;
-    k[19]
+    k[20]
 }
 /// Magnitude of gravity (along `-y`).
 ///
 /// Total ops: 0 (0 arithmetic, 0 calls).
 pub fn gravity(k: &Constants) -> f64 {
     let k = &k.0;
-    k[20]
+    k[21]
 }
 /// `De(q)`, the mass matrix of the unpinned model `q_e = [q; p_stance]` (paper eq. 25).
 ///
@@ -711,35 +751,35 @@ pub fn extended_mass_matrix<T: biped_runtime::Real>(
     let t10 = t5 * k[5];
     let t11 = -t10 + k[6];
     let (t12, t13) = biped_runtime::scalar::sincos(q[0]);
-    let t14 = t13 * k[21];
+    let t14 = t13 * k[22];
     let t15 = t1 * t13;
     let t16 = t12 * t0;
     let t17 = t15 - t16;
-    let t18 = t17 * k[22];
+    let t18 = t17 * k[23];
     let t19 = t18 - t14;
     let t20 = t5 * t13;
     let t21 = t12 * t4;
     let t22 = t20 - t21;
-    let t23 = t22 * k[23];
+    let t23 = t22 * k[24];
     let t24 = t19 + t23;
-    let t25 = t12 * k[21];
+    let t25 = t12 * k[22];
     let t26 = t1 * t12;
     let t27 = t13 * t0;
     let t28 = t26 + t27;
-    let t29 = t28 * k[22];
+    let t29 = t28 * k[23];
     let t30 = t29 - t25;
     let t31 = t5 * t12;
     let t32 = t13 * t4;
     let t33 = t31 + t32;
-    let t34 = t33 * k[23];
+    let t34 = t33 * k[24];
     let t35 = t30 + t34;
     SMatrix::from_data(
         ArrayStorage([
             [t7, t9, t11, t24, t35],
             [t9, T::from(k[3]), T::from(0.0), t18, t29],
             [t11, T::from(0.0), T::from(k[6]), t23, t34],
-            [t24, t18, t23, T::from(k[19]), T::from(0.0)],
-            [t35, t29, t34, T::from(0.0), T::from(k[19])],
+            [t24, t18, t23, T::from(k[20]), T::from(0.0)],
+            [t35, t29, t34, T::from(0.0), T::from(k[20])],
         ]),
     )
 }
@@ -790,6 +830,120 @@ pub fn hip_position<T: biped_runtime::Real>(
     let t3 = -t2;
     let t4 = t1 * k[13];
     SVector::from_data(ArrayStorage([[t3, t4]]))
+}
+/// `(p_swing, J_swing, swing bias, hip, J_com, centre-of-mass bias)` together, from one set of
+/// `sin`/`cos`: what the simulator checks at the end of every integration step (the guard's
+/// height with its rate and acceleration, the hip's height and the normal force).
+///
+/// Total ops: 86 (80 arithmetic, 6 calls).
+pub fn step_kinematics<T: biped_runtime::Real>(
+    k: &Constants,
+    q: &SVector<T, 3>,
+    dq: &SVector<T, 3>,
+) -> (
+    SVector<T, 2>,
+    SMatrix<T, 2, 3>,
+    SVector<T, 2>,
+    SVector<T, 2>,
+    SMatrix<T, 2, 3>,
+    SVector<T, 2>,
+) {
+    let k = &k.0;
+    let q = &q.data.0[0];
+    let dq = &dq.data.0[0];
+    let (t0, t1) = biped_runtime::scalar::sincos(q[0]);
+    let (t2, t3) = biped_runtime::scalar::sincos(q[1]);
+    let t4 = t0 * t3;
+    let t5 = t1 * t2;
+    let t6 = t4 + t5;
+    let t7 = t6 - t0;
+    let t8 = t7 * k[13];
+    let t9 = t1 * t3;
+    let t10 = t0 * t2;
+    let t11 = t9 - t10;
+    let t12 = t1 - t11;
+    let t13 = t12 * k[13];
+    let t14 = t11 - t1;
+    let t15 = t14 * k[13];
+    let t16 = t11 * k[13];
+    let t17 = t6 * k[13];
+    let t18 = dq[0] * k[13];
+    let t19 = dq[1] * k[14];
+    let t20 = t18 + t19;
+    let t21 = dq[0] * t20;
+    let t22 = dq[1] * dq[1];
+    let t23 = t22 * k[13];
+    let t24 = t21 + t23;
+    let t25 = t6 * t24;
+    let t26 = t0 * dq[0];
+    let t27 = dq[0] * t26;
+    let t28 = t27 * k[13];
+    let t29 = t28 - t25;
+    let t30 = t11 * t24;
+    let t31 = t1 * dq[0];
+    let t32 = dq[0] * t31;
+    let t33 = t32 * k[13];
+    let t34 = t30 - t33;
+    let t35 = t0 * k[13];
+    let t36 = -t35;
+    let t37 = t1 * k[13];
+    let t38 = t1 * k[15];
+    let t39 = t11 * k[16];
+    let t40 = t39 - t38;
+    let (t41, t42) = biped_runtime::scalar::sincos(q[2]);
+    let t43 = t1 * t42;
+    let t44 = t0 * t41;
+    let t45 = t43 - t44;
+    let t46 = t45 * k[17];
+    let t47 = t40 + t46;
+    let t48 = t0 * k[15];
+    let t49 = t6 * k[16];
+    let t50 = t49 - t48;
+    let t51 = t0 * t42;
+    let t52 = t1 * t41;
+    let t53 = t51 + t52;
+    let t54 = t53 * k[17];
+    let t55 = t50 + t54;
+    let t56 = t48 - t49;
+    let t57 = t56 - t54;
+    let t58 = dq[0] * t57;
+    let t59 = t6 * dq[1];
+    let t60 = t59 * k[18];
+    let t61 = t53 * dq[2];
+    let t62 = t61 * k[19];
+    let t63 = t60 + t62;
+    let t64 = t58 - t63;
+    let t65 = dq[0] * t64;
+    let t66 = dq[1] * t59;
+    let t67 = t66 * k[16];
+    let t68 = dq[2] * t61;
+    let t69 = t68 * k[17];
+    let t70 = t67 + t69;
+    let t71 = t65 - t70;
+    let t72 = dq[0] * t47;
+    let t73 = t11 * dq[1];
+    let t74 = t73 * k[18];
+    let t75 = t45 * dq[2];
+    let t76 = t75 * k[19];
+    let t77 = t74 + t76;
+    let t78 = t72 + t77;
+    let t79 = dq[0] * t78;
+    let t80 = dq[1] * t73;
+    let t81 = t80 * k[16];
+    let t82 = dq[2] * t75;
+    let t83 = t82 * k[17];
+    let t84 = t81 + t83;
+    let t85 = t79 + t84;
+    (
+        SVector::from_data(ArrayStorage([[t8, t13]])),
+        SMatrix::from_data(
+            ArrayStorage([[t15, t8], [t16, t17], [T::from(0.0), T::from(0.0)]]),
+        ),
+        SVector::from_data(ArrayStorage([[t29, t34]])),
+        SVector::from_data(ArrayStorage([[t36, t37]])),
+        SMatrix::from_data(ArrayStorage([[t47, t55], [t39, t49], [t46, t54]])),
+        SVector::from_data(ArrayStorage([[t71, t85]])),
+    )
 }
 /// `dh/dq` of the outputs `h = H0 q + y0 - b(s)`; `bezier` holds `b'(s)` per output, then
 /// `b''(s)`, then `1 / (theta- - theta+)`.

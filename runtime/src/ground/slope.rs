@@ -1,7 +1,7 @@
 //! A robot on a uniform slope: gravity tilted in the ground frame.
 
 use crate::hzd::VirtualConstraints;
-use crate::{DynamicsTerms, Real, Robot};
+use crate::{DynamicsTerms, Real, Robot, StepKinematics};
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// Slopes steeper than this (rad, either way) are refused: about 29 degrees, far past any
@@ -158,6 +158,12 @@ where
     }
     fn swing_foot_jacobian<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, 2, N> {
         self.robot.swing_foot_jacobian(q)
+    }
+    fn swing_foot_bias<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> Vector2<T> {
+        self.robot.swing_foot_bias(q, dq)
+    }
+    fn step_kinematics<T: Real>(&self, q: &SVector<T, N>, dq: &SVector<T, N>) -> StepKinematics<N, T> {
+        self.robot.step_kinematics(q, dq)
     }
     fn center_of_mass<T: Real>(&self, q: &SVector<T, N>) -> Vector2<T> {
         self.robot.center_of_mass(q)

@@ -3,6 +3,7 @@
 
 use super::bezier::PowerForm;
 use super::phase_solve::PhaseSolve;
+use super::surface::stacked;
 use super::{Gait, VirtualConstraints};
 use crate::DynamicsTerms;
 use crate::Real;
@@ -82,10 +83,12 @@ where
 {
     /// The controller of `gait` with `gains`. A decoupling matrix with a condition number
     /// above `1e10` is refused as singular. Its `f64` torques and accelerations (the
-    /// simulations' evaluations) solve for the phase's acceleration where they can ([`Self::solves_for_the_phase`]); the states that solve
-    /// declines (near that singularity, or on a very steep gait) reach the full law and its test.
+    /// simulations' evaluations) solve for the phase's acceleration where they can
+    /// ([`Self::solves_for_the_phase`]); the states that solve declines (near that
+    /// singularity, or on a very steep gait) reach the full law and its test.
     pub fn new(robot: &'a R, gait: &'a Gait<M>, gains: Gains) -> Self {
-        let phase_solve = robot.constant_input_matrix().and_then(|b| PhaseSolve::new(&robot.output_matrix(), &robot.phase_row(), &b));
+        let phase_solve =
+            robot.constant_input_matrix().and_then(|b| PhaseSolve::new(&stacked(&robot.output_matrix(), &robot.phase_row()), &b));
         Self { robot, gait, curve: PowerForm::new(&gait.alpha), gains, max_condition: 1e10, phase_solve }
     }
 
@@ -155,17 +158,18 @@ where
     /// torques come from here too, so that a plant that solves its own dynamics (a model
     /// error) and the recorded samples see the flow's torques.
     fn actuation_f64(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<(SVector<f64, M>, SVector<f64, N>), ControlError> {
+        let ingredients = self.ingredients(q, dq);
         if let Some(phase_solve) = &self.phase_solve {
-            let Ingredients { h, dh_dq, velocity_term, dynamics, db_dtheta, .. } = self.ingredients(q, dq);
+            let Ingredients { h, dh_dq, velocity_term, dynamics, db_dtheta, .. } = &ingredients;
             let Gains { kp, kd } = self.gains;
-            let lfh = product(&dh_dq, dq);
+            let lfh = product(dh_dq, dq);
             let target = SVector::from_fn(|i, _| -(velocity_term[i] + lfh[i] * kd + h[i] * kp));
             let bias = -dynamics.coriolis_times_dq - dynamics.gravity_vector;
-            if let Some(actuation) = phase_solve.solve(&dynamics.mass_matrix, &bias, &target, &db_dtheta) {
+            if let Some(actuation) = phase_solve.solve(&dynamics.mass_matrix, &bias, &target, db_dtheta) {
                 return Ok(actuation);
             }
         }
-        self.terms(q, dq).map(|terms| (terms.u, terms.ddq))
+        self.combine(ingredients, q, dq).map(|(terms, _)| (terms.u, terms.ddq))
     }
 
     /// The gait's and the flow's terms at `(q, dq)` that the law combines.

@@ -46,17 +46,12 @@ fn well_conditioned(matrix: DMatrix<f64>) -> bool {
 }
 
 impl<const N: usize, const M: usize> PhaseSolve<N, M> {
-    /// The constants for outputs `H0`, phase row `c` and a constant `B`; `None` unless
-    /// `N = M + 1`, `[H0; c]` is invertible and `B` has full rank.
-    pub(crate) fn new(
-        output_matrix: &SMatrix<f64, M, N>,
-        phase_row: &SMatrix<f64, 1, N>,
-        input_matrix: &SMatrix<f64, N, M>,
-    ) -> Option<Self> {
+    /// The constants for the outputs and phase `stacked = [H0; c]` and a constant `B`; `None`
+    /// unless `N = M + 1`, `[H0; c]` is invertible and `B` has full rank.
+    pub(crate) fn new(stacked: &SMatrix<f64, N, N>, input_matrix: &SMatrix<f64, N, M>) -> Option<Self> {
         if N != M + 1 {
             return None;
         }
-        let stacked = SMatrix::<f64, N, N>::from_fn(|i, j| if i < M { output_matrix[(i, j)] } else { phase_row[(0, j)] });
         let columns = DMatrix::from_fn(N, M, |i, j| input_matrix[(i, j)]);
         if !well_conditioned(DMatrix::from_fn(N, N, |i, j| stacked[(i, j)])) || !well_conditioned(columns.clone()) {
             return None;
@@ -107,6 +102,7 @@ impl<const N: usize, const M: usize> PhaseSolve<N, M> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hzd::surface::stacked;
     use nalgebra::DVector;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -140,7 +136,11 @@ mod tests {
 
     impl<const N: usize, const M: usize> Case<N, M> {
         fn phase_solve(&self) -> PhaseSolve<N, M> {
-            PhaseSolve::new(&self.output_matrix, &self.phase_row, &self.input_matrix).expect("a solvable shape")
+            PhaseSolve::new(&self.stacked(), &self.input_matrix).expect("a solvable shape")
+        }
+
+        fn stacked(&self) -> SMatrix<f64, N, N> {
+            stacked(&self.output_matrix, &self.phase_row)
         }
 
         fn solve(&self) -> Option<(SVector<f64, M>, SVector<f64, N>)> {
@@ -174,7 +174,7 @@ mod tests {
 
         /// `delta = b_perp D q'(theta)` and the amplification bound of the phase solve.
         fn delta(&self) -> (f64, f64) {
-            let stacked = SMatrix::<f64, N, N>::from_fn(|i, j| if i < M { self.output_matrix[(i, j)] } else { self.phase_row[(0, j)] });
+            let stacked = self.stacked();
             let tangent =
                 stacked.try_inverse().expect("invertible") * SVector::<f64, N>::from_fn(|i, _| if i < M { self.beta[i] } else { 1.0 });
             let row = self.phase_solve().unactuated.transpose() * self.mass_matrix;
@@ -252,15 +252,15 @@ mod tests {
         let case = random_case::<5, 4>(&mut rng);
         let mut rank_three = case.input_matrix;
         rank_three.set_column(3, &(case.input_matrix.column(0) * 2.0));
-        assert!(PhaseSolve::new(&case.output_matrix, &case.phase_row, &rank_three).is_none());
+        assert!(PhaseSolve::new(&case.stacked(), &rank_three).is_none());
         let mut parallel = case.phase_row;
         parallel.set_row(0, &case.output_matrix.row(1));
-        assert!(PhaseSolve::new(&case.output_matrix, &parallel, &case.input_matrix).is_none());
+        assert!(PhaseSolve::new(&stacked(&case.output_matrix, &parallel), &case.input_matrix).is_none());
         let two_unactuated = random_case::<5, 3>(&mut rng);
-        assert!(PhaseSolve::new(&two_unactuated.output_matrix, &two_unactuated.phase_row, &two_unactuated.input_matrix).is_none());
+        assert!(PhaseSolve::new(&two_unactuated.stacked(), &two_unactuated.input_matrix).is_none());
         // B = [I; 0]: b_perp is the last unit row and B^+ = [I, 0], exactly.
         let relative_angles = SMatrix::<f64, 5, 4>::from_fn(|i, j| if i == j { 1.0 } else { 0.0 });
-        let solve = PhaseSolve::new(&case.output_matrix, &case.phase_row, &relative_angles).expect("solvable");
+        let solve = PhaseSolve::new(&case.stacked(), &relative_angles).expect("solvable");
         assert_eq!(solve.unactuated, SVector::<f64, 5>::from_fn(|i, _| if i == 4 { 1.0 } else { 0.0 }));
         assert_eq!(solve.left_inverse, relative_angles.transpose());
     }

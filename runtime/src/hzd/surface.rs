@@ -22,13 +22,12 @@ pub struct SurfacePoint<const N: usize, T = f64> {
     pub d2q_dtheta2: SVector<T, N>,
 }
 
-/// `[H0; c]`, which maps `q` to the outputs and the phase.
-fn stacked<R, const N: usize, const M: usize, const NE: usize>(robot: &R) -> SMatrix<f64, N, N>
-where
-    R: VirtualConstraints<N, M, NE> + ?Sized,
-{
-    let (h0, c) = (robot.output_matrix(), robot.phase_row());
-    SMatrix::from_fn(|i, j| if i < M { h0[(i, j)] } else { c[(0, j)] })
+/// `[H0; c]`, which maps `q` to the outputs and the phase (`N = M + 1`).
+pub(crate) fn stacked<const N: usize, const M: usize>(
+    output_matrix: &SMatrix<f64, M, N>,
+    phase_row: &SMatrix<f64, 1, N>,
+) -> SMatrix<f64, N, N> {
+    SMatrix::from_fn(|i, j| if i < M { output_matrix[(i, j)] } else { phase_row[(0, j)] })
 }
 
 /// Solves `[H0; c] x = [top; bottom]`.
@@ -49,7 +48,7 @@ where
     R: VirtualConstraints<N, M, NE>,
 {
     pub(crate) fn new(robot: &'a R, gait: &'a Gait<M, T>) -> Option<Self> {
-        let inverse = stacked(robot).try_inverse()?;
+        let inverse = stacked(&robot.output_matrix(), &robot.phase_row()).try_inverse()?;
         Some(Self { robot, gait, inverse })
     }
 
@@ -104,7 +103,7 @@ where
     if degree < 2 {
         return Err(GaitError::DegreeTooLow { coefficients: degree + 1, minimum_degree: 2 });
     }
-    let inverse = stacked(robot).try_inverse().ok_or(GaitError::SurfaceUndefined)?;
+    let inverse = stacked(&robot.output_matrix(), &robot.phase_row()).try_inverse().ok_or(GaitError::SurfaceUndefined)?;
     let last = gait.alpha[degree];
     let q_minus = solve_stacked(&inverse, &(last - robot.output_offset().map(T::from)), gait.theta_minus - robot.phase_offset());
     let q_plus = constant_product(&robot.relabel_matrix(), &q_minus);

@@ -75,6 +75,11 @@ impl RobotVisitor for MatchesSymbolic<'_> {
                 &robot.swing_foot_jacobian(&q),
                 &values(&mut ev, &mech.swing_foot_jacobian),
             );
+            assert_close(
+                &format!("{name} swing-foot bias"),
+                &robot.swing_foot_bias(&q, &dq),
+                &values(&mut ev, &column(&mech.swing_foot_bias)),
+            );
             assert_close(&format!("{name} centre of mass"), &robot.center_of_mass(&q), &values(&mut ev, &column(&mech.center_of_mass)));
             assert_close(
                 &format!("{name} centre-of-mass Jacobian"),
@@ -93,6 +98,14 @@ impl RobotVisitor for MatchesSymbolic<'_> {
                 &values(&mut ev, &column(std::slice::from_ref(&mech.angular_momentum))),
             );
             assert_close(&format!("{name} hip"), &robot.hip_position(&q), &values(&mut ev, &column(mech.hip_or_center_of_mass())));
+            // The simulator's per-step kinematics: one tape for six of the functions above.
+            let k = robot.step_kinematics(&q, &dq);
+            assert_close(&format!("{name} step swing foot"), &k.swing_foot, &values(&mut ev, &column(&mech.swing_foot)));
+            assert_close(&format!("{name} step swing Jacobian"), &k.swing_foot_jacobian, &values(&mut ev, &mech.swing_foot_jacobian));
+            assert_close(&format!("{name} step swing bias"), &k.swing_foot_bias, &values(&mut ev, &column(&mech.swing_foot_bias)));
+            assert_close(&format!("{name} step hip"), &k.hip, &values(&mut ev, &column(mech.hip_or_center_of_mass())));
+            assert_close(&format!("{name} step com Jacobian"), &k.center_of_mass_jacobian, &values(&mut ev, &mech.center_of_mass_jacobian));
+            assert_close(&format!("{name} step com bias"), &k.center_of_mass_bias, &values(&mut ev, &column(&mech.center_of_mass_bias)));
             let constants = SMatrix::<f64, 2, 1>::new(robot.total_mass(), robot.gravity());
             assert_close(&format!("{name} M, g"), &constants, &values(&mut ev, &column(&[mech.total_mass.clone(), mech.gravity.clone()])));
             assert_close(&format!("{name} De"), &robot.extended_mass_matrix(&q), &values(&mut ev, &mech.extended_mass_matrix));

@@ -17,6 +17,7 @@ enum Invariant {
     GravityIsGradient,
     KineticEnergyIsQuadraticForm,
     JacobiansMatchFiniteDifferences,
+    AccelerationsMatchFiniteDifferences,
     ExtendedModelIsConsistent,
     RelabelingTwiceIsIdentity,
 }
@@ -66,6 +67,26 @@ impl RobotVisitor for Physics {
                     let fd = directional_derivative(|x| robot.swing_foot(x), &q, &dq, H);
                     let exact = robot.swing_foot_jacobian(&q) * dq;
                     assert!(relative_error(&fd, &exact) < 1e-7, "{name}: swing-foot Jacobian");
+                }
+                Invariant::AccelerationsMatchFiniteDifferences => {
+                    // Along q(t) = q + dq t + ddq t^2 / 2 a point's acceleration at t = 0 is
+                    // J ddq + bias: the second central difference of its position.
+                    let ddq = random_vector::<N>(&mut rng, 10.0);
+                    let h = 1e-4;
+                    let path = |t: f64| q + dq * t + ddq * (0.5 * t * t);
+                    let second =
+                        |p: &dyn Fn(&SVector<f64, N>) -> nalgebra::Vector2<f64>| (p(&path(h)) - p(&q) * 2.0 + p(&path(-h))) / (h * h);
+                    let k = robot.step_kinematics(&q, &dq);
+                    let swing = robot.swing_foot_jacobian(&q) * ddq + robot.swing_foot_bias(&q, &dq);
+                    assert!(relative_error(&second(&|x| robot.swing_foot(x)), &swing) < 1e-5, "{name}: swing-foot acceleration");
+                    let com = robot.center_of_mass_jacobian(&q) * ddq + robot.center_of_mass_bias(&q, &dq);
+                    assert!(relative_error(&second(&|x| robot.center_of_mass(x)), &com) < 1e-5, "{name}: centre-of-mass acceleration");
+                    let step_swing = k.swing_foot_jacobian * ddq + k.swing_foot_bias;
+                    let step_com = k.center_of_mass_jacobian * ddq + k.center_of_mass_bias;
+                    assert!(
+                        relative_error(&step_swing, &swing) < 1e-13 && relative_error(&step_com, &com) < 1e-13,
+                        "{name}: step kinematics"
+                    );
                 }
                 Invariant::ExtendedModelIsConsistent => {
                     let de = robot.extended_mass_matrix(&q);
@@ -123,6 +144,11 @@ fn kinetic_energy_is_half_the_mass_matrix_quadratic_form() {
 #[test]
 fn swing_foot_jacobian_matches_central_differences() {
     for_each_robot(Physics(Invariant::JacobiansMatchFiniteDifferences));
+}
+
+#[test]
+fn swing_foot_and_centre_of_mass_accelerations_match_second_differences() {
+    for_each_robot(Physics(Invariant::AccelerationsMatchFiniteDifferences));
 }
 
 #[test]
