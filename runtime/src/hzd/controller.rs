@@ -156,20 +156,23 @@ where
     /// applies and is well conditioned (on RABBIT an evaluation then takes a quarter less
     /// time), else by the full law, whose errors are the law's. The controller's `f64`
     /// torques come from here too, so that a plant that solves its own dynamics (a model
-    /// error) and the recorded samples see the flow's torques.
+    /// error) and the recorded samples see the flow's torques. Always inlined: with two
+    /// callers LLVM can keep it out of line, a call and copies on every evaluation. A
+    /// declined state computes the ingredients again in the full law; handing them over
+    /// made the function too large to inline.
+    #[inline(always)]
     fn actuation_f64(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> Result<(SVector<f64, M>, SVector<f64, N>), ControlError> {
-        let ingredients = self.ingredients(q, dq);
         if let Some(phase_solve) = &self.phase_solve {
-            let Ingredients { h, dh_dq, velocity_term, dynamics, db_dtheta, .. } = &ingredients;
+            let Ingredients { h, dh_dq, velocity_term, dynamics, db_dtheta, .. } = self.ingredients(q, dq);
             let Gains { kp, kd } = self.gains;
-            let lfh = product(dh_dq, dq);
+            let lfh = product(&dh_dq, dq);
             let target = SVector::from_fn(|i, _| -(velocity_term[i] + lfh[i] * kd + h[i] * kp));
             let bias = -dynamics.coriolis_times_dq - dynamics.gravity_vector;
-            if let Some(actuation) = phase_solve.solve(&dynamics.mass_matrix, &bias, &target, db_dtheta) {
+            if let Some(actuation) = phase_solve.solve(&dynamics.mass_matrix, &bias, &target, &db_dtheta) {
                 return Ok(actuation);
             }
         }
-        self.combine(ingredients, q, dq).map(|(terms, _)| (terms.u, terms.ddq))
+        self.terms(q, dq).map(|terms| (terms.u, terms.ddq))
     }
 
     /// The gait's and the flow's terms at `(q, dq)` that the law combines.
