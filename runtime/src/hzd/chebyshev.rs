@@ -2,6 +2,7 @@
 //! dozen samples give integrals (and running integrals) to near machine precision.
 
 use crate::Real;
+use rustdct::{Dct1, DctPlanner};
 use std::f64::consts::PI;
 use std::sync::{Arc, Mutex, PoisonError};
 
@@ -79,42 +80,74 @@ fn weights(n: usize) -> Option<Arc<[f64]>> {
 /// interpolant term by term: at every point, or (`last_only`) at the last alone.
 fn spectral_running_integral<T: Real>(values: &[T], last_only: bool) -> Vec<T> {
     let n = values.len() - 1;
-    // Points ascend in x = -cos(j pi / n), so T_k(x_j) = (-1)^k cos(k j pi / n); the cosines
-    // repeat with period 2n in k j, whose remainder is carried along each sum (a division per
-    // term was most of a fine grid's cost).
-    let period = 2 * n;
-    let table: Vec<f64> = (0..period).map(|m| (PI * m as f64 / n as f64).cos()).collect();
     let sign = |k: usize| if k % 2 == 0 { 1.0 } else { -1.0 };
-    let advance = |m: usize, step: usize| if m + step >= period { m + step - period } else { m + step };
-    let mut c = vec![T::zero(); n + 3];
-    for (k, ck) in c.iter_mut().enumerate().take(n + 1) {
-        let (mut sum, mut m) = (T::zero(), 0);
-        for (j, v) in values.iter().enumerate() {
-            let weight = if j == 0 || j == n { 0.5 } else { 1.0 };
-            sum += *v * (weight * table[m]);
-            m = advance(m, k);
-        }
-        *ck = sum * (sign(k) * 2.0 / n as f64);
-    }
+    // Points ascend in x = -cos(j pi / n), so T_k(x_j) = (-1)^k cos(k j pi / n): the
+    // coefficients are a DCT-I of the samples.
+    let mut c: Vec<T> = cosine_transform(values).into_iter().enumerate().map(|(k, sum)| sum * (sign(k) * 2.0 / n as f64)).collect();
     c[0] *= T::from(0.5);
     c[n] *= T::from(0.5);
+    c.extend([T::zero(), T::zero()]);
     // int T_0 = T_1, int T_1 = T_2 / 4, int T_k = T_{k+1}/(2(k+1)) - T_{k-1}/(2(k-1)).
     let mut integral = vec![T::zero(); n + 2];
     integral[1] = c[0] - c[2] * 0.5;
     for k in 2..=n + 1 {
         integral[k] = (c[k - 1] - c[k + 1]) / (2.0 * k as f64);
     }
-    let at = |j: usize| -> T {
-        let (mut sum, mut m) = (T::zero(), j % period);
-        for (k, term) in integral.iter().enumerate().skip(1) {
-            sum += *term * (sign(k) * table[m]);
-            m = advance(m, j % period);
-        }
-        sum
-    };
-    let start = at(0);
-    let first = if last_only { n } else { 0 };
-    (first..=n).map(|j| at(j) - start).collect()
+    // F(x_j) = sum_k integral_k (-1)^k cos(k j pi / n): at x_0 every cosine is 1, at x_n
+    // each is (-1)^k.
+    let start = integral.iter().enumerate().skip(1).fold(T::zero(), |sum, (k, &term)| sum + term * sign(k));
+    if last_only {
+        return vec![integral.iter().skip(1).fold(T::zero(), |sum, &term| sum + term) - start];
+    }
+    // The terms k = 1..=n are a DCT-I (which halves its last one, hence the 2); the term
+    // k = n + 1 has cos((n + 1) j pi / n) = (-1)^j cos(j pi / n).
+    let mut terms: Vec<T> = (0..=n).map(|k| if k == 0 { T::zero() } else { integral[k] * sign(k) }).collect();
+    terms[n] *= T::from(2.0);
+    let last = integral[n + 1] * sign(n + 1);
+    cosine_transform(&terms)
+        .into_iter()
+        .enumerate()
+        .map(|(j, sum)| sum + last * (sign(j) * (PI * j as f64 / n as f64).cos()) - start)
+        .collect()
+}
+
+/// The DCT-I `X_k = (x_0 + (-1)^k x_n) / 2 + sum_{j=1}^{n-1} x_j cos(pi j k / n)`: for `f64`
+/// by rustdct in `O(n log n)` (the direct sums were most of a fine grid's cost, at 513 points),
+/// for jets by the direct sums.
+fn cosine_transform<T: Real>(x: &[T]) -> Vec<T> {
+    let n = x.len() - 1;
+    if T::DIRECTIONS == 0 {
+        let mut buffer: Vec<f64> = x.iter().map(|v| v.value()).collect();
+        dct_plan(n + 1).process_dct1(&mut buffer);
+        return buffer.into_iter().map(T::from).collect();
+    }
+    // The cosines repeat with period 2n in j k, whose remainder is carried along each sum.
+    let period = 2 * n;
+    let table: Vec<f64> = (0..period).map(|m| (PI * m as f64 / n as f64).cos()).collect();
+    (0..=n)
+        .map(|k| {
+            let (mut sum, mut m) = (T::zero(), 0);
+            for (j, v) in x.iter().enumerate() {
+                let weight = if j == 0 || j == n { 0.5 } else { 1.0 };
+                sum += *v * (weight * table[m]);
+                m = if m + k >= period { m + k - period } else { m + k };
+            }
+            sum
+        })
+        .collect()
+}
+
+/// The DCT-I plans made so far, by length (planning costs more than one transform).
+static DCT_PLANS: Mutex<Vec<(usize, Arc<dyn Dct1<f64>>)>> = Mutex::new(Vec::new());
+
+fn dct_plan(len: usize) -> Arc<dyn Dct1<f64>> {
+    let mut plans = DCT_PLANS.lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some((_, plan)) = plans.iter().find(|(l, _)| *l == len) {
+        return plan.clone();
+    }
+    let plan = DctPlanner::new().plan_dct1(len);
+    plans.push((len, plan.clone()));
+    plan
 }
 
 #[cfg(test)]
@@ -134,6 +167,25 @@ mod tests {
         assert!((integral(&f, a, b) - exact(b)).abs() < 1e-14);
         assert_eq!(x[0], a);
         assert!((x[32] - b).abs() < 1e-16);
+    }
+
+    /// The `f64` transform (rustdct) and the jets' direct sums are the same linear map: a jet
+    /// carrying the samples as its derivative too gets the `f64` result in both parts.
+    #[test]
+    fn the_fast_transform_equals_the_direct_sums() {
+        use crate::scalar::{Jet, derivatives};
+        for n in [1, 2, 8, 33, 200, 512] {
+            let f: Vec<f64> = points(-0.2, 0.9, n).iter().map(|t| (2.0 * t).sin() * (1.0 + t * t) + 0.3).collect();
+            let jets: Vec<Jet<1>> = f.iter().map(|&v| Jet::new(v, [v])).collect();
+            for last_only in [false, true] {
+                let fast = super::spectral_running_integral(&f, last_only);
+                let direct = super::spectral_running_integral(&jets, last_only);
+                assert_eq!(fast.len(), direct.len());
+                for (a, b) in fast.iter().zip(&direct) {
+                    assert!((a - b.re).abs() < 1e-13 && (a - derivatives(b)[0]).abs() < 1e-13, "n = {n}: {a} against {b:?}");
+                }
+            }
+        }
     }
 
     /// The integration matrix for another `n` is its own, not the first one's from the cache.

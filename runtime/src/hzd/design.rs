@@ -213,7 +213,7 @@ where
     /// margin, non-negative when it holds).
     pub fn constraint_report(&self, x: &DVector<f64>) -> Result<Vec<Margin>, EvaluationError> {
         let (eq, ineq) = self.fine_grid_report(x, self.problem.intervals)?;
-        Ok(eq.into_iter().chain(ineq).map(|(constraint, value)| self.margin(constraint, value)).collect())
+        Ok(self.margins(eq.into_iter().chain(ineq)))
     }
 
     /// The equalities' residuals and the inequalities' margins at `x`, with the path
@@ -227,6 +227,30 @@ where
     fn margin(&self, constraint: Constraint, value: f64) -> Margin {
         let family = constraint.family(self.problem);
         Margin { constraint, name: constraint.name_in(family.clone()), family, value }
+    }
+
+    /// [`Self::margin`] of each, with each family's name made once (a fine-grid check has
+    /// thousands of margins in a few dozen families).
+    fn margins(&self, valued: impl IntoIterator<Item = (Constraint, f64)>) -> Vec<Margin> {
+        let mut families: Vec<(Constraint, String)> = Vec::new();
+        let mut family = |c: Constraint| {
+            let key = c.family_key();
+            match families.iter().find(|(k, _)| *k == key) {
+                Some((_, name)) => name.clone(),
+                None => {
+                    let name = c.family(self.problem);
+                    families.push((key, name.clone()));
+                    name
+                }
+            }
+        };
+        valued
+            .into_iter()
+            .map(|(constraint, value)| {
+                let family = family(constraint);
+                Margin { constraint, name: constraint.name_in(family.clone()), family, value }
+            })
+            .collect()
     }
 
     /// `J` at `x`.
@@ -576,7 +600,7 @@ where
             .collect();
         if violated.is_empty() {
             let (gait, dtheta_minus) = design.decode(&solution)?;
-            let margins = equalities.into_iter().chain(inequalities).map(|(c, v)| design.margin(c, v)).collect();
+            let margins = design.margins(equalities.into_iter().chain(inequalities));
             return Ok(DesignedGait { gait, dtheta_minus, cost: objective * COST_SCALE, stats, margins, intervals: problem.intervals });
         }
         if refinement == MAX_REFINEMENTS || problem.intervals * 2 > MAX_INTERVALS {

@@ -21,7 +21,10 @@ fn the_optimal_gait_from_the_paper_guess_is_feasible_periodic_and_stable() {
     let design = GaitDesign::new(&robot, &problem, gait.degree());
     for margin in design.constraint_report(&design.encode(&DesignStart::from_gait(gait, designed.dtheta_minus))).expect("evaluates") {
         assert!(margin.value > -1e-8, "{} is violated by {}", margin.name, margin.value);
+        // The report names each family once and shares it: the same names as made one by one.
+        assert_eq!((&margin.name, &margin.family), (&margin.constraint.name(&problem), &margin.constraint.family(&problem)));
     }
+    assert!(designed.margins.iter().all(|m| m.name == m.constraint.name(&problem)));
 
     // The zero dynamics agree: speed, a stable orbit, the same cost.
     let zd = analyze_zero_dynamics(&robot, gait, DEFAULT_NODES).expect("zero dynamics");

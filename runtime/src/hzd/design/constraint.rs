@@ -217,10 +217,35 @@ impl Constraint {
 
     /// Its full name, given its family's ([`Self::family`]).
     pub fn name_in(self, family: String) -> String {
-        match self.place() {
-            Some(Place::Node(k)) => format!("{family} at node {k}"),
-            Some(Place::Piece(k)) => format!("{family}, piece {k}"),
-            None => family,
+        use std::fmt::Write;
+        let mut name = family;
+        // (`write!` into the family's string: a design names thousands of margins, and
+        // `format!` was most of the time its fine-grid check did not spend evaluating.)
+        let _ = match self.place() {
+            Some(Place::Node(k)) => write!(name, " at node {k}"),
+            Some(Place::Piece(k)) => write!(name, ", piece {k}"),
+            None => Ok(()),
+        };
+        name
+    }
+
+    /// The same constraint at node or piece 0: one per family, a key for its name.
+    pub(super) fn family_key(self) -> Self {
+        match self {
+            Self::ZetaPositive { .. } => Self::ZetaPositive { node: 0 },
+            Self::TorqueUpper { actuator, .. } => Self::TorqueUpper { actuator, node: 0 },
+            Self::TorqueLower { actuator, .. } => Self::TorqueLower { actuator, node: 0 },
+            Self::NormalForce { .. } => Self::NormalForce { node: 0 },
+            Self::FrictionForward { .. } => Self::FrictionForward { node: 0 },
+            Self::FrictionBackward { .. } => Self::FrictionBackward { node: 0 },
+            Self::BoundLower { bound, .. } => Self::BoundLower { bound, node: 0 },
+            Self::BoundUpper { bound, .. } => Self::BoundUpper { bound, node: 0 },
+            Self::JointSpeedUpper { limit, .. } => Self::JointSpeedUpper { limit, node: 0 },
+            Self::JointSpeedLower { limit, .. } => Self::JointSpeedLower { limit, node: 0 },
+            Self::HipHeight { .. } => Self::HipHeight { node: 0 },
+            Self::ClearanceAhead { .. } => Self::ClearanceAhead { piece: 0 },
+            Self::ClearanceProfile { .. } => Self::ClearanceProfile { piece: 0 },
+            other => other,
         }
     }
 
