@@ -10,6 +10,7 @@
 mod active_set;
 mod elastic;
 mod qp;
+mod rows;
 mod sqp;
 
 pub use qp::QpError;

@@ -138,9 +138,11 @@ fn cosine_transform<T: Real>(x: &[T]) -> Vec<T> {
 }
 
 /// The DCT-I plans made so far, by length (planning costs more than one transform).
-static DCT_PLANS: Mutex<Vec<(usize, Arc<dyn Dct1<f64>>)>> = Mutex::new(Vec::new());
+static DCT_PLANS: Mutex<Vec<(usize, Plan)>> = Mutex::new(Vec::new());
 
-fn dct_plan(len: usize) -> Arc<dyn Dct1<f64>> {
+type Plan = Arc<dyn Dct1<f64>>;
+
+fn dct_plan(len: usize) -> Plan {
     let mut plans = DCT_PLANS.lock().unwrap_or_else(PoisonError::into_inner);
     if let Some((_, plan)) = plans.iter().find(|(l, _)| *l == len) {
         return plan.clone();

@@ -41,6 +41,11 @@ const COST_SCALE: f64 = 100.0;
 /// variables, the passes shared among the cores.
 pub const LANES: usize = 4;
 
+/// Directions per jet pass when the narrow passes would keep the cores busy for three rounds
+/// or more ([`wide_passes`]): a jet's cost grows with its directions more slowly than the
+/// passes' count falls.
+pub const WIDE_LANES: usize = 10;
+
 /// Constraint values with which constraint each is (a small `Copy` tag, cheap to keep).
 struct Constraints<T> {
     values: Vec<T>,
@@ -463,34 +468,17 @@ where
         if let Ok(mut ids) = self.ids.lock() {
             ids.get_or_insert_with(|| (values.equalities.ids.clone(), values.inequalities.ids.clone()));
         }
-        // The derivatives: the same evaluation on jets, LANES variables per pass, the passes
-        // shared among the cores.
-        let n = x.len();
-        let passes = crate::parallel::map_indices(n.div_ceil(LANES), |pass| {
-            let jets: Vec<Jet<LANES>> = x.iter().enumerate().map(|(j, &v)| seeded(v, (j / LANES == pass).then_some(j % LANES))).collect();
-            self.values_on(&jets, intervals, &mut minimizers.replay())
-        });
         let (eq, ineq) = (&values.equalities.values, &values.inequalities.values);
-        let mut gradient = DVector::zeros(n);
-        let mut jc = DMatrix::zeros(eq.len(), n);
-        let mut jh = DMatrix::zeros(ineq.len(), n);
-        for (pass, jets) in passes.into_iter().enumerate() {
-            let jets = jets?;
-            let lanes = (pass * LANES..n.min((pass + 1) * LANES)).enumerate();
-            for (lane, j) in lanes {
-                gradient[j] = derivatives(&jets.cost)[lane];
-                for (i, v) in jets.equalities.values.iter().enumerate() {
-                    jc[(i, j)] = derivatives(v)[lane];
-                }
-                for (i, v) in jets.inequalities.values.iter().enumerate() {
-                    jh[(i, j)] = derivatives(v)[lane];
-                }
-            }
-        }
+        let rows = (eq.len(), ineq.len());
+        let (gradient, jc, jh) = if wide_passes(x.len(), crate::parallel::threads()) {
+            self.jet_derivatives::<WIDE_LANES>(x, &minimizers, rows)?
+        } else {
+            self.jet_derivatives::<LANES>(x, &minimizers, rows)?
+        };
         // Where zeta nearly vanishes the step takes forever and the derivatives explode; such a
         // point is refused (the line search backs off) rather than handed to the QP.
         let huge = |v: f64| !v.is_finite() || v.abs() > MAX_DERIVATIVE;
-        let all = || std::iter::once(&values.cost).chain(gradient.iter()).chain(jc.iter()).chain(jh.iter());
+        let all = || std::iter::once(&values.cost).chain(gradient.as_slice()).chain(jc.as_slice()).chain(jh.as_slice());
         if all().any(|&v| huge(v)) {
             return Err(EvaluationError::TooSlow { largest: all().fold(0.0, |m, v| if v.is_nan() { f64::NAN } else { m.max(v.abs()) }) });
         }
@@ -517,6 +505,54 @@ where
         }
         Ok(values)
     }
+}
+
+impl<R, const N: usize, const M: usize, const NE: usize> GaitDesign<'_, R, N, M, NE>
+where
+    R: VirtualConstraints<N, M, NE>,
+{
+    /// The gradient and the constraints' Jacobians at `x` (`rows` equalities and inequalities):
+    /// the same evaluation on jets, `L` variables per pass, the passes shared among the cores,
+    /// each interval minimum taken where the `f64` pass found it.
+    fn jet_derivatives<const L: usize>(
+        &self,
+        x: &DVector<f64>,
+        minimizers: &Minimizers,
+        rows: (usize, usize),
+    ) -> Result<Derivatives, EvaluationError> {
+        let n = x.len();
+        let passes = crate::parallel::map_indices(n.div_ceil(L), |pass| {
+            let jets: Vec<Jet<L>> = x.iter().enumerate().map(|(j, &v)| seeded(v, (j / L == pass).then_some(j % L))).collect();
+            self.values_on(&jets, self.problem.intervals, &mut minimizers.replay())
+        });
+        let mut gradient = DVector::zeros(n);
+        let mut jc = DMatrix::zeros(rows.0, n);
+        let mut jh = DMatrix::zeros(rows.1, n);
+        for (pass, jets) in passes.into_iter().enumerate() {
+            let jets = jets?;
+            for (lane, j) in (pass * L..n.min((pass + 1) * L)).enumerate() {
+                gradient[j] = derivatives(&jets.cost)[lane];
+                for (i, v) in jets.equalities.values.iter().enumerate() {
+                    jc[(i, j)] = derivatives(v)[lane];
+                }
+                for (i, v) in jets.inequalities.values.iter().enumerate() {
+                    jh[(i, j)] = derivatives(v)[lane];
+                }
+            }
+        }
+        Ok((gradient, jc, jh))
+    }
+}
+
+/// The gradient, the equalities' Jacobian and the inequalities'.
+type Derivatives = (DVector<f64>, DMatrix<f64>, DMatrix<f64>);
+
+/// Whether `n` variables on `threads` cores take their derivatives in passes of [`WIDE_LANES`]:
+/// when passes of [`LANES`] would need three or more rounds of the cores and the wide passes
+/// one round (a RABBIT design's 18 variables on two cores: five passes of four, or two of ten).
+fn wide_passes(n: usize, threads: usize) -> bool {
+    let threads = threads.max(1);
+    n.div_ceil(LANES).div_ceil(threads) >= 3 && n.div_ceil(WIDE_LANES) <= threads
 }
 
 impl<R, const N: usize, const M: usize, const NE: usize> GaitDesign<'_, R, N, M, NE> {

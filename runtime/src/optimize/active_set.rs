@@ -67,25 +67,33 @@ pub(crate) fn solve(
     // An equality enters with the sign that makes it violated, so that its multiplier's step
     // is positive like an inequality's; the final solve ([`refined`]) takes the rows as given.
     let mut sign = vec![1.0; m];
-    let scale: Vec<f64> = (0..m).map(|i| normals.row(i).amax()).collect();
+    let scale = super::rows::row_maxima(normals);
     let mut changes = 0;
     let limit = 10 * (m + n) + 10;
+    let mut working = Working { rows: Vec::new(), copies: Vec::new(), member: vec![false; m] };
     loop {
         // The most violated row, relative to its normal's size (equalities first, in order).
-        let slack = normals * &state.x - bounds;
         let size = state.x.amax();
         let mut entering = (0..equalities).find(|i| !state.active.contains(i));
         if entering.is_none() {
-            let mut worst = 0.0;
-            for i in equalities..m {
-                if slack[i] < -tolerance(bounds[i], scale[i], size) && slack[i] < worst * scale[i] {
-                    worst = slack[i] / scale[i];
-                    entering = Some(i);
-                }
+            entering = working.most_violated(&state.x, bounds, &scale, size);
+        }
+        if entering.is_none() {
+            // None left in the working set: those violated among the rest join it.
+            let slack = super::rows::residual(normals, &state.x, bounds);
+            let joined = working.rows.len();
+            let violated: Vec<usize> =
+                (equalities..m).filter(|&i| !working.member[i] && slack[i] < -tolerance(bounds[i], scale[i], size)).collect();
+            for i in violated {
+                working.join(i, normals);
             }
+            if working.rows.len() == joined {
+                break;
+            }
+            entering = working.most_violated(&state.x, bounds, &scale, size);
         }
         let Some(p) = entering else { break };
-        if p < equalities && slack[p] > 0.0 {
+        if p < equalities && normals.row(p).dot(&state.x.transpose()) - bounds[p] > 0.0 {
             sign[p] = -1.0;
         }
         let normal: DVector<f64> = normals.row(p).transpose() * sign[p];
@@ -133,6 +141,37 @@ pub(crate) fn solve(
         }
     }
     refined(g, a, normals, bounds, &scale, equalities, &state.active)
+}
+
+/// The inequalities the search for the most violated row scans: those found violated so far.
+/// The full product `N x` at every change of the active set was most of a solve's time; it
+/// is needed only when the working set has no violated row left, a few times per solve.
+struct Working {
+    rows: Vec<usize>,
+    /// Each row's normal, contiguous (the matrix stores columns), one after another.
+    copies: Vec<f64>,
+    member: Vec<bool>,
+}
+
+impl Working {
+    fn join(&mut self, i: usize, normals: &DMatrix<f64>) {
+        self.member[i] = true;
+        self.rows.push(i);
+        self.copies.extend(normals.row(i).iter());
+    }
+
+    /// The most violated working row, relative to its normal's size.
+    fn most_violated(&self, x: &DVector<f64>, bounds: &DVector<f64>, scale: &[f64], size: f64) -> Option<usize> {
+        let (mut worst, mut entering) = (0.0, None);
+        for (&i, normal) in self.rows.iter().zip(self.copies.chunks_exact(x.len().max(1))) {
+            let slack = normal.iter().zip(x.as_slice()).fold(0.0, |sum, (v, x)| sum + v * x) - bounds[i];
+            if slack < -tolerance(bounds[i], scale[i], size) && slack < worst * scale[i] {
+                worst = slack / scale[i];
+                entering = Some(i);
+            }
+        }
+        entering
+    }
 }
 
 /// How far below zero row `i`'s slack may be and still count as held ([`TOLERANCE`]).
@@ -223,7 +262,7 @@ fn refined(
             multipliers[p] = residual[j] / value;
         }
     }
-    let slack = normals * &x - bounds;
+    let slack = super::rows::residual(normals, &x, bounds);
     let size = x.amax();
     let holds = (equalities..bounds.len()).all(|i| slack[i] >= -tolerance(bounds[i], scale[i], size));
     let signed = active.iter().all(|&i| i < equalities || multipliers[i] >= 0.0);

@@ -88,14 +88,10 @@ impl ElasticQp<'_> {
     /// iteration treats rows of different units alike; the multipliers are returned unscaled.
     pub(crate) fn solve(&self) -> Result<ElasticSolution, ElasticError> {
         let m = self.rows.nrows();
-        let scale = DVector::from_fn(m, |i, _| {
-            let largest = self.rows.row(i).amax();
-            if largest > 0.0 { largest } else { 1.0 }
-        });
+        let largest = super::rows::row_maxima(&self.rows);
+        let scale = DVector::from_iterator(m, largest.into_iter().map(|l| if l > 0.0 { l } else { 1.0 }));
         let mut rows = self.rows.clone();
-        for (i, mut row) in rows.row_iter_mut().enumerate() {
-            row /= scale[i];
-        }
+        super::rows::update_rows(&mut rows, scale.as_slice(), |v, k| *v /= k);
         let offsets = self.offsets.component_div(&scale);
         let penalty = scale.map(|k| self.penalty * k);
         let curvature = scale.map(|k| self.curvature * k * k);
@@ -197,7 +193,7 @@ impl Scaled<'_, '_> {
         Residuals {
             d: self.qp.hessian * &step.d - self.rows.tr_mul(&step.u) + &step.upper - &step.lower + &r.d,
             v: self.curvature.component_mul(&step.v) - &step.u - &step.w + &r.v,
-            s: &step.s - &self.rows * &step.d - &step.v + &r.s,
+            s: &step.s - super::rows::product(&self.rows, &step.d) - &step.v + &r.s,
             upper: &step.upper_slack + &step.d + &r.upper,
             lower: &step.lower_slack - &step.d + &r.lower,
             su: p.u.component_mul(&step.s) + p.s.component_mul(&step.u) + &r.su,
@@ -212,7 +208,7 @@ impl Scaled<'_, '_> {
         Residuals {
             d: self.qp.hessian * &p.d + self.qp.gradient - self.rows.tr_mul(&p.u) + &p.upper - &p.lower,
             v: &self.penalty + self.curvature.component_mul(&p.v) - &p.u - &p.w,
-            s: &p.s - &self.rows * &p.d - &self.offsets - &p.v,
+            s: &p.s - super::rows::product(&self.rows, &p.d) - &self.offsets - &p.v,
             upper: (&p.upper_slack + &p.d).add_scalar(-trust),
             lower: (&p.lower_slack - &p.d).add_scalar(-trust),
             su: p.s.component_mul(&p.u),
@@ -286,9 +282,7 @@ impl Newton {
         let dv = &qp.curvature + p.w.component_div(&p.v);
         let gamma = ds.zip_map(&dv, |a, b| a * b / (a + b));
         let mut weighted = qp.rows.clone();
-        for (i, mut row) in weighted.row_iter_mut().enumerate() {
-            row *= gamma[i];
-        }
+        super::rows::update_rows(&mut weighted, gamma.as_slice(), |v, g| *v *= g);
         let mut matrix = qp.qp.hessian + qp.rows.tr_mul(&weighted);
         for j in 0..matrix.nrows() {
             matrix[(j, j)] += p.upper[j] / p.upper_slack[j] + p.lower[j] / p.lower_slack[j];
@@ -316,7 +310,7 @@ impl Newton {
         let lower_term = (-&r.lower_product + p.lower.component_mul(&r.lower)).component_div(&p.lower_slack);
         let rhs = -&r.d + qp.rows.tr_mul(&psi) - &upper_term + &lower_term;
         let dd = self.cholesky.solve(&rhs);
-        let along = &qp.rows * &dd;
+        let along = super::rows::product(&qp.rows, &dd);
         let dv = (&q - self.ds.component_mul(&along)).component_div(&sum);
         let du = &psi - self.gamma.component_mul(&along);
         let ds = (-&r.su - p.s.component_mul(&du)).component_div(&p.u);

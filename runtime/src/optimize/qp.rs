@@ -120,10 +120,7 @@ pub(crate) fn solve(
 ) -> Result<QpStep, QpError> {
     // A row's reach over the box, `trust |Jh_i|_1`, summed column by column (the matrix is
     // stored so).
-    let mut reach = DVector::<f64>::zeros(h.len());
-    for column in jh.column_iter() {
-        reach.iter_mut().zip(column.iter()).for_each(|(r, v)| *r += v.abs());
-    }
+    let reach = super::rows::row_sums_of_magnitudes(jh);
     // (NaN counts as possibly active, so that the QP sees it and fails loudly.)
     let not_positive = |x: f64| x.is_nan() || x <= 0.0;
     let candidates: Vec<usize> = (0..h.len()).filter(|&i| not_positive(h[i] - trust * reach[i])).collect();

@@ -131,7 +131,7 @@ fn l1_violation(equalities: &DVector<f64>, inequalities: &DVector<f64>) -> f64 {
 }
 
 fn lagrangian_gradient(e: &Evaluation, lambda: &DVector<f64>, mu: &DVector<f64>) -> DVector<f64> {
-    &e.gradient - e.equality_jacobian.transpose() * lambda - e.inequality_jacobian.transpose() * mu
+    &e.gradient - e.equality_jacobian.tr_mul(lambda) - e.inequality_jacobian.tr_mul(mu)
 }
 
 /// `-J^T (J J^T)^-1 c`: the least-norm step that zeroes the linearized equalities `c + J d`.
