@@ -230,8 +230,7 @@ where
     }
 
     fn margin(&self, constraint: Constraint, value: f64) -> Margin {
-        let family = constraint.family(self.problem);
-        Margin { constraint, name: constraint.name_in(family.clone()), family, value }
+        Margin::named(constraint, constraint.family(self.problem), value)
     }
 
     /// [`Self::margin`] of each, with each family's name made once (a fine-grid check has
@@ -249,13 +248,7 @@ where
                 }
             }
         };
-        valued
-            .into_iter()
-            .map(|(constraint, value)| {
-                let family = family(constraint);
-                Margin { constraint, name: constraint.name_in(family.clone()), family, value }
-            })
-            .collect()
+        valued.into_iter().map(|(constraint, value)| Margin::named(constraint, family(constraint), value)).collect()
     }
 
     /// `J` at `x`.
@@ -547,12 +540,18 @@ where
 /// The gradient, the equalities' Jacobian and the inequalities'.
 type Derivatives = (DVector<f64>, DMatrix<f64>, DMatrix<f64>);
 
-/// Whether `n` variables on `threads` cores take their derivatives in passes of [`WIDE_LANES`]:
-/// when passes of [`LANES`] would need three or more rounds of the cores and the wide passes
-/// one round (a RABBIT design's 18 variables on two cores: five passes of four, or two of ten).
+/// A jet pass's cost in units of one direction's: a fixed part (its `f64` work and
+/// bookkeeping) and one per direction. Measured on a RABBIT design: 1.0 M instructions a pass
+/// of four directions, 1.9 M one of ten.
+const PASS_OVERHEAD: f64 = 1.6;
+
+/// Whether `n` variables on `threads` cores take their derivatives in passes of [`WIDE_LANES`]
+/// rather than [`LANES`]: when the rounds of passes the cores take cost less so (a RABBIT
+/// design's 18 variables on two cores: three rounds of passes of four, or one of ten; the
+/// three-link's 8: one round either way, and a pass of four is the cheaper).
 fn wide_passes(n: usize, threads: usize) -> bool {
-    let threads = threads.max(1);
-    n.div_ceil(LANES).div_ceil(threads) >= 3 && n.div_ceil(WIDE_LANES) <= threads
+    let cost = |lanes: usize| n.div_ceil(lanes).div_ceil(threads.max(1)) as f64 * (PASS_OVERHEAD + lanes as f64);
+    cost(WIDE_LANES) < cost(LANES)
 }
 
 impl<R, const N: usize, const M: usize, const NE: usize> GaitDesign<'_, R, N, M, NE> {
@@ -692,5 +691,17 @@ where
         SqpOutcome::Stopped { stats, .. } => Err(DesignError::Stopped { iterations: stats.iterations }),
         SqpOutcome::EvaluationFailed { error, .. } => Err(DesignError::Evaluation(error)),
         SqpOutcome::QpFailed { error, .. } => Err(DesignError::Qp(error)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn jet_passes_are_wide_where_their_rounds_cost_less() {
+        // RABBIT's 18 variables on two cores and on one; the three-link's 8 on two.
+        assert!(super::wide_passes(18, 2) && super::wide_passes(18, 1));
+        assert!(!super::wide_passes(8, 2));
+        // Four cores or more take the narrow passes in as few rounds.
+        assert!(!super::wide_passes(18, 4) && !super::wide_passes(18, 16) && !super::wide_passes(4, 1));
     }
 }

@@ -292,3 +292,10 @@ pub struct Margin {
     /// Its value, in the NLP's scaling ([`Constraint::scale`]).
     pub value: f64,
 }
+
+impl Margin {
+    /// `constraint`'s margin `value`, named in its `family`.
+    pub(super) fn named(constraint: Constraint, family: String, value: f64) -> Self {
+        Self { constraint, name: constraint.name_in(family.clone()), family, value }
+    }
+}
