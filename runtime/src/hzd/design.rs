@@ -53,8 +53,8 @@ struct Constraints<T> {
 }
 
 impl<T> Constraints<T> {
-    fn new() -> Self {
-        Self { values: Vec::new(), ids: Vec::new() }
+    fn with_capacity(capacity: usize) -> Self {
+        Self { values: Vec::with_capacity(capacity), ids: Vec::with_capacity(capacity) }
     }
 
     fn push(&mut self, id: Constraint, value: T) {
@@ -269,7 +269,10 @@ where
         let zd = zero_dynamics_along(self.robot, &gait, intervals, Some(zeta_minus))?;
         let (Some(period), Some(cost)) = (zd.period, zd.cost) else { return Err(EvaluationError::NoPeriod) };
         let foot = self.robot.swing_foot(&end.q);
-        let mut eq = Constraints::new();
+        // (Sized as the first evaluation found them: growing vectors of jets row by row cost
+        // 3 % of a RABBIT design in copies.)
+        let (equalities, inequalities) = self.constraint_counts();
+        let mut eq = Constraints::with_capacity(equalities);
         eq.push(Constraint::FootOnGround, foot[1]);
         eq.push(Constraint::PeriodicOrbit, (zd.delta_zero_sq * zeta_minus - zd.v_zero_minus - zeta_minus) / (zeta_minus + 1.0));
         eq.push(Constraint::AverageSpeed, zd.step_length / period - p.speed);
@@ -283,7 +286,7 @@ where
         // Constraints are scaled to order one (torques by the limit, forces by the weight) so
         // that their multipliers, and the merit function's penalty, stay moderate.
         let weight = self.robot.total_mass() * self.robot.gravity();
-        let mut ineq = Constraints::new();
+        let mut ineq = Constraints::with_capacity(inequalities);
         ineq.push(Constraint::StepLength, foot[0] - p.min_step_length);
         let direction = (gait.theta_minus - gait.theta_plus).value().signum();
         ineq.push(Constraint::PhaseRunsForward, dtheta_minus * direction);
@@ -563,6 +566,12 @@ impl<R, const N: usize, const M: usize, const NE: usize> GaitDesign<'_, R, N, M,
             ConstraintIndex::Equality(i) => eq.get(i).copied(),
             ConstraintIndex::Inequality(i) => ineq.get(i).copied(),
         }
+    }
+
+    /// How many equalities and inequalities an evaluation has (zero before the first).
+    fn constraint_counts(&self) -> (usize, usize) {
+        let ids = self.ids.lock();
+        ids.ok().and_then(|ids| ids.as_ref().map(|(eq, ineq)| (eq.len(), ineq.len()))).unwrap_or((0, 0))
     }
 }
 

@@ -160,15 +160,38 @@ impl Working {
         self.copies.extend(normals.row(i).iter());
     }
 
-    /// The most violated working row, relative to its normal's size.
+    /// The most violated working row, relative to its normal's size. Four rows' slacks are
+    /// summed side by side (each in order, as a plain dot product would: the same rounding),
+    /// so that the additions do not wait on one another.
     fn most_violated(&self, x: &DVector<f64>, bounds: &DVector<f64>, scale: &[f64], size: f64) -> Option<usize> {
+        let (n, x) = (x.len(), x.as_slice());
         let (mut worst, mut entering) = (0.0, None);
-        for (&i, normal) in self.rows.iter().zip(self.copies.chunks_exact(x.len().max(1))) {
-            let slack = normal.iter().zip(x.as_slice()).fold(0.0, |sum, (v, x)| sum + v * x) - bounds[i];
+        let mut consider = |i: usize, sum: f64| {
+            let slack = sum - bounds[i];
             if slack < -tolerance(bounds[i], scale[i], size) && slack < worst * scale[i] {
                 worst = slack / scale[i];
                 entering = Some(i);
             }
+        };
+        let mut blocks = self.rows.chunks_exact(4).zip(self.copies.chunks_exact((4 * n).max(1)));
+        for (rows, normals) in blocks.by_ref() {
+            let (a, rest) = normals.split_at(n);
+            let (b, rest) = rest.split_at(n);
+            let (c, d) = rest.split_at(n);
+            let mut sums = [0.0_f64; 4];
+            for j in 0..n {
+                sums[0] += a[j] * x[j];
+                sums[1] += b[j] * x[j];
+                sums[2] += c[j] * x[j];
+                sums[3] += d[j] * x[j];
+            }
+            for (&i, sum) in rows.iter().zip(sums) {
+                consider(i, sum);
+            }
+        }
+        let done = 4 * (self.rows.len() / 4);
+        for (&i, normal) in self.rows[done..].iter().zip(self.copies[done * n..].chunks_exact(n.max(1))) {
+            consider(i, normal.iter().zip(x).fold(0.0, |sum, (v, x)| sum + v * x));
         }
         entering
     }

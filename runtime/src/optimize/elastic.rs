@@ -183,21 +183,30 @@ impl Scaled<'_, '_> {
     }
 
     fn objective(&self, p: &Point) -> f64 {
-        let slacks = p.v.iter().zip(self.penalty.iter().zip(self.curvature.iter())).map(|(&v, (&r, &e))| r * v + 0.5 * e * v * v);
+        let slacks = (0..p.v.len()).map(|i| self.penalty[i] * p.v[i] + 0.5 * self.curvature[i] * p.v[i] * p.v[i]);
         0.5 * p.d.dot(&(self.qp.hessian * &p.d)) + self.qp.gradient.dot(&p.d) + slacks.sum::<f64>()
     }
 
     /// `J step + r` for the Newton system `J step = -r` at `p`: what a computed direction
     /// leaves unsolved.
     fn newton_residual(&self, p: &Point, step: &Point, r: &Residuals) -> Residuals {
+        let along = super::rows::product(&self.rows, &step.d);
+        let m = along.len();
+        let (mut v, mut s, mut su, mut vw) = (DVector::zeros(m), along, DVector::zeros(m), DVector::zeros(m));
+        for i in 0..m {
+            v[i] = self.curvature[i] * step.v[i] - step.u[i] - step.w[i] + r.v[i];
+            s[i] = step.s[i] - s[i] - step.v[i] + r.s[i];
+            su[i] = p.u[i] * step.s[i] + p.s[i] * step.u[i] + r.su[i];
+            vw[i] = p.w[i] * step.v[i] + p.v[i] * step.w[i] + r.vw[i];
+        }
         Residuals {
             d: self.qp.hessian * &step.d - self.rows.tr_mul(&step.u) + &step.upper - &step.lower + &r.d,
-            v: self.curvature.component_mul(&step.v) - &step.u - &step.w + &r.v,
-            s: &step.s - super::rows::product(&self.rows, &step.d) - &step.v + &r.s,
+            v,
+            s,
             upper: &step.upper_slack + &step.d + &r.upper,
             lower: &step.lower_slack - &step.d + &r.lower,
-            su: p.u.component_mul(&step.s) + p.s.component_mul(&step.u) + &r.su,
-            vw: p.w.component_mul(&step.v) + p.v.component_mul(&step.w) + &r.vw,
+            su,
+            vw,
             upper_product: p.upper.component_mul(&step.upper_slack) + p.upper_slack.component_mul(&step.upper) + &r.upper_product,
             lower_product: p.lower.component_mul(&step.lower_slack) + p.lower_slack.component_mul(&step.lower) + &r.lower_product,
         }
@@ -205,14 +214,23 @@ impl Scaled<'_, '_> {
 
     fn residuals(&self, p: &Point) -> Residuals {
         let trust = self.qp.trust;
+        let along = super::rows::product(&self.rows, &p.d);
+        let m = along.len();
+        let (mut v, mut s, mut su, mut vw) = (DVector::zeros(m), along, DVector::zeros(m), DVector::zeros(m));
+        for i in 0..m {
+            v[i] = self.penalty[i] + self.curvature[i] * p.v[i] - p.u[i] - p.w[i];
+            s[i] = p.s[i] - s[i] - self.offsets[i] - p.v[i];
+            su[i] = p.s[i] * p.u[i];
+            vw[i] = p.v[i] * p.w[i];
+        }
         Residuals {
             d: self.qp.hessian * &p.d + self.qp.gradient - self.rows.tr_mul(&p.u) + &p.upper - &p.lower,
-            v: &self.penalty + self.curvature.component_mul(&p.v) - &p.u - &p.w,
-            s: &p.s - super::rows::product(&self.rows, &p.d) - &self.offsets - &p.v,
+            v,
+            s,
             upper: (&p.upper_slack + &p.d).add_scalar(-trust),
             lower: (&p.lower_slack - &p.d).add_scalar(-trust),
-            su: p.s.component_mul(&p.u),
-            vw: p.v.component_mul(&p.w),
+            su,
+            vw,
             upper_product: p.upper_slack.component_mul(&p.upper),
             lower_product: p.lower_slack.component_mul(&p.lower),
         }
@@ -238,7 +256,7 @@ fn step_length(p: &Point, step: &Point) -> f64 {
     ];
     let mut alpha: f64 = 1.0;
     for (x, dx) in pairs {
-        for (&x, &dx) in x.iter().zip(dx.iter()) {
+        for (&x, &dx) in x.as_slice().iter().zip(dx.as_slice()) {
             if dx < 0.0 {
                 alpha = alpha.min(-x / dx);
             }
@@ -249,7 +267,7 @@ fn step_length(p: &Point, step: &Point) -> f64 {
 
 impl Point {
     fn moved(&self, step: &Point, alpha: f64) -> Point {
-        let along = |x: &DVector<f64>, dx: &DVector<f64>| x + dx * alpha;
+        let along = |x: &DVector<f64>, dx: &DVector<f64>| x.zip_map(dx, |x, dx| x + dx * alpha);
         Point {
             d: along(&self.d, &step.d),
             v: along(&self.v, &step.v),
@@ -271,7 +289,8 @@ impl Point {
 /// the box's to a diagonal. What is left is `(B + A' Gamma A + Z) dd = r`.
 struct Newton {
     ds: DVector<f64>,
-    dv: DVector<f64>,
+    /// `D_s + D_v`.
+    sum: DVector<f64>,
     gamma: DVector<f64>,
     cholesky: nalgebra::Cholesky<f64, nalgebra::Dyn>,
 }
@@ -280,15 +299,20 @@ impl Newton {
     fn new(qp: &Scaled<'_, '_>, p: &Point) -> Result<Self, ElasticError> {
         let ds = p.u.component_div(&p.s);
         let dv = &qp.curvature + p.w.component_div(&p.v);
-        let gamma = ds.zip_map(&dv, |a, b| a * b / (a + b));
-        let mut weighted = qp.rows.clone();
-        super::rows::update_rows(&mut weighted, gamma.as_slice(), |v, g| *v *= g);
-        let mut matrix = qp.qp.hessian + qp.rows.tr_mul(&weighted);
-        for j in 0..matrix.nrows() {
+        let sum = &ds + &dv;
+        let gamma = DVector::from_fn(ds.len(), |i, _| ds[i] * dv[i] / sum[i]);
+        let weighted = super::rows::scaled_rows(&qp.rows, gamma.as_slice());
+        // `B + A' Gamma A`: its lower triangle, all the factorization reads.
+        let mut matrix = qp.qp.hessian.clone();
+        for j in 0..matrix.ncols() {
+            let weighted_j = weighted.column(j);
+            for i in j..matrix.nrows() {
+                matrix[(i, j)] += qp.rows.column(i).dot(&weighted_j);
+            }
             matrix[(j, j)] += p.upper[j] / p.upper_slack[j] + p.lower[j] / p.lower_slack[j];
         }
         let cholesky = matrix.cholesky().ok_or(ElasticError::NotPositiveDefinite)?;
-        Ok(Self { ds, dv, gamma, cholesky })
+        Ok(Self { ds, sum, gamma, cholesky })
     }
 
     /// The direction for the residuals `r` (the products' entries are their targets' excess),
@@ -302,19 +326,28 @@ impl Newton {
         first.moved(&correction, 1.0)
     }
 
+    /// Row by row in one pass each side of the `n x n` solve (the rows' vectors are long and
+    /// the solve short: temporaries per operation were most of an iteration's cost).
     fn reduced_direction(&self, qp: &Scaled<'_, '_>, p: &Point, r: &Residuals) -> Point {
-        let q = -&r.v - r.vw.component_div(&p.v) - r.su.component_div(&p.s) + self.ds.component_mul(&r.s);
-        let sum = &self.ds + &self.dv;
-        let psi = self.ds.component_mul(&r.s) - self.ds.component_mul(&q).component_div(&sum) - r.su.component_div(&p.s);
+        let m = p.s.len();
+        let (mut q, mut psi) = (DVector::zeros(m), DVector::zeros(m));
+        for i in 0..m {
+            let su_over_s = r.su[i] / p.s[i];
+            q[i] = -r.v[i] - r.vw[i] / p.v[i] - su_over_s + self.ds[i] * r.s[i];
+            psi[i] = self.ds[i] * r.s[i] - self.ds[i] * q[i] / self.sum[i] - su_over_s;
+        }
         let upper_term = (-&r.upper_product + p.upper.component_mul(&r.upper)).component_div(&p.upper_slack);
         let lower_term = (-&r.lower_product + p.lower.component_mul(&r.lower)).component_div(&p.lower_slack);
         let rhs = -&r.d + qp.rows.tr_mul(&psi) - &upper_term + &lower_term;
         let dd = self.cholesky.solve(&rhs);
         let along = super::rows::product(&qp.rows, &dd);
-        let dv = (&q - self.ds.component_mul(&along)).component_div(&sum);
-        let du = &psi - self.gamma.component_mul(&along);
-        let ds = (-&r.su - p.s.component_mul(&du)).component_div(&p.u);
-        let dw = (-&r.vw - p.w.component_mul(&dv)).component_div(&p.v);
+        let (mut dv, mut du, mut ds, mut dw) = (q, psi, DVector::zeros(m), DVector::zeros(m));
+        for i in 0..m {
+            dv[i] = (dv[i] - self.ds[i] * along[i]) / self.sum[i];
+            du[i] -= self.gamma[i] * along[i];
+            ds[i] = (-r.su[i] - p.s[i] * du[i]) / p.u[i];
+            dw[i] = (-r.vw[i] - p.w[i] * dv[i]) / p.v[i];
+        }
         let upper_slack = -&r.upper - &dd;
         let lower_slack = -&r.lower + &dd;
         let upper = (-&r.upper_product - p.upper.component_mul(&upper_slack)).component_div(&p.upper_slack);

@@ -49,14 +49,36 @@ pub(super) fn product(matrix: &DMatrix<f64>, x: &DVector<f64>) -> DVector<f64> {
     accumulated(DVector::zeros(matrix.nrows()), matrix, x)
 }
 
-/// `start + A x`, column by column.
+/// `start + A x`, four columns at a time (each entry's sum still taken column by column, in
+/// order, so the rounding is a plain loop's; a quarter of the loads and stores of `start`).
 fn accumulated(mut start: DVector<f64>, matrix: &DMatrix<f64>, x: &DVector<f64>) -> DVector<f64> {
-    for (column, &xj) in columns(matrix).zip(x.as_slice()) {
-        for (s, &v) in start.as_mut_slice().iter_mut().zip(column) {
+    let rows = matrix.nrows();
+    if rows == 0 {
+        return start;
+    }
+    let s = start.as_mut_slice();
+    let mut blocks = matrix.as_slice().chunks_exact(4 * rows).zip(x.as_slice().chunks_exact(4));
+    for (block, xs) in blocks.by_ref() {
+        let (c0, rest) = block.split_at(rows);
+        let (c1, rest) = rest.split_at(rows);
+        let (c2, c3) = rest.split_at(rows);
+        for i in 0..rows {
+            s[i] = s[i] + c0[i] * xs[0] + c1[i] * xs[1] + c2[i] * xs[2] + c3[i] * xs[3];
+        }
+    }
+    let done = 4 * (matrix.ncols() / 4);
+    for (column, &xj) in columns(matrix).skip(done).zip(&x.as_slice()[done..]) {
+        for (s, &v) in s.iter_mut().zip(column) {
             *s += v * xj;
         }
     }
     start
+}
+
+/// Row `i` times `factors[i]`, for every row.
+pub(super) fn scaled_rows(matrix: &DMatrix<f64>, factors: &[f64]) -> DMatrix<f64> {
+    let entries = columns(matrix).flat_map(|column| column.iter().zip(factors).map(|(v, f)| v * f));
+    DMatrix::from_iterator(matrix.nrows(), matrix.ncols(), entries)
 }
 
 fn columns(matrix: &DMatrix<f64>) -> impl Iterator<Item = &[f64]> {
@@ -76,6 +98,15 @@ mod tests {
         assert_eq!(super::row_sums_of_magnitudes(&a), (0..4).map(|i| a.row(i).abs().sum()).collect::<Vec<_>>());
         assert!((super::residual(&a, &x, &b) - (&a * &x - &b)).amax() < 1e-15);
         assert!((super::product(&a, &x) - &a * &x).amax() < 1e-15);
+        // Past a block of four columns, and in the plain loop's order of summation exactly.
+        let wide = nalgebra::DMatrix::from_fn(5, 6, |i, j| ((i * 7 + j * 3) % 11) as f64 / 3.0 - 1.4);
+        let y = nalgebra::DVector::from_fn(6, |j, _| 0.7 - j as f64 / 9.0);
+        let in_order = nalgebra::DVector::from_fn(5, |i, _| (0..6).fold(0.0, |s, j| s + wide[(i, j)] * y[j]));
+        assert_eq!(super::product(&wide, &y), in_order);
+        assert_eq!(
+            super::scaled_rows(&a, &[2.0, -1.0, 0.5, 0.0]),
+            dmatrix![2.0, -8.0, 4.0; 0.5, -0.25, -3.0; 0.0, 0.0, -3.5; 0.0, 0.0, 0.0]
+        );
         let mut scaled = a.clone();
         super::update_rows(&mut scaled, &[2.0, -1.0, 0.5, 0.0], |v, f| *v *= f);
         assert_eq!(scaled, dmatrix![2.0, -8.0, 4.0; 0.5, -0.25, -3.0; 0.0, 0.0, -3.5; 0.0, 0.0, 0.0]);
