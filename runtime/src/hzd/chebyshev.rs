@@ -33,8 +33,8 @@ pub(crate) fn integral<T: Real>(values: &[T], a: T, b: T) -> T {
     total * ((b - a) * 0.5)
 }
 
-/// The most intervals whose integration matrix is kept: building one costs `O(n^3)` (an
-/// `O(n^2)` integral per column), paid back over a design's hundreds of evaluations at a few
+/// The most intervals whose integration matrix is kept: building one costs `O(n^2 log n)` (a
+/// running integral per column), paid back over a design's hundreds of evaluations at a few
 /// dozen intervals, but not by a one-off fine evaluation.
 const KEPT_WEIGHTS: usize = 128;
 
@@ -53,27 +53,35 @@ fn weights(n: usize) -> Option<Arc<[f64]>> {
     if n > KEPT_WEIGHTS {
         return None;
     }
-    // (A poisoned lock still holds whole entries: each is pushed complete.)
-    let cached = |cache: &[(usize, Arc<[f64]>)]| cache.iter().find(|(m, _)| *m == n).map(|(_, w)| w.clone());
-    if let Some(w) = cached(&WEIGHTS.lock().unwrap_or_else(PoisonError::into_inner)) {
-        return Some(w);
-    }
-    let mut w = vec![0.0; (n + 1) * (n + 1)];
-    let mut unit = vec![0.0; n + 1];
-    for j in 0..=n {
-        unit[j] = 1.0;
-        for (i, value) in spectral_running_integral(&unit, false).into_iter().enumerate() {
-            w[i * (n + 1) + j] = value;
+    Some(kept(&WEIGHTS, n, || {
+        let mut w = vec![0.0; (n + 1) * (n + 1)];
+        let mut unit = vec![0.0; n + 1];
+        for j in 0..=n {
+            unit[j] = 1.0;
+            for (i, value) in spectral_running_integral(&unit, false).into_iter().enumerate() {
+                w[i * (n + 1) + j] = value;
+            }
+            unit[j] = 0.0;
         }
-        unit[j] = 0.0;
+        w.into()
+    }))
+}
+
+/// The value for `key` in `cache`, made by `make` the first time. It is made outside the lock
+/// (two threads may both make it; the first kept wins), and a poisoned lock still holds whole
+/// entries: each is pushed complete.
+fn kept<V: Clone>(cache: &Mutex<Vec<(usize, V)>>, key: usize, make: impl FnOnce() -> V) -> V {
+    let find = |entries: &[(usize, V)]| entries.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone());
+    if let Some(value) = find(&cache.lock().unwrap_or_else(PoisonError::into_inner)) {
+        return value;
     }
-    let mut cache = WEIGHTS.lock().unwrap_or_else(PoisonError::into_inner);
-    if let Some(w) = cached(&cache) {
-        return Some(w);
+    let value = make();
+    let mut entries = cache.lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some(kept) = find(&entries) {
+        return kept;
     }
-    let w: Arc<[f64]> = w.into();
-    cache.push((n, w.clone()));
-    Some(w)
+    entries.push((key, value.clone()));
+    value
 }
 
 /// The running integral on `[-1, 1]` from samples at the points, by integrating the Chebyshev
@@ -143,13 +151,7 @@ static DCT_PLANS: Mutex<Vec<(usize, Plan)>> = Mutex::new(Vec::new());
 type Plan = Arc<dyn Dct1<f64>>;
 
 fn dct_plan(len: usize) -> Plan {
-    let mut plans = DCT_PLANS.lock().unwrap_or_else(PoisonError::into_inner);
-    if let Some((_, plan)) = plans.iter().find(|(l, _)| *l == len) {
-        return plan.clone();
-    }
-    let plan = DctPlanner::new().plan_dct1(len);
-    plans.push((len, plan.clone()));
-    plan
+    kept(&DCT_PLANS, len, || DctPlanner::new().plan_dct1(len))
 }
 
 #[cfg(test)]

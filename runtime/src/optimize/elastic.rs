@@ -144,11 +144,12 @@ impl Scaled<'_, '_> {
             let dual = residuals.d.amax().max(residuals.v.amax());
             let objective = self.objective(&point);
             // The dual residual against the size of the terms it sums (`A'u` adds up one term
-            // per row), where rounding leaves it.
-            let terms = (self.qp.hessian * &point.d).amax() + self.qp.gradient.amax() + magnitude.tr_mul(&point.u).amax();
+            // per row), where rounding leaves it (a product of its own: formed only when the
+            // other two conditions hold).
+            let terms = || (self.qp.hessian * &point.d).amax() + self.qp.gradient.amax() + magnitude.tr_mul(&point.u).amax();
             let held = primal <= TOLERANCE * (1.0 + self.offsets.amax() + trust)
-                && dual <= TOLERANCE * (1.0 + terms + self.penalty.amax())
-                && mu * pairs <= TOLERANCE * (1.0 + objective.abs());
+                && mu * pairs <= TOLERANCE * (1.0 + objective.abs())
+                && dual <= TOLERANCE * (1.0 + terms() + self.penalty.amax());
             if held && mu * pairs <= GAP_TOLERANCE * (1.0 + objective.abs()) {
                 return Ok(point);
             }
