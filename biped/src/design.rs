@@ -62,9 +62,16 @@ pub enum DesignFailure {
 }
 
 impl DesignFailure {
-    /// The optimizer's own failure (not converged, infeasible), which continuation may mend.
-    fn is_optimizer(&self) -> bool {
-        matches!(self, Self::Design(DesignError::NotConverged { .. } | DesignError::Infeasible { .. } | DesignError::Evaluation(_)))
+    /// A failure continuation may mend: the optimizer's own (not converged, infeasible), or an
+    /// optimum that cannot be analyzed (its full-order map falls: far from the problem's own
+    /// gait, the design can converge to another family of gaits, which continuation avoids by
+    /// following the problem's own).
+    fn continuation_may_mend(&self) -> bool {
+        matches!(
+            self,
+            Self::Design(DesignError::NotConverged { .. } | DesignError::Infeasible { .. } | DesignError::Evaluation(_))
+                | Self::Analysis(_)
+        )
     }
 }
 
@@ -218,7 +225,7 @@ impl Continued {
         let first = self.path.first()?.at;
         let steps: Vec<String> = self.path.iter().skip(1).map(|w| format!("{:.4} m/s on {:+.4} rad", w.at.speed, w.at.slope)).collect();
         Some(format!(
-            "continuation: the design from the start did not converge at the target ({failure}); so it started from the problem's own {:.4} m/s on {:+.4} rad, where the guess converges{}, and went on through {} ({} designs)",
+            "continuation: the design from the start failed at the target ({failure}); so it started from the problem's own {:.4} m/s on {:+.4} rad, where the guess converges{}, and went on through {} ({} designs)",
             first.speed,
             first.slope,
             if self.limits_last { " without the optional limits (imposed last, at the target)" } else { "" },
@@ -273,7 +280,7 @@ pub fn design_toward(
             let path = vec![Waypoint { at: target, iterations: reached.iterations }];
             return done(reached, path, None);
         }
-        Err(failure) if failure.is_optimizer() => failure,
+        Err(failure) if failure.continuation_may_mend() => failure,
         Err(failure) => return Err(failure.into()),
     };
     let anchor = Target { speed: problem.problem.speed, slope: problem.slope };
@@ -307,7 +314,7 @@ pub fn design_toward(
                 reached_fraction = next;
                 step *= 2.0;
             }
-            Err(failure) if failure.is_optimizer() && halvings < MAX_HALVINGS => {
+            Err(failure) if failure.continuation_may_mend() && halvings < MAX_HALVINGS => {
                 step /= 2.0;
                 halvings += 1;
             }

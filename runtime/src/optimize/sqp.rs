@@ -55,6 +55,9 @@ const MAX_STALLS: usize = 3;
 /// Powell's damping of the BFGS update: the full update when `s'y >= 0.2 s'Bs`, else the
 /// mix with `B s` that makes `s'r = 0.2 s'Bs` (Powell 1978; Nocedal and Wright, eq. 18.15).
 const POWELL_DAMPING: f64 = 0.2;
+/// The self-scaling of the BFGS matrix is at least this factor, so that an `s'y` at the level
+/// of rounding cannot wipe out the curvature it learned in the other directions.
+const MIN_SELF_SCALING: f64 = 1e-3;
 /// The L1 penalty is kept at this multiple of the largest multiplier (Powell's rule wants it
 /// above them; the margin keeps the merit exact through small changes of the multipliers).
 const PENALTY_MARGIN: f64 = 1.5;
@@ -316,11 +319,23 @@ fn adapt_trust(trust: f64, taken: f64, full: f64, max_step: f64) -> f64 {
 /// Powell's damped BFGS update of the Lagrangian's Hessian with step `s` and gradient change
 /// `y`; a result that rounding left indefinite restarts from a scaled identity (the QP needs it
 /// positive definite).
+///
+/// When the model's curvature along `s` exceeds the measured one (`0 < s'y < s'Bs`), the
+/// matrix is first scaled by `s'y / s'Bs` (restricted self-scaling: Al-Baali, Comput. Optim.
+/// Appl. 9, 1998). BFGS corrects an overestimate slowly, and Powell's damping caps each
+/// correction at a factor of five, so a Hessian inflated by one step with large multipliers
+/// took steps that grew only geometrically, from 1e-6 of the box, for a dozen iterations.
 fn damped_bfgs(hessian: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>) {
     let n = hessian.nrows();
-    let bs = &*hessian * s;
-    let sbs = s.dot(&bs);
+    let mut bs = &*hessian * s;
+    let mut sbs = s.dot(&bs);
     let sy = s.dot(y);
+    if sy > 0.0 && sy < sbs {
+        let scale = (sy / sbs).max(MIN_SELF_SCALING);
+        *hessian *= scale;
+        bs *= scale;
+        sbs *= scale;
+    }
     if sbs > 1e-300 {
         let theta = if sy >= POWELL_DAMPING * sbs { 1.0 } else { (1.0 - POWELL_DAMPING) * sbs / (sbs - sy) };
         let r = y * theta + &bs * (1.0 - theta);
@@ -450,6 +465,22 @@ mod tests {
             }
             other => panic!("expected an infeasible outcome, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn an_overestimated_hessian_is_scaled_down_to_the_measured_curvature() {
+        // The model's curvature is 100 in every direction, the measured one along s is 1: the
+        // matrix is scaled by 1/100 and then meets the secant condition B s = y exactly; without
+        // the scaling, Powell's damping would have left s'Bs = 20 and the other direction at 100.
+        let mut hessian = DMatrix::<f64>::identity(2, 2) * 100.0;
+        let (s, y) = (dvector![1.0, 0.0], dvector![1.0, 0.0]);
+        super::damped_bfgs(&mut hessian, &s, &y);
+        assert!((&hessian * &s - &y).amax() < 1e-12, "{hessian}");
+        assert!((hessian[(1, 1)] - 1.0).abs() < 1e-12, "{hessian}");
+        // Negative curvature is Powell's case: no scaling, and s'Bs drops to a fifth.
+        let mut hessian = DMatrix::<f64>::identity(2, 2) * 100.0;
+        super::damped_bfgs(&mut hessian, &s, &-y);
+        assert!((s.dot(&(&hessian * &s)) - 20.0).abs() < 1e-9 && (hessian[(1, 1)] - 100.0).abs() < 1e-12, "{hessian}");
     }
 
     #[test]

@@ -61,9 +61,10 @@ fn the_knee_walker_walks_stable_at_three_speeds_with_continuation_where_the_gues
         assert_eq!(gains["kp"], summary["analysis"]["gains"]["kp"]);
         let radius = summary["spectral_radius"].as_f64().expect("a radius");
         assert!(radius <= 0.98, "{speed} m/s: the margin, radius {radius}");
-        // Continuation is used where the guess alone fails (0.5 and 1.0 m/s), and said.
+        // Continuation is used where the guess alone fails (0.5 m/s), and said; 1.0 m/s
+        // designs from the guess.
         let continued = summary["gait"].get("continuation").is_some();
-        assert_eq!(continued, speed != 0.75, "{speed} m/s: {text}");
+        assert_eq!(continued, speed == 0.5, "{speed} m/s: {text}");
         assert_eq!(text.contains("continuation:"), continued);
         if continued {
             let path = summary["gait"]["continuation"].as_array().expect("the path");
@@ -73,6 +74,25 @@ fn the_knee_walker_walks_stable_at_three_speeds_with_continuation_where_the_gues
         // No torso, so no torso-lean row.
         assert!(!text.contains("torso lean"), "{text}");
     }
+}
+
+#[test]
+fn a_design_that_converges_to_a_gait_that_falls_is_mended_by_continuation() {
+    // At 1.3 m/s the design from the guess converges, but to a gait whose full-order map falls
+    // (the stance foot lifts off); continuation from the problem's 0.75 m/s reaches a stable one.
+    let dir = scratch("falls");
+    let file = dir.join("gait.json");
+    let (model, problem) = (data("knee_walker.toml"), data("knee_problem.toml"));
+    let target = file.to_str().expect("UTF-8");
+    let (text, result) = run(&["optimize", "--model", &model, "--problem", &problem, "--speed", "1.3", "--out", target]);
+    assert_eq!(result, Ok(()), "{text}");
+    let said = "continuation: the design from the start failed at the target (the designed gait could not be analyzed";
+    assert!(text.contains(said) && text.contains("did not end in an impact"), "{text}");
+    let gait = read_json(&file);
+    assert_eq!(gait["stable"], true, "{}", gait["verdict"]);
+    assert!((gait["speed"].as_f64().expect("a speed") - 1.3).abs() < 1e-6);
+    let path = gait["continuation"].as_array().expect("the path");
+    assert_eq!((&path[0]["speed"], &path.last().expect("a last design")["speed"]), (&Value::from(0.75), &Value::from(1.3)));
 }
 
 #[test]
